@@ -1,0 +1,103 @@
+"""A time-sampled reference trajectory: what the planner hands to the tracking controller.
+
+All arrays share one length and are sampled at ``time_s``; positions are in the ego frame of
+METHOD.md (origin at the ego's centre of mass at the trigger, x forward, y towards the target
+lane) unless the producer says otherwise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+
+COLUMNS = (
+    "time_s",
+    "x_m",
+    "y_m",
+    "heading_rad",
+    "curvature_1pm",
+    "speed_mps",
+    "ax_mps2",
+    "ay_mps2",
+)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Trajectory:
+    """Reference states over time.
+
+    Attributes (each a 1-D float array of the same length, ``time_s`` strictly increasing):
+        time_s: time since the trigger [s].
+        x_m, y_m: CoM position [m].
+        heading_rad: path heading, counter-clockwise from +x [rad].
+        curvature_1pm: signed path curvature [1/m] (positive turning left).
+        speed_mps: speed along the path [m/s].
+        ax_mps2: longitudinal (tangential) acceleration [m/s^2].
+        ay_mps2: lateral (centripetal) acceleration, curvature * speed^2 [m/s^2].
+    """
+
+    time_s: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    heading_rad: np.ndarray
+    curvature_1pm: np.ndarray
+    speed_mps: np.ndarray
+    ax_mps2: np.ndarray
+    ay_mps2: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = None
+        for name in COLUMNS:
+            arr = np.asarray(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+            if arr.ndim != 1:
+                raise ValueError(f"Trajectory.{name} must be 1-D, got shape {arr.shape}")
+            if n is None:
+                n = arr.size
+            elif arr.size != n:
+                raise ValueError(f"Trajectory.{name} has {arr.size} samples, expected {n}")
+        if n == 0:
+            raise ValueError("Trajectory needs at least one sample")
+        if n > 1 and not np.all(np.diff(self.time_s) > 0):
+            raise ValueError("Trajectory.time_s must be strictly increasing")
+
+    def __len__(self) -> int:
+        return int(self.time_s.size)
+
+    @property
+    def duration_s(self) -> float:
+        """Time from the first to the last sample [s]."""
+        return float(self.time_s[-1] - self.time_s[0])
+
+    def at(self, time_s: np.ndarray | float) -> Trajectory:
+        """The trajectory linearly interpolated at ``time_s`` (held constant beyond the ends).
+
+        Beyond the last sample the reference keeps the last state's speed and heading and moves
+        on in a straight line, so a controller's horizon past the plan's end stays meaningful.
+        """
+        t = np.atleast_1d(np.asarray(time_s, dtype=float))
+        out = {name: np.interp(t, self.time_s, getattr(self, name)) for name in COLUMNS}
+        out["heading_rad"] = np.interp(t, self.time_s, np.unwrap(self.heading_rad))
+        beyond = t > self.time_s[-1]
+        if np.any(beyond):
+            dt = t[beyond] - self.time_s[-1]
+            v, psi = self.speed_mps[-1], self.heading_rad[-1]
+            out["x_m"][beyond] = self.x_m[-1] + v * np.cos(psi) * dt
+            out["y_m"][beyond] = self.y_m[-1] + v * np.sin(psi) * dt
+            out["curvature_1pm"][beyond] = 0.0
+            out["ax_mps2"][beyond] = 0.0
+            out["ay_mps2"][beyond] = 0.0
+        out["time_s"] = t
+        return Trajectory(**out)
+
+    def to_frame(self) -> pd.DataFrame:
+        """The samples as a table with one column per attribute (SI units in the names)."""
+        return pd.DataFrame({name: getattr(self, name) for name in COLUMNS})
+
+    @classmethod
+    def from_frame(cls, frame: pd.DataFrame) -> Trajectory:
+        """Inverse of :meth:`to_frame`."""
+        return cls(**{name: frame[name].to_numpy(dtype=float) for name in COLUMNS})
