@@ -31,12 +31,20 @@ class FieldSpec:
     choices: tuple[str, ...] | None = None
     integer: bool = False
     boolean: bool = False
+    text: bool = False
     doc: str = ""
+
+    @property
+    def is_real(self) -> bool:
+        """True for a real-valued quantity (integers given for it are stored as floats)."""
+        return not (self.integer or self.boolean or self.text or self.choices is not None)
 
     def allowed(self) -> str:
         """Human description of the allowed values, e.g. ``'a number in (0, 2] m'``."""
         if self.boolean:
             return "true or false"
+        if self.text:
+            return "a string"
         if self.choices is not None:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         lo = f"[{_fmt(self.ge)}" if self.ge is not None else (
@@ -49,8 +57,8 @@ class FieldSpec:
 
     def check(self, name: str, value: Any) -> None:
         """Raise :class:`ParameterError` unless ``value`` is allowed."""
-        if self.boolean:
-            if not isinstance(value, bool):
+        if self.boolean or self.text:
+            if not isinstance(value, bool if self.boolean else str):
                 raise ParameterError(name, value, self.allowed())
             return
         if self.choices is not None:
@@ -104,6 +112,12 @@ def flag(default: bool, *, doc: str) -> Any:
     return dataclasses.field(default=default, metadata={_META: spec})
 
 
+def text(default: str, *, doc: str) -> Any:
+    """A free string dataclass field (a file name, an identifier)."""
+    spec = FieldSpec(text=True, doc=doc)
+    return dataclasses.field(default=default, metadata={_META: spec})
+
+
 def spec_of(field: dataclasses.Field) -> FieldSpec | None:
     """The :class:`FieldSpec` declared for a dataclass field, if any."""
     return field.metadata.get(_META)
@@ -120,10 +134,5 @@ def validate(obj: Any) -> None:
             continue
         value = getattr(obj, f.name)
         spec.check(f.name, value)
-        if (
-            not spec.integer
-            and not spec.boolean
-            and spec.choices is None
-            and isinstance(value, int)
-        ):
+        if spec.is_real and isinstance(value, int):
             object.__setattr__(obj, f.name, float(value))

@@ -1,0 +1,125 @@
+"""Settings of the Bezier planner: the ``[planner]`` table of a scenario file.
+
+The paper gives no values for its weights, normalising maxima and bounds (they come "from a
+mature driver model and actual lane-change data"); the defaults below are ours, chosen so that
+every case of the paper's Section 4.2 is feasible and behaves as the paper describes
+(variable speed slows down at 72 km/h and speeds up at 36 km/h, lowering the peak lateral
+acceleration in the first and shortening the lane change in the second). The curvature weight
+w11 dominates J1 so that the 72 km/h lane change keeps its lateral acceleration near 2 m/s^2;
+the small weights on longitudinal acceleration (w23, w33) let the speed move by 1-2 m/s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from sumo_lc.errors import ParameterError
+from sumo_lc.params import choice, quantity, validate
+
+GRAVITY_MPS2 = 9.81
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerConfig:
+    """Parameters of the collision-avoidance and lane-change planner (Eq. 9-41)."""
+
+    safety_radius: float = quantity(
+        0.5, unit="m", gt=0.0, le=3.0,
+        doc="r: radius of the safety circle around (D + la - d, w/2) (Eq. 15); paper 0.5-1 m.")
+    danger_coefficient: float | str = dataclasses.field(
+        default="auto",
+        metadata={"sumo_lc_doc": "kd of Eq. 14 in [0, 1], or 'auto' for the rule "
+                                 "kd = danger_coefficient_max * (v0 - vf) / v0."})
+    danger_coefficient_max: float = quantity(
+        0.15, unit="-", ge=0.0, le=1.0,
+        doc="Largest kd of the 'auto' rule, reached when the leader stands still.")
+    min_reserved_distance: float = quantity(
+        1.5, unit="m", ge=0.0, le=50.0,
+        doc="d0: minimum reserved distance to the leader (Eq. 14).")
+    velocity_mode: str = choice(
+        "variable", ("variable", "constant"),
+        doc="'variable': z12, z13, z23 by SQP (Eq. 34-41); 'constant': every z = v0.")
+    v_max: float = quantity(
+        25.0, unit="m/s", gt=0.0, le=70.0, doc="vmax: speed limit of the plan (Eq. 33).")
+    v_min: float = quantity(
+        1.0, unit="m/s", gt=0.0, le=70.0,
+        doc="Lowest speed the plan may reach; keeps the time map d tau = |P'| dt / Z finite.")
+    ay_max: float = quantity(
+        4.0, unit="m/s^2", gt=0.0, le=15.0,
+        doc="ay_max: largest lateral acceleration (Eq. 30).")
+    ax_max: float = quantity(
+        2.0, unit="m/s^2", gt=0.0, le=15.0,
+        doc="ax_max: largest |longitudinal acceleration| (Eq. 32), braking included.")
+    friction: float = quantity(
+        0.85, unit="-", gt=0.0, le=2.0, doc="mu: tyre-road friction coefficient (Eq. 31).")
+    w11: float = quantity(30.0, unit="-", ge=0.0, doc="J1 weight of the curvature term (Eq. 20).")
+    w12: float = quantity(1.0, unit="-", ge=0.0, doc="J1 weight of the time term (Eq. 20).")
+    w13: float = quantity(1.0, unit="-", ge=0.0, doc="J1 weight of the length term (Eq. 20).")
+    w21: float = quantity(1.0, unit="-", ge=0.0, doc="J2 weight of the speed term (Eq. 34).")
+    w22: float = quantity(
+        3.0, unit="-", ge=0.0, doc="J2 weight of the lateral-acceleration term (Eq. 34).")
+    w23: float = quantity(
+        0.2, unit="-", ge=0.0, doc="J2 weight of the longitudinal-acceleration term (Eq. 34).")
+    w31: float = quantity(1.0, unit="-", ge=0.0, doc="J3 weight of the speed term (Eq. 40).")
+    w32: float = quantity(
+        3.0, unit="-", ge=0.0, doc="J3 weight of the lateral-acceleration term (Eq. 40).")
+    w33: float = quantity(
+        0.2, unit="-", ge=0.0, doc="J3 weight of the longitudinal-acceleration term (Eq. 40).")
+    curvature_max: float = quantity(
+        0.05, unit="1/m", gt=0.0, le=1.0,
+        doc="Km: curvature bound of the lane-change path and J1's normaliser (Eq. 20, 23).")
+    time_scale: float = quantity(5.0, unit="s", gt=0.0, doc="Tm: J1's time normaliser (Eq. 20).")
+    length_scale: float = quantity(
+        100.0, unit="m", gt=0.0, doc="Sm: J1's path-length normaliser (Eq. 20).")
+    time_min: float = quantity(1.0, unit="s", gt=0.0, doc="Tmin of Eq. 23.")
+    time_max: float = quantity(10.0, unit="s", gt=0.0, doc="Tmax of Eq. 23.")
+    length_min: float = quantity(5.0, unit="m", gt=0.0, doc="Smin of Eq. 23.")
+    length_max: float = quantity(300.0, unit="m", gt=0.0, doc="Smax of Eq. 23.")
+    ga_population: int = quantity(
+        40, unit="-", ge=4, le=10000, integer=True, doc="Genetic algorithm population size.")
+    ga_generations: int = quantity(
+        30, unit="-", ge=1, le=10000, integer=True, doc="Genetic algorithm generations.")
+    ga_mutation: float = quantity(
+        0.1, unit="-", ge=0.0, le=1.0,
+        doc="Mutation step as a fraction of each gene's range (Gaussian).")
+    ga_seed: int = quantity(
+        0, unit="-", ge=0, integer=True, doc="Seed of the GA's random generator.")
+    constraint_samples: int = quantity(
+        33, unit="-", ge=5, le=2001, integer=True,
+        doc="Points per curve at which the constraints of Eq. 23, 35 and 41 are imposed.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        kd = self.danger_coefficient
+        if kd != "auto":
+            if isinstance(kd, bool) or not isinstance(kd, int | float) or not 0.0 <= kd <= 1.0:
+                raise ParameterError(
+                    "danger_coefficient", kd, "a number in [0, 1] or 'auto'")
+            object.__setattr__(self, "danger_coefficient", float(kd))
+        for lo, hi in (("v_min", "v_max"), ("time_min", "time_max"),
+                       ("length_min", "length_max")):
+            if getattr(self, lo) >= getattr(self, hi):
+                raise ParameterError(
+                    lo, getattr(self, lo), f"less than {hi} = {getattr(self, hi)!r}")
+
+    @property
+    def lateral_accel_limit_mps2(self) -> float:
+        """min(mu g, ay_max) of Eq. 30 [m/s^2]."""
+        return min(self.friction * GRAVITY_MPS2, self.ay_max)
+
+    @property
+    def friction_accel_mps2(self) -> float:
+        """mu g: radius of the friction circle of Eq. 31 [m/s^2]."""
+        return self.friction * GRAVITY_MPS2
+
+    def danger_coefficient_for(self, ego_speed_mps: float, leader_speed_mps: float) -> float:
+        """kd of Eq. 14: the configured number, or the 'auto' rule that grows with v0 - vf.
+
+        The paper only says kd in [0, 1] grows with the speed difference; our rule is
+        kd = kd_max * clip((v0 - vf) / v0, 0, 1): zero when both drive equally fast, kd_max
+        when the leader stands still.
+        """
+        if self.danger_coefficient != "auto":
+            return float(self.danger_coefficient)
+        closing = (ego_speed_mps - leader_speed_mps) / ego_speed_mps
+        return self.danger_coefficient_max * min(max(closing, 0.0), 1.0)
