@@ -1,0 +1,571 @@
+"""The only module that talks to SUMO: a small facade over libsumo (or traci for sumo-gui).
+
+libsumo runs one simulation per process, held in global state; :class:`SumoSession` hides
+that state. Sessions run one after another (start, close, start again); starting a second
+while one is open raises :class:`SumoStartError`. Use it as a context manager::
+
+    with SumoSession.start(SumoOptions(network=..., routes=..., seed=1)) as sim:
+        sim.verify_insertion({"leader": leader_start, "ego": ego_start})
+        sim.take_over("ego", cg_to_front_m=1.2)
+        sim.hold_constant_speed("leader", 8.33)
+        while ...:
+            sim.set_pose("ego", x_m, y_m, yaw_rad, speed_mps)  # the pose at the next step
+            sim.step()
+
+Units are SI, angles radians CCW from network +x; positions are network coordinates. SUMO's
+conventions are converted here and nowhere else: SUMO places a vehicle by its front bumper
+and measures angles in navigational degrees (0 = north, clockwise), and its leader/follower
+distances exclude the follower's minGap (the facade reports bumper-to-bumper gaps).
+
+Every libsumo/traci error is turned into :class:`SumoStartError` with a one-line message.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import shutil
+import xml.etree.ElementTree as ET
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager, suppress
+from pathlib import Path
+from typing import Any
+
+import libsumo
+import numpy as np
+
+from sumo_lc.errors import SumoStartError
+from sumo_lc.geometry import OrientedBox
+from sumo_lc.network import RoadGeometry, load_road
+from sumo_lc.traffic import VehicleStart
+
+_ACTIVE: list[SumoSession] = []  # libsumo's one-simulation-per-process state, mirrored here
+_C = libsumo.constants
+_STATE_VARS = (_C.VAR_POSITION, _C.VAR_ANGLE, _C.VAR_SPEED, _C.VAR_ACCELERATION, _C.VAR_LENGTH,
+               _C.VAR_WIDTH, _C.VAR_LANE_INDEX, _C.VAR_LANEPOSITION, _C.VAR_LANEPOSITION_LAT)
+SPEED_MODE_ALL_CHECKS = 31
+"""SUMO's default speed mode (all safety checks on)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SumoOptions:
+    """How to start SUMO.
+
+    Attributes:
+        network, routes: the ``.net.xml`` and ``.rou.xml`` files.
+        step_length_s: simulation step [s].
+        seed: SUMO's random seed (``--seed``).
+        lateral_resolution_m: sublane resolution [m] (``--lateral-resolution``); ``None`` =
+            no sublane model (each vehicle on exactly one lane for SUMO's drivers).
+        collision_output: ``--collision-output`` file, or ``None``.
+        ssm_output: SSM device output file (TTC, DRAC, PET), or ``None`` for no device.
+        ssm_vehicles: vehicles carrying the SSM device.
+        fcd_output: ``--fcd-output`` file (every vehicle's position each step), or ``None``.
+        gui: run sumo-gui through traci (needs a display) instead of libsumo.
+        extra_args: further SUMO command-line arguments.
+    """
+
+    network: Path
+    routes: Path
+    step_length_s: float = 0.02
+    seed: int = 42
+    lateral_resolution_m: float | None = 0.25
+    collision_output: Path | None = None
+    ssm_output: Path | None = None
+    ssm_vehicles: tuple[str, ...] = ("ego",)
+    fcd_output: Path | None = None
+    gui: bool = False
+    extra_args: tuple[str, ...] = ()
+
+
+def sumo_arguments(options: SumoOptions) -> list[str]:
+    """SUMO's command-line arguments (without the binary) for ``options``."""
+    args = [
+        "--net-file", str(options.network), "--route-files", str(options.routes),
+        "--step-length", repr(float(options.step_length_s)), "--seed", str(int(options.seed)),
+        "--collision.mingap-factor", "0", "--collision.action", "warn",
+        "--no-step-log", "true", "--duration-log.disable", "true",
+    ]
+    if options.lateral_resolution_m is not None:
+        args += ["--lateral-resolution", repr(float(options.lateral_resolution_m))]
+    if options.collision_output is not None:
+        args += ["--collision-output", str(options.collision_output)]
+    if options.ssm_output is not None:
+        args += ["--device.ssm.explicit", ",".join(options.ssm_vehicles),
+                 "--device.ssm.measures", "TTC DRAC PET", "--device.ssm.trajectories", "false",
+                 "--device.ssm.file", str(options.ssm_output)]
+    if options.fcd_output is not None:
+        args += ["--fcd-output", str(options.fcd_output)]
+    if options.gui:
+        args += ["--start", "true", "--quit-on-end", "true"]
+    return args + list(options.extra_args)
+
+
+@dataclasses.dataclass(frozen=True)
+class VehiclePose:
+    """A vehicle's pose as SUMO has it, at a reference point on its axis.
+
+    Attributes:
+        x_m, y_m: reference point (the CoM for a taken-over vehicle, else the centre) [m].
+        yaw_rad: heading, CCW from network +x [rad].
+        speed_mps, accel_mps2: SUMO's speed [m/s] and acceleration [m/s^2].
+        lane_index: SUMO's lane of the vehicle (of its front bumper).
+        lane_pos_m: SUMO lane position of the front bumper [m].
+        lateral_offset_m: front bumper's offset left of its lane's centre line [m].
+    """
+
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    speed_mps: float
+    accel_mps2: float
+    lane_index: int
+    lane_pos_m: float
+    lateral_offset_m: float
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleState:
+    """Any vehicle in the simulation as SUMO reports it (front bumper reference)."""
+
+    veh_id: str
+    front_x_m: float
+    front_y_m: float
+    yaw_rad: float
+    speed_mps: float
+    accel_mps2: float
+    length_m: float
+    width_m: float
+    lane_index: int
+    lane_pos_m: float
+    lateral_offset_m: float
+
+    @property
+    def box(self) -> OrientedBox:
+        """Footprint rectangle (centre = front - length/2 along the heading)."""
+        return OrientedBox.from_front(self.front_x_m, self.front_y_m, self.yaw_rad,
+                                      self.length_m, self.width_m)
+
+    @property
+    def centre_m(self) -> np.ndarray:
+        """Footprint centre, shape (2,) [m]."""
+        half = 0.5 * self.length_m
+        return np.array((self.front_x_m - half * math.cos(self.yaw_rad),
+                         self.front_y_m - half * math.sin(self.yaw_rad)))
+
+
+@dataclasses.dataclass(frozen=True)
+class Neighbour:
+    """Another vehicle found by a leader/follower query and the bumper-to-bumper gap [m]."""
+
+    veh_id: str
+    gap_m: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Collision:
+    """A collision SUMO detected in the last step (``type``: collision, frontal, junction)."""
+
+    collider: str
+    victim: str
+    type: str
+    collider_speed_mps: float
+    victim_speed_mps: float
+    lane_id: str
+    pos_m: float
+
+
+def navigation_angle_deg(yaw_rad: float) -> float:
+    """Yaw (rad CCW from +x) to SUMO's angle (deg, 0 = north, clockwise) in [0, 360)."""
+    return (90.0 - math.degrees(yaw_rad)) % 360.0
+
+
+def yaw_from_navigation(angle_deg: float) -> float:
+    """SUMO's angle (deg, 0 = north, clockwise) to yaw (rad CCW from +x) in (-pi, pi]."""
+    yaw = math.radians(90.0 - angle_deg)
+    return math.pi - (math.pi - yaw) % (2.0 * math.pi)
+
+
+class SumoSession:
+    """An open SUMO simulation. Create with :meth:`start`; end with :meth:`close`."""
+
+    def __init__(self, api: Any, options: SumoOptions, road: RoadGeometry) -> None:
+        """Internal: use :meth:`start`."""
+        self._api = api
+        self.options = options
+        self.road = road
+        self._cg_to_front_m: dict[str, float] = {}
+        self._open = True
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    @classmethod
+    def start(cls, options: SumoOptions) -> SumoSession:
+        """Start SUMO; raises :class:`SumoStartError` on a missing/broken network or routes."""
+        if _ACTIVE:
+            raise SumoStartError("a SUMO session is already open in this process: close it")
+        road = load_road(options.network)  # validates: libsumo segfaults on a broken net
+        routes = Path(options.routes)
+        if not routes.is_file():
+            raise SumoStartError(f"route file not found: {routes}")
+        try:
+            ET.parse(routes)
+        except ET.ParseError as err:
+            raise SumoStartError(f"cannot read routes {routes}: {err}") from None
+        api = _gui_api() if options.gui else libsumo
+        binary = _sumo_binary("sumo-gui" if options.gui else "sumo")
+        try:
+            api.start([binary, *sumo_arguments(options)])
+        except _errors(api) as err:
+            _close_quietly(api)
+            raise SumoStartError(f"SUMO did not start ({options.network}, {routes}): "
+                                 f"{_one_line(err)}") from None
+        session = cls(api, options, road)
+        _ACTIVE.append(session)
+        return session
+
+    def close(self) -> None:
+        """End the simulation and flush output files. Idempotent."""
+        if not self._open:
+            return
+        self._open = False
+        _ACTIVE.remove(self)
+        _close_quietly(self._api)
+
+    def __enter__(self) -> SumoSession:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def gui(self) -> bool:
+        """Whether this session drives sumo-gui."""
+        return self.options.gui
+
+    # -- time ----------------------------------------------------------------------------------
+    def step(self) -> None:
+        """Advance one step; subscribes newly departed vehicles for :meth:`vehicle_states`."""
+        with self._calls("simulationStep"):
+            self._api.simulationStep()
+            for veh_id in self._api.simulation.getDepartedIDList():
+                self._api.vehicle.subscribe(veh_id, _STATE_VARS)
+
+    @property
+    def time_s(self) -> float:
+        """Current simulation time [s]."""
+        with self._calls("getTime"):
+            return float(self._api.simulation.getTime())
+
+    def verify_insertion(self, starts: Mapping[str, VehicleStart], depart_s: float = 0.0,
+                         tol_m: float = 1e-6, tol_mps: float = 1e-6) -> None:
+        """Step past ``depart_s`` and check each vehicle is where and as fast as asked.
+
+        Raises :class:`SumoStartError` naming the vehicle and where it is (or that it is
+        missing): SUMO delays unsafe insertions silently.
+        """
+        while self.time_s <= depart_s + 1e-9:
+            self.step()
+        present = set(self._api.vehicle.getIDList())
+        for veh_id, want in starts.items():
+            if veh_id not in present:
+                raise SumoStartError(f"vehicle {veh_id!r} was not inserted by t = "
+                                     f"{self.time_s:g} s (asked: lane {want.lane_index}, "
+                                     f"{want.front_pos_m:g} m, {want.speed_mps:g} m/s)")
+            with self._calls("verify_insertion"):
+                lane = self._api.vehicle.getLaneIndex(veh_id)
+                pos = self._api.vehicle.getLanePosition(veh_id)
+                speed = self._api.vehicle.getSpeed(veh_id)
+            if (lane != want.lane_index or abs(pos - want.front_pos_m) > tol_m
+                    or abs(speed - want.speed_mps) > tol_mps):
+                raise SumoStartError(
+                    f"vehicle {veh_id!r} inserted at lane {lane}, {pos:g} m, {speed:g} m/s; "
+                    f"asked lane {want.lane_index}, {want.front_pos_m:g} m, "
+                    f"{want.speed_mps:g} m/s")
+
+    # -- control -------------------------------------------------------------------------------
+    def take_over(self, veh_id: str, cg_to_front_m: float, speed_mode: int = 0) -> None:
+        """Switch off SUMO's own driving of ``veh_id`` (speed mode 0, lane-change mode 0).
+
+        ``cg_to_front_m`` (la, CoM to front bumper [m]) is remembered for :meth:`set_pose` and
+        :meth:`get_pose`. Drive the vehicle with :meth:`set_pose` every step afterwards, or
+        SUMO takes it back.
+        """
+        with self._calls(f"take_over({veh_id})"):
+            length = self._api.vehicle.getLength(veh_id)
+            if not 0.0 <= cg_to_front_m <= length:
+                raise SumoStartError(f"{veh_id}: CoM-to-front {cg_to_front_m} m outside the "
+                                     f"vehicle (length {length} m)")
+            self._api.vehicle.setSpeedMode(veh_id, speed_mode)
+            self._api.vehicle.setLaneChangeMode(veh_id, 0)
+        self._cg_to_front_m[veh_id] = float(cg_to_front_m)
+
+    def hold_constant_speed(self, veh_id: str, speed_mps: float) -> None:
+        """Keep ``veh_id`` at ``speed_mps`` in its lane: no lane changes, no braking for
+        anything (speed mode 0), as the paper's leader."""
+        with self._calls(f"hold_constant_speed({veh_id})"):
+            self._api.vehicle.setSpeedMode(veh_id, 0)
+            self._api.vehicle.setLaneChangeMode(veh_id, 0)
+            self._api.vehicle.setSpeed(veh_id, speed_mps)
+
+    def release(self, veh_id: str) -> None:
+        """Give ``veh_id`` back to SUMO's own driver models."""
+        with self._calls(f"release({veh_id})"):
+            self._api.vehicle.setSpeed(veh_id, -1)
+            self._api.vehicle.setSpeedMode(veh_id, SPEED_MODE_ALL_CHECKS)
+            self._api.vehicle.setLaneChangeMode(veh_id, 1621)
+        self._cg_to_front_m.pop(veh_id, None)
+
+    def set_pose(self, veh_id: str, x_m: float, y_m: float, yaw_rad: float,
+                 speed_mps: float) -> None:
+        """Place a taken-over vehicle's CoM at (x_m, y_m) with heading ``yaw_rad`` at the
+        next :meth:`step`, moving at ``speed_mps``.
+
+        moveToXY(keepRoute=2, laneIndex=-1) on the front bumper (CoM + la along the
+        heading) with the navigational angle; setSpeed makes SUMO's speed (and from it its
+        acceleration) the given one instead of one inferred from the displacement. SUMO
+        applies the move during the next step, after the other vehicles have moved: they
+        react to the new pose one step later. Call it every step. Negative speeds are
+        clipped to 0 (setSpeed(-1) would hand the vehicle back to SUMO).
+        """
+        la = self._cg_to_front_m.get(veh_id)
+        if la is None:
+            raise SumoStartError(f"set_pose({veh_id}): call take_over first")
+        fx = x_m + la * math.cos(yaw_rad)
+        fy = y_m + la * math.sin(yaw_rad)
+        with self._calls(f"set_pose({veh_id})"):
+            self._api.vehicle.moveToXY(veh_id, "", -1, fx, fy, navigation_angle_deg(yaw_rad), 2)
+            self._api.vehicle.setSpeed(veh_id, max(float(speed_mps), 0.0))
+
+    def get_pose(self, veh_id: str) -> VehiclePose:
+        """SUMO's pose of ``veh_id`` at its CoM (taken over) or footprint centre (others)."""
+        with self._calls(f"get_pose({veh_id})"):
+            v = self._api.vehicle
+            fx, fy = v.getPosition(veh_id)
+            yaw = yaw_from_navigation(v.getAngle(veh_id))
+            la = self._cg_to_front_m.get(veh_id)
+            if la is None:
+                la = 0.5 * v.getLength(veh_id)
+            return VehiclePose(
+                x_m=fx - la * math.cos(yaw), y_m=fy - la * math.sin(yaw), yaw_rad=yaw,
+                speed_mps=v.getSpeed(veh_id), accel_mps2=v.getAcceleration(veh_id),
+                lane_index=v.getLaneIndex(veh_id), lane_pos_m=v.getLanePosition(veh_id),
+                lateral_offset_m=v.getLateralLanePosition(veh_id))
+
+    # -- perception ----------------------------------------------------------------------------
+    def vehicle_ids(self) -> tuple[str, ...]:
+        """Ids of the vehicles in the network."""
+        with self._calls("getIDList"):
+            return tuple(self._api.vehicle.getIDList())
+
+    def vehicle_states(self) -> tuple[VehicleState, ...]:
+        """Every vehicle's state after the last step (from subscriptions), sorted by id."""
+        with self._calls("getAllSubscriptionResults"):
+            results = self._api.vehicle.getAllSubscriptionResults()
+        return tuple(_state(veh_id, r) for veh_id, r in sorted(results.items()) if r)
+
+    def vehicles_near(self, x_m: float, y_m: float, radius_m: float,
+                      exclude: Sequence[str] = ()) -> tuple[VehicleState, ...]:
+        """Vehicles whose footprint centre is within ``radius_m`` of (x_m, y_m)."""
+        states = [s for s in self.vehicle_states() if s.veh_id not in exclude]
+        if not states:
+            return ()
+        centres = np.array([s.centre_m for s in states])
+        near = np.hypot(centres[:, 0] - x_m, centres[:, 1] - y_m) <= radius_m
+        return tuple(s for s, keep in zip(states, near, strict=True) if keep)
+
+    def leader(self, veh_id: str, lookahead_m: float = 200.0) -> Neighbour | None:
+        """The vehicle ahead of ``veh_id`` in its lane (SUMO's getLeader), if any."""
+        with self._calls(f"getLeader({veh_id})"):
+            found = self._api.vehicle.getLeader(veh_id, lookahead_m)
+            if not found or not found[0]:
+                return None
+            return Neighbour(found[0], found[1] + self._api.vehicle.getMinGap(veh_id))
+
+    def follower(self, veh_id: str, lookback_m: float = 200.0) -> Neighbour | None:
+        """The vehicle behind ``veh_id`` in its lane (SUMO's getFollower), if any."""
+        with self._calls(f"getFollower({veh_id})"):
+            found = self._api.vehicle.getFollower(veh_id, lookback_m)
+            if not found or not found[0]:
+                return None
+            return Neighbour(found[0], found[1] + self._api.vehicle.getMinGap(found[0]))
+
+    def neighbours(self, veh_id: str, side: str, ahead: bool) -> tuple[Neighbour, ...]:
+        """Leaders (``ahead``) or followers on the ``side`` ('left'/'right') lane(s)."""
+        if side not in ("left", "right"):
+            raise ValueError(f"side must be 'left' or 'right', not {side!r}")
+        mode = (1 if side == "right" else 0) | (2 if ahead else 0)
+        with self._calls(f"getNeighbors({veh_id})"):
+            found = self._api.vehicle.getNeighbors(veh_id, mode)
+            follower_gap = self._api.vehicle.getMinGap
+            return tuple(
+                Neighbour(other, gap + follower_gap(veh_id if ahead else other))
+                for other, gap in found)
+
+    def collisions(self) -> tuple[Collision, ...]:
+        """Collisions SUMO detected in the last step."""
+        with self._calls("getCollisions"):
+            return tuple(
+                Collision(c.collider, c.victim, c.type, c.colliderSpeed, c.victimSpeed,
+                          c.lane, c.pos)
+                for c in self._api.simulation.getCollisions())
+
+    # -- drawing -------------------------------------------------------------------------------
+    def draw_polygon(self, poly_id: str, points_m: Sequence[tuple[float, float]],
+                     color: tuple[int, int, int, int] = (255, 160, 0, 255),
+                     fill: bool = False, layer: int = 10, line_width_m: float = 0.2) -> None:
+        """Draw (or redraw) a polygon/polyline in sumo-gui; does nothing without the GUI."""
+        if not self.gui:
+            return
+        with self._calls(f"polygon({poly_id})"):
+            shape = [(float(x), float(y)) for x, y in points_m]
+            if poly_id in self._api.polygon.getIDList():
+                self._api.polygon.setShape(poly_id, shape)
+            else:
+                self._api.polygon.add(poly_id, shape, color, fill, "sumo_lc", layer,
+                                      line_width_m)
+
+    # -- internals -----------------------------------------------------------------------------
+    @contextmanager
+    def _calls(self, what: str) -> Iterator[None]:
+        if not self._open:
+            raise SumoStartError(f"{what}: the SUMO session is closed")
+        try:
+            yield
+        except _errors(self._api) as err:
+            raise SumoStartError(f"SUMO error in {what} at t = "
+                                 f"{_safe_time(self._api)}: {_one_line(err)}") from None
+
+
+def _state(veh_id: str, r: Mapping[int, Any]) -> VehicleState:
+    fx, fy = r[_C.VAR_POSITION]
+    return VehicleState(
+        veh_id=veh_id, front_x_m=fx, front_y_m=fy, yaw_rad=yaw_from_navigation(r[_C.VAR_ANGLE]),
+        speed_mps=r[_C.VAR_SPEED], accel_mps2=r[_C.VAR_ACCELERATION], length_m=r[_C.VAR_LENGTH],
+        width_m=r[_C.VAR_WIDTH], lane_index=r[_C.VAR_LANE_INDEX],
+        lane_pos_m=r[_C.VAR_LANEPOSITION], lateral_offset_m=r[_C.VAR_LANEPOSITION_LAT])
+
+
+# -- SSM output --------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class SsmConflict:
+    """One conflict from SUMO's SSM device output; ``inf`` / ``nan`` where SUMO wrote NA.
+
+    Attributes:
+        ego, foe: vehicle ids.  begin_s, end_s: conflict interval [s].
+        min_ttc_s, min_ttc_time_s: minimum TTC [s] and when [s].
+        max_drac_mps2, max_drac_time_s: maximum DRAC [m/s^2] and when [s].
+        pet_s, pet_time_s: post-encroachment time [s] and when [s].
+    """
+
+    ego: str
+    foe: str
+    begin_s: float
+    end_s: float
+    min_ttc_s: float
+    min_ttc_time_s: float
+    max_drac_mps2: float
+    max_drac_time_s: float
+    pet_s: float
+    pet_time_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class SsmResult:
+    """All conflicts of an SSM file and their extremes (inf TTC/PET, 0 DRAC if none)."""
+
+    conflicts: tuple[SsmConflict, ...]
+
+    @property
+    def min_ttc_s(self) -> float:
+        """Smallest TTC over all conflicts [s]."""
+        return min((c.min_ttc_s for c in self.conflicts), default=math.inf)
+
+    @property
+    def max_drac_mps2(self) -> float:
+        """Largest DRAC over all conflicts [m/s^2]."""
+        return max((c.max_drac_mps2 for c in self.conflicts if not math.isnan(c.max_drac_mps2)),
+                   default=0.0)
+
+    @property
+    def min_pet_s(self) -> float:
+        """Smallest PET over all conflicts [s]."""
+        return min((c.pet_s for c in self.conflicts), default=math.inf)
+
+
+def parse_ssm(path: Path | str) -> SsmResult:
+    """Parse the XML written by SUMO's SSM device (``SumoOptions.ssm_output``)."""
+    p = Path(path)
+    try:
+        root = ET.parse(p).getroot()
+    except (OSError, ET.ParseError) as err:
+        raise SumoStartError(f"cannot read SSM output {p}: {_one_line(err)}") from None
+    conflicts = []
+    for c in root.iter("conflict"):
+        ttc, drac, pet = c.find("minTTC"), c.find("maxDRAC"), c.find("PET")
+        conflicts.append(SsmConflict(
+            ego=c.get("ego", ""), foe=c.get("foe", ""),
+            begin_s=_na(c.get("begin"), math.nan), end_s=_na(c.get("end"), math.nan),
+            min_ttc_s=_na(_attr(ttc, "value"), math.inf),
+            min_ttc_time_s=_na(_attr(ttc, "time"), math.nan),
+            max_drac_mps2=_na(_attr(drac, "value"), math.nan),
+            max_drac_time_s=_na(_attr(drac, "time"), math.nan),
+            pet_s=_na(_attr(pet, "value"), math.inf),
+            pet_time_s=_na(_attr(pet, "time"), math.nan)))
+    return SsmResult(tuple(conflicts))
+
+
+def _attr(el: ET.Element | None, name: str) -> str | None:
+    return None if el is None else el.get(name)
+
+
+def _na(text: str | None, missing: float) -> float:
+    if text is None or text.strip().upper() in ("NA", ""):
+        return missing
+    return float(text)
+
+
+# -- process-level helpers ---------------------------------------------------------------------
+def _gui_api() -> Any:
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or os.name == "nt"):
+        raise SumoStartError("gui requested but no display is available (DISPLAY unset)")
+    import traci  # the GUI needs a separate sumo-gui process; libsumo cannot drive it
+
+    return traci
+
+
+def _sumo_binary(name: str) -> str:
+    exe = name + (".exe" if os.name == "nt" else "")
+    try:
+        import sumo
+
+        candidate = Path(sumo.SUMO_HOME) / "bin" / exe
+        if candidate.is_file():
+            return str(candidate)
+    except ImportError:
+        pass
+    found = shutil.which(name)
+    if found is None:
+        raise SumoStartError(f"{name} binary not found: install eclipse-sumo")
+    return found
+
+
+def _errors(api: Any) -> tuple[type[BaseException], ...]:
+    return (api.TraCIException, api.FatalTraCIError)
+
+
+def _close_quietly(api: Any) -> None:
+    with suppress(Exception):  # closing a simulation that failed to start may raise
+        api.close()
+
+
+def _safe_time(api: Any) -> str:
+    try:
+        return f"{api.simulation.getTime():g} s"
+    except Exception:
+        return "?"
+
+
+def _one_line(err: BaseException) -> str:
+    lines = [ln.strip() for ln in str(err).strip().splitlines() if ln.strip()]
+    return "; ".join(lines[:2]) if lines else type(err).__name__

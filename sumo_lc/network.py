@@ -1,0 +1,319 @@
+"""The road network: building it with netconvert, reading its geometry, mapping the ego frame.
+
+The network is kept as netconvert plain-XML sources (``networks/two_lane.nod.xml`` and
+``networks/two_lane.edg.xml``) beside the built ``networks/two_lane.net.xml``. Lane 0 (right)
+is the ego's lane, lane 1 (left) the target lane; SUMO drives on the right, so the ego changes
+to the left, which is +y in the ego frame of METHOD.md.
+
+Geometry is always read from the ``.net.xml`` with sumolib, never hard-coded. The ego frame
+(origin on the ego lane's centre line, x along the lane, y to the left) is related to network
+coordinates by a rigid transform taken from the lane's direction at the origin: exact on a
+straight road, which is what the project's network is.
+
+Rebuild the network with ``python -m sumo_lc.network build`` (see ``networks/README.md``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from sumo_lc.errors import ScenarioError, SumoStartError
+
+NETWORKS_DIR = Path(__file__).resolve().parents[1] / "networks"
+"""The repository's ``networks/`` folder (sources and built networks)."""
+
+NETWORK_NAME = "two_lane"
+"""Stem of the project's network files: ``two_lane.nod.xml``, ``.edg.xml``, ``.net.xml``."""
+
+DEFAULT_NETWORK = NETWORKS_DIR / f"{NETWORK_NAME}.net.xml"
+"""The built two-lane network shipped with the repository."""
+
+NETCONVERT_OPTIONS = (
+    "--no-turnarounds", "true",
+    "--no-internal-links", "true",
+    "--offset.disable-normalization", "true",
+)
+"""Options passed to netconvert besides the input and output files (reproducible output)."""
+
+EGO_LANE_INDEX = 0
+TARGET_LANE_INDEX = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class LaneGeometry:
+    """One lane as read from the network.
+
+    Attributes:
+        lane_id: SUMO lane id, e.g. ``"road_0"``.
+        index: lane index on its edge (0 = rightmost).
+        width_m: lane width [m].
+        length_m: lane length [m].
+        speed_limit_mps: lane speed limit [m/s].
+        shape_m: centre-line polyline in network coordinates, shape (n, 2) [m], read-only.
+    """
+
+    lane_id: str
+    index: int
+    width_m: float
+    length_m: float
+    speed_limit_mps: float
+    shape_m: np.ndarray
+
+    def __post_init__(self) -> None:
+        shape = np.array(self.shape_m, dtype=float).reshape(-1, 2)
+        shape.setflags(write=False)
+        object.__setattr__(self, "shape_m", shape)
+
+    def heading_at(self, lane_pos_m: float) -> float:
+        """Direction of the centre line at ``lane_pos_m`` [rad, CCW from network +x]."""
+        i = self._segment(lane_pos_m)
+        d = self.shape_m[i + 1] - self.shape_m[i]
+        return math.atan2(d[1], d[0])
+
+    def point_at(self, lane_pos_m: float) -> np.ndarray:
+        """Centre-line point at distance ``lane_pos_m`` from the lane start, shape (2,) [m]."""
+        i = self._segment(lane_pos_m)
+        cum = self._cumulative()
+        a, b = self.shape_m[i], self.shape_m[i + 1]
+        seg = cum[i + 1] - cum[i]
+        frac = 0.0 if seg == 0 else (lane_pos_m - cum[i]) / seg
+        return a + frac * (b - a)
+
+    def _cumulative(self) -> np.ndarray:
+        return np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(self.shape_m, axis=0).T))))
+
+    def _segment(self, lane_pos_m: float) -> int:
+        cum = self._cumulative()
+        i = int(np.searchsorted(cum, lane_pos_m, side="right")) - 1
+        return min(max(i, 0), len(self.shape_m) - 2)
+
+
+@dataclasses.dataclass(frozen=True)
+class RoadGeometry:
+    """The straight multi-lane road the manoeuvre happens on, as read from a ``.net.xml``.
+
+    Attributes:
+        net_path: the network file it was read from.
+        edge_id: the SUMO edge carrying the lanes.
+        length_m: edge length [m].
+        lanes: lanes by index, rightmost (index 0, the ego's lane) first.
+    """
+
+    net_path: Path
+    edge_id: str
+    length_m: float
+    lanes: tuple[LaneGeometry, ...]
+
+    @property
+    def ego_lane(self) -> LaneGeometry:
+        """Lane 0: the ego's (and leader's) lane."""
+        return self.lanes[EGO_LANE_INDEX]
+
+    @property
+    def target_lane(self) -> LaneGeometry:
+        """Lane 1: the target lane, left of the ego's lane."""
+        return self.lanes[TARGET_LANE_INDEX]
+
+    @property
+    def speed_limit_mps(self) -> float:
+        """Speed limit of the ego's lane [m/s]."""
+        return self.ego_lane.speed_limit_mps
+
+    @property
+    def lane_centre_spacing_m(self) -> float:
+        """Distance between the ego lane's and the target lane's centre lines [m] (W)."""
+        return 0.5 * (self.ego_lane.width_m + self.target_lane.width_m)
+
+
+@dataclasses.dataclass(frozen=True)
+class EgoFrame:
+    """The ego frame of METHOD.md placed in network coordinates.
+
+    Ego-frame point (x, y) maps to ``origin + R(heading) @ (x, y)`` in the network; yaw angles
+    differ by ``heading_rad``. Both directions accept arrays (vectorised).
+
+    Attributes:
+        origin_x_m, origin_y_m: the ego-frame origin in network coordinates [m].
+        heading_rad: direction of the ego-frame x axis, CCW from network +x [rad].
+    """
+
+    origin_x_m: float
+    origin_y_m: float
+    heading_rad: float
+
+    def to_network(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
+        """Ego-frame points to network coordinates; returns shape (..., 2) [m]."""
+        x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
+        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        return np.stack((self.origin_x_m + c * x - s * y, self.origin_y_m + s * x + c * y), -1)
+
+    def to_ego(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
+        """Network points to ego-frame coordinates; returns shape (..., 2) [m]."""
+        x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
+        dx, dy = x - self.origin_x_m, y - self.origin_y_m
+        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        return np.stack((c * dx + s * dy, -s * dx + c * dy), -1)
+
+    def yaw_to_network(self, yaw_rad: np.ndarray | float) -> np.ndarray:
+        """Ego-frame yaw to network yaw [rad], wrapped to (-pi, pi]."""
+        return _wrap(np.asarray(yaw_rad, dtype=float) + self.heading_rad)
+
+    def yaw_to_ego(self, yaw_rad: np.ndarray | float) -> np.ndarray:
+        """Network yaw to ego-frame yaw [rad], wrapped to (-pi, pi]."""
+        return _wrap(np.asarray(yaw_rad, dtype=float) - self.heading_rad)
+
+
+def _wrap(angle_rad: np.ndarray) -> np.ndarray:
+    return np.pi - np.mod(np.pi - angle_rad, 2.0 * np.pi)
+
+
+def ego_frame_at(road: RoadGeometry, lane_pos_m: float, lane_index: int = EGO_LANE_INDEX,
+                 lateral_offset_m: float = 0.0) -> EgoFrame:
+    """The ego frame with its origin ``lane_pos_m`` along lane ``lane_index``'s centre line.
+
+    ``lateral_offset_m`` shifts the origin to the left of the centre line [m] (0 for the
+    paper's start state). x points along the lane, y to its left.
+    """
+    lane = road.lanes[lane_index]
+    heading = lane.heading_at(lane_pos_m)
+    p = lane.point_at(lane_pos_m)
+    return EgoFrame(
+        origin_x_m=float(p[0] - math.sin(heading) * lateral_offset_m),
+        origin_y_m=float(p[1] + math.cos(heading) * lateral_offset_m),
+        heading_rad=heading,
+    )
+
+
+def load_road(net_path: Path | str = DEFAULT_NETWORK, edge_id: str | None = None) -> RoadGeometry:
+    """Read the road geometry from a ``.net.xml`` with sumolib.
+
+    ``edge_id`` may be omitted when the network has exactly one normal edge. Raises
+    :class:`SumoStartError` naming the path when the file is missing or unreadable, or when
+    the edge has fewer than two lanes.
+    """
+    path = Path(net_path)
+    if not path.is_file():
+        raise SumoStartError(f"network file not found: {path}")
+    import sumolib  # local: sumolib's import is slow and only needed here
+
+    try:
+        net = sumolib.net.readNet(str(path))
+    except Exception as err:  # sumolib raises sax / value errors of several kinds
+        raise SumoStartError(f"cannot read network {path}: {_one_line(err)}") from None
+    edges = [e for e in net.getEdges() if e.getFunction() != "internal"]
+    if edge_id is None:
+        if len(edges) != 1:
+            ids = ", ".join(sorted(e.getID() for e in edges)) or "none"
+            raise SumoStartError(f"network {path} has edges {ids}: name the road's edge")
+        edge = edges[0]
+    elif net.hasEdge(edge_id):
+        edge = net.getEdge(edge_id)
+    else:
+        raise SumoStartError(f"network {path} has no edge {edge_id!r}")
+    lanes = tuple(
+        LaneGeometry(
+            lane_id=lane.getID(),
+            index=lane.getIndex(),
+            width_m=float(lane.getWidth()),
+            length_m=float(lane.getLength()),
+            speed_limit_mps=float(lane.getSpeed()),
+            shape_m=np.array(lane.getShape(), dtype=float),
+        )
+        for lane in sorted(edge.getLanes(), key=lambda ln: ln.getIndex())
+    )
+    if len(lanes) < 2:
+        raise SumoStartError(
+            f"network {path}: edge {edge.getID()!r} has {len(lanes)} lane(s), need 2"
+        )
+    return RoadGeometry(
+        net_path=path, edge_id=edge.getID(), length_m=float(edge.getLength()), lanes=lanes
+    )
+
+
+def check_lane_width(road: RoadGeometry, lane_width_m: float, tol_m: float = 1e-6) -> None:
+    """Raise :class:`ScenarioError` unless the ego and target lanes are ``lane_width_m`` wide."""
+    for lane in (road.ego_lane, road.target_lane):
+        if abs(lane.width_m - lane_width_m) > tol_m:
+            raise ScenarioError(
+                f"scenario lane width {lane_width_m:g} m disagrees with network "
+                f"{road.net_path.name}: lane {lane.lane_id} is {lane.width_m:g} m wide"
+            )
+
+
+def netconvert_binary() -> Path:
+    """The netconvert executable of the eclipse-sumo package (else the one on PATH)."""
+    exe = "netconvert.exe" if os.name == "nt" else "netconvert"
+    try:
+        import sumo
+
+        candidate = Path(sumo.SUMO_HOME) / "bin" / exe
+        if candidate.is_file():
+            return candidate
+    except ImportError:
+        pass
+    found = shutil.which("netconvert")
+    if found is None:
+        raise SumoStartError("netconvert not found: install eclipse-sumo")
+    return Path(found)
+
+
+def build_network(sources_dir: Path | str = NETWORKS_DIR, output_dir: Path | str | None = None,
+                  name: str = NETWORK_NAME) -> Path:
+    """Run netconvert on ``<name>.nod.xml`` and ``<name>.edg.xml`` in ``sources_dir``.
+
+    Writes ``<name>.net.xml`` into ``output_dir`` (default: ``sources_dir``) and returns its
+    path. netconvert runs in ``sources_dir`` with relative input names, so the output differs
+    between builds only in the date and version of its header comment.
+    """
+    src = Path(sources_dir).resolve()
+    out_dir = src if output_dir is None else Path(output_dir).resolve()
+    nod, edg = src / f"{name}.nod.xml", src / f"{name}.edg.xml"
+    for f in (nod, edg):
+        if not f.is_file():
+            raise SumoStartError(f"network source not found: {f}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    out = out_dir / f"{name}.net.xml"
+    out_arg = out.name if out_dir == src else str(out)
+    cmd = [str(netconvert_binary()), "--node-files", nod.name, "--edge-files", edg.name,
+           "--output-file", out_arg, *NETCONVERT_OPTIONS]
+    proc = subprocess.run(cmd, cwd=src, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        msg = (proc.stderr or proc.stdout).strip().splitlines()
+        raise SumoStartError(f"netconvert failed on {src}: {msg[-1] if msg else proc.returncode}")
+    return out
+
+
+def _one_line(err: BaseException) -> str:
+    text = str(err).strip().splitlines()
+    return text[0] if text else type(err).__name__
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m sumo_lc.network build [--sources DIR] [--output DIR]``."""
+    parser = argparse.ArgumentParser(prog="python -m sumo_lc.network",
+                                     description="Rebuild the SUMO network from its sources.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    build = sub.add_parser("build", help="run netconvert on the plain-XML sources")
+    build.add_argument("--sources", type=Path, default=NETWORKS_DIR)
+    build.add_argument("--output", type=Path, default=None)
+    args = parser.parse_args(argv)
+    try:
+        out = build_network(args.sources, args.output)
+    except SumoStartError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return err.exit_code
+    print(out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

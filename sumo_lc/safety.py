@@ -1,0 +1,126 @@
+"""Per-step surrogate safety measures between a follower and a leader, and PET.
+
+Pure numpy functions, vectorised (scalars or arrays broadcast). Conventions:
+
+- ``gap_m`` is the bumper-to-bumper gap: the leader's rear bumper minus the follower's front
+  bumper along the lane [m]; <= 0 means contact.
+- ``closing speed`` = follower speed - leader speed [m/s]; positive when the gap shrinks.
+- "Not closing" gives TTC = inf and DRAC = 0. Contact (gap <= 0) gives TTC = 0 and DRAC = inf
+  when closing.
+
+Definitions (thresholds in /work/shared/SUMO-NOTES.md):
+
+- TTC = gap / closing speed (constant speeds extrapolated).
+- Time headway = gap / follower speed (inf when the follower stands).
+- DRAC = closing_speed^2 / (2 gap): the constant deceleration the follower needs to match the
+  leader's speed before contact.
+- PET (post-encroachment time) = time from the first road user leaving a conflict area to
+  the second one entering it; see :func:`pet_from_occupancy_s` and
+  :func:`lane_change_pet_s`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+ArrayLike = np.ndarray | float
+
+
+def bumper_gap_m(leader_front_m: ArrayLike, leader_length_m: ArrayLike,
+                 follower_front_m: ArrayLike) -> np.ndarray:
+    """Leader rear bumper minus follower front bumper, along the lane [m]."""
+    return (np.asarray(leader_front_m, dtype=float) - np.asarray(leader_length_m, dtype=float)
+            - np.asarray(follower_front_m, dtype=float))
+
+
+def time_to_collision_s(gap_m: ArrayLike, follower_speed_mps: ArrayLike,
+                        leader_speed_mps: ArrayLike) -> np.ndarray:
+    """TTC = gap / closing speed [s]; inf when not closing, 0 at or past contact."""
+    gap = np.asarray(gap_m, dtype=float)
+    closing = np.asarray(follower_speed_mps, dtype=float) - np.asarray(leader_speed_mps,
+                                                                         dtype=float)
+    gap, closing = np.broadcast_arrays(gap, closing)
+    out = np.full(gap.shape, np.inf)
+    closing_mask = closing > 0
+    np.divide(np.maximum(gap, 0.0), closing, out=out, where=closing_mask)
+    out[(gap <= 0) & closing_mask] = 0.0
+    return out
+
+
+def time_headway_s(gap_m: ArrayLike, follower_speed_mps: ArrayLike) -> np.ndarray:
+    """Time headway = gap / follower speed [s]; inf when the follower stands, 0 at contact."""
+    gap, speed = np.broadcast_arrays(np.asarray(gap_m, dtype=float),
+                                     np.asarray(follower_speed_mps, dtype=float))
+    out = np.full(gap.shape, np.inf)
+    np.divide(np.maximum(gap, 0.0), speed, out=out, where=speed > 0)
+    return out
+
+
+def drac_mps2(gap_m: ArrayLike, follower_speed_mps: ArrayLike,
+              leader_speed_mps: ArrayLike) -> np.ndarray:
+    """DRAC = closing_speed^2 / (2 gap) [m/s^2]; 0 when not closing, inf at contact."""
+    gap = np.asarray(gap_m, dtype=float)
+    closing = np.asarray(follower_speed_mps, dtype=float) - np.asarray(leader_speed_mps,
+                                                                         dtype=float)
+    gap, closing = np.broadcast_arrays(gap, closing)
+    out = np.zeros(gap.shape)
+    closing_mask = closing > 0
+    np.divide(closing**2, 2.0 * gap, out=out, where=closing_mask & (gap > 0))
+    out[closing_mask & (gap <= 0)] = np.inf
+    return out
+
+
+def pet_from_occupancy_s(time_s: np.ndarray, a_in_area: np.ndarray,
+                         b_in_area: np.ndarray) -> float:
+    """PET of two road users from sampled occupancy of one conflict area [s].
+
+    ``a_in_area`` and ``b_in_area`` are boolean series on ``time_s``. The user that enters
+    first is "first". PET = (first sample at which the second user is in the area) - (first
+    sample, after its occupancy, at which the first user is out of it), so it is exact to one
+    sample. Returns 0 when both occupy the area at a common sample (a conflict, possibly a
+    collision), inf when either user never enters or the second never enters after the first.
+    """
+    t = np.asarray(time_s, dtype=float)
+    a = np.asarray(a_in_area, dtype=bool)
+    b = np.asarray(b_in_area, dtype=bool)
+    if not (t.shape == a.shape == b.shape) or t.ndim != 1:
+        raise ValueError("time_s, a_in_area and b_in_area must be 1-D of one length")
+    if not a.any() or not b.any():
+        return float("inf")
+    if (a & b).any():
+        return 0.0
+    first, second = (a, b) if np.argmax(a) < np.argmax(b) else (b, a)
+    enter_second = int(np.argmax(second))
+    # last occupancy of the first user before the second enters; it has left by the next sample
+    last_first = enter_second - 1 - int(np.argmax(first[:enter_second][::-1]))
+    return float(t[enter_second] - t[last_first + 1])
+
+
+def lane_change_pet_s(time_s: np.ndarray, ego_rear_m: np.ndarray, other_front_m: np.ndarray,
+                      entry_index: int) -> float:
+    """Lane-change PET against a follower in the target lane [s].
+
+    The conflict point is where the ego's rear bumper is when the ego enters the target lane
+    (sample ``entry_index``). PET = time at which the follower's front bumper reaches that
+    longitudinal position (linear interpolation between samples) - time of entry. Positions
+    are along the lane, same axis for both. Returns 0 when the follower's front is already at
+    or past the point at entry (the two are side by side), inf when it never reaches it within
+    the series.
+    """
+    t = np.asarray(time_s, dtype=float)
+    rear = np.asarray(ego_rear_m, dtype=float)
+    front = np.asarray(other_front_m, dtype=float)
+    if not (t.shape == rear.shape == front.shape) or t.ndim != 1:
+        raise ValueError("time_s, ego_rear_m and other_front_m must be 1-D of one length")
+    if not 0 <= entry_index < t.size:
+        raise ValueError(f"entry_index {entry_index} outside the series of {t.size} samples")
+    point = rear[entry_index]
+    if front[entry_index] >= point:
+        return 0.0
+    later = np.nonzero(front[entry_index:] >= point)[0]
+    if later.size == 0:
+        return float("inf")
+    k = entry_index + int(later[0])
+    f0, f1 = front[k - 1], front[k]
+    frac = (point - f0) / (f1 - f0)
+    return float(t[k - 1] + frac * (t[k] - t[k - 1]) - t[entry_index])

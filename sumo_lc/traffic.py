@@ -1,0 +1,194 @@
+"""Background traffic settings (the scenario's ``[traffic]`` table) and the SUMO route file.
+
+:func:`routes_xml` is pure: it returns the ``.rou.xml`` text for the leader, the ego, the
+background flows and their vehicle types; :func:`write_routes` writes it. Given the same
+arguments the text is the same: all randomness (Poisson departures via ``period="exp(rate)"``,
+speed factors drawn from ``normc(...)``, driver imperfection) is drawn by SUMO from its
+``--seed`` (``SumoOptions.seed``; the scenario's ``[simulation] seed``). There is no
+seed here, so one seed governs a run.
+
+Departure positions are SUMO lane positions of the *front bumper* [m] from the start of the
+edge, as SUMO's ``departPos`` is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from sumo_lc.errors import ParameterError
+from sumo_lc.network import EGO_LANE_INDEX, RoadGeometry
+from sumo_lc.params import choice, quantity, validate
+
+EGO_ID = "ego"
+LEADER_ID = "leader"
+EGO_TYPE = "ego_type"
+LEADER_TYPE = "leader_type"
+BACKGROUND_TYPE = "background"
+ROUTE_ID = "road_route"
+
+
+@dataclasses.dataclass(frozen=True)
+class TrafficConfig:
+    """Background traffic on the two-lane road. The paper's setting is no traffic (flows 0)."""
+
+    flow_lane0_vph: float = quantity(
+        0.0, unit="veh/h", ge=0.0, le=4000.0,
+        doc="background flow entering the ego's lane (lane 0) at the road start; 0 = none")
+    flow_lane1_vph: float = quantity(
+        0.0, unit="veh/h", ge=0.0, le=4000.0,
+        doc="background flow entering the target lane (lane 1) at the road start; 0 = none")
+    arrivals: str = choice(
+        "poisson", ("poisson", "regular"),
+        doc="departure process: 'poisson' = exponential headways (period=\"exp(rate)\"), "
+            "'regular' = evenly spaced (vehsPerHour)")
+    speed_basis: str = choice(
+        "limit_factor", ("limit_factor", "mps"),
+        doc="how speed_mean/std/min/max are given: as a factor of the speed limit or in m/s")
+    speed_mean: float = quantity(
+        1.0, unit="- or m/s", gt=0.0, doc="mean desired speed of background vehicles")
+    speed_std: float = quantity(
+        0.1, unit="- or m/s", ge=0.0, doc="standard deviation of the desired speed")
+    speed_min: float = quantity(
+        0.2, unit="- or m/s", ge=0.0, doc="lower cut of the desired-speed distribution")
+    speed_max: float = quantity(
+        2.0, unit="- or m/s", gt=0.0, doc="upper cut of the desired-speed distribution")
+    sigma: float = quantity(
+        0.5, unit="-", ge=0.0, le=1.0, doc="Krauss driver imperfection of background vehicles")
+    length_m: float = quantity(4.5, unit="m", gt=0.0, le=20.0, doc="background vehicle length")
+    width_m: float = quantity(1.8, unit="m", gt=0.0, le=3.5, doc="background vehicle width")
+    accel_mps2: float = quantity(
+        2.6, unit="m/s^2", gt=0.0, le=10.0, doc="background maximum acceleration")
+    decel_mps2: float = quantity(
+        4.5, unit="m/s^2", gt=0.0, le=10.0, doc="background comfortable deceleration")
+    tau_s: float = quantity(1.0, unit="s", gt=0.0, le=5.0, doc="desired time headway (tau)")
+    min_gap_m: float = quantity(2.5, unit="m", ge=0.0, le=20.0, doc="standstill gap (minGap)")
+    first_depart_s: float = quantity(
+        0.0, unit="s", ge=0.0, doc="simulation time of the first background departure")
+    end_s: float = quantity(
+        3600.0, unit="s", gt=0.0, doc="simulation time after which no background vehicle departs")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if not self.speed_min <= self.speed_mean <= self.speed_max:
+            raise ParameterError(
+                "speed_mean", self.speed_mean,
+                f"between speed_min ({self.speed_min:g}) and speed_max ({self.speed_max:g})")
+        if self.end_s <= self.first_depart_s:
+            raise ParameterError(
+                "end_s", self.end_s, f"after first_depart_s ({self.first_depart_s:g} s)")
+
+    def speed_factor_spec(self, speed_limit_mps: float) -> str:
+        """SUMO ``speedFactor`` distribution ``normc(mean,dev,min,max)`` (factors of the limit)."""
+        divisor = 1.0 if self.speed_basis == "limit_factor" else speed_limit_mps
+        vals = (self.speed_mean, self.speed_std, self.speed_min, self.speed_max)
+        return "normc(" + ",".join(_num(v / divisor) for v in vals) + ")"
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleStart:
+    """Where and how a controlled vehicle (leader or ego) enters the simulation.
+
+    Attributes:
+        front_pos_m: lane position of the front bumper at departure [m] (SUMO's departPos).
+        speed_mps: speed at departure [m/s].
+        length_m, width_m: vehicle dimensions [m].
+        lane_index: departure lane (0 = the ego's lane).
+        max_speed_mps: SUMO vType maxSpeed [m/s] (cap on what SUMO lets it drive).
+    """
+
+    front_pos_m: float
+    speed_mps: float
+    length_m: float
+    width_m: float
+    lane_index: int = EGO_LANE_INDEX
+    max_speed_mps: float = 70.0
+
+    def __post_init__(self) -> None:
+        if self.length_m <= 0 or self.width_m <= 0:
+            raise ValueError("VehicleStart needs a positive length and width")
+        if self.speed_mps < 0 or self.speed_mps > self.max_speed_mps:
+            raise ValueError(f"VehicleStart speed {self.speed_mps} m/s outside "
+                             f"[0, {self.max_speed_mps}]")
+        if self.front_pos_m < self.length_m:
+            raise ValueError(f"VehicleStart front at {self.front_pos_m} m leaves the rear "
+                             "before the road start")
+
+
+def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
+               ego: VehicleStart, depart_s: float = 0.0) -> str:
+    """The ``.rou.xml`` text: vehicle types, the route, leader, ego and background flows.
+
+    Leader and ego depart at ``depart_s`` [s] exactly where and how fast ``leader`` / ``ego``
+    say, with ``insertionChecks="none"`` (SUMO would otherwise delay an unsafe insertion
+    silently). Background flows enter lanes 0 and 1 at the road start with their desired
+    speed. Elements are written in departure order.
+    """
+    for name, start in (("leader", leader), ("ego", ego)):
+        if start.front_pos_m > road.length_m:
+            raise ValueError(f"{name} front at {start.front_pos_m} m beyond the road "
+                             f"({road.length_m} m)")
+        if not 0 <= start.lane_index < len(road.lanes):
+            raise ValueError(f"{name} lane {start.lane_index} not on edge {road.edge_id}")
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        "<!-- written by sumo_lc.traffic.routes_xml -->",
+        "<routes>",
+        _controlled_vtype(EGO_TYPE, ego, color="1,0,0"),
+        _controlled_vtype(LEADER_TYPE, leader, color="0,0,1"),
+        "    " + _tag("vType", id=BACKGROUND_TYPE, vClass="passenger", length=traffic.length_m,
+             width=traffic.width_m, accel=traffic.accel_mps2, decel=traffic.decel_mps2,
+             sigma=traffic.sigma, tau=traffic.tau_s, minGap=traffic.min_gap_m,
+             speedFactor=traffic.speed_factor_spec(road.speed_limit_mps)),
+        "    " + _tag("route", id=ROUTE_ID, edges=road.edge_id),
+    ]
+    items: list[tuple[float, int, str]] = [
+        (depart_s, 0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s)),
+        (depart_s, 1, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s)),
+    ]
+    for lane, flow in ((0, traffic.flow_lane0_vph), (1, traffic.flow_lane1_vph)):
+        if flow <= 0:
+            continue
+        rate = (
+            {"period": f"exp({_num(flow / 3600.0)})"}
+            if traffic.arrivals == "poisson" else {"vehsPerHour": flow}
+        )
+        items.append((traffic.first_depart_s, 2 + lane, _tag(
+            "flow", id=f"bg_lane{lane}", type=BACKGROUND_TYPE, route=ROUTE_ID,
+            begin=traffic.first_depart_s, end=traffic.end_s, departLane=lane, departPos="base",
+            departSpeed="desired", **rate)))
+    lines += ["    " + text for _, _, text in sorted(items)]
+    lines.append("</routes>")
+    return "\n".join(lines) + "\n"
+
+
+def write_routes(path: Path | str, traffic: TrafficConfig, road: RoadGeometry,
+                 leader: VehicleStart, ego: VehicleStart, depart_s: float = 0.0) -> Path:
+    """Write :func:`routes_xml` to ``path`` and return the path."""
+    out = Path(path)
+    out.write_text(routes_xml(traffic, road, leader, ego, depart_s), encoding="utf-8")
+    return out
+
+
+def _controlled_vtype(type_id: str, start: VehicleStart, color: str) -> str:
+    # sigma 0 and speedFactor 1: the vehicle is driven by TraCI, SUMO must not perturb it.
+    return "    " + _tag("vType", id=type_id, vClass="passenger", length=start.length_m,
+                         width=start.width_m, maxSpeed=start.max_speed_mps, sigma=0,
+                         speedFactor=1, color=color)
+
+
+def _vehicle(veh_id: str, type_id: str, start: VehicleStart, depart_s: float) -> str:
+    return _tag("vehicle", id=veh_id, type=type_id, route=ROUTE_ID, depart=depart_s,
+                departLane=start.lane_index, departPos=start.front_pos_m,
+                departSpeed=start.speed_mps, insertionChecks="none")
+
+
+def _tag(name: str, **attrs: object) -> str:
+    body = " ".join(f"{k}={quoteattr(_num(v) if isinstance(v, float | int) else str(v))}"
+                    for k, v in attrs.items())
+    return f"<{name} {body}/>"
+
+
+def _num(v: float | int) -> str:
+    return repr(float(v)) if isinstance(v, float) else str(v)

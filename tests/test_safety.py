@@ -1,0 +1,90 @@
+"""Surrogate safety measures: closed forms, edge cases, vectorisation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+from sumo_lc.safety import (
+    bumper_gap_m,
+    drac_mps2,
+    lane_change_pet_s,
+    pet_from_occupancy_s,
+    time_headway_s,
+    time_to_collision_s,
+)
+
+
+def test_paper_case_1_numbers() -> None:
+    # ego 20 m/s, leader 8.33 m/s, 30 m gap
+    assert float(time_to_collision_s(30.0, 20.0, 8.33)) == pytest.approx(30.0 / 11.67)
+    assert float(time_headway_s(30.0, 20.0)) == pytest.approx(1.5)
+    assert float(drac_mps2(30.0, 20.0, 8.33)) == pytest.approx(11.67**2 / 60.0)
+    assert float(bumper_gap_m(134.5, 4.5, 100.0)) == pytest.approx(30.0)
+
+
+def test_not_closing_and_contact() -> None:
+    assert math.isinf(time_to_collision_s(10.0, 8.0, 8.0))
+    assert math.isinf(time_to_collision_s(10.0, 5.0, 8.0))
+    assert float(drac_mps2(10.0, 5.0, 8.0)) == 0.0
+    assert float(time_to_collision_s(0.0, 10.0, 5.0)) == 0.0
+    assert float(time_to_collision_s(-1.0, 10.0, 5.0)) == 0.0
+    assert math.isinf(drac_mps2(-0.5, 10.0, 5.0))
+    assert math.isinf(time_headway_s(10.0, 0.0))
+    assert float(time_headway_s(-1.0, 10.0)) == 0.0
+
+
+def test_vectorised() -> None:
+    gaps = np.array([30.0, 10.0, 0.0, 5.0])
+    follower = np.array([20.0, 10.0, 12.0, 8.0])
+    leader = 10.0
+    ttc = time_to_collision_s(gaps, follower, leader)
+    np.testing.assert_allclose(ttc, [3.0, np.inf, 0.0, np.inf])
+    np.testing.assert_allclose(drac_mps2(gaps, follower, leader), [100 / 60, 0.0, np.inf, 0.0])
+    np.testing.assert_allclose(time_headway_s(gaps, follower), [1.5, 1.0, 0.0, 0.625])
+
+
+@given(st.floats(0.1, 200.0), st.floats(0.0, 60.0), st.floats(0.0, 60.0))
+def test_ttc_and_drac_consistent_with_kinematics(gap: float, vf: float, vl: float) -> None:
+    ttc = float(time_to_collision_s(gap, vf, vl))
+    drac = float(drac_mps2(gap, vf, vl))
+    closing = vf - vl
+    assume(closing <= 0 or closing > 1e-6)  # closing**2 underflows for denormal speeds
+    if closing <= 0:
+        assert math.isinf(ttc) and drac == 0.0
+        return
+    # constant speeds close the gap in exactly TTC
+    assert gap - closing * ttc == pytest.approx(0.0, abs=1e-9 * max(1.0, gap))
+    # braking at DRAC matches the leader's speed exactly when the gap reaches 0
+    t_match = closing / drac
+    assert closing * t_match - 0.5 * drac * t_match**2 == pytest.approx(gap, rel=1e-9)
+    assert drac == pytest.approx(closing / (2 * ttc), rel=1e-9)
+
+
+def test_pet_from_occupancy() -> None:
+    t = np.arange(10) * 0.5
+    a = np.array([0, 1, 1, 0, 0, 0, 0, 0, 0, 0], dtype=bool)  # leaves: free from t = 1.5
+    b = np.array([0, 0, 0, 0, 0, 1, 1, 0, 0, 0], dtype=bool)  # enters at t = 2.5
+    assert pet_from_occupancy_s(t, a, b) == pytest.approx(1.0)
+    assert pet_from_occupancy_s(t, b, a) == pytest.approx(1.0)  # order-free
+    assert pet_from_occupancy_s(t, a, a) == 0.0  # simultaneous occupancy
+    assert math.isinf(pet_from_occupancy_s(t, a, np.zeros(10, dtype=bool)))
+    with pytest.raises(ValueError, match="one length"):
+        pet_from_occupancy_s(t, a[:5], b)
+
+
+def test_lane_change_pet() -> None:
+    t = np.arange(0.0, 10.0, 0.1)
+    ego_rear = 50.0 + 20.0 * t
+    follower_front = 10.0 + 25.0 * t  # faster follower in the target lane
+    entry = 20  # ego enters the target lane at t = 2 s, rear at 90 m
+    # follower's front reaches 90 m at t = 3.2 s
+    assert lane_change_pet_s(t, ego_rear, follower_front, entry) == pytest.approx(1.2)
+    assert math.isinf(lane_change_pet_s(t, ego_rear, 10.0 + 5.0 * t, entry))
+    assert lane_change_pet_s(t, ego_rear, ego_rear + 1.0, entry) == 0.0  # side by side
+    with pytest.raises(ValueError, match="entry_index"):
+        lane_change_pet_s(t, ego_rear, follower_front, 500)
