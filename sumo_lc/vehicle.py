@@ -1,0 +1,334 @@
+"""The plant: a nonlinear single-track (bicycle) vehicle with Fiala tyres and lagged actuators.
+
+This is the stand-in for the paper's CarSim plant (METHOD.md, "Tracking by MPC"). Its state is
+the paper's xi = [vy, vx, psi, r, Y, X] (Eq. 42: lateral and longitudinal velocity in the body
+frame, yaw, yaw rate, global position), followed by the two actuator states, the road-wheel
+steering angle delta and the achieved longitudinal acceleration a:
+
+    m (vx' - vy r) = m a - Fyf sin(delta)
+    m (vy' + vx r) = Fyf cos(delta) + Fyr
+    Iz r'          = lf Fyf cos(delta) - lr Fyr
+    X' = vx cos(psi) - vy sin(psi),   Y' = vx sin(psi) + vy cos(psi)
+    delta' = clip((delta_cmd - delta) / tau_delta, -rate_max, rate_max)
+    a'     = (clip(a_cmd, -brake_max, drive_max) - a) / tau_a
+
+Lateral axle forces follow the Fiala brush model (Pacejka 2012, Sec. 3.2.2): linear with the
+cornering stiffness at small slip and saturating at mu Fz, Fz the static axle load (no load
+transfer, no combined slip: the longitudinal force is the commanded ``m a``, which a low-level
+powertrain / brake controller is assumed to deliver against rolling and air resistance). Slip
+angles are taken in each wheel's frame, ``alpha = atan2(-v_lateral, max(v_longitudinal,
+min_slip_speed))`` (equal to ``delta - atan((vy + lf r) / vx)`` for small angles): finite at
+standstill, and zero there whatever the steering angle. Integration is classical RK4 on
+sub-steps of the control period, in plain Python floats (faster than numpy for eight scalars):
+one 0.02 s step (4 sub-steps) takes about 0.07 ms.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from sumo_lc.params import quantity, validate
+
+GRAVITY_MPS2 = 9.80665
+STATE_SIZE = 6
+"""Length of the paper's state xi = [vy, vx, psi, r, Y, X] (Eq. 42)."""
+PLANT_STATE_SIZE = 8
+"""The paper's state followed by the actuator states [delta, a]."""
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleParams:
+    """A mid-size passenger car: the ``[vehicle]`` table of a scenario file.
+
+    Sources: mass, yaw inertia, axle distances and cornering stiffnesses are the sedan of
+    R. Rajamani, *Vehicle Dynamics and Control*, 2nd ed., Springer 2012, Ch. 3 (lateral
+    control example: m = 1573 kg, Iz = 2873 kg m^2, lf = 1.1 m, lr = 1.58 m, 80 000 N/rad per
+    tyre, i.e. 160 000 N/rad per axle). Friction: dry asphalt, peak mu 0.8-0.9 (J. Y. Wong,
+    *Theory of Ground Vehicles*, 4th ed., 2008, Table 1.3). Actuator time constants and limits
+    are engineering assumptions for an electric power steering position loop (bandwidth about
+    3 Hz, road-wheel rate about 0.8 rad/s, i.e. 700 deg/s at the wheel with a 16:1 ratio) and
+    for a powertrain / brake-by-wire acceleration loop.
+    """
+
+    mass: float = quantity(1573.0, unit="kg", gt=0.0, doc="Total vehicle mass.")
+    yaw_inertia: float = quantity(
+        2873.0, unit="kg m^2", gt=0.0, doc="Yaw moment of inertia about the centre of mass."
+    )
+    cg_to_front_axle: float = quantity(
+        1.1, unit="m", gt=0.0, doc="Distance from the centre of mass to the front axle (lf)."
+    )
+    cg_to_rear_axle: float = quantity(
+        1.58, unit="m", gt=0.0, doc="Distance from the centre of mass to the rear axle (lr)."
+    )
+    cornering_stiffness_front: float = quantity(
+        160_000.0, unit="N/rad", gt=0.0, doc="Front-axle cornering stiffness (both tyres)."
+    )
+    cornering_stiffness_rear: float = quantity(
+        160_000.0, unit="N/rad", gt=0.0, doc="Rear-axle cornering stiffness (both tyres)."
+    )
+    friction: float = quantity(
+        0.9, unit="-", gt=0.0, le=1.5, doc="Tyre-road peak friction coefficient mu."
+    )
+    steering_time_constant: float = quantity(
+        0.05, unit="s", ge=0.0, doc="First-order lag of the steering actuator (0 = none)."
+    )
+    max_steering_angle: float = quantity(
+        0.6, unit="rad", gt=0.0, le=1.2, doc="Largest road-wheel steering angle."
+    )
+    max_steering_rate: float = quantity(
+        0.8, unit="rad/s", gt=0.0, doc="Largest road-wheel steering rate of the actuator."
+    )
+    accel_time_constant: float = quantity(
+        0.2, unit="s", ge=0.0, doc="First-order lag of the longitudinal-acceleration loop."
+    )
+    max_drive_accel: float = quantity(
+        3.0, unit="m/s^2", gt=0.0, doc="Largest acceleration the powertrain delivers."
+    )
+    max_brake_decel: float = quantity(
+        8.0, unit="m/s^2", gt=0.0, doc="Largest deceleration the brakes deliver (positive)."
+    )
+    min_slip_speed: float = quantity(
+        1.0, unit="m/s", gt=0.0, doc="Floor on vx in the slip-angle formula (low-speed safety)."
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+    @property
+    def wheelbase_m(self) -> float:
+        """lf + lr [m]."""
+        return self.cg_to_front_axle + self.cg_to_rear_axle
+
+    @property
+    def front_axle_load_n(self) -> float:
+        """Static normal load on the front axle, m g lr / L [N]."""
+        return self.mass * GRAVITY_MPS2 * self.cg_to_rear_axle / self.wheelbase_m
+
+    @property
+    def rear_axle_load_n(self) -> float:
+        """Static normal load on the rear axle, m g lf / L [N]."""
+        return self.mass * GRAVITY_MPS2 * self.cg_to_front_axle / self.wheelbase_m
+
+    @property
+    def understeer_gradient_rad_per_mps2(self) -> float:
+        """K = m lr / (L Cf) - m lf / (L Cr) [rad / (m/s^2)]; positive means understeer."""
+        m, big_l = self.mass, self.wheelbase_m
+        return m * self.cg_to_rear_axle / (big_l * self.cornering_stiffness_front) - (
+            m * self.cg_to_front_axle / (big_l * self.cornering_stiffness_rear)
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleState:
+    """One plant state: the paper's xi (Eq. 42) plus the actuator outputs.
+
+    Velocities are in the body frame, positions and yaw in the frame of the reference
+    (yaw counter-clockwise from +X).
+    """
+
+    vy_mps: float
+    vx_mps: float
+    yaw_rad: float
+    yaw_rate_radps: float
+    y_m: float
+    x_m: float
+    steering_rad: float = 0.0
+    """Actual road-wheel steering angle (actuator output) [rad]."""
+    accel_mps2: float = 0.0
+    """Actual longitudinal acceleration delivered by the powertrain / brakes [m/s^2]."""
+
+    @property
+    def speed_mps(self) -> float:
+        """Magnitude of the CoM velocity [m/s]."""
+        return math.hypot(self.vx_mps, self.vy_mps)
+
+    @property
+    def course_rad(self) -> float:
+        """Direction of the CoM velocity: yaw plus sideslip [rad]."""
+        return self.yaw_rad + math.atan2(self.vy_mps, max(self.vx_mps, 1e-6))
+
+    def to_array(self) -> np.ndarray:
+        """[vy, vx, psi, r, Y, X, delta, a] (the paper's order, then the actuators)."""
+        return np.array(
+            [
+                self.vy_mps,
+                self.vx_mps,
+                self.yaw_rad,
+                self.yaw_rate_radps,
+                self.y_m,
+                self.x_m,
+                self.steering_rad,
+                self.accel_mps2,
+            ]
+        )
+
+    @classmethod
+    def from_array(cls, values: np.ndarray) -> VehicleState:
+        """Inverse of :meth:`to_array`; a 6-vector (paper's xi) leaves the actuators at 0."""
+        v = [float(x) for x in np.asarray(values, dtype=float).ravel()]
+        if len(v) not in (STATE_SIZE, PLANT_STATE_SIZE):
+            raise ValueError(f"a vehicle state has 6 or 8 entries, got {len(v)}")
+        return cls(*v)
+
+    @classmethod
+    def straight(
+        cls, speed_mps: float, x_m: float = 0.0, y_m: float = 0.0, yaw_rad: float = 0.0
+    ) -> VehicleState:
+        """Driving straight at ``speed_mps`` along ``yaw_rad``."""
+        return cls(0.0, speed_mps, yaw_rad, 0.0, y_m, x_m)
+
+
+def fiala_lateral_force(
+    slip_rad: float, cornering_stiffness: float, friction: float, normal_load: float
+) -> float:
+    """Fiala brush-model lateral force [N] of an axle (Pacejka 2012, Sec. 3.2.2).
+
+    ``Fy = C z - C^2 |z| z / (3 mu Fz) + C^3 z^3 / (27 mu^2 Fz^2)`` with ``z = tan(alpha)``
+    below the full-sliding slip ``tan(alpha_sl) = 3 mu Fz / C``, and ``mu Fz sign(alpha)``
+    beyond: slope ``C`` at zero slip, smooth saturation at exactly ``mu Fz``.
+    """
+    return _fiala(slip_rad, cornering_stiffness, friction * normal_load)
+
+
+def linear_bicycle_yaw_rate_gain(params: VehicleParams, speed: float) -> float:
+    """Steady-state yaw-rate gain r / delta = v / (L + K v^2) of the linear bicycle [1/s].
+
+    K is :attr:`VehicleParams.understeer_gradient_rad_per_mps2` (Rajamani 2012, Sec. 3.5).
+    """
+    return speed / (params.wheelbase_m + params.understeer_gradient_rad_per_mps2 * speed**2)
+
+
+class VehiclePlant:
+    """The simulated vehicle: holds its state, advances it by one control period per step.
+
+    ``plant.step(steering_cmd_rad, accel_cmd_mps2)`` integrates ``dt_s`` seconds in
+    ``substeps`` RK4 steps with the commands held; ``plant.state`` is the current
+    :class:`VehicleState`. The plant is the only mutable object of the closed loop.
+    """
+
+    def __init__(
+        self,
+        params: VehicleParams,
+        state: VehicleState,
+        dt_s: float = 0.02,
+        substeps: int = 4,
+    ) -> None:
+        if dt_s <= 0.0 or substeps < 1:
+            raise ValueError("dt_s must be > 0 and substeps >= 1")
+        self.params = params
+        self.dt_s = float(dt_s)
+        self.substeps = int(substeps)
+        self._x = [float(v) for v in state.to_array()]
+        p = params
+        self._c = (
+            p.mass,
+            p.yaw_inertia,
+            p.cg_to_front_axle,
+            p.cg_to_rear_axle,
+            p.cornering_stiffness_front,
+            p.cornering_stiffness_rear,
+            p.friction * p.front_axle_load_n,
+            p.friction * p.rear_axle_load_n,
+            p.steering_time_constant,
+            p.max_steering_angle,
+            p.max_steering_rate,
+            p.accel_time_constant,
+            p.min_slip_speed,
+        )
+
+    @property
+    def state(self) -> VehicleState:
+        """The current state."""
+        return VehicleState(*self._x)
+
+    def reset(self, state: VehicleState) -> None:
+        """Put the vehicle in ``state``."""
+        self._x = [float(v) for v in state.to_array()]
+
+    def derivative(self, steering_cmd_rad: float, accel_cmd_mps2: float) -> np.ndarray:
+        """d/dt of [vy, vx, psi, r, Y, X, delta, a] at the current state (for tests, logs)."""
+        cmd = self._clip_commands(steering_cmd_rad, accel_cmd_mps2)
+        return np.array(self._f(self._x, *cmd))
+
+    def body_accelerations(self) -> tuple[float, float]:
+        """(ax, ay): body-frame CoM acceleration, vx' - vy r and vy' + vx r [m/s^2]."""
+        vy, vx, _, r, *_ = self._x
+        d = self._f(self._x, self._x[6], self._x[7])
+        return d[1] - vy * r, d[0] + vx * r
+
+    def lateral_axle_forces(self) -> tuple[float, float]:
+        """(Fyf, Fyr): front and rear lateral axle forces at the current state [N]."""
+        return self._forces(self._x)
+
+    def step(self, steering_cmd_rad: float, accel_cmd_mps2: float) -> VehicleState:
+        """Advance one control period with the commands held; return the new state."""
+        ds, da = self._clip_commands(steering_cmd_rad, accel_cmd_mps2)
+        h = self.dt_s / self.substeps
+        f = self._f
+        x = list(self._x)
+        if self._c[8] == 0.0:  # no steering lag: the angle follows the command, rate-limited
+            step_max = self._c[10] * self.dt_s
+            x[6] += min(max(ds - x[6], -step_max), step_max)
+        if self._c[11] == 0.0:  # no acceleration lag
+            x[7] = da
+        for _ in range(self.substeps):
+            k1 = f(x, ds, da)
+            k2 = f([xi + 0.5 * h * ki for xi, ki in zip(x, k1, strict=True)], ds, da)
+            k3 = f([xi + 0.5 * h * ki for xi, ki in zip(x, k2, strict=True)], ds, da)
+            k4 = f([xi + h * ki for xi, ki in zip(x, k3, strict=True)], ds, da)
+            x = [
+                xi + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
+                for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True)
+            ]
+            if x[1] < 0.0:  # brakes hold the car; no reversing
+                x[1] = 0.0
+        limit = self._c[9]
+        x[6] = min(max(x[6], -limit), limit)
+        self._x = x
+        return VehicleState(*x)
+
+    def _clip_commands(self, steering: float, accel: float) -> tuple[float, float]:
+        p = self.params
+        s = min(max(float(steering), -p.max_steering_angle), p.max_steering_angle)
+        a = min(max(float(accel), -p.max_brake_decel), p.max_drive_accel)
+        return s, a
+
+    def _forces(self, x: list[float]) -> tuple[float, float]:
+        vy, vx, _, r = x[0], x[1], x[2], x[3]
+        delta = x[6]
+        _, _, lf, lr, cf, cr, muf, mur, *_ = self._c
+        floor = self._c[12]
+        vyf = vy + lf * r
+        cd, sd = math.cos(delta), math.sin(delta)
+        # slip in the wheel frame: zero at rest whatever the steering angle
+        alpha_f = math.atan2(vx * sd - vyf * cd, max(vx * cd + vyf * sd, floor))
+        alpha_r = math.atan2(lr * r - vy, max(vx, floor))
+        return _fiala(alpha_f, cf, muf), _fiala(alpha_r, cr, mur)
+
+    def _f(self, x: list[float], steer_cmd: float, accel_cmd: float) -> list[float]:
+        m, iz, lf, lr, *_ = self._c
+        tau_s, _, rate_max, tau_a = self._c[8], self._c[9], self._c[10], self._c[11]
+        vy, vx, psi, r, _, _, delta, acc = x
+        fyf, fyr = self._forces(x)
+        cd, sd = math.cos(delta), math.sin(delta)
+        dvx = acc - fyf * sd / m + vy * r
+        if vx <= 0.0 and dvx < 0.0:
+            dvx = 0.0
+        dvy = (fyf * cd + fyr) / m - vx * r
+        dr = (lf * fyf * cd - lr * fyr) / iz
+        cp, sp = math.cos(psi), math.sin(psi)
+        ddelta = (steer_cmd - delta) / tau_s if tau_s > 0.0 else 0.0
+        ddelta = min(max(ddelta, -rate_max), rate_max)
+        dacc = (accel_cmd - acc) / tau_a if tau_a > 0.0 else 0.0
+        return [dvy, dvx, r, dr, vx * sp + vy * cp, vx * cp - vy * sp, ddelta, dacc]
+
+
+def _fiala(alpha: float, c: float, limit: float) -> float:
+    z = math.tan(alpha)
+    z_sl = 3.0 * limit / c
+    if abs(z) >= z_sl:
+        return math.copysign(limit, z)
+    return c * z - c * c * abs(z) * z / (3.0 * limit) + c**3 * z**3 / (27.0 * limit * limit)
