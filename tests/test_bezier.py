@@ -75,7 +75,8 @@ def test_straight_segment_has_zero_curvature_and_its_chord_as_length(x0, y0, len
     p = np.array([x0, y0]) + np.outer([0.0, 0.2, 0.7, 1.0], direction) * length
     assert np.allclose(bezier.curvature(p, np.linspace(0, 1, 7)), 0.0, atol=1e-9 / length)
     assert abs(bezier.arc_length(p) - length) < 1e-9 * length
-    np.testing.assert_allclose(bezier.heading(p, [0.5])[0], angle, atol=1e-9)
+    h = bezier.heading(p, [0.5])[0]  # compared on the circle: -pi and pi are one heading
+    np.testing.assert_allclose([np.cos(h), np.sin(h)], direction, atol=1e-9)
 
 
 @settings(max_examples=30)

@@ -1,0 +1,132 @@
+"""The ``sumo-lc`` command line.
+
+Every subcommand is a small function over the library; errors the user can fix
+(:class:`~sumo_lc.errors.SumoLcError`) print one line and exit non-zero, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from sumo_lc.errors import SumoLcError
+from sumo_lc.scenario import Scenario, available_scenarios, load_scenario
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+def _add_scenario_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenario", required=True, metavar="NAME|PATH",
+                        help="scenario name (see 'sumo-lc list') or path to a TOML file")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE",
+                        help="override a scenario key, e.g. --set leader.gap=35 (repeatable)")
+
+
+def _scenario(args: argparse.Namespace) -> Scenario:
+    return load_scenario(args.scenario, args.overrides)
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    """One line per available scenario."""
+    import tomllib
+
+    known = available_scenarios()
+    width = max((len(n) for n in known), default=0)
+    for name, path in known.items():
+        try:
+            description = tomllib.loads(path.read_text(encoding="utf-8")).get("description", "")
+        except (OSError, tomllib.TOMLDecodeError) as err:
+            description = f"(unreadable: {err})"
+        print(f"{name:<{width}}  {description}")
+    return 0
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """Plan the scenario's manoeuvre; print JSON or a summary; optionally plot Fig. 1-3."""
+    import sumo_lc
+
+    scenario = _scenario(args)
+    plan = sumo_lc.plan(scenario)
+    if args.json:
+        print(json.dumps(plan.to_dict(), indent=2))
+    else:
+        d = plan.to_dict()
+        print(f"scenario {scenario.name}: v0 = {scenario.ego.speed:g} m/s, "
+              f"leader {scenario.leader.speed:g} m/s at D = {scenario.leader.gap:g} m, "
+              f"{plan.velocity_mode} speed")
+        for label, key in (("P1 (collision avoidance)", "collision_avoidance"),
+                           ("P2 (lane change)", "lane_change")):
+            pts = "  ".join(f"({x:.2f}, {y:.2f}, {z:.2f})" for x, y, z in d[key]["control_points"])
+            print(f"  {label:<25} {pts}   [x m, y m, speed m/s]")
+        print(f"  kd = {plan.danger_coefficient:.3f}, reserved distance d = "
+              f"{plan.circle.reserved_distance_m:.2f} m, x23 = {d['x23']:.2f} m")
+        print(f"  lane-change time T = {d['lane_change_time']:.2f} s (P2), manoeuvre "
+              f"{d['manoeuvre_time']:.2f} s, final speed {d['final_speed']:.2f} m/s")
+        print(f"  max |a_y| = {d['max_lateral_accel']:.2f} m/s^2, max |a_x| = "
+              f"{d['max_longitudinal_accel']:.2f} m/s^2, max curvature = "
+              f"{d['max_curvature']:.4f} 1/m")
+    if args.plot:
+        from sumo_lc.plots.planning import plot_plan
+
+        out = plot_plan(plan, args.plot, leader_length_m=scenario.leader.length,
+                        leader_width_m=scenario.leader.width,
+                        title=f"{scenario.name}: {scenario.description}")
+        print(f"plot written to {out}", file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+def cmd_plot_family(args: argparse.Namespace) -> int:
+    """Fig. 5, 8 and 9: families of plans around the scenario."""
+    from sumo_lc.plots.planning import plot_family
+
+    scenario = _scenario(args)
+    out = plot_family(scenario.situation, scenario.planner, args.out)
+    print(f"plot written to {out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sumo-lc",
+        description="Lane-change collision avoidance (cubic 3-D Bezier, Chen et al. 2019): "
+                    "plan, track with MPC, co-simulate in SUMO.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("list", help="list the available scenarios")
+    p.set_defaults(handler=cmd_list)
+
+    p = sub.add_parser("plan", help="plan a scenario's manoeuvre (no simulation)")
+    _add_scenario_args(p)
+    p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
+    p.add_argument("--plot", type=Path, metavar="FILE.png",
+                   help="draw Fig. 1-3 (3-D curve, XY path, speed over X)")
+    p.set_defaults(handler=cmd_plan)
+
+    p = sub.add_parser("plot-family", help="draw Fig. 5, 8, 9 (families of plans)")
+    _add_scenario_args(p)
+    p.add_argument("--out", type=Path, default=Path("plan_family.png"), metavar="FILE.png")
+    p.set_defaults(handler=cmd_plot_family)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``sumo-lc``; returns the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    handler: Handler = args.handler
+    try:
+        return handler(args)
+    except SumoLcError as err:
+        print(f"sumo-lc: error: {err}", file=sys.stderr)
+        return err.exit_code
+    except KeyboardInterrupt:
+        print("sumo-lc: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

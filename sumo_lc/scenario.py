@@ -1,0 +1,346 @@
+"""Scenarios: TOML files under ``scenarios/``, loaded by name or path, validated, overridable.
+
+A scenario file has one table per section; every key of every section is declared on a frozen
+dataclass with its unit, range and meaning (see :mod:`sumo_lc.params`), so that an unknown key
+(with a did-you-mean), a wrong type or a value out of range is rejected with one message that
+names the file, the key, the value and what is allowed. Keys left out take their documented
+defaults; ``Scenario.to_toml()`` writes the scenario back with every default filled in.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import os
+import tomllib
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from sumo_lc.errors import ParameterError, ScenarioError
+from sumo_lc.mpc import MpcConfig
+from sumo_lc.params import flag, quantity, spec_of, text, validate
+from sumo_lc.planning.config import PlannerConfig
+from sumo_lc.planning.path import Situation
+from sumo_lc.traffic import TrafficConfig
+from sumo_lc.vehicle import VehicleParams
+
+SCENARIO_DIR_ENV = "SUMO_LC_SCENARIOS"
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+@dataclasses.dataclass(frozen=True)
+class RoadConfig:
+    """The road: ``[road]``."""
+
+    lane_width: float = quantity(
+        3.5, unit="m", gt=2.0, le=6.0,
+        doc="W: lane width; must agree with the network's lanes.")
+    network: str = text(
+        "two_lane.net.xml",
+        doc="SUMO network file, relative to networks/ (or absolute).")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class EgoConfig:
+    """The ego vehicle at the trigger: ``[ego]``."""
+
+    speed: float = quantity(20.0, unit="m/s", gt=0.0, le=70.0, doc="v0: speed at the trigger.")
+    length: float = quantity(4.6, unit="m", gt=1.0, le=20.0, doc="Body length.")
+    width: float = quantity(1.8, unit="m", gt=0.5, le=3.0, doc="Body width.")
+    cg_to_front: float = quantity(
+        2.1, unit="m", gt=0.0, le=20.0, doc="la: centre of mass to front bumper.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if self.cg_to_front >= self.length:
+            raise ParameterError(
+                "cg_to_front", self.cg_to_front, f"less than length = {self.length!r} m")
+
+
+@dataclasses.dataclass(frozen=True)
+class LeaderConfig:
+    """The slower vehicle ahead in the ego's lane: ``[leader]``."""
+
+    gap: float = quantity(
+        30.0, unit="m", gt=0.0, le=500.0,
+        doc="D: ego front bumper to leader rear bumper at the trigger.")
+    speed: float = quantity(8.333, unit="m/s", ge=0.0, le=70.0, doc="vf: leader speed.")
+    length: float = quantity(4.6, unit="m", gt=1.0, le=20.0, doc="Body length.")
+    width: float = quantity(1.8, unit="m", gt=0.5, le=3.0, doc="Body width.")
+    brake_time: float = quantity(
+        -1.0, unit="s", ge=-1.0, le=600.0,
+        doc="Simulation time at which the leader starts braking; -1: never.")
+    brake_decel: float = quantity(
+        3.0, unit="m/s^2", gt=0.0, le=10.0, doc="Deceleration of the leader once it brakes.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationConfig:
+    """The SUMO run: ``[simulation]``."""
+
+    seed: int = quantity(0, unit="-", ge=0, le=2**31 - 1, integer=True,
+                         doc="SUMO --seed and the traffic generator's seed.")
+    step_length: float = quantity(
+        0.02, unit="s", gt=0.0, le=0.1, doc="SUMO step = control period.")
+    duration: float = quantity(
+        40.0, unit="s", gt=0.0, le=3600.0, doc="Longest simulated time before 'timeout'.")
+    ego_start: float = quantity(
+        200.0, unit="m", ge=0.0, doc="Ego front bumper position along its lane at insertion.")
+    warmup: float = quantity(
+        0.0, unit="s", ge=0.0, le=600.0,
+        doc="Time the background traffic runs before ego and leader are inserted.")
+    trigger_gap: float = quantity(
+        -1.0, unit="m", ge=-1.0, le=500.0,
+        doc="Gap to the leader at which the manoeuvre triggers; -1: the leader's gap.")
+    lateral_resolution: float = quantity(
+        0.25, unit="m", gt=0.0, le=3.5, doc="SUMO sublane resolution (--lateral-resolution).")
+    gap_acceptance: bool = flag(
+        True, doc="Check the target lane before committing to the lane change.")
+    min_time_gap_lead: float = quantity(
+        1.0, unit="s", ge=0.0, le=10.0,
+        doc="Smallest time gap to the target-lane leader that accepts the change.")
+    min_time_gap_follow: float = quantity(
+        1.0, unit="s", ge=0.0, le=10.0,
+        doc="Smallest time gap of the target-lane follower that accepts the change.")
+    min_ttc: float = quantity(
+        4.0, unit="s", ge=0.0, le=30.0,
+        doc="Smallest TTC to a target-lane vehicle that accepts the change.")
+    settle_time: float = quantity(
+        1.0, unit="s", ge=0.0, le=30.0,
+        doc="Time the ego must stay settled in the target lane for 'completed'.")
+    ssm: bool = flag(True, doc="Run SUMO's SSM device on the ego as a cross-check.")
+    fcd: bool = flag(True, doc="Write SUMO's FCD output so the run can be replayed.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+SECTIONS: dict[str, type] = {
+    "road": RoadConfig,
+    "ego": EgoConfig,
+    "leader": LeaderConfig,
+    "planner": PlannerConfig,
+    "vehicle": VehicleParams,
+    "controller": MpcConfig,
+    "traffic": TrafficConfig,
+    "simulation": SimulationConfig,
+}
+TOP_LEVEL_KEYS = ("description",)
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A validated scenario, every section complete (defaults filled in)."""
+
+    name: str
+    source: Path | None
+    description: str
+    road: RoadConfig
+    ego: EgoConfig
+    leader: LeaderConfig
+    planner: PlannerConfig
+    vehicle: VehicleParams
+    controller: MpcConfig
+    traffic: TrafficConfig
+    simulation: SimulationConfig
+
+    @property
+    def situation(self) -> Situation:
+        """The planner's view of the trigger as the scenario describes it."""
+        return Situation(
+            ego_speed_mps=self.ego.speed,
+            leader_speed_mps=self.leader.speed,
+            gap_m=self.leader.gap,
+            cg_to_front_m=self.ego.cg_to_front,
+            vehicle_width_m=max(self.ego.width, self.leader.width),
+            lane_width_m=self.road.lane_width,
+        )
+
+    @property
+    def network_path(self) -> Path:
+        """The network file: ``road.network`` resolved against networks/ when relative."""
+        path = Path(self.road.network)
+        return path if path.is_absolute() else REPO_ROOT / "networks" / path
+
+    def with_overrides(self, overrides: Mapping[str, Any] | Sequence[str]) -> Scenario:
+        """A copy with dotted keys replaced (``{"leader.gap": 35}`` or ``["leader.gap=35"]``)."""
+        data = self.to_dict()
+        _apply_overrides(data, overrides)
+        return _build(self.name, self.source, data, origin="--set")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every section as a plain dict, defaults included."""
+        out: dict[str, Any] = {"description": self.description}
+        for section in SECTIONS:
+            out[section] = dataclasses.asdict(getattr(self, section))
+        return out
+
+    def to_toml(self) -> str:
+        """The resolved scenario as TOML, every default written out, loadable again."""
+        lines = [f"# scenario {self.name}, resolved by sumo_lc (all defaults filled in)",
+                 f"description = {_toml_value(self.description)}", ""]
+        for section, cls in SECTIONS.items():
+            lines.append(f"[{section}]")
+            obj = getattr(self, section)
+            for f in dataclasses.fields(cls):
+                spec = spec_of(f)
+                unit = f"  # [{spec.unit}]" if spec and spec.unit and spec.unit != "-" else ""
+                lines.append(f"{f.name} = {_toml_value(getattr(obj, f.name))}{unit}")
+            lines.append("")
+        return "\n".join(lines)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"cannot write {value!r} to TOML")
+        return repr(value)
+    if isinstance(value, str):
+        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
+        return f'"{escaped}"'
+    raise TypeError(f"cannot write {type(value).__name__} to TOML")
+
+
+def scenario_dirs() -> list[Path]:
+    """Scenario folders, in lookup order: $SUMO_LC_SCENARIOS, the repo's scenarios/, ./scenarios."""
+    dirs = []
+    if os.environ.get(SCENARIO_DIR_ENV):
+        dirs.append(Path(os.environ[SCENARIO_DIR_ENV]))
+    dirs += [REPO_ROOT / "scenarios", Path.cwd() / "scenarios"]
+    unique: list[Path] = []
+    for d in dirs:
+        if d.is_dir() and d.resolve() not in [u.resolve() for u in unique]:
+            unique.append(d)
+    return unique
+
+
+def available_scenarios() -> dict[str, Path]:
+    """Scenario names (file stems) and their files, first directory wins."""
+    found: dict[str, Path] = {}
+    for d in scenario_dirs():
+        for path in sorted(d.glob("*.toml")):
+            found.setdefault(path.stem, path)
+    return dict(sorted(found.items()))
+
+
+def resolve_scenario_path(name_or_path: str | os.PathLike[str]) -> Path:
+    """The file of a scenario given by name (``case1_72kmh``) or by path."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists() or len(path.parts) > 1:
+        if not path.is_file():
+            raise ScenarioError(f"scenario file not found: {path}")
+        return path
+    known = available_scenarios()
+    if str(name_or_path) in known:
+        return known[str(name_or_path)]
+    hint = difflib.get_close_matches(str(name_or_path), list(known), n=1)
+    names = ", ".join(known) or "(none)"
+    maybe = f" Did you mean '{hint[0]}'?" if hint else ""
+    raise ScenarioError(
+        f"unknown scenario '{name_or_path}'.{maybe} Available: {names}")
+
+
+def load_scenario(
+    name_or_path: str | os.PathLike[str],
+    overrides: Mapping[str, Any] | Sequence[str] | None = None,
+) -> Scenario:
+    """Load and validate a scenario by name or path, then apply ``overrides``.
+
+    ``overrides`` maps dotted keys to values (``{"leader.gap": 35}``) or is a list of
+    ``KEY=VALUE`` strings as given to ``--set`` (values parsed as TOML, bare words as strings).
+    Raises :class:`~sumo_lc.errors.ScenarioError` with a one-line message on any problem.
+    """
+    path = resolve_scenario_path(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    except OSError as err:
+        raise ScenarioError(f"{path}: cannot read: {err.strerror}") from None
+    scenario = _build(path.stem, path, data, origin=str(path))
+    if overrides:
+        scenario = scenario.with_overrides(overrides)
+    return scenario
+
+
+def _did_you_mean(word: str, options: Sequence[str]) -> str:
+    hint = difflib.get_close_matches(word, list(options), n=1, cutoff=0.5)
+    return f" Did you mean '{hint[0]}'?" if hint else ""
+
+
+def _build(name: str, source: Path | None, data: Mapping[str, Any], origin: str) -> Scenario:
+    unknown = [k for k in data if k not in SECTIONS and k not in TOP_LEVEL_KEYS]
+    if unknown:
+        key = unknown[0]
+        raise ScenarioError(
+            f"{origin}: unknown section or key '{key}'.{_did_you_mean(key, list(SECTIONS))} "
+            f"Allowed: {', '.join([*TOP_LEVEL_KEYS, *SECTIONS])}")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ScenarioError(f"{origin}: description = {description!r}: a string")
+    sections: dict[str, Any] = {}
+    for section, cls in SECTIONS.items():
+        table = data.get(section, {})
+        if not isinstance(table, Mapping):
+            raise ScenarioError(f"{origin}: '{section}' must be a table ([{section}])")
+        allowed = [f.name for f in dataclasses.fields(cls)]
+        for key in table:
+            if key not in allowed:
+                raise ScenarioError(
+                    f"{origin}: unknown key '{section}.{key}'.{_did_you_mean(key, allowed)} "
+                    f"Allowed in [{section}]: {', '.join(allowed)}")
+        try:
+            sections[section] = cls(**table)
+        except ParameterError as err:
+            raise ScenarioError(
+                f"{origin}: {section}.{err.key} = {err.value!r}: expected {err.allowed}"
+            ) from None
+    return Scenario(name=name, source=source, description=description, **sections)
+
+
+def parse_assignment(assignment: str) -> tuple[str, Any]:
+    """``'leader.gap=35'`` -> ``('leader.gap', 35)``; the value is read as a TOML value."""
+    key, sep, raw = assignment.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ScenarioError(f"--set {assignment!r}: expected KEY=VALUE, e.g. leader.gap=35")
+    raw = raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw  # a bare word: a string such as velocity_mode=constant
+    return key, value
+
+
+def _apply_overrides(
+    data: dict[str, Any], overrides: Mapping[str, Any] | Sequence[str]
+) -> None:
+    items = (overrides.items() if isinstance(overrides, Mapping)
+             else [parse_assignment(a) for a in overrides])
+    for key, value in items:
+        section, dot, name = key.partition(".")
+        if section in TOP_LEVEL_KEYS and not dot:
+            data[section] = value
+            continue
+        if section not in SECTIONS or not dot:
+            raise ScenarioError(
+                f"--set {key}: unknown key.{_did_you_mean(section, list(SECTIONS))} "
+                f"Keys are SECTION.KEY with SECTION one of {', '.join(SECTIONS)}")
+        allowed = [f.name for f in dataclasses.fields(SECTIONS[section])]
+        if name not in allowed:
+            raise ScenarioError(
+                f"--set {key}: unknown key '{name}' in [{section}].{_did_you_mean(name, allowed)} "
+                f"Allowed: {', '.join(allowed)}")
+        data.setdefault(section, {})[name] = value
