@@ -152,15 +152,21 @@ class EgoFrame:
 
     def to_network(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
         """Ego-frame points to network coordinates; returns shape (..., 2) [m]."""
-        x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
         c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        if isinstance(x_m, float | int) and isinstance(y_m, float | int):  # the per-step case
+            return np.array((self.origin_x_m + c * x_m - s * y_m,
+                             self.origin_y_m + s * x_m + c * y_m))
+        x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
         return np.stack((self.origin_x_m + c * x - s * y, self.origin_y_m + s * x + c * y), -1)
 
     def to_ego(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
         """Network points to ego-frame coordinates; returns shape (..., 2) [m]."""
+        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        if isinstance(x_m, float | int) and isinstance(y_m, float | int):  # the per-step case
+            dx, dy = x_m - self.origin_x_m, y_m - self.origin_y_m
+            return np.array((c * dx + s * dy, -s * dx + c * dy))
         x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
         dx, dy = x - self.origin_x_m, y - self.origin_y_m
-        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
         return np.stack((c * dx + s * dy, -s * dx + c * dy), -1)
 
     def yaw_to_network(self, yaw_rad: np.ndarray | float) -> np.ndarray:

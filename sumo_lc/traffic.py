@@ -117,13 +117,16 @@ class VehicleStart:
 
 
 def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
-               ego: VehicleStart, depart_s: float = 0.0) -> str:
+               ego: VehicleStart, depart_s: float = 0.0,
+               ego_lane_change_model: str | None = None) -> str:
     """The ``.rou.xml`` text: vehicle types, the route, leader, ego and background flows.
 
     Leader and ego depart at ``depart_s`` [s] exactly where and how fast ``leader`` / ``ego``
     say, with ``insertionChecks="none"`` (SUMO would otherwise delay an unsafe insertion
     silently). Background flows enter lanes 0 and 1 at the road start with their desired
-    speed. Elements are written in departure order.
+    speed. Elements are written in departure order. ``ego_lane_change_model`` (e.g.
+    ``"LC2013"``, ``"SL2015"``) sets the ego type's SUMO lane-change model, for baselines in
+    which SUMO drives the ego.
     """
     for name, start in (("leader", leader), ("ego", ego)):
         if start.front_pos_m > road.length_m:
@@ -135,7 +138,7 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
         '<?xml version="1.0" encoding="UTF-8"?>',
         "<!-- written by sumo_lc.traffic.routes_xml -->",
         "<routes>",
-        _controlled_vtype(EGO_TYPE, ego, color="1,0,0"),
+        _controlled_vtype(EGO_TYPE, ego, color="1,0,0", lane_change_model=ego_lane_change_model),
         _controlled_vtype(LEADER_TYPE, leader, color="0,0,1"),
         "    " + _tag("vType", id=BACKGROUND_TYPE, vClass="passenger", length=traffic.length_m,
              width=traffic.width_m, accel=traffic.accel_mps2, decel=traffic.decel_mps2,
@@ -164,18 +167,22 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
 
 
 def write_routes(path: Path | str, traffic: TrafficConfig, road: RoadGeometry,
-                 leader: VehicleStart, ego: VehicleStart, depart_s: float = 0.0) -> Path:
+                 leader: VehicleStart, ego: VehicleStart, depart_s: float = 0.0,
+                 ego_lane_change_model: str | None = None) -> Path:
     """Write :func:`routes_xml` to ``path`` and return the path."""
     out = Path(path)
-    out.write_text(routes_xml(traffic, road, leader, ego, depart_s), encoding="utf-8")
+    out.write_text(routes_xml(traffic, road, leader, ego, depart_s, ego_lane_change_model),
+                   encoding="utf-8")
     return out
 
 
-def _controlled_vtype(type_id: str, start: VehicleStart, color: str) -> str:
+def _controlled_vtype(type_id: str, start: VehicleStart, color: str,
+                      lane_change_model: str | None = None) -> str:
     # sigma 0 and speedFactor 1: the vehicle is driven by TraCI, SUMO must not perturb it.
+    extra = {} if lane_change_model is None else {"laneChangeModel": lane_change_model}
     return "    " + _tag("vType", id=type_id, vClass="passenger", length=start.length_m,
                          width=start.width_m, maxSpeed=start.max_speed_mps, sigma=0,
-                         speedFactor=1, color=color)
+                         speedFactor=1, color=color, **extra)
 
 
 def _vehicle(veh_id: str, type_id: str, start: VehicleStart, depart_s: float) -> str:

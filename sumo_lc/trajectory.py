@@ -8,6 +8,7 @@ lane) unless the producer says otherwise.
 from __future__ import annotations
 
 import dataclasses
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -80,7 +81,7 @@ class Trajectory:
         """
         t = np.atleast_1d(np.asarray(time_s, dtype=float))
         out = {name: np.interp(t, self.time_s, getattr(self, name)) for name in COLUMNS}
-        out["heading_rad"] = np.interp(t, self.time_s, np.unwrap(self.heading_rad))
+        out["heading_rad"] = np.interp(t, self.time_s, self._continuous_heading)
         beyond = t > self.time_s[-1]
         if np.any(beyond):
             dt = t[beyond] - self.time_s[-1]
@@ -92,6 +93,11 @@ class Trajectory:
             out["ay_mps2"][beyond] = 0.0
         out["time_s"] = t
         return Trajectory(**out)
+
+    @cached_property
+    def _continuous_heading(self) -> np.ndarray:
+        """Heading without 2 pi jumps, so that interpolation never turns the long way round."""
+        return np.unwrap(self.heading_rad)
 
     def to_frame(self) -> pd.DataFrame:
         """The samples as a table with one column per attribute (SI units in the names)."""

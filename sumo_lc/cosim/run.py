@@ -1,0 +1,444 @@
+"""One co-simulation run: SUMO steps the traffic, the ego is driven by planner + MPC (or by
+SUMO's own models, for the baselines), and every step is recorded.
+
+``run_scenario(scenario, controller=...)`` is the whole job of ``sumo-lc run``: it starts SUMO
+through the facade, inserts leader and ego exactly, runs the loop, computes the KPIs and, when
+given a folder, writes the run's files (see :mod:`sumo_lc.cosim.outputs`).
+
+Controllers:
+    ``bezier-variable`` / ``bezier-constant``: the paper's planner (variable or constant
+    speed) tracked by the MPC on the vehicle plant; the plant's pose is written into SUMO
+    every step (moveToXY, keepRoute=2).
+    ``sumo-lc2013``: the ego driven by SUMO's car following and LC2013 lane changing, with a
+    continuous lane change (``--lanechange.duration``).
+    ``sumo-sl2015``: SUMO's sublane model SL2015 (continuous lateral motion).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from sumo_lc import safety
+from sumo_lc.cosim.decision import FollowingModel, GapThresholds
+from sumo_lc.cosim.driver import BezierDriver, Decision, DriverSettings
+from sumo_lc.cosim.perception import EgoBody, Surroundings, perceive
+from sumo_lc.cosim.sumo_facade import SumoOptions, SumoSession, VehicleState, parse_ssm
+from sumo_lc.errors import ScenarioError
+from sumo_lc.kpi import RunFacts, RunKpis, compute_run_kpis
+from sumo_lc.mpc import MpcController
+from sumo_lc.network import EgoFrame, RoadGeometry, check_lane_width, ego_frame_at, load_road
+from sumo_lc.planning.planner import Plan
+from sumo_lc.scenario import Scenario
+from sumo_lc.tracking import advance
+from sumo_lc.traffic import EGO_ID, LEADER_ID, VehicleStart, write_routes
+from sumo_lc.vehicle import VehiclePlant
+from sumo_lc.vehicle import VehicleState as PlantState
+
+CONTROLLERS = ("bezier-variable", "bezier-constant", "sumo-lc2013", "sumo-sl2015")
+SUMO_BASELINE_LANE_CHANGE_DURATION_S = 3.0
+"""``--lanechange.duration`` of the LC2013 baseline: a continuous 3 s change, since LC2013's
+default instantaneous jump makes lateral KPIs meaningless."""
+SETTLED_HEADING_RAD = math.radians(1.0)
+SETTLED_OFFSET_M = 0.1
+MAX_CONSECUTIVE_FALLBACKS = 25
+"""Half a second of MPC fallbacks in a row ends the run as ``solver_failure``."""
+
+
+class ControllerCache:
+    """Built MPC controllers of one process, keyed by their settings.
+
+    CasADi solvers are expensive to build and do not pickle: a worker builds each one once
+    and reuses it for every run with the same ``[controller]`` and ``[vehicle]`` settings.
+    """
+
+    def __init__(self) -> None:
+        self._controllers: dict[tuple, MpcController] = {}
+
+    def mpc(self, scenario: Scenario) -> MpcController:
+        key = (scenario.controller, scenario.vehicle)
+        if key not in self._controllers:
+            self._controllers[key] = MpcController(scenario.controller, scenario.vehicle)
+        controller = self._controllers[key]
+        controller.reset()
+        return controller
+
+    def __len__(self) -> int:
+        return len(self._controllers)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class RunResult:
+    """A finished run: its KPIs, its per-step table, the plan (if any) and its folder."""
+
+    kpis: RunKpis
+    timeseries: pd.DataFrame
+    plan: Plan | None
+    out_dir: Path | None
+
+    def kpi_row(self) -> dict[str, float | int | str]:
+        return self.kpis.to_row()
+
+
+@dataclasses.dataclass
+class _Outcome:
+    name: str = "timeout"
+    partner: str = ""
+
+
+def _validate(scenario: Scenario, controller: str, road: RoadGeometry) -> None:
+    if controller not in CONTROLLERS:
+        raise ScenarioError(f"unknown controller '{controller}': one of {', '.join(CONTROLLERS)}")
+    check_lane_width(road, scenario.road.lane_width)
+    sim = scenario.simulation
+    if abs(scenario.controller.sample_time - sim.step_length) > 1e-12:
+        raise ScenarioError(
+            f"{scenario.name}: controller.sample_time = {scenario.controller.sample_time!r} s "
+            f"must equal simulation.step_length = {sim.step_length!r} s (one MPC step per "
+            "SUMO step)")
+    needed = sim.ego_start + scenario.leader.gap + scenario.leader.length
+    if needed + sim.duration * max(scenario.ego.speed, scenario.leader.speed) > road.length_m:
+        raise ScenarioError(
+            f"{scenario.name}: the road ({road.length_m:g} m) is too short for "
+            f"simulation.duration = {sim.duration:g} s at {scenario.ego.speed:g} m/s from "
+            f"simulation.ego_start = {sim.ego_start:g} m")
+
+
+def _starts(scenario: Scenario, controller: str) -> tuple[VehicleStart, VehicleStart]:
+    sim, ego, leader = scenario.simulation, scenario.ego, scenario.leader
+    ego_start = VehicleStart(
+        front_pos_m=sim.ego_start, speed_mps=ego.speed, length_m=ego.length,
+        width_m=ego.width, max_speed_mps=ego.speed if controller.startswith("sumo-") else 70.0)
+    leader_start = VehicleStart(
+        front_pos_m=sim.ego_start + leader.gap + leader.length, speed_mps=leader.speed,
+        length_m=leader.length, width_m=leader.width)
+    return leader_start, ego_start
+
+
+def _options(scenario: Scenario, controller: str, road: RoadGeometry, work: Path,
+             gui: bool) -> SumoOptions:
+    sim = scenario.simulation
+    lateral: float | None = sim.lateral_resolution
+    extra: tuple[str, ...] = ()
+    if controller == "sumo-lc2013":
+        lateral = None
+        extra = ("--lanechange.duration", repr(SUMO_BASELINE_LANE_CHANGE_DURATION_S))
+    return SumoOptions(
+        network=road.net_path, routes=work / "routes.rou.xml", step_length_s=sim.step_length,
+        seed=sim.seed, lateral_resolution_m=lateral,
+        collision_output=work / "collisions.xml",
+        ssm_output=work / "ssm.xml" if sim.ssm else None,
+        fcd_output=work / "fcd.xml" if sim.fcd else None, gui=gui, extra_args=extra)
+
+
+class _Recorder:
+    """Per-step records; one dict per step, a DataFrame at the end."""
+
+    def __init__(self, road: EgoFrame, lane_width_m: float) -> None:
+        self.road = road
+        self.lane_width_m = lane_width_m
+        self.rows: list[dict[str, object]] = []
+
+    def record(self, time_s: float, phase: str, ego_sumo: EgoBody, ego_state: VehicleState,
+               sur: Surroundings, leader: VehicleState | None, tracking: dict | None,
+               plant: EgoBody | None) -> None:
+        net_xy = self.road.to_network(ego_sumo.x_m, ego_sumo.y_m)
+        lead = sur.leader
+        ego_v = ego_sumo.speed_mps
+        gap = lead.gap_m if lead else math.nan
+        row: dict[str, object] = {"time": time_s, "phase": phase}
+        if tracking is not None and plant is not None:
+            row.update(tracking)
+        else:
+            row.update(ego_x=float(net_xy[0]), ego_y=float(net_xy[1]),
+                       ego_heading=float(self.road.yaw_to_network(ego_sumo.yaw_rad)),
+                       ego_speed=ego_v, ego_ax=ego_state.accel_mps2, ego_ay=math.nan,
+                       lateral_error=math.nan, speed_error=math.nan, solve_time_s=math.nan,
+                       fallback=False)
+        t_lead, t_follow = sur.target_leader, sur.target_follower
+        row.update(
+            leader_x=leader.centre_m[0] if leader else math.nan,
+            leader_y=leader.centre_m[1] if leader else math.nan,
+            leader_speed=leader.speed_mps if leader else math.nan,
+            gap_to_leader=gap,
+            ttc_leader=float(safety.time_to_collision_s(gap, ego_v, lead.speed_mps))
+            if lead else math.inf,
+            time_headway=float(safety.time_headway_s(gap, ego_v)) if lead else math.inf,
+            drac=float(safety.drac_mps2(gap, ego_v, lead.speed_mps)) if lead else 0.0,
+            lane_index=ego_state.lane_index,
+            sumo_ego_x=float(net_xy[0]), sumo_ego_y=float(net_xy[1]),
+            pose_discrepancy=(math.hypot(plant.x_m - ego_sumo.x_m, plant.y_m - ego_sumo.y_m)
+                              if plant is not None else 0.0),
+            road_x=ego_sumo.x_m, road_y=ego_sumo.y_m,
+            ego_lane_offset=ego_sumo.y_m, target_lane_offset=ego_sumo.y_m - self.lane_width_m,
+            ego_rear_road_x=ego_sumo.rear_x_m,
+            target_leader_id=t_lead.veh_id if t_lead else "",
+            target_leader_gap=t_lead.gap_m if t_lead else math.nan,
+            ttc_target_leader=float(safety.time_to_collision_s(
+                t_lead.gap_m, ego_v, t_lead.speed_mps))
+            if t_lead and t_lead.overlaps_laterally else math.inf,
+            target_follower_id=t_follow.veh_id if t_follow else "",
+            target_follower_gap=t_follow.gap_m if t_follow else math.nan,
+            target_follower_front_road_x=t_follow.front_x_m if t_follow else math.nan,
+            ttc_target_follower=float(safety.time_to_collision_s(
+                t_follow.gap_m, t_follow.speed_mps, ego_v))
+            if t_follow and t_follow.overlaps_laterally else math.inf,
+        )
+        self.rows.append(row)
+
+    def frame(self) -> pd.DataFrame:
+        return pd.DataFrame(self.rows)
+
+
+def _ego_body(state: VehicleState, road: EgoFrame, cg_to_front_m: float) -> EgoBody:
+    """SUMO's ego (front bumper) as its CoM in the road frame."""
+    front = road.to_ego(state.front_x_m, state.front_y_m)
+    yaw = float(road.yaw_to_ego(state.yaw_rad))
+    return EgoBody(
+        x_m=float(front[0] - cg_to_front_m * math.cos(yaw)),
+        y_m=float(front[1] - cg_to_front_m * math.sin(yaw)),
+        yaw_rad=yaw, speed_mps=state.speed_mps, length_m=state.length_m,
+        width_m=state.width_m, cg_to_front_m=cg_to_front_m)
+
+
+def _plant_body(state: PlantState, scenario: Scenario) -> EgoBody:
+    return EgoBody(state.x_m, state.y_m, state.yaw_rad, state.speed_mps, scenario.ego.length,
+                   scenario.ego.width, scenario.ego.cg_to_front)
+
+
+def _tracking_columns(sample, road: EgoFrame) -> dict[str, object]:
+    """The tracking row (tracking.TIMESERIES_COLUMNS) with positions in network coordinates."""
+    row = sample.to_row()
+    for prefix in ("ego", "ref"):
+        xy = road.to_network(row[f"{prefix}_x"], row[f"{prefix}_y"])
+        row[f"{prefix}_x"], row[f"{prefix}_y"] = float(xy[0]), float(xy[1])
+        row[f"{prefix}_heading"] = float(road.yaw_to_network(row[f"{prefix}_heading"]))
+    row.pop("time")
+    return row
+
+
+def _settled(body: EgoBody, lane_width_m: float) -> bool:
+    return (abs(body.y_m - lane_width_m) <= SETTLED_OFFSET_M
+            and abs(body.yaw_rad) <= SETTLED_HEADING_RAD)
+
+
+def _sumo_collision(sumo: SumoSession) -> str:
+    for c in sumo.collisions():
+        if EGO_ID in (c.collider, c.victim):
+            return c.victim if c.collider == EGO_ID else c.collider
+    return ""
+
+
+def _leader_speed(scenario: Scenario, time_s: float) -> float:
+    leader = scenario.leader
+    if leader.brake_time < 0 or time_s < leader.brake_time:
+        return leader.speed
+    return max(0.0, leader.speed - leader.brake_decel * (time_s - leader.brake_time))
+
+
+def run_scenario(
+    scenario: Scenario,
+    *,
+    controller: str = "bezier-variable",
+    out_dir: Path | None = None,
+    cache: ControllerCache | None = None,
+    gui: bool = False,
+) -> RunResult:
+    """Run the scenario in SUMO with ``controller``; return (and optionally write) the result.
+
+    Planner and solver failures are outcomes of the run (``infeasible_plan``,
+    ``solver_failure``), not exceptions; a SUMO that cannot start, a network that disagrees
+    with the scenario or a bad setting raise :class:`~sumo_lc.errors.SumoLcError`.
+    """
+    wall_start = time.perf_counter()
+    road = load_road(scenario.network_path)
+    _validate(scenario, controller, road)
+    if controller.startswith("bezier-"):
+        mode = controller.removeprefix("bezier-")
+        scenario = dataclasses.replace(
+            scenario, planner=dataclasses.replace(scenario.planner, velocity_mode=mode))
+    with tempfile.TemporaryDirectory(prefix="sumo_lc_") as tmp:
+        work = Path(tmp) if out_dir is None else Path(out_dir)
+        work.mkdir(parents=True, exist_ok=True)
+        leader_start, ego_start = _starts(scenario, controller)
+        lane_change_model = {"sumo-lc2013": "LC2013", "sumo-sl2015": "SL2015"}.get(controller)
+        write_routes(work / "routes.rou.xml", scenario.traffic, road, leader_start, ego_start,
+                     depart_s=scenario.simulation.warmup,
+                     ego_lane_change_model=lane_change_model)
+        options = _options(scenario, controller, road, work, gui)
+        with SumoSession.start(options) as sumo:
+            sumo.verify_insertion({LEADER_ID: leader_start, EGO_ID: ego_start},
+                                  depart_s=scenario.simulation.warmup)
+            loop = (_run_bezier if controller.startswith("bezier-") else _run_sumo_driven)
+            frame, facts_partial, plan = loop(sumo, scenario, road, cache)
+        ssm = parse_ssm(options.ssm_output) if options.ssm_output else None
+        facts = dataclasses.replace(
+            facts_partial, controller=controller,
+            pet_s=_pet(frame, scenario.road.lane_width),
+            ssm_min_ttc_s=ssm.min_ttc_s if ssm else math.nan,
+            ssm_conflicts=len(ssm.conflicts) if ssm else 0,
+            wall_time_s=time.perf_counter() - wall_start)
+        kpis = compute_run_kpis(frame, facts)
+        if out_dir is not None:
+            from sumo_lc.cosim.outputs import write_run
+
+            write_run(work, scenario, options, frame, kpis, plan)
+    return RunResult(kpis=kpis, timeseries=frame, plan=plan, out_dir=out_dir)
+
+
+def _pet(frame: pd.DataFrame, lane_width_m: float) -> float:
+    """PET of the lane change against the target-lane follower (inf without one)."""
+    entered = np.flatnonzero(frame["target_lane_offset"].to_numpy(float) > -lane_width_m / 2)
+    if entered.size == 0:
+        return math.inf
+    follower = frame["target_follower_front_road_x"].to_numpy(float)
+    if np.isnan(follower[entered[0]]):
+        return math.inf
+    return float(safety.lane_change_pet_s(
+        frame["time"].to_numpy(float), frame["ego_rear_road_x"].to_numpy(float),
+        follower, int(entered[0])))
+
+
+def _facts(scenario: Scenario, outcome: _Outcome, trigger_index: int | None,
+           planned_s: float, plan_time_s: float, loop_start: float) -> RunFacts:
+    return RunFacts(scenario=scenario.name, seed=scenario.simulation.seed, controller="",
+                    outcome=outcome.name, collision_partner=outcome.partner,
+                    trigger_index=trigger_index, planned_duration_s=planned_s, pet_s=math.nan,
+                    ssm_min_ttc_s=math.nan, ssm_conflicts=0, plan_time_s=plan_time_s,
+                    loop_wall_time_s=time.perf_counter() - loop_start, wall_time_s=math.nan)
+
+
+def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
+                cache: ControllerCache | None) -> tuple[pd.DataFrame, RunFacts, Plan | None]:
+    sim, ego = scenario.simulation, scenario.ego
+    frame_road = ego_frame_at(road, 0.0)
+    lane_width = road.lane_centre_spacing_m
+    dt = sim.step_length
+    mpc = (cache or ControllerCache()).mpc(scenario)
+    sumo.take_over(EGO_ID, cg_to_front_m=ego.cg_to_front)
+    sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
+    start = _ego_body(_find(sumo.vehicle_states(), EGO_ID), frame_road, ego.cg_to_front)
+    plant = VehiclePlant(scenario.vehicle, PlantState.straight(ego.speed, start.x_m, 0.0),
+                         dt_s=dt)
+    trigger_gap = sim.trigger_gap if sim.trigger_gap >= 0 else scenario.leader.gap
+    driver = BezierDriver(
+        DriverSettings(
+            trigger_gap_m=trigger_gap, gap_acceptance=sim.gap_acceptance,
+            thresholds=GapThresholds(sim.min_time_gap_lead, sim.min_time_gap_follow,
+                                     sim.min_ttc),
+            following=FollowingModel(desired_speed_mps=ego.speed),
+            cg_to_front_m=ego.cg_to_front,
+            vehicle_width_m=max(ego.width, scenario.leader.width),
+            lane_width_m=lane_width, speed_limit_mps=road.speed_limit_mps),
+        scenario.planner, dt, sim.duration)
+    recorder = _Recorder(frame_road, lane_width)
+    outcome = _Outcome()
+    t_end = sumo.time_s + sim.duration
+    settled_since: float | None = None
+    fallbacks_in_row = 0
+    step = 0
+    loop_start = time.perf_counter()
+    while sumo.time_s < t_end - 1e-9:
+        now = sumo.time_s
+        states = sumo.vehicle_states()
+        ego_state = _find(states, EGO_ID)
+        ego_sumo = _ego_body(ego_state, frame_road, ego.cg_to_front)
+        body = _plant_body(plant.state, scenario)
+        sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
+        decision: Decision = driver.decide(step, now, body.x_m, body.speed_mps, sur)
+        if driver.plan is not None and step == driver.trigger_index and sumo.gui:
+            pts = frame_road.to_network(driver.reference.x_m[::10], driver.reference.y_m[::10])
+            sumo.draw_polygon("plan", [tuple(p) for p in pts], color=(0, 200, 0, 255))
+        sample = advance(plant, mpc, decision.reference, now)
+        leader_state = _find(states, LEADER_ID, required=False)
+        recorder.record(now, decision.phase, ego_sumo, ego_state, sur, leader_state,
+                        _tracking_columns(sample, frame_road), body)
+        partner = sur.collision_partner or _sumo_collision(sumo)
+        if partner:
+            outcome = _Outcome("collision", partner)
+            break
+        if driver.failed_at_trigger:
+            outcome = _Outcome("infeasible_plan")
+            break
+        fallbacks_in_row = fallbacks_in_row + 1 if sample.command.fallback else 0
+        if fallbacks_in_row >= MAX_CONSECUTIVE_FALLBACKS:
+            outcome = _Outcome("solver_failure")
+            break
+        if driver.changing_lane and _settled(body, lane_width):
+            settled_since = now if settled_since is None else settled_since
+            if now - settled_since >= sim.settle_time - 1e-9:
+                outcome = _Outcome("completed")
+                break
+        else:
+            settled_since = None
+        nxt = sample.next_state
+        xy = frame_road.to_network(nxt.x_m, nxt.y_m)
+        sumo.set_pose(EGO_ID, float(xy[0]), float(xy[1]),
+                      float(frame_road.yaw_to_network(nxt.yaw_rad)), nxt.speed_mps)
+        sumo.hold_constant_speed(LEADER_ID, _leader_speed(scenario, now + dt))
+        sumo.step()
+        step += 1
+    if outcome.name == "timeout" and not driver.changing_lane:
+        outcome = _Outcome("no_gap")
+    planned = driver.plan.manoeuvre_time_s if driver.plan else math.nan
+    facts = _facts(scenario, outcome, driver.trigger_index, planned, driver.plan_time_s,
+                   loop_start)
+    return recorder.frame(), facts, driver.plan
+
+
+def _run_sumo_driven(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
+                     cache: ControllerCache | None) -> tuple[pd.DataFrame, RunFacts, None]:
+    sim, ego = scenario.simulation, scenario.ego
+    frame_road = ego_frame_at(road, 0.0)
+    lane_width = road.lane_centre_spacing_m
+    sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
+    recorder = _Recorder(frame_road, lane_width)
+    outcome = _Outcome()
+    t_end = sumo.time_s + sim.duration
+    settled_since: float | None = None
+    left_lane = False
+    loop_start = time.perf_counter()
+    while sumo.time_s < t_end - 1e-9:
+        now = sumo.time_s
+        states = sumo.vehicle_states()
+        ego_state = _find(states, EGO_ID, required=False)
+        if ego_state is None:
+            break  # SUMO took the ego off the road (end of route)
+        body = _ego_body(ego_state, frame_road, ego.cg_to_front)
+        sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
+        recorder.record(now, "sumo", body, ego_state, sur,
+                        _find(states, LEADER_ID, required=False), None, None)
+        partner = sur.collision_partner or _sumo_collision(sumo)
+        if partner:
+            outcome = _Outcome("collision", partner)
+            break
+        left_lane = left_lane or abs(body.y_m) > SETTLED_OFFSET_M
+        if left_lane and _settled(body, lane_width):
+            settled_since = now if settled_since is None else settled_since
+            if now - settled_since >= sim.settle_time - 1e-9:
+                outcome = _Outcome("completed")
+                break
+        else:
+            settled_since = None
+        sumo.hold_constant_speed(LEADER_ID, _leader_speed(scenario, now + sim.step_length))
+        sumo.step()
+    if outcome.name == "timeout" and not left_lane:
+        outcome = _Outcome("no_gap")
+    return (recorder.frame(), _facts(scenario, outcome, None, math.nan, math.nan, loop_start),
+            None)
+
+
+def _find(states: tuple[VehicleState, ...], veh_id: str,
+          required: bool = True) -> VehicleState | None:
+    for s in states:
+        if s.veh_id == veh_id:
+            return s
+    if required:
+        raise ScenarioError(f"vehicle '{veh_id}' left the simulation unexpectedly")
+    return None
