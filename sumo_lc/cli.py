@@ -18,6 +18,12 @@ from sumo_lc.scenario import Scenario, available_scenarios, load_scenario
 Handler = Callable[[argparse.Namespace], int]
 
 
+def _controllers() -> tuple[str, ...]:
+    from sumo_lc.cosim.run import CONTROLLERS
+
+    return CONTROLLERS
+
+
 def _add_scenario_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", required=True, metavar="NAME|PATH",
                         help="scenario name (see 'sumo-lc list') or path to a TOML file")
@@ -89,6 +95,55 @@ def cmd_plot_family(args: argparse.Namespace) -> int:
     return 0
 
 
+def _default_run_dir(scenario: Scenario, controller: str) -> Path:
+    from datetime import datetime
+
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path("results") / scenario.name / f"{stamp}-{controller}-seed{scenario.simulation.seed}"
+
+
+def _print_kpi_summary(row: dict[str, object]) -> None:
+    shown = (
+        ("outcome", "outcome", ""), ("collision_partner", "collision partner", ""),
+        ("lane_change_duration_s", "lane-change duration", "s"),
+        ("planned_lane_change_duration_s", "planned manoeuvre time", "s"),
+        ("max_abs_ay_mps2", "max |a_y|", "m/s^2"), ("max_abs_ax_mps2", "max |a_x|", "m/s^2"),
+        ("max_abs_lateral_jerk_r79_mps3", "max |lateral jerk| (R79, 0.5 s)", "m/s^3"),
+        ("rms_lateral_error_m", "RMS lateral error", "m"),
+        ("max_lateral_error_m", "max lateral error", "m"),
+        ("min_ttc_leader_s", "min TTC to leader", "s"), ("ssm_min_ttc_s", "SUMO SSM min TTC", "s"),
+        ("min_gap_m", "min gap to leader", "m"),
+        ("min_ttc_target_lane_s", "min TTC in target lane", "s"),
+        ("max_pose_discrepancy_m", "max |SUMO - plant| position", "m"),
+        ("mpc_solve_time_median_s", "MPC solve median", "s"),
+        ("mpc_solve_time_p99_s", "MPC solve p99", "s"),
+        ("real_time_factor", "real-time factor", "x"),
+    )
+    for key, label, unit in shown:
+        value = row[key]
+        if isinstance(value, float):
+            text = f"{value:.3g}" if abs(value) < 1e-2 and value != 0 else f"{value:.3f}"
+        else:
+            text = str(value) or "-"
+        print(f"  {label:<34} {text} {unit}".rstrip())
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Co-simulate the scenario in SUMO and write the run folder."""
+    from sumo_lc.cosim.run import run_scenario
+
+    overrides = list(args.overrides)
+    if args.seed is not None:
+        overrides.append(f"simulation.seed={args.seed}")
+    scenario = load_scenario(args.scenario, overrides)
+    out = args.out or _default_run_dir(scenario, args.controller)
+    result = run_scenario(scenario, controller=args.controller, out_dir=out, gui=args.gui)
+    print(f"{scenario.name} / {args.controller} / seed {scenario.simulation.seed}")
+    _print_kpi_summary(result.kpi_row())
+    print(f"run written to {out}/ (timeseries.csv, kpis.csv, run.png, replay.sumocfg)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sumo-lc",
@@ -106,10 +161,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="draw Fig. 1-3 (3-D curve, XY path, speed over X)")
     p.set_defaults(handler=cmd_plan)
 
+    p = sub.add_parser("run", help="co-simulate a scenario in SUMO (the main job)")
+    _add_scenario_args(p)
+    p.add_argument("--seed", type=int, help="SUMO and traffic seed (simulation.seed)")
+    p.add_argument("--controller", default="bezier-variable", choices=_controllers(),
+                   help="who drives the ego (default: bezier-variable)")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="run folder (default: results/<scenario>/<timestamp>-...)")
+    p.add_argument("--gui", action="store_true",
+                   help="run in sumo-gui (needs a display), with the plan drawn")
+    p.set_defaults(handler=cmd_run)
+
     p = sub.add_parser("plot-family", help="draw Fig. 5, 8, 9 (families of plans)")
     _add_scenario_args(p)
     p.add_argument("--out", type=Path, default=Path("plan_family.png"), metavar="FILE.png")
     p.set_defaults(handler=cmd_plot_family)
+
     return parser
 
 

@@ -19,7 +19,7 @@ from xml.sax.saxutils import quoteattr
 
 from sumo_lc.errors import ParameterError
 from sumo_lc.network import EGO_LANE_INDEX, RoadGeometry
-from sumo_lc.params import choice, quantity, validate
+from sumo_lc.params import choice, flag, quantity, validate
 
 EGO_ID = "ego"
 LEADER_ID = "leader"
@@ -64,6 +64,10 @@ class TrafficConfig:
         4.5, unit="m/s^2", gt=0.0, le=10.0, doc="background comfortable deceleration")
     tau_s: float = quantity(1.0, unit="s", gt=0.0, le=5.0, doc="desired time headway (tau)")
     min_gap_m: float = quantity(2.5, unit="m", ge=0.0, le=20.0, doc="standstill gap (minGap)")
+    lane_changes: bool = flag(
+        False, doc="let background vehicles change lanes (SUMO's keep-right and speed-gain "
+                   "motives); false keeps each flow in the lane it entered, so a target-lane "
+                   "stream stays in the target lane")
     first_depart_s: float = quantity(
         0.0, unit="s", ge=0.0, doc="simulation time of the first background departure")
     end_s: float = quantity(
@@ -143,7 +147,8 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
         "    " + _tag("vType", id=BACKGROUND_TYPE, vClass="passenger", length=traffic.length_m,
              width=traffic.width_m, accel=traffic.accel_mps2, decel=traffic.decel_mps2,
              sigma=traffic.sigma, tau=traffic.tau_s, minGap=traffic.min_gap_m,
-             speedFactor=traffic.speed_factor_spec(road.speed_limit_mps)),
+             speedFactor=traffic.speed_factor_spec(road.speed_limit_mps),
+             **({} if traffic.lane_changes else {"lcKeepRight": 0, "lcSpeedGain": 0})),
         "    " + _tag("route", id=ROUTE_ID, edges=road.edge_id),
     ]
     items: list[tuple[float, int, str]] = [

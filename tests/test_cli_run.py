@@ -1,0 +1,43 @@
+"""`sumo-lc run` through the real entry point: the folder it writes and its one-line errors."""
+
+import pandas as pd
+import pytest
+
+from sumo_lc.cli import main
+
+
+def test_run_writes_the_folder_and_prints_a_summary(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "--scenario", "case1_72kmh", "--seed", "3", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "outcome" in text and "completed" in text and str(out) in text
+    kpis = pd.read_csv(out / "kpis.csv")
+    for col in ("scenario", "seed", "controller", "outcome", "lane_change_start_s",
+                "lane_change_end_s", "lane_change_duration_s", "max_abs_ay_mps2",
+                "max_abs_ax_mps2", "rms_lateral_error_m", "max_lateral_error_m",
+                "min_ttc_leader_s", "min_gap_m", "real_time_factor"):
+        assert col in kpis.columns, col
+    assert kpis["seed"].iloc[0] == 3 and kpis["controller"].iloc[0] == "bezier-variable"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--scenario", "nope"], "Available: case1_72kmh"),
+    (["run", "--scenario", "case1_72kmh", "--set", "leader.gapp=3"], "Did you mean 'gap'"),
+    (["run", "--scenario", "case1_72kmh", "--set", "road.network=missing.net.xml"],
+     "missing.net.xml"),
+    (["run", "--scenario", "case1_72kmh", "--set", "road.lane_width=3.2"], "3.2"),
+])
+def test_bad_input_is_one_line_and_non_zero(argv, message, capsys):
+    assert main(argv) != 0
+    err = capsys.readouterr().err
+    assert err.startswith("sumo-lc: error:") and err.count("\n") == 1 and message in err
+    assert "Traceback" not in err
+
+
+def test_sumo_failing_to_start_is_one_line(tmp_path, capsys):
+    broken = tmp_path / "broken.net.xml"
+    broken.write_text("not xml at all")
+    assert main(["run", "--scenario", "case1_72kmh", "--set",
+                 f'road.network="{broken}"', "--out", str(tmp_path / "o")]) != 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "broken.net.xml" in err
