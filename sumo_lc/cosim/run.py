@@ -36,7 +36,7 @@ from sumo_lc.mpc import MpcController
 from sumo_lc.network import EgoFrame, RoadGeometry, check_lane_width, ego_frame_at, load_road
 from sumo_lc.planning.planner import Plan
 from sumo_lc.scenario import Scenario
-from sumo_lc.tracking import advance
+from sumo_lc.tracking import TIMESERIES_COLUMNS, advance
 from sumo_lc.traffic import EGO_ID, LEADER_ID, VehicleStart, write_routes
 from sumo_lc.vehicle import VehiclePlant
 from sumo_lc.vehicle import VehicleState as PlantState
@@ -155,11 +155,11 @@ class _Recorder:
         row: dict[str, object] = {"time": time_s, "phase": phase}
         if tracking is not None and plant is not None:
             row.update(tracking)
-        else:
+        else:  # SUMO drives the ego: the same columns, no reference and no MPC
+            row.update(dict.fromkeys(TIMESERIES_COLUMNS[1:], math.nan))
             row.update(ego_x=float(net_xy[0]), ego_y=float(net_xy[1]),
                        ego_heading=float(self.road.yaw_to_network(ego_sumo.yaw_rad)),
-                       ego_speed=ego_v, ego_ax=ego_state.accel_mps2, ego_ay=math.nan,
-                       lateral_error=math.nan, speed_error=math.nan, solve_time_s=math.nan,
+                       ego_speed=ego_v, ego_accel=ego_state.accel_mps2, status="sumo",
                        fallback=False)
         t_lead, t_follow = sur.target_leader, sur.target_follower
         row.update(
