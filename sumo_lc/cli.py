@@ -177,6 +177,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("plan_family.png"), metavar="FILE.png")
     p.set_defaults(handler=cmd_plot_family)
 
+    from sumo_lc import cli_track
+    cli_track.add_commands(sub)
     return parser
 
 

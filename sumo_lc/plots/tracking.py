@@ -2,8 +2,12 @@
 
 One figure per case, from one or two :class:`~sumo_lc.tracking.TrackingResult` (typically the
 constant- and variable-speed plans of one case): (a) Y over X, (b) Y over time, reference
-dashed and actual solid; (c) lateral acceleration; (d) speed, reference and actual;
-(e) longitudinal acceleration. Drawn with matplotlib's Agg backend into a PNG file.
+dashed and actual solid; (c) lateral acceleration, with each result's peak |a_y| written in
+the panel (the comparison of Fig. 10c / 11c); (d) speed, reference and actual (m/s, km/h on
+the right); (e) longitudinal acceleration; (f) the cross-track error. One legend at the bottom
+explains colours (results) and line styles (actual, reference). Optionally the target lane's
+centre and the time of the P1 / P2 joint (where the planned curvature, hence a_y, jumps) are
+marked. Drawn with matplotlib's Agg backend into a PNG file.
 """
 
 from __future__ import annotations
@@ -15,10 +19,14 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from matplotlib.lines import Line2D
 
 from sumo_lc.tracking import TrackingResult
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+_ACTUAL_WIDTHS = (3.0, 1.8, 1.4, 1.2)  # the first result drawn widest, so overlaps show both
+_TIME_LABEL = "time since the trigger [s]"
+_MPS_TO_KMH = 3.6
 
 
 def plot_tracking(
@@ -26,46 +34,86 @@ def plot_tracking(
     path: str | Path,
     *,
     title: str | None = None,
+    lane_width_m: float | None = None,
+    joint_times_s: Mapping[str, float] | None = None,
 ) -> Path:
     """Draw Fig. 10/11 (a)-(e) for ``results`` (label -> result, at most 4) into ``path``.
 
-    Returns the PNG's path. A single result is labelled ``"plan"``.
+    ``lane_width_m`` marks the target lane's centre (Y = W) in (a) and (b);
+    ``joint_times_s`` (label -> time [s], same labels as ``results``) marks each plan's
+    P1 / P2 joint in the time panels. Returns the PNG's path. A single result is labelled
+    ``"plan"``.
     """
     if isinstance(results, TrackingResult):
         results = {"plan": results}
     if not 1 <= len(results) <= len(_COLOURS):
         raise ValueError(f"plot_tracking takes 1 to {len(_COLOURS)} results, got {len(results)}")
-    fig, axes = plt.subplots(3, 2, figsize=(11, 10), constrained_layout=True)
+    joints = dict(joint_times_s or {})
+    fig, axes = plt.subplots(3, 2, figsize=(11, 10.5), constrained_layout=True)
     ax_xy, ax_yt, ax_ay, ax_v, ax_ax, ax_err = axes.ravel()
-    for colour, (label, result) in zip(_COLOURS, results.items(), strict=False):
+    time_axes = (ax_yt, ax_ay, ax_v, ax_ax, ax_err)
+    peaks = []
+    for colour, width, (label, result) in zip(
+        _COLOURS, _ACTUAL_WIDTHS, results.items(), strict=False
+    ):
         ts = result.timeseries
         t = ts["time"]
-        ax_xy.plot(ts["ref_x"], ts["ref_y"], "--", color=colour, lw=1, label=f"{label}: reference")
-        ax_xy.plot(ts["ego_x"], ts["ego_y"], "-", color=colour, lw=1.5, label=f"{label}: actual")
-        ax_yt.plot(t, ts["ref_y"], "--", color=colour, lw=1)
-        ax_yt.plot(t, ts["ego_y"], "-", color=colour, lw=1.5, label=label)
-        ax_ay.plot(t, ts["ref_ay"], "--", color=colour, lw=1)
-        ax_ay.plot(t, ts["ego_ay"], "-", color=colour, lw=1.5, label=label)
-        ax_v.plot(t, ts["ref_speed"], "--", color=colour, lw=1)
-        ax_v.plot(t, ts["ego_speed"], "-", color=colour, lw=1.5, label=label)
-        ax_ax.plot(t, ts["ref_ax"], "--", color=colour, lw=1)
-        ax_ax.plot(t, ts["ego_ax"], "-", color=colour, lw=1.5, label=label)
-        ax_err.plot(t, 100.0 * ts["lateral_error"], "-", color=colour, lw=1.5, label=label)
+        actual = {"color": colour, "lw": width, "alpha": 0.6}
+        ref = {"color": colour, "lw": 1.1, "ls": (0, (4, 2)), "zorder": 3}
+        for ax, (ref_col, ego_col) in (
+            (ax_yt, ("ref_y", "ego_y")),
+            (ax_ay, ("ref_ay", "ego_ay")),
+            (ax_v, ("ref_speed", "ego_speed")),
+            (ax_ax, ("ref_ax", "ego_ax")),
+        ):
+            ax.plot(t, ts[ego_col], **actual)
+            ax.plot(t, ts[ref_col], **ref)
+        ax_xy.plot(ts["ego_x"], ts["ego_y"], **actual)
+        ax_xy.plot(ts["ref_x"], ts["ref_y"], **ref)
+        ax_err.plot(t, 100.0 * ts["lateral_error"], **actual)
+        peaks.append((label, colour, float(ts["ego_ay"].abs().max()),
+                      float(ts["ref_ay"].abs().max())))
+        if label in joints:
+            for ax in time_axes:
+                ax.axvline(joints[label], color=colour, lw=0.8, ls=":", alpha=0.8)
+    text = "peak |a_y|, actual (plan):\n" + "\n".join(
+        f"{label}: {got:.2f} ({planned:.2f}) m/s$^2$" for label, _, got, planned in peaks)
+    ax_ay.text(0.98, 0.97, text, transform=ax_ay.transAxes, ha="right", va="top",
+               fontsize="small", bbox={"boxstyle": "round", "fc": "white", "alpha": 0.85})
+    if lane_width_m is not None:
+        for ax in (ax_xy, ax_yt):
+            ax.axhline(lane_width_m, color="0.5", lw=0.8, ls="-.", zorder=0)
+            ax.text(0.01, lane_width_m, " target-lane centre", transform=ax.get_yaxis_transform(),
+                    va="bottom", ha="left", fontsize="x-small", color="0.35")
     panels = (
-        (ax_xy, "(a) path", "X [m]", "Y [m]"),
-        (ax_yt, "(b) lateral position", "time [s]", "Y [m]"),
-        (ax_ay, "(c) lateral acceleration", "time [s]", "a_y [m/s$^2$]"),
-        (ax_v, "(d) speed", "time [s]", "v [m/s]"),
-        (ax_ax, "(e) longitudinal acceleration", "time [s]", "a_x [m/s$^2$]"),
-        (ax_err, "cross-track error", "time [s]", "e_lat [cm]"),
+        (ax_xy, "(a) path (ego frame at the trigger)", "X, forward [m]",
+         "Y, towards the target lane [m]"),
+        (ax_yt, "(b) lateral position", _TIME_LABEL, "Y [m]"),
+        (ax_ay, "(c) lateral acceleration (+: to the left)", _TIME_LABEL, "a_y [m/s$^2$]"),
+        (ax_v, "(d) speed", _TIME_LABEL, "v [m/s]"),
+        (ax_ax, "(e) longitudinal acceleration", _TIME_LABEL, "a_x [m/s$^2$]"),
+        (ax_err, "(f) cross-track error, actual - reference (+: left)", _TIME_LABEL,
+         "e_lat [cm]"),
     )
     for ax, name, xlabel, ylabel in panels:
-        ax.set_title(name, loc="left")
+        ax.set_title(name, loc="left", fontsize="medium")
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-    ax_xy.legend(fontsize="small")
-    ax_yt.legend(fontsize="small", title="dashed: reference", title_fontsize="small")
+    kmh = ax_v.secondary_yaxis(
+        "right", functions=(lambda v: v * _MPS_TO_KMH, lambda v: v / _MPS_TO_KMH))
+    kmh.set_ylabel("v [km/h]")
+    ax_v.ticklabel_format(axis="y", useOffset=False)
+    handles = [Line2D([], [], color=c, lw=2.0, label=label)
+               for c, label in zip(_COLOURS, results, strict=False)]
+    handles += [Line2D([], [], color="k", lw=1.8, alpha=0.6, label="actual (plant, MPC)"),
+                Line2D([], [], color="k", lw=1.0, ls=(0, (4, 2)), label="reference (plan)")]
+    if joints:
+        handles.append(Line2D([], [], color="k", lw=0.8, ls=":", label="P1 | P2 joint"))
+    if lane_width_m is not None:
+        handles.append(Line2D([], [], color="0.5", lw=0.8, ls="-.", label="target-lane centre"))
+    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize="small",
+               frameon=False)
     if title:
         fig.suptitle(title)
     out = Path(path)
