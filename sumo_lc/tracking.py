@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 import pandas as pd
@@ -54,6 +55,25 @@ TIMESERIES_COLUMNS = (
 ``steering`` / ``accel_cmd`` the MPC commands applied from that row's time on. Errors are ego
 minus reference: ``lateral_error`` the cross-track offset from the reference point's tangent
 (positive to its left), ``longitudinal_error`` the along-track offset (positive ahead)."""
+
+
+@dataclasses.dataclass
+class LoopTimings:
+    """Wall time [s] a closed loop spent in each of its parts (accumulated over steps)."""
+
+    sumo_s: float = 0.0
+    perception_s: float = 0.0
+    decision_s: float = 0.0
+    mpc_s: float = 0.0
+    plant_s: float = 0.0
+    logging_s: float = 0.0
+    steps: int = 0
+
+    def per_step_ms(self) -> dict[str, float]:
+        """Mean milliseconds per step of each part."""
+        n = max(self.steps, 1)
+        return {f.name.removesuffix("_s"): 1e3 * getattr(self, f.name) / n
+                for f in dataclasses.fields(self) if f.name.endswith("_s")}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -169,13 +189,22 @@ def initial_state_on(reference: Trajectory, time_s: float | None = None) -> Vehi
 
 
 def advance(
-    plant: VehiclePlant, controller: MpcController, reference: Trajectory, time_s: float
+    plant: VehiclePlant, controller: MpcController, reference: Trajectory, time_s: float,
+    timings: LoopTimings | None = None,
 ) -> TrackingSample:
-    """One control period from ``time_s``: MPC step on the plant's state, then plant step."""
+    """One control period from ``time_s``: MPC step on the plant's state, then plant step.
+
+    ``timings``, if given, accumulates the wall time spent in the controller and the plant.
+    """
     state = plant.state
     ax, ay = plant.body_accelerations()
+    t0 = time.perf_counter()
     command = controller.step(state, reference, time_s)
+    t1 = time.perf_counter()
     next_state = plant.step(command.steering_rad, command.accel_mps2)
+    if timings is not None:
+        timings.mpc_s += t1 - t0
+        timings.plant_s += time.perf_counter() - t1
     return TrackingSample(
         time_s=time_s,
         state=state,

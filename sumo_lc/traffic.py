@@ -17,6 +17,8 @@ import dataclasses
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+import numpy as np
+
 from sumo_lc.errors import ParameterError
 from sumo_lc.network import EGO_LANE_INDEX, RoadGeometry
 from sumo_lc.params import choice, flag, quantity, validate
@@ -68,6 +70,10 @@ class TrafficConfig:
         False, doc="let background vehicles change lanes (SUMO's keep-right and speed-gain "
                    "motives); false keeps each flow in the lane it entered, so a target-lane "
                    "stream stays in the target lane")
+    prefill: bool = flag(
+        True, doc="place background vehicles along the whole road when ego and leader enter "
+                  "(spacings drawn for the flow's density and speed, seeded), so no warm-up "
+                  "is needed; false: vehicles only enter at the road start")
     first_depart_s: float = quantity(
         0.0, unit="s", ge=0.0, doc="simulation time of the first background departure")
     end_s: float = quantity(
@@ -82,6 +88,10 @@ class TrafficConfig:
         if self.end_s <= self.first_depart_s:
             raise ParameterError(
                 "end_s", self.end_s, f"after first_depart_s ({self.first_depart_s:g} s)")
+
+    def mean_speed_mps(self, speed_limit_mps: float) -> float:
+        """Mean desired speed of background vehicles [m/s]."""
+        return self.speed_mean * (speed_limit_mps if self.speed_basis == "limit_factor" else 1.0)
 
     def speed_factor_spec(self, speed_limit_mps: float) -> str:
         """SUMO ``speedFactor`` distribution ``normc(mean,dev,min,max)`` (factors of the limit)."""
@@ -120,9 +130,32 @@ class VehicleStart:
                              "before the road start")
 
 
+def prefill_positions(traffic: TrafficConfig, road: RoadGeometry, lane: int, flow_vph: float,
+                      seed: int, keep_clear: tuple[float, float] | None = None) -> list[float]:
+    """Front-bumper positions [m] of background vehicles already on ``lane`` at the start.
+
+    The density of a stream of ``flow_vph`` at mean speed v is flow / v; spacings are that
+    density's mean, drawn as a shifted exponential (Poisson arrivals) or constant (regular),
+    never below a safe gap (length + minGap + v tau). ``keep_clear`` is a [from, to] stretch
+    left free (where ego and leader enter). Seeded: the same seed, the same positions.
+    """
+    speed = traffic.mean_speed_mps(road.speed_limit_mps)
+    mean_spacing = speed * 3600.0 / flow_vph
+    safe = traffic.length_m + traffic.min_gap_m + speed * traffic.tau_s
+    rng = np.random.default_rng([seed, lane])
+    positions, pos = [], traffic.length_m + float(rng.uniform(0.0, mean_spacing))
+    while pos < road.length_m - 1.0:
+        if keep_clear is None or not keep_clear[0] <= pos <= keep_clear[1] + traffic.length_m:
+            positions.append(round(pos, 3))
+        extra = max(mean_spacing - safe, 0.0)
+        pos += safe + (float(rng.exponential(extra)) if traffic.arrivals == "poisson"
+                       else extra)
+    return positions
+
+
 def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
                ego: VehicleStart, depart_s: float = 0.0,
-               ego_lane_change_model: str | None = None) -> str:
+               ego_lane_change_model: str | None = None, seed: int = 0) -> str:
     """The ``.rou.xml`` text: vehicle types, the route, leader, ego and background flows.
 
     Leader and ego depart at ``depart_s`` [s] exactly where and how fast ``leader`` / ``ego``
@@ -130,7 +163,8 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
     silently). Background flows enter lanes 0 and 1 at the road start with their desired
     speed. Elements are written in departure order. ``ego_lane_change_model`` (e.g.
     ``"LC2013"``, ``"SL2015"``) sets the ego type's SUMO lane-change model, for baselines in
-    which SUMO drives the ego.
+    which SUMO drives the ego. With ``traffic.prefill`` the road is already populated at
+    ``depart_s`` (:func:`prefill_positions`, drawn with ``seed``).
     """
     for name, start in (("leader", leader), ("ego", ego)):
         if start.front_pos_m > road.length_m:
@@ -155,9 +189,17 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
         (depart_s, 0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s)),
         (depart_s, 1, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s)),
     ]
+    clear = (ego.front_pos_m - ego.length_m - 10.0, leader.front_pos_m + 10.0)
     for lane, flow in ((0, traffic.flow_lane0_vph), (1, traffic.flow_lane1_vph)):
         if flow <= 0:
             continue
+        if traffic.prefill:
+            keep_clear = clear if lane == ego.lane_index else None
+            for k, pos in enumerate(prefill_positions(traffic, road, lane, flow, seed,
+                                                      keep_clear)):
+                items.append((depart_s, 2 + lane, _tag(
+                    "vehicle", id=f"pre_lane{lane}.{k}", type=BACKGROUND_TYPE, route=ROUTE_ID,
+                    depart=depart_s, departLane=lane, departPos=pos, departSpeed="desired")))
         rate = (
             {"period": f"exp({_num(flow / 3600.0)})"}
             if traffic.arrivals == "poisson" else {"vehsPerHour": flow}
@@ -173,11 +215,11 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
 
 def write_routes(path: Path | str, traffic: TrafficConfig, road: RoadGeometry,
                  leader: VehicleStart, ego: VehicleStart, depart_s: float = 0.0,
-                 ego_lane_change_model: str | None = None) -> Path:
+                 ego_lane_change_model: str | None = None, seed: int = 0) -> Path:
     """Write :func:`routes_xml` to ``path`` and return the path."""
     out = Path(path)
-    out.write_text(routes_xml(traffic, road, leader, ego, depart_s, ego_lane_change_model),
-                   encoding="utf-8")
+    out.write_text(routes_xml(traffic, road, leader, ego, depart_s, ego_lane_change_model,
+                              seed), encoding="utf-8")
     return out
 
 

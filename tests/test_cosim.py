@@ -19,7 +19,7 @@ CACHE = ControllerCache()
 SLOW_DENSE_TARGET_LANE = [  # lane 1 full of slow cars, 16 m apart, when the ego arrives
     "traffic.flow_lane1_vph=1800", "traffic.arrivals=regular", "traffic.speed_basis=mps",
     "traffic.speed_mean=8.0", "traffic.speed_std=0.0", "traffic.speed_min=8.0",
-    "traffic.speed_max=8.0", "traffic.sigma=0.0", "simulation.warmup=40.0",
+    "traffic.speed_max=8.0", "traffic.sigma=0.0",
 ]
 
 
@@ -70,7 +70,7 @@ def test_blocked_target_lane_without_gap_acceptance_collides_with_the_right_car(
     r = run("case1_72kmh", [*SLOW_DENSE_TARGET_LANE, "simulation.gap_acceptance=false",
                             "simulation.duration=10"])
     assert r.kpis.outcome == "collision"
-    assert r.kpis.collision_partner.startswith("bg_lane1")
+    assert r.kpis.collision_partner.startswith(("pre_lane1", "bg_lane1"))  # a lane-1 car
     last = r.timeseries.iloc[-1]
     assert last["phase"] == "lane_change"
     assert last["target_leader_id"] == r.kpis.collision_partner or \
@@ -99,7 +99,7 @@ def test_braking_leader_is_avoided():
 def test_same_scenario_and_seed_give_identical_files(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     for out in (a, b):
-        run("traffic_light", ["simulation.duration=8", "simulation.warmup=20"], out_dir=out)
+        run("traffic_light", ["simulation.duration=8"], out_dir=out)
     for name, wall in (("timeseries.csv", ["solve_time_s"]), ("kpis.csv", WALL_CLOCK_FIELDS)):
         fa, fb = pd.read_csv(a / name), pd.read_csv(b / name)
         assert fa.drop(columns=list(wall)).to_csv() == fb.drop(columns=list(wall)).to_csv()
@@ -108,7 +108,7 @@ def test_same_scenario_and_seed_give_identical_files(tmp_path):
 
 
 def test_another_seed_gives_other_traffic():
-    over = ["simulation.duration=4", "simulation.warmup=20"]
+    over = ["simulation.duration=4"]
     a = run("traffic_dense", over).timeseries
     b = run("traffic_dense", [*over, "simulation.seed=7"]).timeseries
     assert not a["target_follower_gap"].equals(b["target_follower_gap"])
@@ -155,9 +155,9 @@ def test_lane_width_that_disagrees_with_the_network_is_refused():
 
 
 def test_missing_and_broken_networks_fail_clearly(tmp_path):
-    with pytest.raises(SumoStartError, match="nope.net.xml"):
+    with pytest.raises(SumoStartError, match=r"nope\.net\.xml"):
         run("case1_72kmh", ["road.network=nope.net.xml"])
     broken = tmp_path / "broken.net.xml"
     broken.write_text("<net><edge id='x'>")
-    with pytest.raises(SumoStartError, match="broken.net.xml"):
+    with pytest.raises(SumoStartError, match=r"broken\.net\.xml"):
         run("case1_72kmh", [f'road.network="{broken}"'])

@@ -231,7 +231,7 @@ def test_background_traffic_is_deterministic(tmp_path: Path, road: RoadGeometry)
     first, second = run(7), run(7)
     assert first == second
     assert run(8) != first
-    lanes = {s.lane_index for s in first if s.veh_id.startswith("bg_")}
+    lanes = {s.lane_index for s in first if s.veh_id.startswith(("bg_", "pre_"))}
     assert lanes == {0, 1}
 
 

@@ -33,30 +33,37 @@ def _ttc(gap_m: float, closing_mps: float) -> float:
 
 
 def accept_gap(
-    surroundings: Surroundings, ego_speed_mps: float, thresholds: GapThresholds
+    surroundings: Surroundings, ego_speed_mps: float, thresholds: GapThresholds,
+    horizon_s: float = 0.0,
 ) -> GapVerdict:
     """Gap acceptance on the target lane (time gaps and TTC to its leader and follower).
 
     Time gap to the target-lane leader = gap / ego speed; the follower's = gap / its speed;
-    TTC only where the gap closes. A vehicle alongside (negative gap) always rejects.
+    TTC only where the gap closes. The time gaps must hold now and still after ``horizon_s``
+    (the lane change's expected duration) at today's speeds, so that a fast follower is not
+    cut off while the ego is still moving over. A vehicle alongside (negative gap) rejects.
     """
     lead, follow = surroundings.target_leader, surroundings.target_follower
     if lead is not None:
         if lead.gap_m <= 0:
             return GapVerdict(False, f"{lead.veh_id} alongside in the target lane")
-        time_gap = lead.gap_m / max(ego_speed_mps, 0.1)
+        closing = ego_speed_mps - lead.speed_mps
+        gap = min(lead.gap_m, lead.gap_m - closing * horizon_s)
+        time_gap = gap / max(ego_speed_mps, 0.1)
         if time_gap < thresholds.min_time_gap_lead_s:
             return GapVerdict(False, f"time gap {time_gap:.2f} s to target-lane leader "
                                      f"{lead.veh_id}")
-        ttc = _ttc(lead.gap_m, ego_speed_mps - lead.speed_mps)
+        ttc = _ttc(lead.gap_m, closing)
         if ttc < thresholds.min_ttc_s:
             return GapVerdict(False, f"TTC {ttc:.2f} s to target-lane leader {lead.veh_id}")
     if follow is not None:
-        time_gap = follow.gap_m / max(follow.speed_mps, 0.1)
+        closing = follow.speed_mps - ego_speed_mps
+        gap = min(follow.gap_m, follow.gap_m - closing * horizon_s)
+        time_gap = gap / max(follow.speed_mps, 0.1)
         if time_gap < thresholds.min_time_gap_follow_s:
             return GapVerdict(False, f"time gap {time_gap:.2f} s of target-lane follower "
                                      f"{follow.veh_id}")
-        ttc = _ttc(follow.gap_m, follow.speed_mps - ego_speed_mps)
+        ttc = _ttc(follow.gap_m, closing)
         if ttc < thresholds.min_ttc_s:
             return GapVerdict(False, f"TTC {ttc:.2f} s of target-lane follower "
                                      f"{follow.veh_id}")

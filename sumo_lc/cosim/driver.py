@@ -28,6 +28,10 @@ the method needs v0 > vf, and the path depends on vf only through kd."""
 RETRY_PERIOD_S = 0.5
 """How often a change that could not be planned is tried again while waiting [s]."""
 _KEEP_LANE_HORIZON_S = 1.0
+EXPECTED_LANE_CHANGE_S = 4.0
+"""Duration over which gap acceptance predicts the target-lane gaps [s] (the paper's cases
+plan 3.3 s at 72 km/h and 6.6 s at 36 km/h, of which the ego is beside the target lane for
+the second half)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,8 +114,9 @@ class BezierDriver:
         if leader is not None and leader.gap_m <= s.trigger_gap_m + 1e-9:
             self._triggered = True
         if self._triggered and time_s >= self._next_attempt_s:
-            verdict = (accept_gap(surroundings, speed_mps, s.thresholds) if s.gap_acceptance
-                       else GapVerdict(True, "gap acceptance off"))
+            verdict = (accept_gap(surroundings, speed_mps, s.thresholds,
+                                  EXPECTED_LANE_CHANGE_S)
+                       if s.gap_acceptance else GapVerdict(True, "gap acceptance off"))
             if verdict.accepted and leader is not None:
                 if self._try_plan(step, time_s, x_m, speed_mps, leader.speed_mps,
                                   leader.gap_m):

@@ -36,7 +36,7 @@ from sumo_lc.mpc import MpcController
 from sumo_lc.network import EgoFrame, RoadGeometry, check_lane_width, ego_frame_at, load_road
 from sumo_lc.planning.planner import Plan
 from sumo_lc.scenario import Scenario
-from sumo_lc.tracking import TIMESERIES_COLUMNS, advance
+from sumo_lc.tracking import TIMESERIES_COLUMNS, LoopTimings, advance
 from sumo_lc.traffic import EGO_ID, LEADER_ID, VehicleStart, write_routes
 from sumo_lc.vehicle import VehiclePlant
 from sumo_lc.vehicle import VehicleState as PlantState
@@ -47,6 +47,9 @@ SUMO_BASELINE_LANE_CHANGE_DURATION_S = 3.0
 default instantaneous jump makes lateral KPIs meaningless."""
 SETTLED_HEADING_RAD = math.radians(1.0)
 SETTLED_OFFSET_M = 0.1
+SENSOR_RANGE_M = 200.0
+"""Vehicles farther than this along the road from the ego are not perceived (a long-range
+radar's reach); the ego moves less than a metre a step, so last step's position selects."""
 MAX_CONSECUTIVE_FALLBACKS = 25
 """Half a second of MPC fallbacks in a row ends the run as ``solver_failure``."""
 
@@ -81,6 +84,7 @@ class RunResult:
     timeseries: pd.DataFrame
     plan: Plan | None
     out_dir: Path | None
+    timings: LoopTimings
 
     def kpi_row(self) -> dict[str, float | int | str]:
         return self.kpis.to_row()
@@ -235,11 +239,13 @@ def _sumo_collision(sumo: SumoSession) -> str:
     return ""
 
 
-def _leader_speed(scenario: Scenario, time_s: float) -> float:
+def _drive_leader(sumo: SumoSession, scenario: Scenario, time_s: float) -> None:
+    """The leader's speed for the step to ``time_s``: constant, or braking once it brakes."""
     leader = scenario.leader
     if leader.brake_time < 0 or time_s < leader.brake_time:
-        return leader.speed
-    return max(0.0, leader.speed - leader.brake_decel * (time_s - leader.brake_time))
+        return  # hold_constant_speed at the start keeps it
+    speed = max(0.0, leader.speed - leader.brake_decel * (time_s - leader.brake_time))
+    sumo.hold_constant_speed(LEADER_ID, speed)
 
 
 def run_scenario(
@@ -270,13 +276,13 @@ def run_scenario(
         lane_change_model = {"sumo-lc2013": "LC2013", "sumo-sl2015": "SL2015"}.get(controller)
         write_routes(work / "routes.rou.xml", scenario.traffic, road, leader_start, ego_start,
                      depart_s=scenario.simulation.warmup,
-                     ego_lane_change_model=lane_change_model)
+                     ego_lane_change_model=lane_change_model, seed=scenario.simulation.seed)
         options = _options(scenario, controller, road, work, gui)
         with SumoSession.start(options) as sumo:
             sumo.verify_insertion({LEADER_ID: leader_start, EGO_ID: ego_start},
                                   depart_s=scenario.simulation.warmup)
             loop = (_run_bezier if controller.startswith("bezier-") else _run_sumo_driven)
-            frame, facts_partial, plan = loop(sumo, scenario, road, cache)
+            frame, facts_partial, plan, timings = loop(sumo, scenario, road, cache)
         ssm = parse_ssm(options.ssm_output) if options.ssm_output else None
         facts = dataclasses.replace(
             facts_partial, controller=controller,
@@ -289,7 +295,7 @@ def run_scenario(
             from sumo_lc.cosim.outputs import write_run
 
             write_run(work, scenario, options, frame, kpis, plan)
-    return RunResult(kpis=kpis, timeseries=frame, plan=plan, out_dir=out_dir)
+    return RunResult(kpis=kpis, timeseries=frame, plan=plan, out_dir=out_dir, timings=timings)
 
 
 def _pet(frame: pd.DataFrame, lane_width_m: float) -> float:
@@ -314,8 +320,11 @@ def _facts(scenario: Scenario, outcome: _Outcome, trigger_index: int | None,
                     loop_wall_time_s=time.perf_counter() - loop_start, wall_time_s=math.nan)
 
 
+_LoopResult = tuple[pd.DataFrame, RunFacts, "Plan | None", LoopTimings]
+
+
 def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
-                cache: ControllerCache | None) -> tuple[pd.DataFrame, RunFacts, Plan | None]:
+                cache: ControllerCache | None) -> _LoopResult:
     sim, ego = scenario.simulation, scenario.ego
     frame_road = ego_frame_at(road, 0.0)
     lane_width = road.lane_centre_spacing_m
@@ -343,22 +352,33 @@ def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     settled_since: float | None = None
     fallbacks_in_row = 0
     step = 0
+    lane_pos = sim.ego_start
+    timings = LoopTimings()
     loop_start = time.perf_counter()
+    clock = time.perf_counter
     while sumo.time_s < t_end - 1e-9:
+        t0 = clock()
         now = sumo.time_s
-        states = sumo.vehicle_states()
+        states = sumo.vehicle_states(near_lane_pos_m=lane_pos, range_m=SENSOR_RANGE_M)
         ego_state = _find(states, EGO_ID)
+        lane_pos = ego_state.lane_pos_m
         ego_sumo = _ego_body(ego_state, frame_road, ego.cg_to_front)
         body = _plant_body(plant.state, scenario)
         sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
+        t1 = clock()
         decision: Decision = driver.decide(step, now, body.x_m, body.speed_mps, sur)
         if driver.plan is not None and step == driver.trigger_index and sumo.gui:
             pts = frame_road.to_network(driver.reference.x_m[::10], driver.reference.y_m[::10])
             sumo.draw_polygon("plan", [tuple(p) for p in pts], color=(0, 200, 0, 255))
-        sample = advance(plant, mpc, decision.reference, now)
+        timings.perception_s += t1 - t0
+        timings.decision_s += clock() - t1
+        sample = advance(plant, mpc, decision.reference, now, timings)
+        t2 = clock()
         leader_state = _find(states, LEADER_ID, required=False)
         recorder.record(now, decision.phase, ego_sumo, ego_state, sur, leader_state,
                         _tracking_columns(sample, frame_road), body)
+        timings.logging_s += clock() - t2
+        timings.steps += 1
         partner = sur.collision_partner or _sumo_collision(sumo)
         if partner:
             outcome = _Outcome("collision", partner)
@@ -381,19 +401,21 @@ def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         xy = frame_road.to_network(nxt.x_m, nxt.y_m)
         sumo.set_pose(EGO_ID, float(xy[0]), float(xy[1]),
                       float(frame_road.yaw_to_network(nxt.yaw_rad)), nxt.speed_mps)
-        sumo.hold_constant_speed(LEADER_ID, _leader_speed(scenario, now + dt))
+        t3 = clock()
+        _drive_leader(sumo, scenario, now + dt)
         sumo.step()
+        timings.sumo_s += clock() - t3
         step += 1
     if outcome.name == "timeout" and not driver.changing_lane:
         outcome = _Outcome("no_gap")
     planned = driver.plan.manoeuvre_time_s if driver.plan else math.nan
     facts = _facts(scenario, outcome, driver.trigger_index, planned, driver.plan_time_s,
                    loop_start)
-    return recorder.frame(), facts, driver.plan
+    return recorder.frame(), facts, driver.plan, timings
 
 
 def _run_sumo_driven(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
-                     cache: ControllerCache | None) -> tuple[pd.DataFrame, RunFacts, None]:
+                     cache: ControllerCache | None) -> _LoopResult:
     sim, ego = scenario.simulation, scenario.ego
     frame_road = ego_frame_at(road, 0.0)
     lane_width = road.lane_centre_spacing_m
@@ -403,17 +425,26 @@ def _run_sumo_driven(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     t_end = sumo.time_s + sim.duration
     settled_since: float | None = None
     left_lane = False
-    loop_start = time.perf_counter()
+    lane_pos = sim.ego_start
+    timings = LoopTimings()
+    clock = time.perf_counter
+    loop_start = clock()
     while sumo.time_s < t_end - 1e-9:
+        t0 = clock()
         now = sumo.time_s
-        states = sumo.vehicle_states()
+        states = sumo.vehicle_states(near_lane_pos_m=lane_pos, range_m=SENSOR_RANGE_M)
         ego_state = _find(states, EGO_ID, required=False)
         if ego_state is None:
             break  # SUMO took the ego off the road (end of route)
+        lane_pos = ego_state.lane_pos_m
         body = _ego_body(ego_state, frame_road, ego.cg_to_front)
         sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
+        t1 = clock()
         recorder.record(now, "sumo", body, ego_state, sur,
                         _find(states, LEADER_ID, required=False), None, None)
+        timings.perception_s += t1 - t0
+        timings.logging_s += clock() - t1
+        timings.steps += 1
         partner = sur.collision_partner or _sumo_collision(sumo)
         if partner:
             outcome = _Outcome("collision", partner)
@@ -426,12 +457,14 @@ def _run_sumo_driven(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
                 break
         else:
             settled_since = None
-        sumo.hold_constant_speed(LEADER_ID, _leader_speed(scenario, now + sim.step_length))
+        t2 = clock()
+        _drive_leader(sumo, scenario, now + sim.step_length)
         sumo.step()
+        timings.sumo_s += clock() - t2
     if outcome.name == "timeout" and not left_lane:
         outcome = _Outcome("no_gap")
     return (recorder.frame(), _facts(scenario, outcome, None, math.nan, math.nan, loop_start),
-            None)
+            None, timings)
 
 
 def _find(states: tuple[VehicleState, ...], veh_id: str,

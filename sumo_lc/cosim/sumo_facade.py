@@ -358,11 +358,20 @@ class SumoSession:
         with self._calls("getIDList"):
             return tuple(self._api.vehicle.getIDList())
 
-    def vehicle_states(self) -> tuple[VehicleState, ...]:
-        """Every vehicle's state after the last step (from subscriptions), sorted by id."""
+    def vehicle_states(self, near_lane_pos_m: float | None = None,
+                       range_m: float = 250.0) -> tuple[VehicleState, ...]:
+        """Every vehicle's state after the last step (from subscriptions), sorted by id.
+
+        With ``near_lane_pos_m``, only vehicles whose lane position is within ``range_m`` of
+        it (on this single-edge road, the ones a sensor could see): building a record per
+        vehicle is what costs time in dense traffic.
+        """
         with self._calls("getAllSubscriptionResults"):
             results = self._api.vehicle.getAllSubscriptionResults()
-        return tuple(_state(veh_id, r) for veh_id, r in sorted(results.items()) if r)
+        pos = _C.VAR_LANEPOSITION
+        return tuple(
+            _state(veh_id, r) for veh_id, r in sorted(results.items())
+            if r and (near_lane_pos_m is None or abs(r[pos] - near_lane_pos_m) <= range_m))
 
     def vehicles_near(self, x_m: float, y_m: float, radius_m: float,
                       exclude: Sequence[str] = ()) -> tuple[VehicleState, ...]:
