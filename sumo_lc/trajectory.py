@@ -78,21 +78,43 @@ class Trajectory:
 
         Beyond the last sample the reference keeps the last state's speed and heading and moves
         on in a straight line, so a controller's horizon past the plan's end stays meaningful.
+        Called every control period, so all columns are interpolated in one go.
         """
         t = np.atleast_1d(np.asarray(time_s, dtype=float))
-        out = {name: np.interp(t, self.time_s, getattr(self, name)) for name in COLUMNS}
-        out["heading_rad"] = np.interp(t, self.time_s, self._continuous_heading)
-        beyond = t > self.time_s[-1]
+        times = self.time_s
+        if times.size == 1:
+            values = np.repeat(self._table, t.size, axis=1)
+        else:
+            hi = np.clip(np.searchsorted(times, t, side="right"), 1, times.size - 1)
+            lo = hi - 1
+            w = np.clip((t - times[lo]) / (times[hi] - times[lo]), 0.0, 1.0)
+            values = self._table[:, lo] * (1.0 - w) + self._table[:, hi] * w
+        beyond = t > times[-1]
         if np.any(beyond):
-            dt = t[beyond] - self.time_s[-1]
+            dt = t[beyond] - times[-1]
             v, psi = self.speed_mps[-1], self.heading_rad[-1]
-            out["x_m"][beyond] = self.x_m[-1] + v * np.cos(psi) * dt
-            out["y_m"][beyond] = self.y_m[-1] + v * np.sin(psi) * dt
-            out["curvature_1pm"][beyond] = 0.0
-            out["ax_mps2"][beyond] = 0.0
-            out["ay_mps2"][beyond] = 0.0
-        out["time_s"] = t
-        return Trajectory(**out)
+            values[1, beyond] = self.x_m[-1] + v * np.cos(psi) * dt
+            values[2, beyond] = self.y_m[-1] + v * np.sin(psi) * dt
+            for row in (4, 6, 7):  # curvature, a_x, a_y
+                values[row, beyond] = 0.0
+        values[0] = t
+        return Trajectory._trusted(values)
+
+    @cached_property
+    def _table(self) -> np.ndarray:
+        """All columns as rows of one array (heading unwrapped), for :meth:`at`."""
+        rows = [getattr(self, name) for name in COLUMNS]
+        rows[COLUMNS.index("heading_rad")] = self._continuous_heading
+        return np.vstack(rows)
+
+    @classmethod
+    def _trusted(cls, values: np.ndarray) -> Trajectory:
+        """A trajectory from rows already known to be valid (skips the checks of ``__init__``)."""
+        obj = object.__new__(cls)
+        for name, row in zip(COLUMNS, values, strict=True):
+            row.setflags(write=False)
+            object.__setattr__(obj, name, row)
+        return obj
 
     @cached_property
     def _continuous_heading(self) -> np.ndarray:
