@@ -133,6 +133,12 @@ class MpcConfig:
         ("daqp", "qpoases", "qrqp", "osqp"),
         doc="casadi.conic QP solver plugin (daqp: as fast as qpOASES, prints no banner).",
     )
+    common_subexpressions: bool = flag(
+        True,
+        doc="Let CasADi eliminate common subexpressions in the QP data (~98k -> ~60k SX "
+        "instructions: 0.29 -> 0.17 ms a step) at ~0.6 s more build time, paid once per "
+        "process: the controller is built once and reused (ControllerCache).",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -326,10 +332,8 @@ def _build_qp_step(problem: MpcProblem, cfg: MpcConfig) -> ca.Function:
     lba = ca.vertcat(ca.repmat(u_lo - pb.u_prev, nc, 1), -big, -cfg.max_slip_angle - s_lin0)
     uba = ca.vertcat(ca.repmat(u_hi - pb.u_prev, nc, 1), cfg.max_slip_angle - s_lin0, big)
     params = [pb.x0, pb.u_prev, du_guess, ca.vec(pb.ref)]
-    # No {"cse": True}: it cuts the data function from ~98k to ~60k SX instructions (0.29 ->
-    # 0.17 ms a call) but makes the build ~0.75 s instead of ~0.17 s, a loss for runs of a few
-    # thousand steps.
-    data = ca.Function("mpc_qp_data", params, [h, g, a, lba, uba])
+    data = ca.Function("mpc_qp_data", params, [h, g, a, lba, uba],
+                       {"cse": True} if cfg.common_subexpressions else {})
 
     opts: dict = {"error_on_fail": False}
     if cfg.qp_solver == "qpoases":

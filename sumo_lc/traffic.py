@@ -65,6 +65,11 @@ class TrafficConfig:
     decel_mps2: float = quantity(
         4.5, unit="m/s^2", gt=0.0, le=10.0, doc="background comfortable deceleration")
     tau_s: float = quantity(1.0, unit="s", gt=0.0, le=5.0, doc="desired time headway (tau)")
+    action_step_s: float = quantity(
+        0.1, unit="s", ge=0.0, le=2.0,
+        doc="how often background drivers decide (SUMO actionStepLength; a multiple of the "
+            "step length, 0 = every step); 0.1 s is within human reaction times and makes "
+            "dense traffic several times cheaper to simulate")
     min_gap_m: float = quantity(2.5, unit="m", ge=0.0, le=20.0, doc="standstill gap (minGap)")
     lane_changes: bool = flag(
         False, doc="let background vehicles change lanes (SUMO's keep-right and speed-gain "
@@ -182,6 +187,7 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
              width=traffic.width_m, accel=traffic.accel_mps2, decel=traffic.decel_mps2,
              sigma=traffic.sigma, tau=traffic.tau_s, minGap=traffic.min_gap_m,
              speedFactor=traffic.speed_factor_spec(road.speed_limit_mps),
+             **({"actionStepLength": traffic.action_step_s} if traffic.action_step_s else {}),
              **({} if traffic.lane_changes else {"lcKeepRight": 0, "lcSpeedGain": 0})),
         "    " + _tag("route", id=ROUTE_ID, edges=road.edge_id),
     ]

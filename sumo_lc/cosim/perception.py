@@ -66,40 +66,29 @@ class Surroundings:
 
 
 @dataclasses.dataclass(frozen=True)
-class _Others:
-    ids: list[str]
-    front_x: np.ndarray
-    rear_x: np.ndarray
-    y: np.ndarray
-    speed: np.ndarray
-    boxes: geometry.OrientedBox
+class _Other:
+    """Another vehicle in the road frame (front/rear bumper x, centre y [m], speed [m/s])."""
+
+    veh_id: str
+    front_x: float
+    rear_x: float
+    centre_x: float
+    y: float
+    yaw: float
+    speed: float
+    length: float
+    width: float
 
 
-def _in_road_frame(states: Sequence[VehicleState], road: EgoFrame) -> _Others:
-    front = road.to_ego(np.array([s.front_x_m for s in states]),
-                        np.array([s.front_y_m for s in states]))
-    yaw = road.yaw_to_ego(np.array([s.yaw_rad for s in states]))
-    length = np.array([s.length_m for s in states])
-    centre = front - 0.5 * length[:, None] * np.stack([np.cos(yaw), np.sin(yaw)], -1)
-    return _Others(
-        ids=[s.veh_id for s in states],
-        front_x=front[:, 0],
-        rear_x=front[:, 0] - length * np.cos(yaw),
-        y=centre[:, 1],
-        speed=np.array([s.speed_mps for s in states]),
-        boxes=geometry.OrientedBox(centre[:, 0], centre[:, 1], yaw, length,
-                                   np.array([s.width_m for s in states])),
-    )
-
-
-def _nearest(others: _Others, mask: np.ndarray, gaps: np.ndarray,
-             overlap: np.ndarray) -> Neighbour | None:
-    candidates = np.flatnonzero(mask)
-    if candidates.size == 0:
-        return None
-    i = candidates[np.argmin(gaps[candidates])]
-    return Neighbour(others.ids[i], float(gaps[i]), float(others.speed[i]),
-                     float(others.front_x[i]), bool(overlap[i]))
+def _in_road_frame(state: VehicleState, road: EgoFrame) -> _Other:
+    c, s = math.cos(road.heading_rad), math.sin(road.heading_rad)
+    dx, dy = state.front_x_m - road.origin_x_m, state.front_y_m - road.origin_y_m
+    fx, fy = c * dx + s * dy, -s * dx + c * dy
+    yaw = state.yaw_rad - road.heading_rad
+    half = 0.5 * state.length_m
+    cx, cy = fx - half * math.cos(yaw), fy - half * math.sin(yaw)
+    return _Other(state.veh_id, fx, fx - state.length_m * math.cos(yaw), cx, cy, yaw,
+                  state.speed_mps, state.length_m, state.width_m)
 
 
 def perceive(
@@ -115,35 +104,45 @@ def perceive(
 
     The scenario leader counts (as ``leader``) only while its footprint overlaps the ego's
     laterally: once the ego has moved beside it there is no rear-end conflict left.
-
     A vehicle is in the target lane when its centre is within half a lane of y = W; it leads
     when its rear is ahead of the ego's front, follows when its front is behind the ego's rear
     (a vehicle alongside is neither, and makes the target lane unavailable through a negative
-    gap: see :func:`sumo_lc.cosim.decision.accept_gap`).
+    gap: see :func:`sumo_lc.cosim.decision.accept_gap`). Plain Python: a sensor sees a handful
+    of vehicles, for which numpy's per-call overhead would dominate.
     """
-    states = [s for s in states if s.veh_id != ego_id]
-    if not states:
-        return Surroundings(None, None, None, None)
-    o = _in_road_frame(states, road)
     ego_front, ego_rear = ego.front_x_m, ego.rear_x_m
-    near = np.abs(o.front_x - ego.x_m) < sensor_range_m
-    ahead_gap = o.rear_x - ego_front
-    behind_gap = ego_rear - o.front_x
-    in_target = near & (np.abs(o.y - lane_width_m) < 0.5 * lane_width_m)
-    overlap = np.abs(o.y - ego.y_m) < 0.5 * (o.boxes.width_m + ego.width_m)
-    leader = None
-    if leader_id in o.ids:
-        i = o.ids.index(leader_id)
-        if overlap[i] and ahead_gap[i] > -ego.length_m - o.boxes.length_m[i]:
-            leader = Neighbour(leader_id, float(ahead_gap[i]), float(o.speed[i]),
-                               float(o.front_x[i]))
-    # alongside counts as a leader at a negative gap: it blocks the change
-    alongside = in_target & (ahead_gap <= 0) & (behind_gap <= 0)
-    target_leader = _nearest(o, in_target & ((ahead_gap > 0) | alongside),
-                             np.where(alongside, -1.0, ahead_gap), overlap)
-    target_follower = _nearest(o, in_target & (behind_gap > 0), behind_gap, overlap)
-    box = geometry.OrientedBox.from_reference(
-        ego.x_m, ego.y_m, ego.yaw_rad, ego.length_m, ego.width_m, ego.cg_to_front_m)
-    touching = near & geometry.boxes_overlap(box, o.boxes)
-    partner = o.ids[int(np.flatnonzero(touching)[0])] if touching.any() else None
+    ego_reach = 0.5 * math.hypot(ego.length_m, ego.width_m) + ego.length_m
+    leader = target_leader = target_follower = None
+    touching: list[_Other] = []
+    for state in states:
+        if state.veh_id == ego_id:
+            continue
+        o = _in_road_frame(state, road)
+        if abs(o.front_x - ego.x_m) >= sensor_range_m:
+            continue
+        overlap = abs(o.y - ego.y_m) < 0.5 * (o.width + ego.width_m)
+        ahead_gap, behind_gap = o.rear_x - ego_front, ego_rear - o.front_x
+        if o.veh_id == leader_id and overlap and ahead_gap > -ego.length_m - o.length:
+            leader = Neighbour(o.veh_id, ahead_gap, o.speed, o.front_x)
+        if abs(o.y - lane_width_m) < 0.5 * lane_width_m:
+            if ahead_gap <= 0 and behind_gap <= 0:  # alongside: blocks the change
+                ahead_gap = -1.0
+            if ahead_gap <= 0 < behind_gap:
+                if target_follower is None or behind_gap < target_follower.gap_m:
+                    target_follower = Neighbour(o.veh_id, behind_gap, o.speed, o.front_x,
+                                                overlap)
+            elif target_leader is None or ahead_gap < target_leader.gap_m:
+                target_leader = Neighbour(o.veh_id, ahead_gap, o.speed, o.front_x, overlap)
+        if math.hypot(o.centre_x - ego.x_m, o.y - ego.y_m) < ego_reach + o.length:
+            touching.append(o)
+    partner = None
+    if touching:
+        box = geometry.OrientedBox.from_reference(
+            ego.x_m, ego.y_m, ego.yaw_rad, ego.length_m, ego.width_m, ego.cg_to_front_m)
+        others = geometry.OrientedBox(
+            np.array([o.centre_x for o in touching]), np.array([o.y for o in touching]),
+            np.array([o.yaw for o in touching]), np.array([o.length for o in touching]),
+            np.array([o.width for o in touching]))
+        hits = np.flatnonzero(geometry.boxes_overlap(box, others))
+        partner = touching[int(hits[0])].veh_id if hits.size else None
     return Surroundings(leader, target_leader, target_follower, partner)

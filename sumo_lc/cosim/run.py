@@ -48,8 +48,7 @@ default instantaneous jump makes lateral KPIs meaningless."""
 SETTLED_HEADING_RAD = math.radians(1.0)
 SETTLED_OFFSET_M = 0.1
 SENSOR_RANGE_M = 200.0
-"""Vehicles farther than this along the road from the ego are not perceived (a long-range
-radar's reach); the ego moves less than a metre a step, so last step's position selects."""
+"""Vehicles farther than this from the ego are not perceived (a long-range radar's reach)."""
 MAX_CONSECUTIVE_FALLBACKS = 25
 """Half a second of MPC fallbacks in a row ends the run as ``solver_failure``."""
 
@@ -129,10 +128,12 @@ def _options(scenario: Scenario, controller: str, road: RoadGeometry, work: Path
              gui: bool) -> SumoOptions:
     sim = scenario.simulation
     lateral: float | None = sim.lateral_resolution
-    extra: tuple[str, ...] = ()
+    # ballistic position updates: what SUMO recommends, and needed by the background
+    # drivers' action step (SUMO would switch to it itself, with a warning)
+    extra: tuple[str, ...] = ("--step-method.ballistic", "true")
     if controller == "sumo-lc2013":
         lateral = None
-        extra = ("--lanechange.duration", repr(SUMO_BASELINE_LANE_CHANGE_DURATION_S))
+        extra += ("--lanechange.duration", repr(SUMO_BASELINE_LANE_CHANGE_DURATION_S))
     return SumoOptions(
         network=road.net_path, routes=work / "routes.rou.xml", step_length_s=sim.step_length,
         seed=sim.seed, lateral_resolution_m=lateral,
@@ -329,7 +330,7 @@ def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     frame_road = ego_frame_at(road, 0.0)
     lane_width = road.lane_centre_spacing_m
     dt = sim.step_length
-    mpc = (cache or ControllerCache()).mpc(scenario)
+    mpc = (cache if cache is not None else ControllerCache()).mpc(scenario)
     sumo.take_over(EGO_ID, cg_to_front_m=ego.cg_to_front)
     sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
     start = _ego_body(_find(sumo.vehicle_states(), EGO_ID), frame_road, ego.cg_to_front)
@@ -352,16 +353,15 @@ def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     settled_since: float | None = None
     fallbacks_in_row = 0
     step = 0
-    lane_pos = sim.ego_start
+    sumo.watch_around(EGO_ID, SENSOR_RANGE_M)
     timings = LoopTimings()
     loop_start = time.perf_counter()
     clock = time.perf_counter
     while sumo.time_s < t_end - 1e-9:
         t0 = clock()
         now = sumo.time_s
-        states = sumo.vehicle_states(near_lane_pos_m=lane_pos, range_m=SENSOR_RANGE_M)
+        states = sumo.states_around(EGO_ID)
         ego_state = _find(states, EGO_ID)
-        lane_pos = ego_state.lane_pos_m
         ego_sumo = _ego_body(ego_state, frame_road, ego.cg_to_front)
         body = _plant_body(plant.state, scenario)
         sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
@@ -397,11 +397,11 @@ def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
                 break
         else:
             settled_since = None
+        t3 = clock()
         nxt = sample.next_state
         xy = frame_road.to_network(nxt.x_m, nxt.y_m)
         sumo.set_pose(EGO_ID, float(xy[0]), float(xy[1]),
                       float(frame_road.yaw_to_network(nxt.yaw_rad)), nxt.speed_mps)
-        t3 = clock()
         _drive_leader(sumo, scenario, now + dt)
         sumo.step()
         timings.sumo_s += clock() - t3
@@ -425,18 +425,17 @@ def _run_sumo_driven(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     t_end = sumo.time_s + sim.duration
     settled_since: float | None = None
     left_lane = False
-    lane_pos = sim.ego_start
+    sumo.watch_around(EGO_ID, SENSOR_RANGE_M)
     timings = LoopTimings()
     clock = time.perf_counter
     loop_start = clock()
     while sumo.time_s < t_end - 1e-9:
         t0 = clock()
         now = sumo.time_s
-        states = sumo.vehicle_states(near_lane_pos_m=lane_pos, range_m=SENSOR_RANGE_M)
+        states = sumo.states_around(EGO_ID)
         ego_state = _find(states, EGO_ID, required=False)
         if ego_state is None:
             break  # SUMO took the ego off the road (end of route)
-        lane_pos = ego_state.lane_pos_m
         body = _ego_body(ego_state, frame_road, ego.cg_to_front)
         sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
         t1 = clock()

@@ -373,6 +373,20 @@ class SumoSession:
             _state(veh_id, r) for veh_id, r in sorted(results.items())
             if r and (near_lane_pos_m is None or abs(r[pos] - near_lane_pos_m) <= range_m))
 
+    def watch_around(self, veh_id: str, range_m: float) -> None:
+        """Subscribe to the vehicles within ``range_m`` of ``veh_id`` (a context subscription):
+        :meth:`states_around` then costs per nearby vehicle, not per vehicle on the road."""
+        with self._calls(f"subscribeContext({veh_id})"):
+            self._api.vehicle.subscribeContext(
+                veh_id, _C.CMD_GET_VEHICLE_VARIABLE, range_m, _STATE_VARS)
+
+    def states_around(self, veh_id: str) -> tuple[VehicleState, ...]:
+        """``veh_id`` and the vehicles within the range given to :meth:`watch_around`, sorted
+        by id (empty if ``veh_id`` has left the simulation)."""
+        with self._calls(f"getContextSubscriptionResults({veh_id})"):
+            results = self._api.vehicle.getContextSubscriptionResults(veh_id)
+        return tuple(_state(v, r) for v, r in sorted(results.items()) if r)
+
     def vehicles_near(self, x_m: float, y_m: float, radius_m: float,
                       exclude: Sequence[str] = ()) -> tuple[VehicleState, ...]:
         """Vehicles whose footprint centre is within ``radius_m`` of (x_m, y_m)."""

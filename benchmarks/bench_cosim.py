@@ -1,0 +1,57 @@
+"""End-to-end speed of the co-simulation: real-time factor and where the time goes.
+
+Runs paper case 1 without traffic and with dense target-lane traffic, each with the ego driven
+by planner + MPC (``bezier-variable``) and, as the floor measured in the same run, by SUMO's
+own models (``sumo-lc2013``). Every run simulates a fixed stretch (the lane change, then
+straight driving: ``settle_time`` is raised so the run does not stop at completion).
+
+    python benchmarks/bench_cosim.py [--repeats 3] [--duration 20]
+
+Prints a markdown table: the loop's real-time factor (simulated s per wall s; median over the
+repeats), its per-step cost split into SUMO's step, perception, decision (incl. planning),
+MPC, plant and logging, and the start-up (SUMO start, routes, KPIs, outside the loop).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+
+import sumo_lc
+from sumo_lc.cosim.run import ControllerCache, run_scenario
+
+CASES = (("case1_72kmh", "no traffic"), ("traffic_dense", "dense target lane, 1200 veh/h"))
+CONTROLLERS = ("bezier-variable", "sumo-lc2013")
+PARTS = ("sumo", "perception", "decision", "mpc", "plant", "logging")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--duration", type=float, default=20.0, help="simulated s per run")
+    args = parser.parse_args()
+    cache = ControllerCache()
+    overrides = [f"simulation.duration={args.duration}",
+                 f"simulation.settle_time={min(args.duration, 30.0)}"]
+    print("| scenario | ego driven by | real-time factor (median) | min | ms/step | "
+          + " | ".join(PARTS) + " | start-up [s] |")
+    print("|---|---|---|---|---|" + "---|" * len(PARTS) + "---|")
+    for name, label in CASES:
+        scenario = sumo_lc.load_scenario(name, overrides)
+        for controller in CONTROLLERS:
+            run_scenario(scenario, controller=controller, cache=cache)  # warm caches
+            results = [run_scenario(scenario, controller=controller, cache=cache)
+                       for _ in range(args.repeats)]
+            rtf = [r.kpis.real_time_factor for r in results]
+            best = min(results, key=lambda r: -r.kpis.real_time_factor)
+            parts = best.timings.per_step_ms()
+            per_step = 1e3 * best.kpis.loop_wall_time_s / max(best.timings.steps, 1)
+            startup = statistics.median(r.kpis.wall_time_s - r.kpis.loop_wall_time_s
+                                        for r in results)
+            print(f"| {name} ({label}) | {controller} | {statistics.median(rtf):.1f}x | "
+                  f"{min(rtf):.1f}x | {per_step:.3f} | "
+                  + " | ".join(f"{parts[p]:.3f}" for p in PARTS) + f" | {startup:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
