@@ -51,6 +51,14 @@ def cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_keys(args: argparse.Namespace) -> int:
+    """Every scenario key with its default, unit and range (scenarios/README.md)."""
+    from sumo_lc.scenario import scenarios_readme
+
+    print(scenarios_readme(), end="")
+    return 0
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     """Plan the scenario's manoeuvre; print JSON or a summary; optionally plot Fig. 1-3."""
     import sumo_lc
@@ -153,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("list", help="list the available scenarios")
     p.set_defaults(handler=cmd_list)
+
+    p = sub.add_parser("keys", help="document every scenario key (default, unit, range)")
+    p.set_defaults(handler=cmd_keys)
 
     p = sub.add_parser("plan", help="plan a scenario's manoeuvre (no simulation)")
     _add_scenario_args(p)

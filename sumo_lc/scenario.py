@@ -198,6 +198,31 @@ class Scenario:
         return "\n".join(lines)
 
 
+def keys_reference() -> str:
+    """Markdown tables of every scenario key: default, unit, allowed values and meaning.
+
+    ``scenarios/README.md`` embeds this text (a test keeps the two in step).
+    """
+    out = []
+    for section, cls in SECTIONS.items():
+        out += [f"### [{section}]", "", (cls.__doc__ or "").strip().splitlines()[0], "",
+                "| key | default | unit | allowed | meaning |", "|---|---|---|---|---|"]
+        for f in dataclasses.fields(cls):
+            spec = spec_of(f)
+            default = _toml_value(f.default)
+            if spec is None:
+                unit, allowed, doc = "-", "see meaning", f.metadata.get("sumo_lc_doc", "")
+            else:
+                unit = spec.unit or "-"
+                allowed = spec.allowed().removeprefix("a number in ").removeprefix(
+                    "an integer in ")
+                doc = spec.doc
+            doc = " ".join(doc.split()).replace("|", "/")
+            out.append(f"| `{f.name}` | `{default}` | {unit} | {allowed} | {doc} |")
+        out.append("")
+    return "\n".join(out)
+
+
 def _toml_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -344,3 +369,29 @@ def _apply_overrides(
                 f"--set {key}: unknown key '{name}' in [{section}].{_did_you_mean(name, allowed)} "
                 f"Allowed: {', '.join(allowed)}")
         data.setdefault(section, {})[name] = value
+
+
+_README_HEAD = """# Scenarios
+
+A scenario is a TOML file here, loaded by name (`sumo-lc run --scenario case1_72kmh`) or by
+path. SI units throughout (m, m/s, m/s^2, s, rad). Every key may be left out (it takes the
+default below) and overridden on the command line: `--set leader.gap=35 --set
+planner.velocity_mode=constant`. A wrong key, type or value is refused with one line naming
+the file, the key, the value and what is allowed. `sumo-lc list` shows the scenarios.
+
+Shipped: the paper's cases (Section 4.2: `case1_72kmh`, `case2_36kmh`, `case3_gap25/30/35`,
+`case3_leader30/40/50kmh`; no traffic) and traffic variants (`traffic_light`,
+`traffic_dense`: target-lane traffic at highway speed; `closing_follower`: a fast car closing
+in the target lane; `leader_brakes`).
+
+Every run writes its scenario resolved (all defaults filled in) as `scenario.toml`, which
+repeats the run exactly. This page is generated: `sumo-lc keys > scenarios/README.md`.
+
+## Keys
+"""
+
+
+def scenarios_readme() -> str:
+    """The text of ``scenarios/README.md``."""
+    return _README_HEAD + "\n" + keys_reference()
+

@@ -125,3 +125,13 @@ def test_scenario_is_frozen():
     s = load_scenario("case1_72kmh")
     with pytest.raises(dataclasses.FrozenInstanceError):
         s.ego = None  # type: ignore[misc]
+
+
+def test_scenarios_readme_documents_every_key():
+    from sumo_lc.scenario import REPO_ROOT, scenarios_readme
+
+    text = (REPO_ROOT / "scenarios" / "README.md").read_text()
+    assert text == scenarios_readme(), "regenerate: sumo-lc keys > scenarios/README.md"
+    for cls in SECTIONS.values():
+        for f in dataclasses.fields(cls):
+            assert f"`{f.name}`" in text
