@@ -78,7 +78,8 @@ class PlannerConfig:
     ga_population: int = quantity(
         40, unit="-", ge=4, le=10000, integer=True, doc="Genetic algorithm population size.")
     ga_generations: int = quantity(
-        30, unit="-", ge=1, le=10000, integer=True, doc="Genetic algorithm generations.")
+        20, unit="-", ge=1, le=10000, integer=True,
+        doc="Genetic algorithm generations (J1 stops improving after ~15 on the paper's cases).")
     ga_mutation: float = quantity(
         0.1, unit="-", ge=0.0, le=1.0,
         doc="Mutation step as a fraction of each gene's range (Gaussian).")
