@@ -12,6 +12,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from sumo_lc import cli_sweep, cli_track
 from sumo_lc.errors import SumoLcError
 from sumo_lc.scenario import Scenario, available_scenarios, load_scenario
 
@@ -188,8 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("plan_family.png"), metavar="FILE.png")
     p.set_defaults(handler=cmd_plot_family)
 
-    from sumo_lc import cli_track
     cli_track.add_commands(sub)
+    cli_sweep.add_commands(sub)
     return parser
 
 
