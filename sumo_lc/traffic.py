@@ -191,9 +191,10 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
              **({} if traffic.lane_changes else {"lcKeepRight": 0, "lcSpeedGain": 0})),
         "    " + _tag("route", id=ROUTE_ID, edges=road.edge_id),
     ]
-    items: list[tuple[float, int, str]] = [
-        (depart_s, 0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s)),
-        (depart_s, 1, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s)),
+    # (depart, kind, order within kind, element): SUMO inserts in file order
+    items: list[tuple[float, int, float, str]] = [
+        (depart_s, 0, 0.0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s)),
+        (depart_s, 1, 0.0, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s)),
     ]
     clear = (ego.front_pos_m - ego.length_m - 10.0, leader.front_pos_m + 10.0)
     for lane, flow in ((0, traffic.flow_lane0_vph), (1, traffic.flow_lane1_vph)):
@@ -201,20 +202,24 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
             continue
         if traffic.prefill:
             keep_clear = clear if lane == ego.lane_index else None
-            for k, pos in enumerate(prefill_positions(traffic, road, lane, flow, seed,
-                                                      keep_clear)):
-                items.append((depart_s, 2 + lane, _tag(
+            # front to back, and only a collision check: the spacings are already safe for the
+            # mean speed, and SUMO's speed check would refuse a car a faster one follows,
+            # blocking every car after it in the lane
+            positions = prefill_positions(traffic, road, lane, flow, seed, keep_clear)
+            for k, pos in reversed(list(enumerate(positions))):
+                items.append((depart_s, 2 + lane, -pos, _tag(
                     "vehicle", id=f"pre_lane{lane}.{k}", type=BACKGROUND_TYPE, route=ROUTE_ID,
-                    depart=depart_s, departLane=lane, departPos=pos, departSpeed="desired")))
+                    depart=depart_s, departLane=lane, departPos=pos, departSpeed="desired",
+                    insertionChecks="collision")))
         rate = (
             {"period": f"exp({_num(flow / 3600.0)})"}
             if traffic.arrivals == "poisson" else {"vehsPerHour": flow}
         )
-        items.append((traffic.first_depart_s, 2 + lane, _tag(
+        items.append((traffic.first_depart_s, 4 + lane, 0.0, _tag(
             "flow", id=f"bg_lane{lane}", type=BACKGROUND_TYPE, route=ROUTE_ID,
             begin=traffic.first_depart_s, end=traffic.end_s, departLane=lane, departPos="base",
             departSpeed="desired", **rate)))
-    lines += ["    " + text for _, _, text in sorted(items)]
+    lines += ["    " + text for *_, text in sorted(items)]
     lines.append("</routes>")
     return "\n".join(lines) + "\n"
 

@@ -161,3 +161,17 @@ def test_missing_and_broken_networks_fail_clearly(tmp_path):
     broken.write_text("<net><edge id='x'>")
     with pytest.raises(SumoStartError, match=r"broken\.net\.xml"):
         run("case1_72kmh", [f'road.network="{broken}"'])
+
+
+def test_prefilled_traffic_is_all_on_the_road_from_the_first_step(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    run("traffic_dense", ["simulation.duration=0.1"], out_dir=tmp_path)
+    routes = ET.parse(tmp_path / "routes.rou.xml").getroot()
+    placed = {v.get("id"): float(v.get("departPos")) for v in routes.iter("vehicle")
+              if v.get("id").startswith("pre_")}
+    assert len(placed) > 10
+    first = ET.parse(tmp_path / "fcd.xml").getroot().find("timestep")
+    seen = {v.get("id"): float(v.get("pos")) for v in first.iter("vehicle")}
+    for veh_id, pos in placed.items():
+        assert seen.get(veh_id) == pytest.approx(pos, abs=0.01), veh_id
