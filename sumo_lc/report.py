@@ -187,9 +187,22 @@ def build_report(
     n_resamples: int = DEFAULT_RESAMPLES,
 ) -> Report:
     """Read the sweep folder (merging ``rows/`` first) and compute the tables."""
-    runs = SweepStore(Path(sweep_dir)).load_runs()
+    runs = in_reading_order(SweepStore(Path(sweep_dir)).load_runs())
     return Report(runs, summarize(runs), paired(runs, seed=seed, n_resamples=n_resamples),
                   kpi_columns(runs), grid_keys_of(runs))
+
+
+def in_reading_order(runs: pd.DataFrame) -> pd.DataFrame:
+    """Rows sorted by scenario, grid values (numerically where numeric), controller (project
+    order) and seed, so that tables and plots list grid points 0, 600, 1200, not 0, 1200, 600."""
+    if runs.empty:
+        return runs
+    rank = {c: i for i, c in enumerate(controller_order(runs["controller"].unique()))}
+    keys = [k for k in ("scenario", *grid_keys_of(runs)) if k in runs.columns]
+    frame = runs.assign(_controller_rank=runs["controller"].map(rank))
+    by = [*keys, "_controller_rank", *(["seed"] if "seed" in runs.columns else [])]
+    return (frame.sort_values(by, kind="stable", na_position="last")
+            .drop(columns="_controller_rank").reset_index(drop=True))
 
 
 def main_kpis(report: Report, limit: int = 3) -> tuple[str, ...]:

@@ -144,3 +144,17 @@ def test_failed_jobs_are_left_out_and_infinite_values_counted() -> None:
 def test_controller_order_puts_the_paper_method_first() -> None:
     assert controller_order(["sumo-sl2015", "zzz", "bezier-variable", "aaa"]) == [
         "bezier-variable", "sumo-sl2015", "aaa", "zzz"]
+
+
+def test_grid_points_are_read_in_numeric_order():
+    import pandas as pd
+
+    from sumo_lc.report import in_reading_order
+
+    runs = pd.DataFrame({
+        "scenario": ["s"] * 6, "traffic.flow_lane1_vph": [0, 1200, 600, 1200, 600, 0],
+        "grid_id": [f"traffic.flow_lane1_vph={v}" for v in (0, 1200, 600, 1200, 600, 0)],
+        "controller": ["sumo-lc2013", "bezier-variable"] * 3, "seed": [0] * 6})
+    ordered = in_reading_order(runs)
+    assert ordered["traffic.flow_lane1_vph"].tolist() == [0, 0, 600, 600, 1200, 1200]
+    assert ordered["controller"].tolist()[:2] == ["bezier-variable", "sumo-lc2013"]
