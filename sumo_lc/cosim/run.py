@@ -228,9 +228,23 @@ def _tracking_columns(sample, road: EgoFrame) -> dict[str, object]:
     return row
 
 
-def _settled(body: EgoBody, lane_width_m: float) -> bool:
-    return (abs(body.y_m - lane_width_m) <= SETTLED_OFFSET_M
-            and abs(body.yaw_rad) <= SETTLED_HEADING_RAD)
+@dataclasses.dataclass
+class _SettleWatch:
+    """Completion: the ego has stayed on the target lane's centre (within 0.1 m, heading within
+    1 degree) for ``settle_time_s`` since it started changing lane."""
+
+    lane_width_m: float
+    settle_time_s: float
+    since_s: float | None = None
+
+    def done(self, time_s: float, body: EgoBody, changing: bool) -> bool:
+        settled = (changing and abs(body.y_m - self.lane_width_m) <= SETTLED_OFFSET_M
+                   and abs(body.yaw_rad) <= SETTLED_HEADING_RAD)
+        if not settled:
+            self.since_s = None
+            return False
+        self.since_s = time_s if self.since_s is None else self.since_s
+        return time_s - self.since_s >= self.settle_time_s - 1e-9
 
 
 def _sumo_collision(sumo: SumoSession) -> str:
@@ -350,7 +364,7 @@ def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     recorder = _Recorder(frame_road, lane_width)
     outcome = _Outcome()
     t_end = sumo.time_s + sim.duration
-    settled_since: float | None = None
+    settle = _SettleWatch(lane_width, sim.settle_time)
     fallbacks_in_row = 0
     step = 0
     sumo.watch_around(EGO_ID, SENSOR_RANGE_M)
@@ -390,13 +404,9 @@ def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         if fallbacks_in_row >= MAX_CONSECUTIVE_FALLBACKS:
             outcome = _Outcome("solver_failure")
             break
-        if driver.changing_lane and _settled(body, lane_width):
-            settled_since = now if settled_since is None else settled_since
-            if now - settled_since >= sim.settle_time - 1e-9:
-                outcome = _Outcome("completed")
-                break
-        else:
-            settled_since = None
+        if settle.done(now, body, driver.changing_lane):
+            outcome = _Outcome("completed")
+            break
         t3 = clock()
         nxt = sample.next_state
         xy = frame_road.to_network(nxt.x_m, nxt.y_m)
@@ -423,7 +433,7 @@ def _run_sumo_driven(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     recorder = _Recorder(frame_road, lane_width)
     outcome = _Outcome()
     t_end = sumo.time_s + sim.duration
-    settled_since: float | None = None
+    settle = _SettleWatch(lane_width, sim.settle_time)
     left_lane = False
     sumo.watch_around(EGO_ID, SENSOR_RANGE_M)
     timings = LoopTimings()
@@ -449,13 +459,9 @@ def _run_sumo_driven(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
             outcome = _Outcome("collision", partner)
             break
         left_lane = left_lane or abs(body.y_m) > SETTLED_OFFSET_M
-        if left_lane and _settled(body, lane_width):
-            settled_since = now if settled_since is None else settled_since
-            if now - settled_since >= sim.settle_time - 1e-9:
-                outcome = _Outcome("completed")
-                break
-        else:
-            settled_since = None
+        if settle.done(now, body, left_lane):
+            outcome = _Outcome("completed")
+            break
         t2 = clock()
         _drive_leader(sumo, scenario, now + sim.step_length)
         sumo.step()
