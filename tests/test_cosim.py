@@ -11,7 +11,7 @@ import sumo
 
 import sumo_lc
 from sumo_lc.cosim.run import CONTROLLERS, ControllerCache, run_scenario
-from sumo_lc.cosim.sumo_facade import parse_ssm
+from sumo_lc.cosim.ssm import parse_ssm
 from sumo_lc.errors import ScenarioError, SumoStartError
 from sumo_lc.kpi import WALL_CLOCK_FIELDS
 

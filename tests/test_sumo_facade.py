@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from sumo_lc.cosim import sumo_facade
+from sumo_lc.cosim.ssm import parse_ssm
 from sumo_lc.cosim.sumo_facade import (
     SumoOptions,
     SumoSession,
     navigation_angle_deg,
-    parse_ssm,
     yaw_from_navigation,
 )
 from sumo_lc.errors import ParameterError, SumoStartError

@@ -29,7 +29,8 @@ from sumo_lc import safety
 from sumo_lc.cosim.decision import FollowingModel, GapThresholds
 from sumo_lc.cosim.driver import BezierDriver, Decision, DriverSettings
 from sumo_lc.cosim.perception import EgoBody, Surroundings, perceive
-from sumo_lc.cosim.sumo_facade import SumoOptions, SumoSession, VehicleState, parse_ssm
+from sumo_lc.cosim.ssm import parse_ssm
+from sumo_lc.cosim.sumo_facade import SumoOptions, SumoSession, VehicleState
 from sumo_lc.errors import ScenarioError
 from sumo_lc.kpi import RunFacts, RunKpis, compute_run_kpis
 from sumo_lc.mpc import MpcController
