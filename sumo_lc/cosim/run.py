@@ -28,16 +28,17 @@ import pandas as pd
 from sumo_lc import safety
 from sumo_lc.cosim.decision import FollowingModel, GapThresholds
 from sumo_lc.cosim.driver import BezierDriver, Decision, DriverSettings
-from sumo_lc.cosim.perception import EgoBody, Surroundings, perceive
+from sumo_lc.cosim.perception import EgoBody, perceive
+from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
 from sumo_lc.cosim.ssm import parse_ssm
 from sumo_lc.cosim.sumo_facade import SumoOptions, SumoSession, VehicleState
 from sumo_lc.errors import ScenarioError
 from sumo_lc.kpi import RunFacts, RunKpis, compute_run_kpis
 from sumo_lc.mpc import MpcController
-from sumo_lc.network import EgoFrame, RoadGeometry, check_lane_width, ego_frame_at, load_road
+from sumo_lc.network import RoadGeometry, check_lane_width, ego_frame_at, load_road
 from sumo_lc.planning.planner import Plan
 from sumo_lc.scenario import Scenario
-from sumo_lc.tracking import TIMESERIES_COLUMNS, LoopTimings, advance
+from sumo_lc.tracking import LoopTimings, advance
 from sumo_lc.traffic import EGO_ID, LEADER_ID, VehicleStart, write_routes
 from sumo_lc.vehicle import VehiclePlant
 from sumo_lc.vehicle import VehicleState as PlantState
@@ -141,92 +142,6 @@ def _options(scenario: Scenario, controller: str, road: RoadGeometry, work: Path
         collision_output=work / "collisions.xml",
         ssm_output=work / "ssm.xml" if sim.ssm else None,
         fcd_output=work / "fcd.xml" if sim.fcd else None, gui=gui, extra_args=extra)
-
-
-class _Recorder:
-    """Per-step records; one dict per step, a DataFrame at the end."""
-
-    def __init__(self, road: EgoFrame, lane_width_m: float) -> None:
-        self.road = road
-        self.lane_width_m = lane_width_m
-        self.rows: list[dict[str, object]] = []
-
-    def record(self, time_s: float, phase: str, ego_sumo: EgoBody, ego_state: VehicleState,
-               sur: Surroundings, leader: VehicleState | None, tracking: dict | None,
-               plant: EgoBody | None) -> None:
-        net_xy = self.road.to_network(ego_sumo.x_m, ego_sumo.y_m)
-        lead = sur.leader
-        ego_v = ego_sumo.speed_mps
-        gap = lead.gap_m if lead else math.nan
-        row: dict[str, object] = {"time": time_s, "phase": phase}
-        if tracking is not None and plant is not None:
-            row.update(tracking)
-        else:  # SUMO drives the ego: the same columns, no reference and no MPC
-            row.update(dict.fromkeys(TIMESERIES_COLUMNS[1:], math.nan))
-            row.update(ego_x=float(net_xy[0]), ego_y=float(net_xy[1]),
-                       ego_heading=float(self.road.yaw_to_network(ego_sumo.yaw_rad)),
-                       ego_speed=ego_v, ego_accel=ego_state.accel_mps2, status="sumo",
-                       fallback=False)
-        t_lead, t_follow = sur.target_leader, sur.target_follower
-        row.update(
-            leader_x=leader.centre_m[0] if leader else math.nan,
-            leader_y=leader.centre_m[1] if leader else math.nan,
-            leader_speed=leader.speed_mps if leader else math.nan,
-            gap_to_leader=gap,
-            ttc_leader=float(safety.time_to_collision_s(gap, ego_v, lead.speed_mps))
-            if lead else math.inf,
-            time_headway=float(safety.time_headway_s(gap, ego_v)) if lead else math.inf,
-            drac=float(safety.drac_mps2(gap, ego_v, lead.speed_mps)) if lead else 0.0,
-            lane_index=ego_state.lane_index,
-            sumo_ego_x=float(net_xy[0]), sumo_ego_y=float(net_xy[1]),
-            pose_discrepancy=(math.hypot(plant.x_m - ego_sumo.x_m, plant.y_m - ego_sumo.y_m)
-                              if plant is not None else 0.0),
-            road_x=ego_sumo.x_m, road_y=ego_sumo.y_m,
-            ego_lane_offset=ego_sumo.y_m, target_lane_offset=ego_sumo.y_m - self.lane_width_m,
-            ego_rear_road_x=ego_sumo.rear_x_m,
-            target_leader_id=t_lead.veh_id if t_lead else "",
-            target_leader_gap=t_lead.gap_m if t_lead else math.nan,
-            ttc_target_leader=float(safety.time_to_collision_s(
-                t_lead.gap_m, ego_v, t_lead.speed_mps))
-            if t_lead and t_lead.overlaps_laterally else math.inf,
-            target_follower_id=t_follow.veh_id if t_follow else "",
-            target_follower_gap=t_follow.gap_m if t_follow else math.nan,
-            target_follower_front_road_x=t_follow.front_x_m if t_follow else math.nan,
-            ttc_target_follower=float(safety.time_to_collision_s(
-                t_follow.gap_m, t_follow.speed_mps, ego_v))
-            if t_follow and t_follow.overlaps_laterally else math.inf,
-        )
-        self.rows.append(row)
-
-    def frame(self) -> pd.DataFrame:
-        return pd.DataFrame(self.rows)
-
-
-def _ego_body(state: VehicleState, road: EgoFrame, cg_to_front_m: float) -> EgoBody:
-    """SUMO's ego (front bumper) as its CoM in the road frame."""
-    front = road.to_ego(state.front_x_m, state.front_y_m)
-    yaw = float(road.yaw_to_ego(state.yaw_rad))
-    return EgoBody(
-        x_m=float(front[0] - cg_to_front_m * math.cos(yaw)),
-        y_m=float(front[1] - cg_to_front_m * math.sin(yaw)),
-        yaw_rad=yaw, speed_mps=state.speed_mps, length_m=state.length_m,
-        width_m=state.width_m, cg_to_front_m=cg_to_front_m)
-
-
-def _plant_body(state: PlantState, scenario: Scenario) -> EgoBody:
-    return EgoBody(state.x_m, state.y_m, state.yaw_rad, state.speed_mps, scenario.ego.length,
-                   scenario.ego.width, scenario.ego.cg_to_front)
-
-
-def _tracking_columns(sample, road: EgoFrame) -> dict[str, object]:
-    """The tracking row (tracking.TIMESERIES_COLUMNS) with positions in network coordinates."""
-    row = sample.to_row()
-    for prefix in ("ego", "ref"):
-        xy = road.to_network(row[f"{prefix}_x"], row[f"{prefix}_y"])
-        row[f"{prefix}_x"], row[f"{prefix}_y"] = float(xy[0]), float(xy[1])
-        row[f"{prefix}_heading"] = float(road.yaw_to_network(row[f"{prefix}_heading"]))
-    row.pop("time")
-    return row
 
 
 @dataclasses.dataclass
@@ -348,7 +263,7 @@ def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     mpc = (cache if cache is not None else ControllerCache()).mpc(scenario)
     sumo.take_over(EGO_ID, cg_to_front_m=ego.cg_to_front)
     sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
-    start = _ego_body(_find(sumo.vehicle_states(), EGO_ID), frame_road, ego.cg_to_front)
+    start = ego_body_from_sumo(_find(sumo.vehicle_states(), EGO_ID), frame_road, ego.cg_to_front)
     plant = VehiclePlant(scenario.vehicle, PlantState.straight(ego.speed, start.x_m, 0.0),
                          dt_s=dt)
     trigger_gap = sim.trigger_gap if sim.trigger_gap >= 0 else scenario.leader.gap
@@ -362,7 +277,7 @@ def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
             vehicle_width_m=max(ego.width, scenario.leader.width),
             lane_width_m=lane_width, speed_limit_mps=road.speed_limit_mps),
         scenario.planner, dt, sim.duration)
-    recorder = _Recorder(frame_road, lane_width)
+    recorder = StepRecorder(frame_road, lane_width)
     outcome = _Outcome()
     t_end = sumo.time_s + sim.duration
     settle = _SettleWatch(lane_width, sim.settle_time)
@@ -377,8 +292,8 @@ def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         now = sumo.time_s
         states = sumo.states_around(EGO_ID)
         ego_state = _find(states, EGO_ID)
-        ego_sumo = _ego_body(ego_state, frame_road, ego.cg_to_front)
-        body = _plant_body(plant.state, scenario)
+        ego_sumo = ego_body_from_sumo(ego_state, frame_road, ego.cg_to_front)
+        body = plant_body(plant.state, scenario)
         sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
         t1 = clock()
         decision: Decision = driver.decide(step, now, body.x_m, body.speed_mps, sur)
@@ -391,7 +306,7 @@ def _run_bezier(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         t2 = clock()
         leader_state = _find(states, LEADER_ID, required=False)
         recorder.record(now, decision.phase, ego_sumo, ego_state, sur, leader_state,
-                        _tracking_columns(sample, frame_road), body)
+                        tracking_columns(sample, frame_road), body)
         timings.logging_s += clock() - t2
         timings.steps += 1
         partner = sur.collision_partner or _sumo_collision(sumo)
@@ -431,7 +346,7 @@ def _run_sumo_driven(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     frame_road = ego_frame_at(road, 0.0)
     lane_width = road.lane_centre_spacing_m
     sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
-    recorder = _Recorder(frame_road, lane_width)
+    recorder = StepRecorder(frame_road, lane_width)
     outcome = _Outcome()
     t_end = sumo.time_s + sim.duration
     settle = _SettleWatch(lane_width, sim.settle_time)
@@ -447,7 +362,7 @@ def _run_sumo_driven(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         ego_state = _find(states, EGO_ID, required=False)
         if ego_state is None:
             break  # SUMO took the ego off the road (end of route)
-        body = _ego_body(ego_state, frame_road, ego.cg_to_front)
+        body = ego_body_from_sumo(ego_state, frame_road, ego.cg_to_front)
         sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
         t1 = clock()
         recorder.record(now, "sumo", body, ego_state, sur,

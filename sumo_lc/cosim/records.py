@@ -1,0 +1,108 @@
+"""One row per SUMO step: what the run records, in the columns of ``timeseries.csv``.
+
+The tracking columns (:data:`sumo_lc.tracking.TIMESERIES_COLUMNS`, positions converted to
+network coordinates) are followed by the traffic around the ego: the leader, gap, TTC,
+headway, DRAC to it, the target-lane leader and follower, where SUMO has the ego and how far
+that is from the plant's pose. A baseline run (SUMO drives the ego) has the same columns,
+NaN where there is no reference or MPC.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from sumo_lc import safety
+from sumo_lc.cosim.perception import EgoBody, Surroundings
+from sumo_lc.cosim.sumo_facade import VehicleState
+from sumo_lc.network import EgoFrame
+from sumo_lc.scenario import Scenario
+from sumo_lc.tracking import TIMESERIES_COLUMNS, TrackingSample
+from sumo_lc.vehicle import VehicleState as PlantState
+
+
+class StepRecorder:
+    """Per-step records; one dict per step, a DataFrame at the end."""
+
+    def __init__(self, road: EgoFrame, lane_width_m: float) -> None:
+        self.road = road
+        self.lane_width_m = lane_width_m
+        self.rows: list[dict[str, object]] = []
+
+    def record(self, time_s: float, phase: str, ego_sumo: EgoBody, ego_state: VehicleState,
+               sur: Surroundings, leader: VehicleState | None, tracking: dict | None,
+               plant: EgoBody | None) -> None:
+        net_xy = self.road.to_network(ego_sumo.x_m, ego_sumo.y_m)
+        lead = sur.leader
+        ego_v = ego_sumo.speed_mps
+        gap = lead.gap_m if lead else math.nan
+        row: dict[str, object] = {"time": time_s, "phase": phase}
+        if tracking is not None and plant is not None:
+            row.update(tracking)
+        else:  # SUMO drives the ego: the same columns, no reference and no MPC
+            row.update(dict.fromkeys(TIMESERIES_COLUMNS[1:], math.nan))
+            row.update(ego_x=float(net_xy[0]), ego_y=float(net_xy[1]),
+                       ego_heading=float(self.road.yaw_to_network(ego_sumo.yaw_rad)),
+                       ego_speed=ego_v, ego_accel=ego_state.accel_mps2, status="sumo",
+                       fallback=False)
+        t_lead, t_follow = sur.target_leader, sur.target_follower
+        row.update(
+            leader_x=leader.centre_m[0] if leader else math.nan,
+            leader_y=leader.centre_m[1] if leader else math.nan,
+            leader_speed=leader.speed_mps if leader else math.nan,
+            gap_to_leader=gap,
+            ttc_leader=float(safety.time_to_collision_s(gap, ego_v, lead.speed_mps))
+            if lead else math.inf,
+            time_headway=float(safety.time_headway_s(gap, ego_v)) if lead else math.inf,
+            drac=float(safety.drac_mps2(gap, ego_v, lead.speed_mps)) if lead else 0.0,
+            lane_index=ego_state.lane_index,
+            sumo_ego_x=float(net_xy[0]), sumo_ego_y=float(net_xy[1]),
+            pose_discrepancy=(math.hypot(plant.x_m - ego_sumo.x_m, plant.y_m - ego_sumo.y_m)
+                              if plant is not None else 0.0),
+            road_x=ego_sumo.x_m, road_y=ego_sumo.y_m,
+            ego_lane_offset=ego_sumo.y_m, target_lane_offset=ego_sumo.y_m - self.lane_width_m,
+            ego_rear_road_x=ego_sumo.rear_x_m,
+            target_leader_id=t_lead.veh_id if t_lead else "",
+            target_leader_gap=t_lead.gap_m if t_lead else math.nan,
+            ttc_target_leader=float(safety.time_to_collision_s(
+                t_lead.gap_m, ego_v, t_lead.speed_mps))
+            if t_lead and t_lead.overlaps_laterally else math.inf,
+            target_follower_id=t_follow.veh_id if t_follow else "",
+            target_follower_gap=t_follow.gap_m if t_follow else math.nan,
+            target_follower_front_road_x=t_follow.front_x_m if t_follow else math.nan,
+            ttc_target_follower=float(safety.time_to_collision_s(
+                t_follow.gap_m, t_follow.speed_mps, ego_v))
+            if t_follow and t_follow.overlaps_laterally else math.inf,
+        )
+        self.rows.append(row)
+
+    def frame(self) -> pd.DataFrame:
+        return pd.DataFrame(self.rows)
+
+
+def ego_body_from_sumo(state: VehicleState, road: EgoFrame, cg_to_front_m: float) -> EgoBody:
+    """SUMO's ego (front bumper) as its CoM in the road frame."""
+    front = road.to_ego(state.front_x_m, state.front_y_m)
+    yaw = float(road.yaw_to_ego(state.yaw_rad))
+    return EgoBody(
+        x_m=float(front[0] - cg_to_front_m * math.cos(yaw)),
+        y_m=float(front[1] - cg_to_front_m * math.sin(yaw)),
+        yaw_rad=yaw, speed_mps=state.speed_mps, length_m=state.length_m,
+        width_m=state.width_m, cg_to_front_m=cg_to_front_m)
+
+
+def plant_body(state: PlantState, scenario: Scenario) -> EgoBody:
+    return EgoBody(state.x_m, state.y_m, state.yaw_rad, state.speed_mps, scenario.ego.length,
+                   scenario.ego.width, scenario.ego.cg_to_front)
+
+
+def tracking_columns(sample: TrackingSample, road: EgoFrame) -> dict[str, object]:
+    """The tracking row (tracking.TIMESERIES_COLUMNS) with positions in network coordinates."""
+    row = sample.to_row()
+    for prefix in ("ego", "ref"):
+        xy = road.to_network(row[f"{prefix}_x"], row[f"{prefix}_y"])
+        row[f"{prefix}_x"], row[f"{prefix}_y"] = float(xy[0]), float(xy[1])
+        row[f"{prefix}_heading"] = float(road.yaw_to_network(row[f"{prefix}_heading"]))
+    row.pop("time")
+    return row
