@@ -117,7 +117,8 @@ class SimulationConfig:
         1.0, unit="s", ge=0.0, le=30.0,
         doc="Time the ego must stay settled in the target lane for 'completed'.")
     ssm: bool = flag(True, doc="Run SUMO's SSM device on the ego as a cross-check.")
-    fcd: bool = flag(True, doc="Write SUMO's FCD output so the run can be replayed.")
+    fcd: bool = flag(True, doc="Write SUMO's FCD output into the run folder so the run can be "
+                               "replayed (runs without a folder, as in sweeps, skip it).")
 
     def __post_init__(self) -> None:
         validate(self)

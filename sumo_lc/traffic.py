@@ -136,20 +136,23 @@ class VehicleStart:
 
 
 def prefill_positions(traffic: TrafficConfig, road: RoadGeometry, lane: int, flow_vph: float,
-                      seed: int, keep_clear: tuple[float, float] | None = None) -> list[float]:
+                      seed: int, keep_clear: tuple[float, float] | None = None,
+                      end_m: float | None = None) -> list[float]:
     """Front-bumper positions [m] of background vehicles already on ``lane`` at the start.
 
     The density of a stream of ``flow_vph`` at mean speed v is flow / v; spacings are that
     density's mean, drawn as a shifted exponential (Poisson arrivals) or constant (regular),
     never below a safe gap (length + minGap + v tau). ``keep_clear`` is a [from, to] stretch
-    left free (where ego and leader enter). Seeded: the same seed, the same positions.
+    left free (where ego and leader enter). ``end_m`` (default: the road's end) stops the
+    filling where vehicles can no longer matter. Seeded: the same seed, the same positions.
     """
     speed = traffic.mean_speed_mps(road.speed_limit_mps)
     mean_spacing = speed * 3600.0 / flow_vph
     safe = traffic.length_m + traffic.min_gap_m + speed * traffic.tau_s
     rng = np.random.default_rng([seed, lane])
     positions, pos = [], traffic.length_m + float(rng.uniform(0.0, mean_spacing))
-    while pos < road.length_m - 1.0:
+    end = road.length_m - 1.0 if end_m is None else min(end_m, road.length_m - 1.0)
+    while pos < end:
         if keep_clear is None or not keep_clear[0] <= pos <= keep_clear[1] + traffic.length_m:
             positions.append(round(pos, 3))
         extra = max(mean_spacing - safe, 0.0)
@@ -160,7 +163,8 @@ def prefill_positions(traffic: TrafficConfig, road: RoadGeometry, lane: int, flo
 
 def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
                ego: VehicleStart, depart_s: float = 0.0,
-               ego_lane_change_model: str | None = None, seed: int = 0) -> str:
+               ego_lane_change_model: str | None = None, seed: int = 0,
+               prefill_end_m: float | None = None) -> str:
     """The ``.rou.xml`` text: vehicle types, the route, leader, ego and background flows.
 
     Leader and ego depart at ``depart_s`` [s] exactly where and how fast ``leader`` / ``ego``
@@ -169,7 +173,7 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
     speed. Elements are written in departure order. ``ego_lane_change_model`` (e.g.
     ``"LC2013"``, ``"SL2015"``) sets the ego type's SUMO lane-change model, for baselines in
     which SUMO drives the ego. With ``traffic.prefill`` the road is already populated at
-    ``depart_s`` (:func:`prefill_positions`, drawn with ``seed``).
+    ``depart_s`` (:func:`prefill_positions`, drawn with ``seed``) up to ``prefill_end_m``.
     """
     for name, start in (("leader", leader), ("ego", ego)):
         if start.front_pos_m > road.length_m:
@@ -205,7 +209,8 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
             # front to back, and only a collision check: the spacings are already safe for the
             # mean speed, and SUMO's speed check would refuse a car a faster one follows,
             # blocking every car after it in the lane
-            positions = prefill_positions(traffic, road, lane, flow, seed, keep_clear)
+            positions = prefill_positions(traffic, road, lane, flow, seed, keep_clear,
+                                          prefill_end_m)
             for k, pos in reversed(list(enumerate(positions))):
                 items.append((depart_s, 2 + lane, -pos, _tag(
                     "vehicle", id=f"pre_lane{lane}.{k}", type=BACKGROUND_TYPE, route=ROUTE_ID,
@@ -226,11 +231,12 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
 
 def write_routes(path: Path | str, traffic: TrafficConfig, road: RoadGeometry,
                  leader: VehicleStart, ego: VehicleStart, depart_s: float = 0.0,
-                 ego_lane_change_model: str | None = None, seed: int = 0) -> Path:
+                 ego_lane_change_model: str | None = None, seed: int = 0,
+                 prefill_end_m: float | None = None) -> Path:
     """Write :func:`routes_xml` to ``path`` and return the path."""
     out = Path(path)
     out.write_text(routes_xml(traffic, road, leader, ego, depart_s, ego_lane_change_model,
-                              seed), encoding="utf-8")
+                              seed, prefill_end_m), encoding="utf-8")
     return out
 
 

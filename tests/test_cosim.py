@@ -170,7 +170,7 @@ def test_prefilled_traffic_is_all_on_the_road_from_the_first_step(tmp_path):
     routes = ET.parse(tmp_path / "routes.rou.xml").getroot()
     placed = {v.get("id"): float(v.get("departPos")) for v in routes.iter("vehicle")
               if v.get("id").startswith("pre_")}
-    assert len(placed) > 10
+    assert len(placed) > 3
     first = ET.parse(tmp_path / "fcd.xml").getroot().find("timestep")
     seen = {v.get("id"): float(v.get("pos")) for v in first.iter("vehicle")}
     for veh_id, pos in placed.items():

@@ -127,7 +127,8 @@ def _starts(scenario: Scenario, controller: str) -> tuple[VehicleStart, VehicleS
 
 
 def _options(scenario: Scenario, controller: str, road: RoadGeometry, work: Path,
-             gui: bool) -> SumoOptions:
+             gui: bool, keep_files: bool) -> SumoOptions:
+    """SUMO's options; the FCD trace (for replays) only when the run folder is kept."""
     sim = scenario.simulation
     lateral: float | None = sim.lateral_resolution
     # ballistic position updates: what SUMO recommends, and needed by the background
@@ -141,7 +142,8 @@ def _options(scenario: Scenario, controller: str, road: RoadGeometry, work: Path
         seed=sim.seed, lateral_resolution_m=lateral,
         collision_output=work / "collisions.xml",
         ssm_output=work / "ssm.xml" if sim.ssm else None,
-        fcd_output=work / "fcd.xml" if sim.fcd else None, gui=gui, extra_args=extra)
+        fcd_output=work / "fcd.xml" if sim.fcd and keep_files else None, gui=gui,
+        extra_args=extra)
 
 
 @dataclasses.dataclass
@@ -207,8 +209,9 @@ def run_scenario(
         lane_change_model = {"sumo-lc2013": "LC2013", "sumo-sl2015": "SL2015"}.get(controller)
         write_routes(work / "routes.rou.xml", scenario.traffic, road, leader_start, ego_start,
                      depart_s=scenario.simulation.warmup,
-                     ego_lane_change_model=lane_change_model, seed=scenario.simulation.seed)
-        options = _options(scenario, controller, road, work, gui)
+                     ego_lane_change_model=lane_change_model, seed=scenario.simulation.seed,
+                     prefill_end_m=_relevant_traffic_end_m(scenario, road))
+        options = _options(scenario, controller, road, work, gui, keep_files=out_dir is not None)
         with SumoSession.start(options) as sumo:
             sumo.verify_insertion({LEADER_ID: leader_start, EGO_ID: ego_start},
                                   depart_s=scenario.simulation.warmup)
@@ -227,6 +230,17 @@ def run_scenario(
 
             write_run(work, scenario, options, frame, kpis, plan)
     return RunResult(kpis=kpis, timeseries=frame, plan=plan, out_dir=out_dir, timings=timings)
+
+
+def _relevant_traffic_end_m(scenario: Scenario, road: RoadGeometry) -> float:
+    """How far along the road prefilled traffic can still come within sensor range of the
+    ego during the run: ahead of the ego's start by the sensor range plus what the ego can
+    gain on the slowest background car over the run. Filling beyond is wasted SUMO time."""
+    traffic = scenario.traffic
+    scale = road.speed_limit_mps if traffic.speed_basis == "limit_factor" else 1.0
+    gain_mps = max(scenario.ego.speed - traffic.speed_min * scale, 0.0)
+    return (scenario.simulation.ego_start + SENSOR_RANGE_M + 50.0
+            + gain_mps * scenario.simulation.duration)
 
 
 def _pet(frame: pd.DataFrame, lane_width_m: float) -> float:
