@@ -16,34 +16,21 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import time
 
 import casadi as ca
 import numpy as np
 
 from sumo_lc.mpc import MpcConfig, MpcController, symbolic_problem
+from sumo_lc.references import quintic_lane_change
 from sumo_lc.tracking import initial_state_on
 from sumo_lc.trajectory import Trajectory
 from sumo_lc.vehicle import VehicleParams, VehiclePlant, VehicleState
 
 
 def lane_change(speed: float, duration: float, dip: float = -2.0) -> Trajectory:
-    """Quintic 3.5 m lane change with a sin^2 speed dip (as tests/_references.py)."""
-    t = np.arange(0.0, duration + 1.0 + 1e-9, 0.01)
-    s = np.clip(t / duration, 0, 1)
-    inside = (t <= duration).astype(float)
-    w = 3.5
-    y = w * (10 * s**3 - 15 * s**4 + 6 * s**5)
-    yd = w * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration * inside
-    ydd = w * (60 * s - 180 * s**2 + 120 * s**3) / duration**2 * inside
-    tc = np.minimum(t, duration)
-    x = speed * t + dip * (tc / 2 - duration / (4 * math.pi) * np.sin(2 * math.pi * tc / duration))
-    xd = speed + dip * np.sin(math.pi * tc / duration) ** 2
-    xdd = dip * math.pi / duration * np.sin(2 * math.pi * tc / duration) * inside
-    v = np.hypot(xd, yd)
-    k = (xd * ydd - xdd * yd) / v**3
-    return Trajectory(t, x, y, np.arctan2(yd, xd), k, v, (xd * xdd + yd * ydd) / v, k * v**2)
+    """Quintic 3.5 m lane change with a sin^2 speed dip."""
+    return quintic_lane_change(speed, duration, speed_change_mps=dip, dt_s=0.01, tail_s=1.0)
 
 
 @dataclasses.dataclass(frozen=True)
