@@ -1,5 +1,10 @@
 """`sumo-lc run` through the real entry point: the folder it writes and its one-line errors."""
 
+import os
+import shutil
+import subprocess
+import sys
+
 import pandas as pd
 import pytest
 
@@ -41,3 +46,18 @@ def test_sumo_failing_to_start_is_one_line(tmp_path, capsys):
                  f'road.network="{broken}"', "--out", str(tmp_path / "o")]) != 0
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "broken.net.xml" in err
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None and not os.environ.get("DISPLAY"),
+                    reason="needs a display or xvfb-run for sumo-gui")
+def test_gui_run_in_sumo_gui(tmp_path):
+    """--gui drives sumo-gui through TraCI (under a virtual X server when there is none)."""
+    cmd = [sys.executable, "-m", "sumo_lc.cli", "run", "--scenario", "case1_72kmh", "--gui",
+           "--out", str(tmp_path / "gui")]
+    if not os.environ.get("DISPLAY"):
+        cmd = ["xvfb-run", "-a", *cmd]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    kpis = pd.read_csv(tmp_path / "gui" / "kpis.csv")
+    assert kpis["outcome"].iloc[0] == "completed"
+    assert kpis["max_pose_discrepancy_m"].iloc[0] < 1e-9
