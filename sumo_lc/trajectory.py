@@ -85,12 +85,15 @@ class Trajectory:
         if times.size == 1:
             values = np.repeat(self._table, t.size, axis=1)
         else:
-            hi = np.clip(np.searchsorted(times, t, side="right"), 1, times.size - 1)
+            hi = np.searchsorted(times, t, side="right")
+            np.clip(hi, 1, times.size - 1, out=hi)
             lo = hi - 1
-            w = np.clip((t - times[lo]) / (times[hi] - times[lo]), 0.0, 1.0)
-            values = self._table[:, lo] * (1.0 - w) + self._table[:, hi] * w
-        beyond = t > times[-1]
-        if np.any(beyond):
+            w = (t - times[lo]) / (times[hi] - times[lo])
+            np.clip(w, 0.0, 1.0, out=w)
+            left, right = self._table[:, lo], self._table[:, hi]
+            values = left + (right - left) * w
+        if t.max() > times[-1]:
+            beyond = t > times[-1]
             dt = t[beyond] - times[-1]
             v, psi = self.speed_mps[-1], self.heading_rad[-1]
             values[1, beyond] = self.x_m[-1] + v * np.cos(psi) * dt
@@ -110,9 +113,9 @@ class Trajectory:
     @classmethod
     def _trusted(cls, values: np.ndarray) -> Trajectory:
         """A trajectory from rows already known to be valid (skips the checks of ``__init__``)."""
+        values.setflags(write=False)  # its rows are views: read-only with it
         obj = object.__new__(cls)
         for name, row in zip(COLUMNS, values, strict=True):
-            row.setflags(write=False)
             object.__setattr__(obj, name, row)
         return obj
 
