@@ -90,8 +90,7 @@ class Trajectory:
             lo = hi - 1
             w = (t - times[lo]) / (times[hi] - times[lo])
             np.clip(w, 0.0, 1.0, out=w)
-            left, right = self._table[:, lo], self._table[:, hi]
-            values = left + (right - left) * w
+            values = self._table[:, lo] * (1.0 - w) + self._table[:, hi] * w  # exact at ends
         if t.max() > times[-1]:
             beyond = t > times[-1]
             dt = t[beyond] - times[-1]
