@@ -358,20 +358,11 @@ class SumoSession:
         with self._calls("getIDList"):
             return tuple(self._api.vehicle.getIDList())
 
-    def vehicle_states(self, near_lane_pos_m: float | None = None,
-                       range_m: float = 250.0) -> tuple[VehicleState, ...]:
-        """Every vehicle's state after the last step (from subscriptions), sorted by id.
-
-        With ``near_lane_pos_m``, only vehicles whose lane position is within ``range_m`` of
-        it (on this single-edge road, the ones a sensor could see): building a record per
-        vehicle is what costs time in dense traffic.
-        """
+    def vehicle_states(self) -> tuple[VehicleState, ...]:
+        """Every vehicle's state after the last step (from subscriptions), sorted by id."""
         with self._calls("getAllSubscriptionResults"):
             results = self._api.vehicle.getAllSubscriptionResults()
-        pos = _C.VAR_LANEPOSITION
-        return tuple(
-            _state(veh_id, r) for veh_id, r in sorted(results.items())
-            if r and (near_lane_pos_m is None or abs(r[pos] - near_lane_pos_m) <= range_m))
+        return tuple(_state(veh_id, r) for veh_id, r in sorted(results.items()) if r)
 
     def watch_around(self, veh_id: str, range_m: float) -> None:
         """Subscribe to the vehicles within ``range_m`` of ``veh_id`` (a context subscription):
