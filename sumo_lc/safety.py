@@ -21,6 +21,8 @@ Definitions (thresholds in /work/shared/SUMO-NOTES.md):
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 ArrayLike = np.ndarray | float
@@ -68,6 +70,24 @@ def drac_mps2(gap_m: ArrayLike, follower_speed_mps: ArrayLike,
     np.divide(closing**2, 2.0 * gap, out=out, where=closing_mask & (gap > 0))
     out[closing_mask & (gap <= 0)] = np.inf
     return out
+
+
+def conflict_measures(gap_m: float, follower_speed_mps: float,
+                      leader_speed_mps: float) -> tuple[float, float, float]:
+    """(TTC [s], time headway [s], DRAC [m/s^2]) of one follower-leader pair, in plain Python.
+
+    The per-step form of :func:`time_to_collision_s`, :func:`time_headway_s` and
+    :func:`drac_mps2` (same definitions, tested against them): the co-simulation records a
+    handful of pairs every 20 ms, where numpy's per-call overhead would dominate.
+    """
+    closing = follower_speed_mps - leader_speed_mps
+    if gap_m <= 0:
+        return (0.0 if closing > 0 else math.inf, 0.0 if follower_speed_mps > 0 else math.inf,
+                math.inf if closing > 0 else 0.0)
+    ttc = gap_m / closing if closing > 0 else math.inf
+    headway = gap_m / follower_speed_mps if follower_speed_mps > 0 else math.inf
+    drac = closing * closing / (2.0 * gap_m) if closing > 0 else 0.0
+    return ttc, headway, drac
 
 
 def pet_from_occupancy_s(time_s: np.ndarray, a_in_area: np.ndarray,

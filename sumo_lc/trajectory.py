@@ -100,7 +100,7 @@ class Trajectory:
             for row in (4, 6, 7):  # curvature, a_x, a_y
                 values[row, beyond] = 0.0
         values[0] = t
-        return Trajectory._trusted(values)
+        return Trajectory.from_rows(values)
 
     @cached_property
     def _table(self) -> np.ndarray:
@@ -110,8 +110,12 @@ class Trajectory:
         return np.vstack(rows)
 
     @classmethod
-    def _trusted(cls, values: np.ndarray) -> Trajectory:
-        """A trajectory from rows already known to be valid (skips the checks of ``__init__``)."""
+    def from_rows(cls, values: np.ndarray) -> Trajectory:
+        """A trajectory from an (8, n) float array whose rows are :data:`COLUMNS`, in order.
+
+        For per-step code: it skips the checks of ``__init__``, so the caller guarantees them
+        (strictly increasing ``time_s``, finite values). The array becomes read-only.
+        """
         values.setflags(write=False)  # its rows are views: read-only with it
         obj = object.__new__(cls)
         for name, row in zip(COLUMNS, values, strict=True):

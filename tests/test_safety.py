@@ -88,3 +88,13 @@ def test_lane_change_pet() -> None:
     assert lane_change_pet_s(t, ego_rear, ego_rear + 1.0, entry) == 0.0  # side by side
     with pytest.raises(ValueError, match="entry_index"):
         lane_change_pet_s(t, ego_rear, follower_front, 500)
+
+
+@given(st.floats(-20.0, 200.0), st.floats(0.0, 40.0), st.floats(0.0, 40.0))
+def test_scalar_conflict_measures_equal_the_vectorised_ones(gap, v_follow, v_lead):
+    from sumo_lc.safety import conflict_measures
+
+    ttc, headway, drac = conflict_measures(gap, v_follow, v_lead)
+    assert ttc == float(time_to_collision_s(gap, v_follow, v_lead))
+    assert headway == float(time_headway_s(gap, v_follow))
+    assert drac == float(drac_mps2(gap, v_follow, v_lead))

@@ -20,14 +20,14 @@ from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.planning.path import Situation
 from sumo_lc.planning.planner import Plan, plan_manoeuvre
-from sumo_lc.trajectory import Trajectory
+from sumo_lc.trajectory import COLUMNS, Trajectory
 
 MIN_CLOSING_SPEED_MPS = 0.5
 """A change behind a leader the ego already matches in speed is planned as if closing this fast:
 the method needs v0 > vf, and the path depends on vf only through kd."""
 RETRY_PERIOD_S = 0.5
 """How often a change that could not be planned is tried again while waiting [s]."""
-_KEEP_LANE_HORIZON_S = 1.0
+_KEEP_LANE_TAU = np.linspace(0.0, 1.0, 11)  # [s] covers the MPC's 0.4 s horizon
 EXPECTED_LANE_CHANGE_S = 4.0
 """Duration over which gap acceptance predicts the target-lane gaps [s] (the paper's cases
 plan 3.3 s at 72 km/h and 6.6 s at 36 km/h, of which the ego is beside the target lane for
@@ -59,14 +59,21 @@ class Decision:
 
 def keep_lane_reference(time_s: float, x_m: float, speed_mps: float, accel_mps2: float,
                         speed_limit_mps: float) -> Trajectory:
-    """Straight along the ego lane's centre (road frame y = 0), speed changing at ``accel``."""
-    tau = np.linspace(0.0, _KEEP_LANE_HORIZON_S, 26)
+    """Straight along the ego lane's centre (road frame y = 0), speed changing at ``accel``.
+
+    Built every step while the ego keeps its lane, so straight into a row array: speed is
+    linear in time (until clipped), which the MPC's linear interpolation follows exactly.
+    """
+    tau = _KEEP_LANE_TAU
+    rows = np.zeros((len(COLUMNS), tau.size))
     speed = np.clip(speed_mps + accel_mps2 * tau, 0.0, speed_limit_mps)
-    x = x_m + np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(tau))])
-    accel = np.gradient(speed, tau)
-    zeros = np.zeros_like(tau)
-    return Trajectory(time_s=time_s + tau, x_m=x, y_m=zeros, heading_rad=zeros,
-                      curvature_1pm=zeros, speed_mps=speed, ax_mps2=accel, ay_mps2=zeros)
+    rows[0] = time_s + tau
+    rows[1, 0] = x_m
+    rows[1, 1:] = x_m + np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(tau))
+    rows[5] = speed
+    rows[6, :-1] = np.diff(speed) / np.diff(tau)
+    rows[6, -1] = rows[6, -2]
+    return Trajectory.from_rows(rows)
 
 
 def plan_in_road_frame(plan: Plan, trigger_time_s: float, origin_x_m: float,

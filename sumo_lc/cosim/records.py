@@ -47,15 +47,16 @@ class StepRecorder:
                        ego_speed=ego_v, ego_accel=ego_state.accel_mps2, status="sumo",
                        fallback=False)
         t_lead, t_follow = sur.target_leader, sur.target_follower
+        ttc, headway, drac = (safety.conflict_measures(gap, ego_v, lead.speed_mps) if lead
+                              else (math.inf, math.inf, 0.0))
         row.update(
             leader_x=leader.centre_m[0] if leader else math.nan,
             leader_y=leader.centre_m[1] if leader else math.nan,
             leader_speed=leader.speed_mps if leader else math.nan,
             gap_to_leader=gap,
-            ttc_leader=float(safety.time_to_collision_s(gap, ego_v, lead.speed_mps))
-            if lead else math.inf,
-            time_headway=float(safety.time_headway_s(gap, ego_v)) if lead else math.inf,
-            drac=float(safety.drac_mps2(gap, ego_v, lead.speed_mps)) if lead else 0.0,
+            ttc_leader=ttc,
+            time_headway=headway,
+            drac=drac,
             lane_index=ego_state.lane_index,
             sumo_ego_x=float(net_xy[0]), sumo_ego_y=float(net_xy[1]),
             pose_discrepancy=(math.hypot(plant.x_m - ego_sumo.x_m, plant.y_m - ego_sumo.y_m)
@@ -65,14 +66,13 @@ class StepRecorder:
             ego_rear_road_x=ego_sumo.rear_x_m,
             target_leader_id=t_lead.veh_id if t_lead else "",
             target_leader_gap=t_lead.gap_m if t_lead else math.nan,
-            ttc_target_leader=float(safety.time_to_collision_s(
-                t_lead.gap_m, ego_v, t_lead.speed_mps))
+            ttc_target_leader=safety.conflict_measures(t_lead.gap_m, ego_v, t_lead.speed_mps)[0]
             if t_lead and t_lead.overlaps_laterally else math.inf,
             target_follower_id=t_follow.veh_id if t_follow else "",
             target_follower_gap=t_follow.gap_m if t_follow else math.nan,
             target_follower_front_road_x=t_follow.front_x_m if t_follow else math.nan,
-            ttc_target_follower=float(safety.time_to_collision_s(
-                t_follow.gap_m, t_follow.speed_mps, ego_v))
+            ttc_target_follower=safety.conflict_measures(
+                t_follow.gap_m, t_follow.speed_mps, ego_v)[0]
             if t_follow and t_follow.overlaps_laterally else math.inf,
         )
         self.rows.append(row)
