@@ -44,7 +44,8 @@ def time_to_collision_s(gap_m: ArrayLike, follower_speed_mps: ArrayLike,
     gap, closing = np.broadcast_arrays(gap, closing)
     out = np.full(gap.shape, np.inf)
     closing_mask = closing > 0
-    np.divide(np.maximum(gap, 0.0), closing, out=out, where=closing_mask)
+    with np.errstate(over="ignore"):  # a closing speed near 0 gives inf: that is the TTC
+        np.divide(np.maximum(gap, 0.0), closing, out=out, where=closing_mask)
     out[(gap <= 0) & closing_mask] = 0.0
     return out
 
@@ -54,7 +55,8 @@ def time_headway_s(gap_m: ArrayLike, follower_speed_mps: ArrayLike) -> np.ndarra
     gap, speed = np.broadcast_arrays(np.asarray(gap_m, dtype=float),
                                      np.asarray(follower_speed_mps, dtype=float))
     out = np.full(gap.shape, np.inf)
-    np.divide(np.maximum(gap, 0.0), speed, out=out, where=speed > 0)
+    with np.errstate(over="ignore"):  # a speed near 0 gives inf: that is the headway
+        np.divide(np.maximum(gap, 0.0), speed, out=out, where=speed > 0)
     return out
 
 
