@@ -69,7 +69,8 @@ def drac_mps2(gap_m: ArrayLike, follower_speed_mps: ArrayLike,
     gap, closing = np.broadcast_arrays(gap, closing)
     out = np.zeros(gap.shape)
     closing_mask = closing > 0
-    np.divide(closing**2, 2.0 * gap, out=out, where=closing_mask & (gap > 0))
+    with np.errstate(over="ignore"):  # a gap near 0 gives inf: that is the DRAC
+        np.divide(closing**2, 2.0 * gap, out=out, where=closing_mask & (gap > 0))
     out[closing_mask & (gap <= 0)] = np.inf
     return out
 
