@@ -18,6 +18,20 @@ import pandas as pd
 from sumo_lc.kpi import kinematics_from_positions
 
 
+def _panel(ax: plt.Axes, x, actual, reference, label: str, xlabel: str, ylabel: str,
+           title: str, extra: tuple[str, pd.Series, str] | None = None) -> None:
+    """One panel: the actual signal, its reference dashed (if any), one more line (if any)."""
+    ax.plot(x, actual, color="tab:blue", lw=2, label=label)
+    if reference is not None:
+        ax.plot(x, reference, color="tab:orange", ls="--", lw=1.5, label="reference")
+    if extra is not None and extra[1].notna().any():
+        ax.plot(x, extra[1], color=extra[2], lw=1, label=extra[0])
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+
+
 def plot_run(ts: pd.DataFrame, path: Path | str, *, title: str = "",
              lane_width_m: float = 3.5) -> Path:
     """Six panels: (a) Y over X, (b) Y over time, (c) a_y, (d) speed, (e) a_x, (f) gap/TTC."""
@@ -37,47 +51,19 @@ def plot_run(ts: pd.DataFrame, path: Path | str, *, title: str = "",
         for y in (-lane_width_m / 2, 1.5 * lane_width_m):
             ax.axhline(y, color="0.3", lw=0.8)
         ax.axhline(lane_width_m / 2, color="0.3", lw=0.8, ls="--")
-    ax_a.plot(road_x, road_y, color="tab:blue", lw=2, label="ego (SUMO)")
-    if has_ref:
-        ax_a.plot(road_x, ref_y, color="tab:orange", ls="--", lw=1.5, label="reference")
-    ax_a.set_xlabel("X from start [m]")
-    ax_a.set_ylabel("Y [m]")
-    ax_a.set_title("(a) path")
-    ax_a.legend(fontsize=8)
-
-    ax_b.plot(t, road_y, color="tab:blue", lw=2, label="ego")
-    if has_ref:
-        ax_b.plot(t, ref_y, color="tab:orange", ls="--", lw=1.5, label="reference")
-    ax_b.set_xlabel("time [s]")
-    ax_b.set_ylabel("Y [m]")
-    ax_b.set_title("(b) lateral position over time")
-    ax_b.legend(fontsize=8)
-
-    ax_c.plot(t, kin.ay_mps2, color="tab:blue", label="ego (from positions)")
-    if "ref_ay" in ts and has_ref:
-        ax_c.plot(t, ts["ref_ay"], color="tab:orange", ls="--", label="reference")
-    ax_c.set_xlabel("time [s]")
-    ax_c.set_ylabel("a_y [m/s^2]")
-    ax_c.set_title("(c) lateral acceleration")
-    ax_c.legend(fontsize=8)
-
-    ax_d.plot(t, ts["ego_speed"], color="tab:blue", label="ego")
-    if has_ref:
-        ax_d.plot(t, ts["ref_speed"], color="tab:orange", ls="--", label="reference")
-    if ts["leader_speed"].notna().any():
-        ax_d.plot(t, ts["leader_speed"], color="0.5", label="leader")
-    ax_d.set_xlabel("time [s]")
-    ax_d.set_ylabel("speed [m/s]")
-    ax_d.set_title("(d) speed")
-    ax_d.legend(fontsize=8)
-
-    ax_e.plot(t, kin.ax_mps2, color="tab:blue", label="ego (from positions)")
-    if "accel_cmd" in ts and ts["accel_cmd"].notna().any():
-        ax_e.plot(t, ts["accel_cmd"], color="tab:green", lw=0.8, label="MPC command")
-    ax_e.set_xlabel("time [s]")
-    ax_e.set_ylabel("a_x [m/s^2]")
-    ax_e.set_title("(e) longitudinal acceleration")
-    ax_e.legend(fontsize=8)
+    ref_ay = ts["ref_ay"] if has_ref and "ref_ay" in ts else None
+    _panel(ax_a, road_x, road_y, ref_y, "ego (SUMO)", "X from start [m]", "Y [m]",
+           "(a) path")
+    _panel(ax_b, t, road_y, ref_y, "ego", "time [s]", "Y [m]",
+           "(b) lateral position over time")
+    _panel(ax_c, t, kin.ay_mps2, ref_ay, "ego (from positions)", "time [s]",
+           "a_y [m/s^2]", "(c) lateral acceleration")
+    _panel(ax_d, t, ts["ego_speed"], ts["ref_speed"] if has_ref else None, "ego",
+           "time [s]", "speed [m/s]", "(d) speed",
+           extra=("leader", ts["leader_speed"], "0.5"))
+    _panel(ax_e, t, kin.ax_mps2, None, "ego (from positions)", "time [s]", "a_x [m/s^2]",
+           "(e) longitudinal acceleration",
+           extra=("MPC command", ts["accel_cmd"], "tab:green"))
 
     ax_f.plot(t, ts["gap_to_leader"], color="tab:purple", label="gap to leader [m]")
     ttc = ts["ttc_leader"].to_numpy(float)
