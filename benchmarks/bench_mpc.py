@@ -21,11 +21,13 @@ import time
 import casadi as ca
 import numpy as np
 
-from sumo_lc.mpc import MpcConfig, MpcController, symbolic_problem
-from sumo_lc.references import quintic_lane_change
-from sumo_lc.tracking import initial_state_on
-from sumo_lc.trajectory import Trajectory
-from sumo_lc.vehicle import VehicleParams, VehiclePlant, VehicleState
+from sumo_lc.control.config import MpcConfig
+from sumo_lc.control.mpc import MpcController, symbolic_problem
+from sumo_lc.control.tracking import initial_state_on
+from sumo_lc.planning.quintic import quintic_lane_change
+from sumo_lc.planning.trajectory import Trajectory
+from sumo_lc.vehicle.params import VehicleParams, VehicleState
+from sumo_lc.vehicle.plant import VehiclePlant
 
 
 def lane_change(speed: float, duration: float, dip: float = -2.0) -> Trajectory:

@@ -38,9 +38,9 @@ import scipy
 from scipy.optimize import differential_evolution
 
 import sumo_lc
+from sumo_lc.config.scenario import Scenario
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.planning import ga, lane_change, velocity
-from sumo_lc.scenario import Scenario
 
 CASES: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("case 1, 72 km/h, variable", "case1_72kmh", {}),

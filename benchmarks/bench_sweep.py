@@ -36,9 +36,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from sumo_lc.sweep import SweepSpec, plan_sweep, run_sweep
-from sumo_lc.sweep_local import LocalExecutor, start_workers
-from sumo_lc.sweep_store import SweepStore
+from sumo_lc.sweep.local_executor import LocalExecutor, start_workers
+from sumo_lc.sweep.runner import run_sweep
+from sumo_lc.sweep.spec import SweepSpec, plan_sweep
+from sumo_lc.sweep.store import SweepStore
 
 ALL_CONTROLLERS = ("bezier-variable", "bezier-constant", "sumo-lc2013", "sumo-sl2015")
 

@@ -13,6 +13,7 @@ Public API::
 
 from __future__ import annotations
 
+from sumo_lc.config.scenario import Scenario, available_scenarios, load_scenario
 from sumo_lc.errors import (
     InfeasiblePlanError,
     ScenarioError,
@@ -21,8 +22,7 @@ from sumo_lc.errors import (
     SumoStartError,
 )
 from sumo_lc.planning.planner import Plan, plan_manoeuvre
-from sumo_lc.scenario import Scenario, available_scenarios, load_scenario
-from sumo_lc.trajectory import Trajectory
+from sumo_lc.planning.trajectory import Trajectory
 
 __version__ = "0.1.0"
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from sumo_lc.references import LANE_WIDTH_M, quintic_lane_change
-from sumo_lc.trajectory import Trajectory
+from sumo_lc.planning.quintic import LANE_WIDTH_M, quintic_lane_change
+from sumo_lc.planning.trajectory import Trajectory
 
 __all__ = ["CASES", "LANE_WIDTH_M", "case", "quintic_lane_change"]
 

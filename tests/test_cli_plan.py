@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from sumo_lc.cli import main
+from sumo_lc.cli.main import main
 
 
 def test_list_shows_every_scenario_on_one_line(capsys):
@@ -57,7 +57,8 @@ def test_unknown_scenario_and_key_are_one_line_errors(capsys):
 
 
 def test_console_script_runs_without_traceback():
-    result = subprocess.run([sys.executable, "-m", "sumo_lc.cli", "plan", "--scenario", "nope"],
+    result = subprocess.run([sys.executable, "-m", "sumo_lc.cli.main", "plan", "--scenario",
+                             "nope"],
                             capture_output=True, text=True, check=False)
     assert result.returncode == 2
     assert "Traceback" not in result.stderr and result.stderr.startswith("sumo-lc: error:")

@@ -8,7 +8,7 @@ import sys
 import pandas as pd
 import pytest
 
-from sumo_lc.cli import main
+from sumo_lc.cli.main import main
 
 
 def test_run_writes_the_folder_and_prints_a_summary(tmp_path, capsys):
@@ -52,7 +52,7 @@ def test_sumo_failing_to_start_is_one_line(tmp_path, capsys):
                     reason="needs a display or xvfb-run for sumo-gui")
 def test_gui_run_in_sumo_gui(tmp_path):
     """--gui drives sumo-gui through TraCI (under a virtual X server when there is none)."""
-    cmd = [sys.executable, "-m", "sumo_lc.cli", "run", "--scenario", "case1_72kmh", "--gui",
+    cmd = [sys.executable, "-m", "sumo_lc.cli.main", "run", "--scenario", "case1_72kmh", "--gui",
            "--out", str(tmp_path / "gui")]
     if not os.environ.get("DISPLAY"):
         cmd = ["xvfb-run", "-a", *cmd]

@@ -11,9 +11,9 @@ import sumo
 
 import sumo_lc
 from sumo_lc.cosim.run import CONTROLLERS, ControllerCache, run_scenario
-from sumo_lc.cosim.ssm import parse_ssm
+from sumo_lc.cosim.sumo.ssm import parse_ssm
 from sumo_lc.errors import ScenarioError, SumoStartError
-from sumo_lc.kpi import WALL_CLOCK_FIELDS
+from sumo_lc.kpi.run import WALL_CLOCK_FIELDS
 
 CACHE = ControllerCache()
 SLOW_DENSE_TARGET_LANE = [  # lane 1 full of slow cars, 16 m apart, when the ego arrives

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from sumo_lc.geometry import OrientedBox, boxes_overlap
+from sumo_lc.geometry.boxes import OrientedBox, boxes_overlap
 
 coord = st.floats(-100.0, 100.0)
 angle = st.floats(-math.pi, math.pi)

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from sumo_lc.kpi import (
+from sumo_lc.kpi.run import (
     kinematics_from_positions,
     lane_change_window,
     moving_average,

@@ -10,17 +10,12 @@ import numpy as np
 import pytest
 from _references import case
 
+from sumo_lc.control.config import MpcConfig
+from sumo_lc.control.mpc import ControlOutput, MpcController, SolveStatus, symbolic_problem
+from sumo_lc.control.tracking import initial_state_on
 from sumo_lc.errors import ParameterError
-from sumo_lc.mpc import (
-    ControlOutput,
-    MpcConfig,
-    MpcController,
-    SolveStatus,
-    symbolic_problem,
-)
-from sumo_lc.tracking import initial_state_on
-from sumo_lc.trajectory import Trajectory
-from sumo_lc.vehicle import VehicleParams, VehicleState
+from sumo_lc.planning.trajectory import Trajectory
+from sumo_lc.vehicle.params import VehicleParams, VehicleState
 
 VEHICLE = VehicleParams()
 CONFIG = MpcConfig()

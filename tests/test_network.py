@@ -11,17 +11,17 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sumo_lc.errors import ScenarioError, SumoStartError
-from sumo_lc.network import (
+from sumo_lc.cosim.sumo.network import (
     DEFAULT_NETWORK,
     NETWORKS_DIR,
-    EgoFrame,
     build_network,
     check_lane_width,
     ego_frame_at,
     load_road,
     main,
 )
+from sumo_lc.errors import ScenarioError, SumoStartError
+from sumo_lc.geometry.frames import RoadFrame
 
 
 def _lanes_and_edges(net_path: Path) -> list[tuple[str, dict[str, str]]]:
@@ -82,7 +82,7 @@ def test_ego_frame_at_lane_position() -> None:
 )
 def test_frame_round_trip(ox: float, oy: float, heading: float, x: float, y: float,
                           yaw: float) -> None:
-    frame = EgoFrame(ox, oy, heading)
+    frame = RoadFrame(ox, oy, heading)
     net = frame.to_network(x, y)
     np.testing.assert_allclose(frame.to_ego(*net), (x, y), atol=1e-8)
     back = float(frame.yaw_to_ego(frame.yaw_to_network(yaw)))
@@ -94,7 +94,7 @@ def test_frame_round_trip(ox: float, oy: float, heading: float, x: float, y: flo
 
 
 def test_frame_is_vectorised() -> None:
-    frame = EgoFrame(10.0, -5.25, 0.3)
+    frame = RoadFrame(10.0, -5.25, 0.3)
     xs, ys = np.linspace(0, 100, 7), np.linspace(0, 3.5, 7)
     out = frame.to_network(xs, ys)
     assert out.shape == (7, 2)

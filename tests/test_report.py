@@ -10,12 +10,13 @@ import pandas as pd
 import pytest
 from scipy.stats import binomtest
 
-from sumo_lc.cli import main
-from sumo_lc.report import build_report, controller_order, kpi_columns, paired, summarize
-from sumo_lc.stats import bootstrap_mean_interval
-from sumo_lc.sweep import SweepSpec, parse_grid_axis, plan_sweep, run_sweep
-from sumo_lc.sweep_local import LocalExecutor
-from sumo_lc.sweep_store import SweepStore
+from sumo_lc.cli.main import main
+from sumo_lc.report.stats import bootstrap_mean_interval
+from sumo_lc.report.tables import build_report, controller_order, kpi_columns, paired, summarize
+from sumo_lc.sweep.local_executor import LocalExecutor
+from sumo_lc.sweep.runner import run_sweep
+from sumo_lc.sweep.spec import SweepSpec, parse_grid_axis, plan_sweep
+from sumo_lc.sweep.store import SweepStore
 
 CONTROLLERS = ("bezier-variable", "sumo-sl2015")
 
@@ -149,7 +150,7 @@ def test_controller_order_puts_the_paper_method_first() -> None:
 def test_grid_points_are_read_in_numeric_order():
     import pandas as pd
 
-    from sumo_lc.report import in_reading_order
+    from sumo_lc.report.tables import in_reading_order
 
     runs = pd.DataFrame({
         "scenario": ["s"] * 6, "traffic.flow_lane1_vph": [0, 1200, 600, 1200, 600, 0],

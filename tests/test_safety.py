@@ -9,7 +9,7 @@ import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from sumo_lc.safety import (
+from sumo_lc.kpi.safety import (
     bumper_gap_m,
     drac_mps2,
     lane_change_pet_s,
@@ -92,7 +92,7 @@ def test_lane_change_pet() -> None:
 
 @given(st.floats(-20.0, 200.0), st.floats(0.0, 40.0), st.floats(0.0, 40.0))
 def test_scalar_conflict_measures_equal_the_vectorised_ones(gap, v_follow, v_lead):
-    from sumo_lc.safety import conflict_measures
+    from sumo_lc.kpi.safety import conflict_measures
 
     ttc, headway, drac = conflict_measures(gap, v_follow, v_lead)
     assert ttc == float(time_to_collision_s(gap, v_follow, v_lead))

@@ -5,8 +5,8 @@ import dataclasses
 import pytest
 
 import sumo_lc
+from sumo_lc.config.scenario import SECTIONS, available_scenarios, load_scenario, parse_assignment
 from sumo_lc.errors import ScenarioError
-from sumo_lc.scenario import SECTIONS, available_scenarios, load_scenario, parse_assignment
 
 PAPER_CASES = ["case1_72kmh", "case2_36kmh", "case3_gap25", "case3_gap30", "case3_gap35",
                "case3_leader30kmh", "case3_leader40kmh", "case3_leader50kmh"]
@@ -128,7 +128,7 @@ def test_scenario_is_frozen():
 
 
 def test_scenarios_readme_documents_every_key():
-    from sumo_lc.scenario import REPO_ROOT, scenarios_readme
+    from sumo_lc.config.scenario import REPO_ROOT, scenarios_readme
 
     text = (REPO_ROOT / "scenarios" / "README.md").read_text()
     assert text == scenarios_readme(), "regenerate: sumo-lc keys > scenarios/README.md"

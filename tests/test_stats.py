@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.stats import binomtest
 
-from sumo_lc.stats import Interval, bootstrap_mean_interval, wilson_interval
+from sumo_lc.report.stats import Interval, bootstrap_mean_interval, wilson_interval
 
 Z95 = 1.959963984540054
 

@@ -9,25 +9,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sumo_lc.cosim import sumo_facade
-from sumo_lc.cosim.ssm import parse_ssm
-from sumo_lc.cosim.sumo_facade import (
+from sumo_lc.config.traffic import TrafficConfig
+from sumo_lc.cosim.sumo import facade as sumo_facade
+from sumo_lc.cosim.sumo.facade import (
     SumoOptions,
     SumoSession,
     navigation_angle_deg,
     yaw_from_navigation,
 )
+from sumo_lc.cosim.sumo.network import DEFAULT_NETWORK, RoadGeometry, ego_frame_at, load_road
+from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID, VehicleStart, routes_xml, write_routes
+from sumo_lc.cosim.sumo.ssm import parse_ssm
 from sumo_lc.errors import ParameterError, SumoStartError
-from sumo_lc.geometry import boxes_overlap
-from sumo_lc.network import DEFAULT_NETWORK, RoadGeometry, ego_frame_at, load_road
-from sumo_lc.traffic import (
-    EGO_ID,
-    LEADER_ID,
-    TrafficConfig,
-    VehicleStart,
-    routes_xml,
-    write_routes,
-)
+from sumo_lc.geometry.boxes import boxes_overlap
 
 DT = 0.02
 LENGTH, WIDTH, LA = 4.5, 1.8, 1.2

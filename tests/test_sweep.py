@@ -16,8 +16,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from sumo_lc.cli import main
-from sumo_lc.sweep import (
+from sumo_lc.cli.main import main
+from sumo_lc.sweep.local_executor import LocalExecutor
+from sumo_lc.sweep.runner import run_sweep
+from sumo_lc.sweep.spec import (
     GridAxis,
     GridPoint,
     SweepError,
@@ -26,10 +28,8 @@ from sumo_lc.sweep import (
     parse_grid_axis,
     parse_seeds,
     plan_sweep,
-    run_sweep,
 )
-from sumo_lc.sweep_local import LocalExecutor
-from sumo_lc.sweep_store import SweepStore, atomic_write_text, rows_frame
+from sumo_lc.sweep.store import SweepStore, atomic_write_text, rows_frame
 
 FAST = ["--set", "simulation.fcd=false"]
 """Every test sweep: no FCD files (nothing here replays runs)."""
@@ -214,7 +214,7 @@ def test_a_worker_that_dies_fails_its_job_only(tmp_path) -> None:
 
 
 def _cli_command(out: Path, seeds: str) -> list[str]:
-    return [sys.executable, "-c", "import sys; from sumo_lc.cli import main; "
+    return [sys.executable, "-c", "import sys; from sumo_lc.cli.main import main; "
             "sys.exit(main(sys.argv[1:]))", "sweep", "--scenario", "case2_36kmh",
             "--seeds", seeds, "--controller", "bezier-variable", "--controller",
             "sumo-lc2013", "--jobs", "2", "--out", str(out), "--progress", "off", *FAST]
@@ -294,7 +294,7 @@ def _worker_pids(cluster) -> set[int]:
 
 def test_dask_workers_with_several_threads_are_refused(tmp_path) -> None:
     distributed = pytest.importorskip("distributed")
-    from sumo_lc.sweep_dask import DaskExecutor
+    from sumo_lc.sweep.dask_executor import DaskExecutor
 
     plan = plan_sweep(SweepSpec(("case2_36kmh",), (0,)))
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True,

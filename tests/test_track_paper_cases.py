@@ -12,11 +12,10 @@ import pandas as pd
 import pytest
 
 import sumo_lc
-from sumo_lc.cli import main
-from sumo_lc.cli_track import default_folder
-from sumo_lc.mpc import MpcController
-from sumo_lc.tracking import TIMESERIES_COLUMNS
-from sumo_lc.tracking_run import (
+from sumo_lc.cli.main import main
+from sumo_lc.cli.track import default_folder
+from sumo_lc.control.mpc import MpcController
+from sumo_lc.control.plan_tracking import (
     TAIL_S,
     VELOCITY_MODES,
     PlanTracking,
@@ -25,6 +24,7 @@ from sumo_lc.tracking_run import (
     timeseries_table,
     track_plan,
 )
+from sumo_lc.control.tracking import TIMESERIES_COLUMNS
 
 CASES = ("case1_72kmh", "case2_36kmh")
 RUNS = [(case, mode) for case in CASES for mode in VELOCITY_MODES]

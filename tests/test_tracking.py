@@ -14,9 +14,9 @@ from _references import CASES, LANE_WIDTH_M, case
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from sumo_lc.mpc import MpcConfig, MpcController
-from sumo_lc.plots.tracking import plot_tracking
-from sumo_lc.tracking import (
+from sumo_lc.control.config import MpcConfig
+from sumo_lc.control.mpc import MpcController
+from sumo_lc.control.tracking import (
     TIMESERIES_COLUMNS,
     TrackingResult,
     advance,
@@ -24,8 +24,10 @@ from sumo_lc.tracking import (
     initial_state_on,
     track,
 )
-from sumo_lc.trajectory import Trajectory
-from sumo_lc.vehicle import VehicleParams, VehiclePlant
+from sumo_lc.planning.trajectory import Trajectory
+from sumo_lc.plots.tracking import plot_tracking
+from sumo_lc.vehicle.params import VehicleParams
+from sumo_lc.vehicle.plant import VehiclePlant
 
 VEHICLE = VehicleParams()
 CONFIG = MpcConfig()

@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sumo_lc.trajectory import COLUMNS, Trajectory
+from sumo_lc.planning.trajectory import COLUMNS, Trajectory
 
 
 @st.composite

@@ -10,14 +10,9 @@ import numpy as np
 import pytest
 
 from sumo_lc.errors import ParameterError
-from sumo_lc.vehicle import (
-    GRAVITY_MPS2,
-    VehicleParams,
-    VehiclePlant,
-    VehicleState,
-    fiala_lateral_force,
-    linear_bicycle_yaw_rate_gain,
-)
+from sumo_lc.units import GRAVITY_MPS2
+from sumo_lc.vehicle.params import VehicleParams, VehicleState
+from sumo_lc.vehicle.plant import VehiclePlant, fiala_lateral_force, linear_bicycle_yaw_rate_gain
 
 PARAMS = VehicleParams()
 

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from sumo_lc.cosim.sumo_facade import SumoOptions
-from sumo_lc.kpi import RunKpis
+from sumo_lc.config.scenario import Scenario
+from sumo_lc.cosim.sumo.facade import SumoOptions
+from sumo_lc.kpi.run import RunKpis
 from sumo_lc.planning.planner import Plan
-from sumo_lc.scenario import Scenario
 
 REPLAY_CONFIG = "replay.sumocfg"
 

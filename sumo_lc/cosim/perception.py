@@ -2,7 +2,7 @@
 
 The road frame is the ego lane's: x along the lane from its start, y to the left of its
 centre line, so the target lane's centre is at y = W. Pure functions over the facade's
-:class:`~sumo_lc.cosim.sumo_facade.VehicleState` records: no SUMO calls here.
+:class:`~sumo_lc.cosim.sumo.facade.VehicleState` records: no SUMO calls here.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from sumo_lc import geometry
-from sumo_lc.cosim.sumo_facade import VehicleState
-from sumo_lc.network import EgoFrame
+from sumo_lc.cosim.sumo.facade import VehicleState
+from sumo_lc.geometry import boxes as geometry
+from sumo_lc.geometry.frames import RoadFrame
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,7 +80,7 @@ class _Other:
     width: float
 
 
-def _in_road_frame(state: VehicleState, road: EgoFrame) -> _Other:
+def _in_road_frame(state: VehicleState, road: RoadFrame) -> _Other:
     c, s = math.cos(road.heading_rad), math.sin(road.heading_rad)
     dx, dy = state.front_x_m - road.origin_x_m, state.front_y_m - road.origin_y_m
     fx, fy = c * dx + s * dy, -s * dx + c * dy
@@ -94,7 +94,7 @@ def _in_road_frame(state: VehicleState, road: EgoFrame) -> _Other:
 def perceive(
     ego: EgoBody,
     states: Sequence[VehicleState],
-    road: EgoFrame,
+    road: RoadFrame,
     lane_width_m: float,
     leader_id: str,
     ego_id: str,
@@ -107,7 +107,7 @@ def perceive(
     A vehicle is in the target lane when its centre is within half a lane of y = W; it leads
     when its rear is ahead of the ego's front, follows when its front is behind the ego's rear
     (a vehicle alongside is neither, and makes the target lane unavailable through a negative
-    gap: see :func:`sumo_lc.cosim.decision.accept_gap`). Plain Python: a sensor sees a handful
+    gap: see :func:`sumo_lc.controllers.decision.accept_gap`). Plain Python: a sensor sees a handful
     of vehicles, for which numpy's per-call overhead would dominate.
     """
     ego_front, ego_rear = ego.front_x_m, ego.rear_x_m

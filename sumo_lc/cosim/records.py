@@ -1,6 +1,6 @@
 """One row per SUMO step: what the run records, in the columns of ``timeseries.csv``.
 
-The tracking columns (:data:`sumo_lc.tracking.TIMESERIES_COLUMNS`, positions converted to
+The tracking columns (:data:`sumo_lc.control.tracking.TIMESERIES_COLUMNS`, positions converted to
 network coordinates) are followed by the traffic around the ego: the leader, gap, TTC,
 headway, DRAC to it, the target-lane leader and follower, where SUMO has the ego and how far
 that is from the plant's pose. A baseline run (SUMO drives the ego) has the same columns,
@@ -13,19 +13,19 @@ import math
 
 import pandas as pd
 
-from sumo_lc import safety
+from sumo_lc.config.scenario import Scenario
+from sumo_lc.control.tracking import TIMESERIES_COLUMNS, TrackingSample
 from sumo_lc.cosim.perception import EgoBody, Surroundings
-from sumo_lc.cosim.sumo_facade import VehicleState
-from sumo_lc.network import EgoFrame
-from sumo_lc.scenario import Scenario
-from sumo_lc.tracking import TIMESERIES_COLUMNS, TrackingSample
-from sumo_lc.vehicle import VehicleState as PlantState
+from sumo_lc.cosim.sumo.facade import VehicleState
+from sumo_lc.geometry.frames import RoadFrame
+from sumo_lc.kpi import safety
+from sumo_lc.vehicle.params import VehicleState as PlantState
 
 
 class StepRecorder:
     """Per-step records; one dict per step, a DataFrame at the end."""
 
-    def __init__(self, road: EgoFrame, lane_width_m: float) -> None:
+    def __init__(self, road: RoadFrame, lane_width_m: float) -> None:
         self.road = road
         self.lane_width_m = lane_width_m
         self.rows: list[dict[str, object]] = []
@@ -81,7 +81,7 @@ class StepRecorder:
         return pd.DataFrame(self.rows)
 
 
-def ego_body_from_sumo(state: VehicleState, road: EgoFrame, cg_to_front_m: float) -> EgoBody:
+def ego_body_from_sumo(state: VehicleState, road: RoadFrame, cg_to_front_m: float) -> EgoBody:
     """SUMO's ego (front bumper) as its CoM in the road frame."""
     front = road.to_ego(state.front_x_m, state.front_y_m)
     yaw = float(road.yaw_to_ego(state.yaw_rad))
@@ -97,7 +97,7 @@ def plant_body(state: PlantState, scenario: Scenario) -> EgoBody:
                    scenario.ego.width, scenario.ego.cg_to_front)
 
 
-def tracking_columns(sample: TrackingSample, road: EgoFrame) -> dict[str, object]:
+def tracking_columns(sample: TrackingSample, road: RoadFrame) -> dict[str, object]:
     """The tracking row (tracking.TIMESERIES_COLUMNS) with positions in network coordinates."""
     row = sample.to_row()
     for prefix in ("ego", "ref"):

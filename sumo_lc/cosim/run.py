@@ -25,23 +25,23 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sumo_lc import safety
-from sumo_lc.cosim.decision import FollowingModel, GapThresholds
-from sumo_lc.cosim.driver import BezierDriver, Decision, DriverSettings
+from sumo_lc.config.scenario import Scenario
+from sumo_lc.control.mpc import MpcController
+from sumo_lc.control.tracking import LoopTimings, advance
+from sumo_lc.controllers.bezier import BezierDriver, Decision, DriverSettings
+from sumo_lc.controllers.decision import FollowingModel, GapThresholds
 from sumo_lc.cosim.perception import EgoBody, perceive
 from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
-from sumo_lc.cosim.ssm import parse_ssm
-from sumo_lc.cosim.sumo_facade import SumoOptions, SumoSession, VehicleState
+from sumo_lc.cosim.sumo.facade import SumoOptions, SumoSession, VehicleState
+from sumo_lc.cosim.sumo.network import RoadGeometry, check_lane_width, ego_frame_at, load_road
+from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID, VehicleStart, write_routes
+from sumo_lc.cosim.sumo.ssm import parse_ssm
 from sumo_lc.errors import ScenarioError
-from sumo_lc.kpi import RunFacts, RunKpis, compute_run_kpis
-from sumo_lc.mpc import MpcController
-from sumo_lc.network import RoadGeometry, check_lane_width, ego_frame_at, load_road
+from sumo_lc.kpi import safety
+from sumo_lc.kpi.run import RunFacts, RunKpis, compute_run_kpis
 from sumo_lc.planning.planner import Plan
-from sumo_lc.scenario import Scenario
-from sumo_lc.tracking import LoopTimings, advance
-from sumo_lc.traffic import EGO_ID, LEADER_ID, VehicleStart, write_routes
-from sumo_lc.vehicle import VehiclePlant
-from sumo_lc.vehicle import VehicleState as PlantState
+from sumo_lc.vehicle.params import VehicleState as PlantState
+from sumo_lc.vehicle.plant import VehiclePlant
 
 CONTROLLERS = ("bezier-variable", "bezier-constant", "sumo-lc2013", "sumo-sl2015")
 SUMO_BASELINE_LANE_CHANGE_DURATION_S = 3.0

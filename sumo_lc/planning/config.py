@@ -13,10 +13,9 @@ from __future__ import annotations
 
 import dataclasses
 
+from sumo_lc.config.fields import choice, quantity, validate
 from sumo_lc.errors import ParameterError
-from sumo_lc.params import choice, quantity, validate
-
-GRAVITY_MPS2 = 9.81
+from sumo_lc.units import GRAVITY_MPS2
 
 
 @dataclasses.dataclass(frozen=True)

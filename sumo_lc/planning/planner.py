@@ -26,7 +26,7 @@ from sumo_lc.planning.path import (
     collision_avoidance_points,
     safety_circle,
 )
-from sumo_lc.trajectory import Trajectory
+from sumo_lc.planning.trajectory import Trajectory
 
 _DENSE_SAMPLES = 1001
 

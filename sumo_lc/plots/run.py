@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from sumo_lc.kpi import kinematics_from_positions
+from sumo_lc.kpi.run import kinematics_from_positions
 
 
 def _panel(ax: plt.Axes, x, actual, reference, label: str, xlabel: str, ylabel: str,

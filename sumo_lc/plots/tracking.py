@@ -1,6 +1,7 @@
 """Figures of closed-loop tracking: the paper's Fig. 10 / 11 (a)-(e).
 
-One figure per case, from one or two :class:`~sumo_lc.tracking.TrackingResult` (typically the
+One figure per case, from one or two :class:`~sumo_lc.control.tracking.TrackingResult`
+(typically the
 constant- and variable-speed plans of one case): (a) Y over X, (b) Y over time, reference
 dashed and actual solid; (c) lateral acceleration, with each result's peak |a_y| written in
 the panel (the comparison of Fig. 10c / 11c); (d) speed, reference and actual (m/s, km/h on
@@ -21,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 from matplotlib.lines import Line2D
 
-from sumo_lc.tracking import TrackingResult
+from sumo_lc.control.tracking import TrackingResult
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 _ACTUAL_WIDTHS = (3.0, 1.8, 1.4, 1.2)  # the first result drawn widest, so overlaps show both

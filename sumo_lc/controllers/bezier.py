@@ -14,13 +14,13 @@ import time
 
 import numpy as np
 
-from sumo_lc.cosim.decision import FollowingModel, GapThresholds, GapVerdict, accept_gap
+from sumo_lc.controllers.decision import FollowingModel, GapThresholds, GapVerdict, accept_gap
 from sumo_lc.cosim.perception import Surroundings
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.planning.path import Situation
 from sumo_lc.planning.planner import Plan, plan_manoeuvre
-from sumo_lc.trajectory import COLUMNS, Trajectory
+from sumo_lc.planning.trajectory import COLUMNS, Trajectory
 
 MIN_CLOSING_SPEED_MPS = 0.5
 """A change behind a leader the ego already matches in speed is planned as if closing this fast:

@@ -35,10 +35,10 @@ from typing import Any
 import libsumo
 import numpy as np
 
+from sumo_lc.cosim.sumo.network import RoadGeometry, load_road
+from sumo_lc.cosim.sumo.routes import VehicleStart
 from sumo_lc.errors import SumoStartError
-from sumo_lc.geometry import OrientedBox
-from sumo_lc.network import RoadGeometry, load_road
-from sumo_lc.traffic import VehicleStart
+from sumo_lc.geometry.boxes import OrientedBox
 
 _ACTIVE: list[SumoSession] = []  # libsumo's one-simulation-per-process state, mirrored here
 _C = libsumo.constants

@@ -30,7 +30,8 @@ from collections.abc import Iterator, Sequence
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
-from sumo_lc.sweep import Job, JobResult, SweepError, execute_job, failed_result
+from sumo_lc.sweep.runner import JobResult, execute_job, failed_result
+from sumo_lc.sweep.spec import Job, SweepError
 
 _READY = "ready"
 _START_TIMEOUT_S = 300.0

@@ -1,7 +1,8 @@
 """Scenarios: TOML files under ``scenarios/``, loaded by name or path, validated, overridable.
 
 A scenario file has one table per section; every key of every section is declared on a frozen
-dataclass with its unit, range and meaning (see :mod:`sumo_lc.params`), so that an unknown key
+dataclass with its unit, range and meaning (see :mod:`sumo_lc.config.fields`), so that an
+unknown key
 (with a did-you-mean), a wrong type or a value out of range is rejected with one message that
 names the file, the key, the value and what is allowed. Keys left out take their documented
 defaults; ``Scenario.to_toml()`` writes the scenario back with every default filled in.
@@ -18,16 +19,16 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from sumo_lc.config.fields import flag, quantity, spec_of, text, validate
+from sumo_lc.config.traffic import TrafficConfig
+from sumo_lc.control.config import MpcConfig
 from sumo_lc.errors import ParameterError, ScenarioError
-from sumo_lc.mpc import MpcConfig
-from sumo_lc.params import flag, quantity, spec_of, text, validate
 from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.planning.path import Situation
-from sumo_lc.traffic import TrafficConfig
-from sumo_lc.vehicle import VehicleParams
+from sumo_lc.vehicle.params import VehicleParams
 
 SCENARIO_DIR_ENV = "SUMO_LC_SCENARIOS"
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 @dataclasses.dataclass(frozen=True)

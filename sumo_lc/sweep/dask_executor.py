@@ -2,7 +2,7 @@
 
 Needs the optional extra ``sumo-lc[dask]`` (dask, distributed): this module is imported only
 when ``--executor dask`` is asked for, and :func:`require_distributed` turns a missing
-install into one clear :class:`~sumo_lc.sweep.SweepError`.
+install into one clear :class:`~sumo_lc.sweep.spec.SweepError`.
 
 Workers must run one simulation at a time (libsumo: one simulation per process): start them
 as processes with one thread each, ``dask worker tcp://HOST:8786 --nworkers N --nthreads 1``.
@@ -26,7 +26,8 @@ import uuid
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from sumo_lc.sweep import Job, JobResult, SweepError, execute_job, failed_result
+from sumo_lc.sweep.runner import JobResult, execute_job, failed_result
+from sumo_lc.sweep.spec import Job, SweepError
 
 PLUGIN_NAME = "sumo-lc-controller-cache"
 _WORKER_WAIT_S = 60.0

@@ -22,10 +22,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from sumo_lc.sweep import STATUS_OK
+from sumo_lc.sweep.runner import STATUS_OK
 
 if TYPE_CHECKING:
-    from sumo_lc.report import Report
+    from sumo_lc.report.tables import Report
 
 TTC_KPI = "min_ttc_leader_s"
 
@@ -35,7 +35,7 @@ def _case_label(scenario: str, grid_id: str) -> str:
 
 
 def _controllers(report: Report) -> list[str]:
-    from sumo_lc.report import controller_order
+    from sumo_lc.report.tables import controller_order
 
     return controller_order(report.runs["controller"].unique())
 

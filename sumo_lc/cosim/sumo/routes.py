@@ -19,9 +19,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from sumo_lc.errors import ParameterError
-from sumo_lc.network import EGO_LANE_INDEX, RoadGeometry
-from sumo_lc.params import choice, flag, quantity, validate
+from sumo_lc.config.traffic import TrafficConfig
+from sumo_lc.cosim.sumo.network import EGO_LANE_INDEX, RoadGeometry
 
 EGO_ID = "ego"
 LEADER_ID = "leader"
@@ -29,80 +28,6 @@ EGO_TYPE = "ego_type"
 LEADER_TYPE = "leader_type"
 BACKGROUND_TYPE = "background"
 ROUTE_ID = "road_route"
-
-
-@dataclasses.dataclass(frozen=True)
-class TrafficConfig:
-    """Background traffic on the two-lane road. The paper's setting is no traffic (flows 0)."""
-
-    flow_lane0_vph: float = quantity(
-        0.0, unit="veh/h", ge=0.0, le=4000.0,
-        doc="background flow entering the ego's lane (lane 0) at the road start; 0 = none")
-    flow_lane1_vph: float = quantity(
-        0.0, unit="veh/h", ge=0.0, le=4000.0,
-        doc="background flow entering the target lane (lane 1) at the road start; 0 = none")
-    arrivals: str = choice(
-        "poisson", ("poisson", "regular"),
-        doc="departure process: 'poisson' = exponential headways (period=\"exp(rate)\"), "
-            "'regular' = evenly spaced (vehsPerHour)")
-    speed_basis: str = choice(
-        "limit_factor", ("limit_factor", "mps"),
-        doc="how speed_mean/std/min/max are given: as a factor of the speed limit or in m/s")
-    speed_mean: float = quantity(
-        1.0, unit="- or m/s", gt=0.0, doc="mean desired speed of background vehicles")
-    speed_std: float = quantity(
-        0.1, unit="- or m/s", ge=0.0, doc="standard deviation of the desired speed")
-    speed_min: float = quantity(
-        0.2, unit="- or m/s", ge=0.0, doc="lower cut of the desired-speed distribution")
-    speed_max: float = quantity(
-        2.0, unit="- or m/s", gt=0.0, doc="upper cut of the desired-speed distribution")
-    sigma: float = quantity(
-        0.5, unit="-", ge=0.0, le=1.0, doc="Krauss driver imperfection of background vehicles")
-    length_m: float = quantity(4.5, unit="m", gt=0.0, le=20.0, doc="background vehicle length")
-    width_m: float = quantity(1.8, unit="m", gt=0.0, le=3.5, doc="background vehicle width")
-    accel_mps2: float = quantity(
-        2.6, unit="m/s^2", gt=0.0, le=10.0, doc="background maximum acceleration")
-    decel_mps2: float = quantity(
-        4.5, unit="m/s^2", gt=0.0, le=10.0, doc="background comfortable deceleration")
-    tau_s: float = quantity(1.0, unit="s", gt=0.0, le=5.0, doc="desired time headway (tau)")
-    action_step_s: float = quantity(
-        0.1, unit="s", ge=0.0, le=2.0,
-        doc="how often background drivers decide (SUMO actionStepLength; a multiple of the "
-            "step length, 0 = every step); 0.1 s is within human reaction times and makes "
-            "dense traffic several times cheaper to simulate")
-    min_gap_m: float = quantity(2.5, unit="m", ge=0.0, le=20.0, doc="standstill gap (minGap)")
-    lane_changes: bool = flag(
-        False, doc="let background vehicles change lanes (SUMO's keep-right and speed-gain "
-                   "motives); false keeps each flow in the lane it entered, so a target-lane "
-                   "stream stays in the target lane")
-    prefill: bool = flag(
-        True, doc="place background vehicles along the whole road when ego and leader enter "
-                  "(spacings drawn for the flow's density and speed, seeded), so no warm-up "
-                  "is needed; false: vehicles only enter at the road start")
-    first_depart_s: float = quantity(
-        0.0, unit="s", ge=0.0, doc="simulation time of the first background departure")
-    end_s: float = quantity(
-        3600.0, unit="s", gt=0.0, doc="simulation time after which no background vehicle departs")
-
-    def __post_init__(self) -> None:
-        validate(self)
-        if not self.speed_min <= self.speed_mean <= self.speed_max:
-            raise ParameterError(
-                "speed_mean", self.speed_mean,
-                f"between speed_min ({self.speed_min:g}) and speed_max ({self.speed_max:g})")
-        if self.end_s <= self.first_depart_s:
-            raise ParameterError(
-                "end_s", self.end_s, f"after first_depart_s ({self.first_depart_s:g} s)")
-
-    def mean_speed_mps(self, speed_limit_mps: float) -> float:
-        """Mean desired speed of background vehicles [m/s]."""
-        return self.speed_mean * (speed_limit_mps if self.speed_basis == "limit_factor" else 1.0)
-
-    def speed_factor_spec(self, speed_limit_mps: float) -> str:
-        """SUMO ``speedFactor`` distribution ``normc(mean,dev,min,max)`` (factors of the limit)."""
-        divisor = 1.0 if self.speed_basis == "limit_factor" else speed_limit_mps
-        vals = (self.speed_mean, self.speed_std, self.speed_min, self.speed_max)
-        return "normc(" + ",".join(_num(v / divisor) for v in vals) + ")"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,14 +108,14 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
             raise ValueError(f"{name} lane {start.lane_index} not on edge {road.edge_id}")
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
-        "<!-- written by sumo_lc.traffic.routes_xml -->",
+        "<!-- written by sumo_lc.cosim.sumo.routes.routes_xml -->",
         "<routes>",
         _controlled_vtype(EGO_TYPE, ego, color="1,0,0", lane_change_model=ego_lane_change_model),
         _controlled_vtype(LEADER_TYPE, leader, color="0,0,1"),
         "    " + _tag("vType", id=BACKGROUND_TYPE, vClass="passenger", length=traffic.length_m,
              width=traffic.width_m, accel=traffic.accel_mps2, decel=traffic.decel_mps2,
              sigma=traffic.sigma, tau=traffic.tau_s, minGap=traffic.min_gap_m,
-             speedFactor=traffic.speed_factor_spec(road.speed_limit_mps),
+             speedFactor=speed_factor_spec(traffic, road.speed_limit_mps),
              **({"actionStepLength": traffic.action_step_s} if traffic.action_step_s else {}),
              **({} if traffic.lane_changes else {"lcKeepRight": 0, "lcSpeedGain": 0})),
         "    " + _tag("route", id=ROUTE_ID, edges=road.edge_id),
@@ -259,6 +184,13 @@ def _tag(name: str, **attrs: object) -> str:
     body = " ".join(f"{k}={quoteattr(_num(v) if isinstance(v, float | int) else str(v))}"
                     for k, v in attrs.items())
     return f"<{name} {body}/>"
+
+
+def speed_factor_spec(traffic: TrafficConfig, speed_limit_mps: float) -> str:
+    """SUMO ``speedFactor`` distribution ``normc(mean,dev,min,max)`` (factors of the limit)."""
+    divisor = 1.0 if traffic.speed_basis == "limit_factor" else speed_limit_mps
+    vals = (traffic.speed_mean, traffic.speed_std, traffic.speed_min, traffic.speed_max)
+    return "normc(" + ",".join(_num(v / divisor) for v in vals) + ")"
 
 
 def _num(v: float | int) -> str:

@@ -5,8 +5,8 @@ speed modes (the paper's Fig. 10c / 11c compare their lateral accelerations), wh
 scenario's ``planner.velocity_mode``, and writes into one folder:
 
 * ``timeseries.csv``: both modes stacked, a ``velocity_mode`` column first, then
-  :data:`sumo_lc.tracking.TIMESERIES_COLUMNS` (SI units, ego frame of METHOD.md);
-* ``kpis.csv``: one row per mode (:meth:`sumo_lc.tracking_run.PlanTracking.kpi_row`);
+  :data:`sumo_lc.control.tracking.TIMESERIES_COLUMNS` (SI units, ego frame of METHOD.md);
+* ``kpis.csv``: one row per mode (:meth:`sumo_lc.control.plan_tracking.PlanTracking.kpi_row`);
 * ``scenario.toml``: the resolved scenario (``--scenario DIR/scenario.toml`` repeats the run);
 * ``tracking.png``: Fig. 10 / 11 (a)-(e) with the cross-track error.
 
@@ -19,8 +19,8 @@ import argparse
 import datetime as dt
 from pathlib import Path
 
-from sumo_lc.scenario import load_scenario
-from sumo_lc.tracking_run import kpi_table, summary_lines, timeseries_table, track_scenario
+from sumo_lc.config.scenario import load_scenario
+from sumo_lc.control.plan_tracking import kpi_table, summary_lines, timeseries_table, track_scenario
 
 RESULTS_DIR = Path("results")
 

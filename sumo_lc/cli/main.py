@@ -12,9 +12,10 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from sumo_lc import cli_sweep, cli_track
+from sumo_lc.cli import sweep as cli_sweep
+from sumo_lc.cli import track as cli_track
+from sumo_lc.config.scenario import Scenario, available_scenarios, load_scenario
 from sumo_lc.errors import SumoLcError
-from sumo_lc.scenario import Scenario, available_scenarios, load_scenario
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -54,7 +55,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_keys(args: argparse.Namespace) -> int:
     """Every scenario key with its default, unit and range (scenarios/README.md)."""
-    from sumo_lc.scenario import scenarios_readme
+    from sumo_lc.config.scenario import scenarios_readme
 
     print(scenarios_readme(), end="")
     return 0

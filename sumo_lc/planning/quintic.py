@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from sumo_lc.trajectory import Trajectory
+from sumo_lc.planning.trajectory import Trajectory
 
 LANE_WIDTH_M = 3.5
 

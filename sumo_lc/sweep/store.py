@@ -32,7 +32,7 @@ from typing import Any
 
 import pandas as pd
 
-from sumo_lc.sweep import BASE_GRID_ID, GridCase, SweepError, SweepPlan
+from sumo_lc.sweep.spec import BASE_GRID_ID, GridCase, SweepError, SweepPlan
 
 ROWS_DIR = "rows"
 SCENARIOS_DIR = "scenarios"

@@ -16,11 +16,11 @@ import math
 import pandas as pd
 
 import sumo_lc
-from sumo_lc.mpc import MpcController
+from sumo_lc.config.scenario import Scenario
+from sumo_lc.control.mpc import MpcController
+from sumo_lc.control.tracking import TrackingResult, track
 from sumo_lc.planning.planner import Plan
-from sumo_lc.scenario import Scenario
-from sumo_lc.tracking import TrackingResult, track
-from sumo_lc.trajectory import Trajectory
+from sumo_lc.planning.trajectory import Trajectory
 
 VELOCITY_MODES = ("variable", "constant")
 """The speed modes of the paper's comparison, in the order they are run and tabulated."""

@@ -10,7 +10,8 @@ Geometry is always read from the ``.net.xml`` with sumolib, never hard-coded. Th
 coordinates by a rigid transform taken from the lane's direction at the origin: exact on a
 straight road, which is what the project's network is.
 
-Rebuild the network with ``python -m sumo_lc.network build`` (see ``networks/README.md``).
+Rebuild the network with ``python -m sumo_lc.cosim.sumo.network build``
+(see ``networks/README.md``).
 """
 
 from __future__ import annotations
@@ -27,8 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from sumo_lc.errors import ScenarioError, SumoStartError
+from sumo_lc.geometry.frames import RoadFrame
 
-NETWORKS_DIR = Path(__file__).resolve().parents[1] / "networks"
+NETWORKS_DIR = Path(__file__).resolve().parents[3] / "networks"
 """The repository's ``networks/`` folder (sources and built networks)."""
 
 NETWORK_NAME = "two_lane"
@@ -134,56 +136,8 @@ class RoadGeometry:
         return 0.5 * (self.ego_lane.width_m + self.target_lane.width_m)
 
 
-@dataclasses.dataclass(frozen=True)
-class EgoFrame:
-    """The ego frame of METHOD.md placed in network coordinates.
-
-    Ego-frame point (x, y) maps to ``origin + R(heading) @ (x, y)`` in the network; yaw angles
-    differ by ``heading_rad``. Both directions accept arrays (vectorised).
-
-    Attributes:
-        origin_x_m, origin_y_m: the ego-frame origin in network coordinates [m].
-        heading_rad: direction of the ego-frame x axis, CCW from network +x [rad].
-    """
-
-    origin_x_m: float
-    origin_y_m: float
-    heading_rad: float
-
-    def to_network(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
-        """Ego-frame points to network coordinates; returns shape (..., 2) [m]."""
-        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
-        if isinstance(x_m, float | int) and isinstance(y_m, float | int):  # the per-step case
-            return np.array((self.origin_x_m + c * x_m - s * y_m,
-                             self.origin_y_m + s * x_m + c * y_m))
-        x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
-        return np.stack((self.origin_x_m + c * x - s * y, self.origin_y_m + s * x + c * y), -1)
-
-    def to_ego(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
-        """Network points to ego-frame coordinates; returns shape (..., 2) [m]."""
-        c, s = math.cos(self.heading_rad), math.sin(self.heading_rad)
-        if isinstance(x_m, float | int) and isinstance(y_m, float | int):  # the per-step case
-            dx, dy = x_m - self.origin_x_m, y_m - self.origin_y_m
-            return np.array((c * dx + s * dy, -s * dx + c * dy))
-        x, y = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
-        dx, dy = x - self.origin_x_m, y - self.origin_y_m
-        return np.stack((c * dx + s * dy, -s * dx + c * dy), -1)
-
-    def yaw_to_network(self, yaw_rad: np.ndarray | float) -> np.ndarray:
-        """Ego-frame yaw to network yaw [rad], wrapped to (-pi, pi]."""
-        return _wrap(np.asarray(yaw_rad, dtype=float) + self.heading_rad)
-
-    def yaw_to_ego(self, yaw_rad: np.ndarray | float) -> np.ndarray:
-        """Network yaw to ego-frame yaw [rad], wrapped to (-pi, pi]."""
-        return _wrap(np.asarray(yaw_rad, dtype=float) - self.heading_rad)
-
-
-def _wrap(angle_rad: np.ndarray) -> np.ndarray:
-    return np.pi - np.mod(np.pi - angle_rad, 2.0 * np.pi)
-
-
 def ego_frame_at(road: RoadGeometry, lane_pos_m: float, lane_index: int = EGO_LANE_INDEX,
-                 lateral_offset_m: float = 0.0) -> EgoFrame:
+                 lateral_offset_m: float = 0.0) -> RoadFrame:
     """The ego frame with its origin ``lane_pos_m`` along lane ``lane_index``'s centre line.
 
     ``lateral_offset_m`` shifts the origin to the left of the centre line [m] (0 for the
@@ -192,7 +146,7 @@ def ego_frame_at(road: RoadGeometry, lane_pos_m: float, lane_index: int = EGO_LA
     lane = road.lanes[lane_index]
     heading = lane.heading_at(lane_pos_m)
     p = lane.point_at(lane_pos_m)
-    return EgoFrame(
+    return RoadFrame(
         origin_x_m=float(p[0] - math.sin(heading) * lateral_offset_m),
         origin_y_m=float(p[1] + math.cos(heading) * lateral_offset_m),
         heading_rad=heading,
@@ -304,8 +258,8 @@ def _one_line(err: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sumo_lc.network build [--sources DIR] [--output DIR]``."""
-    parser = argparse.ArgumentParser(prog="python -m sumo_lc.network",
+    """``python -m sumo_lc.cosim.sumo.network build [--sources DIR] [--output DIR]``."""
+    parser = argparse.ArgumentParser(prog="python -m sumo_lc.cosim.sumo.network",
                                      description="Rebuild the SUMO network from its sources.")
     sub = parser.add_subparsers(dest="command", required=True)
     build = sub.add_parser("build", help="run netconvert on the plain-XML sources")

@@ -9,11 +9,11 @@ interpolation, as ``numpy.percentile``).
 
 Paired differences compare two controllers on the same seeds within a scenario x grid
 point: ``a - b`` per seed where both runs are ok and both values finite, its mean and a
-seeded percentile-bootstrap interval (:func:`sumo_lc.stats.bootstrap_mean_interval`).
+seeded percentile-bootstrap interval (:func:`sumo_lc.report.stats.bootstrap_mean_interval`).
 ``collision`` and ``completed`` (0/1 per run) are compared the same way.
 
 Outputs (:func:`write_report`): ``summary.csv``, ``summary.md``, ``paired.csv`` and
-``plots/*.png`` (see :mod:`sumo_lc.report_plots`).
+``plots/*.png`` (see :mod:`sumo_lc.report.plots`).
 """
 
 from __future__ import annotations
@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sumo_lc.stats import bootstrap_mean_interval, wilson_interval
-from sumo_lc.sweep import STATUS_OK
-from sumo_lc.sweep_store import SWEEP_JSON, SweepStore, atomic_write_text
+from sumo_lc.report.stats import bootstrap_mean_interval, wilson_interval
+from sumo_lc.sweep.runner import STATUS_OK
+from sumo_lc.sweep.store import SWEEP_JSON, SweepStore, atomic_write_text
 
 GROUP_KEYS = ("scenario", "grid_id", "controller")
 NON_KPI_COLUMNS = ("job_id", "seed", "status", "outcome", "error", "job_wall_time_s", "worker",
@@ -298,7 +298,7 @@ def write_report(
     atomic_write_text(out / "summary.md", summary_markdown(report, sweep_dir) + "\n")
     written.append(out / "summary.md")
     if plots:
-        from sumo_lc.report_plots import write_plots
+        from sumo_lc.report.plots import write_plots
 
         written += write_plots(report, main_kpis(report), out / "plots")
     return written

@@ -15,9 +15,12 @@ import time
 import numpy as np
 import pandas as pd
 
-from sumo_lc.mpc import ControlOutput, MpcConfig, MpcController, SolveStatus
-from sumo_lc.trajectory import Trajectory
-from sumo_lc.vehicle import VehicleParams, VehiclePlant, VehicleState
+from sumo_lc.control.config import MpcConfig
+from sumo_lc.control.mpc import ControlOutput, MpcController, SolveStatus
+from sumo_lc.geometry.frames import wrap_angle
+from sumo_lc.planning.trajectory import Trajectory
+from sumo_lc.vehicle.params import VehicleParams, VehicleState
+from sumo_lc.vehicle.plant import VehiclePlant
 
 TIMESERIES_COLUMNS = (
     "time",
@@ -121,7 +124,7 @@ class TrackingSample:
             "ref_ay": float(r.ay_mps2[0]),
             "lateral_error": lat,
             "longitudinal_error": lon,
-            "heading_error": _wrap(s.course_rad - ref_heading),
+            "heading_error": float(wrap_angle(s.course_rad - ref_heading)),
             "speed_error": s.speed_mps - float(r.speed_mps[0]),
             "steering": c.steering_rad,
             "accel_cmd": c.accel_mps2,
@@ -299,7 +302,3 @@ def compute_kpis(timeseries: pd.DataFrame, config: MpcConfig) -> TrackingKpis:
         solve_time_p99_s=float(np.percentile(solve, 99)),
         solve_time_max_s=float(np.max(solve)),
     )
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi

@@ -20,14 +20,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from sumo_lc.sweep import (
+from sumo_lc.sweep.runner import run_sweep
+from sumo_lc.sweep.spec import (
     DEFAULT_CONTROLLERS,
     SweepError,
     SweepSpec,
     parse_grid_axis,
     parse_seeds,
     plan_sweep,
-    run_sweep,
 )
 
 SWEEPS_DIR = Path("results") / "sweeps"
@@ -69,10 +69,10 @@ def _executor(args: argparse.Namespace) -> Any:
     if args.scheduler and args.executor != "dask":
         raise SweepError("--scheduler is for --executor dask")
     if args.executor == "dask":
-        from sumo_lc.sweep_dask import DaskExecutor
+        from sumo_lc.sweep.dask_executor import DaskExecutor
 
         return DaskExecutor(args.scheduler, args.jobs)
-    from sumo_lc.sweep_local import LocalExecutor
+    from sumo_lc.sweep.local_executor import LocalExecutor
 
     return LocalExecutor(args.jobs)
 
@@ -96,7 +96,7 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Validate the whole sweep, then run its missing jobs into the sweep folder."""
-    from sumo_lc.sweep_store import SweepStore
+    from sumo_lc.sweep.store import SweepStore
 
     spec = SweepSpec(
         scenarios=tuple(args.scenarios), seeds=parse_seeds(args.seeds),
@@ -129,7 +129,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Aggregate a sweep folder into summary.csv, summary.md, paired.csv and plots."""
-    from sumo_lc.report import write_report
+    from sumo_lc.report.tables import write_report
 
     sweep_dir = Path(args.sweep_dir)
     if not sweep_dir.is_dir():

@@ -1,0 +1,115 @@
+"""The MPC's settings: the ``[controller]`` table of a scenario (no solver imported here)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from sumo_lc.config.fields import choice, flag, quantity, validate
+from sumo_lc.errors import ParameterError
+
+
+@dataclasses.dataclass(frozen=True)
+class MpcConfig:
+    """MPC settings: the ``[controller]`` table of a scenario file.
+
+    Horizons and period are the paper's (Np = 20, Nc = 5, 0.02 s, Sec. 4). Weights are in the
+    inverse squared unit of the error they weigh (per prediction step); bounds are the
+    controller's, inside the actuator limits of :class:`~sumo_lc.vehicle.plant.VehicleParams`.
+    """
+
+    sample_time: float = quantity(
+        0.02, unit="s", gt=0.0, le=0.5, doc="Control period and prediction step (paper: 0.02)."
+    )
+    prediction_horizon: int = quantity(
+        20, unit="-", ge=1, le=200, integer=True, doc="Prediction horizon Np [steps]."
+    )
+    control_horizon: int = quantity(
+        5, unit="-", ge=1, le=50, integer=True, doc="Control horizon Nc [steps] (<= Np)."
+    )
+    weight_lateral: float = quantity(
+        100.0, unit="1/m^2", ge=0.0, doc="Weight of the cross-track error e_lat."
+    )
+    weight_longitudinal: float = quantity(
+        5.0, unit="1/m^2", ge=0.0, doc="Weight of the along-track error e_lon (timing)."
+    )
+    weight_heading: float = quantity(
+        5000.0,
+        unit="1/rad^2",
+        ge=0.0,
+        doc="Weight of the course-angle error e_head at heading_weight_speed; it scales with "
+        "(v_ref / heading_weight_speed)^2, i.e. weighs the lateral-velocity error v_ref e_head.",
+    )
+    heading_weight_speed: float = quantity(
+        20.0, unit="m/s", gt=0.0, doc="Reference speed at which weight_heading applies as is."
+    )
+    weight_speed: float = quantity(
+        50.0, unit="s^2/m^2", ge=0.0, doc="Weight of the speed error e_v."
+    )
+    weight_steering_increment: float = quantity(
+        1.0e3, unit="1/rad^2", gt=0.0, doc="Weight of a steering-command increment (R)."
+    )
+    weight_accel_increment: float = quantity(
+        10.0, unit="s^4/m^2", gt=0.0, doc="Weight of an acceleration-command increment (R)."
+    )
+    slack_weight: float = quantity(
+        1.0e7, unit="1/rad^2", gt=0.0, doc="Weight rho of the squared slack eps (Eq. 43)."
+    )
+    max_steering_angle: float = quantity(
+        0.5, unit="rad", gt=0.0, doc="Bound on the road-wheel steering command."
+    )
+    max_steering_rate: float = quantity(
+        0.5, unit="rad/s", gt=0.0, doc="Bound on the steering-command rate (increment / dt)."
+    )
+    min_accel: float = quantity(
+        -6.0, unit="m/s^2", lt=0.0, doc="Lower bound on the acceleration command."
+    )
+    max_accel: float = quantity(
+        2.5, unit="m/s^2", gt=0.0, doc="Upper bound on the acceleration command."
+    )
+    max_jerk: float = quantity(
+        10.0, unit="m/s^3", gt=0.0, doc="Bound on the acceleration-command rate."
+    )
+    max_slip_angle: float = quantity(
+        0.04, unit="rad", gt=0.0, doc="Soft bound on the model's tyre slip angles."
+    )
+    min_model_speed: float = quantity(
+        3.0,
+        unit="m/s",
+        gt=0.0,
+        doc="Floor on vx in the model's slip angles and sideslip; keeps the RK4 step of the "
+        "stiff low-speed tyre dynamics stable (eigenvalue x dt > -1.6 at 3 m/s).",
+    )
+    safe_stop_decel: float = quantity(
+        3.0, unit="m/s^2", gt=0.0, doc="Deceleration the safe-stop fallback ramps to."
+    )
+    model_actuator_lag: bool = flag(
+        True, doc="Include the actuators' first-order lags in the internal model."
+    )
+    qp_solver: str = choice(
+        "daqp",
+        ("daqp", "qpoases", "qrqp", "osqp"),
+        doc="casadi.conic QP solver plugin (daqp: as fast as qpOASES, prints no banner).",
+    )
+    common_subexpressions: bool = flag(
+        True,
+        doc="Let CasADi eliminate common subexpressions in the QP data (~98k -> ~60k SX "
+        "instructions: 0.29 -> 0.17 ms a step) at ~0.6 s more build time, paid once per "
+        "process: the controller is built once and reused (ControllerCache).",
+    )
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if self.control_horizon > self.prediction_horizon:
+            raise ParameterError(
+                "control_horizon", self.control_horizon, "at most prediction_horizon"
+            )
+
+    @property
+    def max_steering_increment_rad(self) -> float:
+        """Largest steering-command change per period [rad]."""
+        return self.max_steering_rate * self.sample_time
+
+    @property
+    def max_accel_increment_mps2(self) -> float:
+        """Largest acceleration-command change per period [m/s^2]."""
+        return self.max_jerk * self.sample_time
