@@ -4,7 +4,8 @@ Layout (``sumo-lc run``): ``timeseries.csv`` (one row per step), ``kpis.csv`` (o
 ``scenario.toml`` (resolved, every default written: ``sumo-lc run --scenario
 DIR/scenario.toml`` repeats the run), ``routes.rou.xml``, SUMO's ``fcd.xml``, ``ssm.xml`` and
 ``collisions.xml``, ``replay.sumocfg`` (+ ``vtypes.add.xml``) to watch the run again in
-sumo-gui through SUMO's fcd-replay device, and the plots ``run.png`` (and ``plan.png``).
+sumo-gui through SUMO's fcd-replay device; the figures ``run.png`` (and ``plan.png``) are
+written after the numbers by :func:`sumo_lc.plots.run.write_run_figures`.
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ import pandas as pd
 from sumo_lc.config.scenario import Scenario
 from sumo_lc.cosim.sumo.facade import SumoOptions
 from sumo_lc.kpi.run import RunKpis
-from sumo_lc.planning.planner import Plan
 
 REPLAY_CONFIG = "replay.sumocfg"
 
@@ -63,20 +63,11 @@ def write_replay_config(folder: Path, options: SumoOptions) -> Path | None:
 
 
 def write_run(folder: Path, scenario: Scenario, options: SumoOptions, timeseries: pd.DataFrame,
-              kpis: RunKpis, plan: Plan | None) -> None:
-    """Write every file of a run folder (the SUMO outputs are already there)."""
-    from sumo_lc.plots.planning import plot_plan
-    from sumo_lc.plots.run import plot_run
-
+              kpis: RunKpis) -> None:
+    """Write the numbers of a run folder (the SUMO outputs are already there); the figures
+    are :func:`sumo_lc.plots.run.write_run_figures`'s, written after these."""
     folder.mkdir(parents=True, exist_ok=True)
     timeseries.to_csv(folder / "timeseries.csv", index=False)
     kpis.to_frame().to_csv(folder / "kpis.csv", index=False)
     (folder / "scenario.toml").write_text(scenario.to_toml(), encoding="utf-8")
     write_replay_config(folder, options)
-    title = f"{scenario.name} ({kpis.controller}, seed {kpis.seed}): {kpis.outcome}"
-    plot_run(timeseries, folder / "run.png", title=title,
-             lane_width_m=scenario.road.lane_width)
-    if plan is not None:
-        plot_plan(plan, folder / "plan.png", leader_length_m=scenario.leader.length,
-                  leader_width_m=scenario.leader.width,
-                  title=f"{scenario.name}: plan at the trigger")

@@ -13,56 +13,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
 from sumo_lc.cosim.sumo.facade import VehicleState
 from sumo_lc.geometry import boxes as geometry
 from sumo_lc.geometry.frames import RoadFrame
-
-
-@dataclasses.dataclass(frozen=True)
-class EgoBody:
-    """The ego in the road frame: CoM position [m], yaw [rad], speed [m/s], dimensions [m]."""
-
-    x_m: float
-    y_m: float
-    yaw_rad: float
-    speed_mps: float
-    length_m: float
-    width_m: float
-    cg_to_front_m: float
-
-    @property
-    def front_x_m(self) -> float:
-        return self.x_m + self.cg_to_front_m * math.cos(self.yaw_rad)
-
-    @property
-    def rear_x_m(self) -> float:
-        return self.x_m - (self.length_m - self.cg_to_front_m) * math.cos(self.yaw_rad)
-
-
-@dataclasses.dataclass(frozen=True)
-class Neighbour:
-    """Another vehicle relative to the ego: bumper-to-bumper gap [m] (along the road) and
-    its speed [m/s]; its front bumper's road x [m]."""
-
-    veh_id: str
-    gap_m: float
-    speed_mps: float
-    front_x_m: float
-    overlaps_laterally: bool = True
-    """Whether its footprint overlaps the ego's across the road: only then is the gap a
-    longitudinal conflict (TTC, headway and DRAC are measured only then)."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Surroundings:
-    """The scenario leader and the target-lane neighbours at one step (``None``: none)."""
-
-    leader: Neighbour | None
-    """The scenario's leader while it overlaps the ego laterally (a longitudinal conflict)."""
-    target_leader: Neighbour | None
-    target_follower: Neighbour | None
-    collision_partner: str | None
-    """Id of a vehicle whose footprint overlaps the ego's (oriented rectangles), if any."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,10 +35,7 @@ class _Other:
 
 
 def _in_road_frame(state: VehicleState, road: RoadFrame) -> _Other:
-    c, s = math.cos(road.heading_rad), math.sin(road.heading_rad)
-    dx, dy = state.front_x_m - road.origin_x_m, state.front_y_m - road.origin_y_m
-    fx, fy = c * dx + s * dy, -s * dx + c * dy
-    yaw = state.yaw_rad - road.heading_rad
+    fx, fy, yaw = road.pose_to_road(state.front_x_m, state.front_y_m, state.yaw_rad)
     half = 0.5 * state.length_m
     cx, cy = fx - half * math.cos(yaw), fy - half * math.sin(yaw)
     return _Other(state.veh_id, fx, fx - state.length_m * math.cos(yaw), cx, cy, yaw,

@@ -13,9 +13,9 @@ import math
 
 import pandas as pd
 
-from sumo_lc.config.scenario import Scenario
+from sumo_lc.config.scenario import EgoConfig
 from sumo_lc.control.tracking import TIMESERIES_COLUMNS, TrackingSample
-from sumo_lc.cosim.perception import EgoBody, Surroundings
+from sumo_lc.controllers.interface import EgoBody, Surroundings
 from sumo_lc.cosim.sumo.facade import VehicleState
 from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.kpi import safety
@@ -33,7 +33,8 @@ class StepRecorder:
     def record(self, time_s: float, phase: str, ego_sumo: EgoBody, ego_state: VehicleState,
                sur: Surroundings, leader: VehicleState | None, tracking: dict | None,
                plant: EgoBody | None) -> None:
-        net_xy = self.road.to_network(ego_sumo.x_m, ego_sumo.y_m)
+        net_x, net_y, net_yaw = self.road.pose_to_network(ego_sumo.x_m, ego_sumo.y_m,
+                                                          ego_sumo.yaw_rad)
         lead = sur.leader
         ego_v = ego_sumo.speed_mps
         gap = lead.gap_m if lead else math.nan
@@ -42,8 +43,7 @@ class StepRecorder:
             row.update(tracking)
         else:  # SUMO drives the ego: the same columns, no reference and no MPC
             row.update(dict.fromkeys(TIMESERIES_COLUMNS[1:], math.nan))
-            row.update(ego_x=float(net_xy[0]), ego_y=float(net_xy[1]),
-                       ego_heading=float(self.road.yaw_to_network(ego_sumo.yaw_rad)),
+            row.update(ego_x=net_x, ego_y=net_y, ego_heading=net_yaw,
                        ego_speed=ego_v, ego_accel=ego_state.accel_mps2, status="sumo",
                        fallback=False)
         t_lead, t_follow = sur.target_leader, sur.target_follower
@@ -58,7 +58,7 @@ class StepRecorder:
             time_headway=headway,
             drac=drac,
             lane_index=ego_state.lane_index,
-            sumo_ego_x=float(net_xy[0]), sumo_ego_y=float(net_xy[1]),
+            sumo_ego_x=net_x, sumo_ego_y=net_y,
             pose_discrepancy=(math.hypot(plant.x_m - ego_sumo.x_m, plant.y_m - ego_sumo.y_m)
                               if plant is not None else 0.0),
             road_x=ego_sumo.x_m, road_y=ego_sumo.y_m,
@@ -83,26 +83,26 @@ class StepRecorder:
 
 def ego_body_from_sumo(state: VehicleState, road: RoadFrame, cg_to_front_m: float) -> EgoBody:
     """SUMO's ego (front bumper) as its CoM in the road frame."""
-    front = road.to_ego(state.front_x_m, state.front_y_m)
-    yaw = float(road.yaw_to_ego(state.yaw_rad))
+    fx, fy, yaw = road.pose_to_road(state.front_x_m, state.front_y_m, state.yaw_rad)
     return EgoBody(
-        x_m=float(front[0] - cg_to_front_m * math.cos(yaw)),
-        y_m=float(front[1] - cg_to_front_m * math.sin(yaw)),
+        x_m=fx - cg_to_front_m * math.cos(yaw),
+        y_m=fy - cg_to_front_m * math.sin(yaw),
         yaw_rad=yaw, speed_mps=state.speed_mps, length_m=state.length_m,
         width_m=state.width_m, cg_to_front_m=cg_to_front_m)
 
 
-def plant_body(state: PlantState, scenario: Scenario) -> EgoBody:
-    return EgoBody(state.x_m, state.y_m, state.yaw_rad, state.speed_mps, scenario.ego.length,
-                   scenario.ego.width, scenario.ego.cg_to_front)
+def plant_body(state: PlantState, ego: EgoConfig) -> EgoBody:
+    """The plant's state as the ego's body in the road frame (the plant works in it)."""
+    return EgoBody(state.x_m, state.y_m, state.yaw_rad, state.speed_mps, ego.length,
+                   ego.width, ego.cg_to_front)
 
 
 def tracking_columns(sample: TrackingSample, road: RoadFrame) -> dict[str, object]:
     """The tracking row (tracking.TIMESERIES_COLUMNS) with positions in network coordinates."""
     row = sample.to_row()
     for prefix in ("ego", "ref"):
-        xy = road.to_network(row[f"{prefix}_x"], row[f"{prefix}_y"])
-        row[f"{prefix}_x"], row[f"{prefix}_y"] = float(xy[0]), float(xy[1])
-        row[f"{prefix}_heading"] = float(road.yaw_to_network(row[f"{prefix}_heading"]))
+        x, y, yaw = road.pose_to_network(row[f"{prefix}_x"], row[f"{prefix}_y"],
+                                         row[f"{prefix}_heading"])
+        row[f"{prefix}_x"], row[f"{prefix}_y"], row[f"{prefix}_heading"] = x, y, yaw
     row.pop("time")
     return row

@@ -176,7 +176,9 @@ class RunFacts:
     controller: str
     outcome: str
     collision_partner: str
-    trigger_index: int | None
+    trigger_time_s: float
+    """When the controller committed to the lane change [s]; NaN: never, or unknown
+    (SUMO's models), then the change starts where the ego first leaves its lane centre."""
     planned_duration_s: float
     pet_s: float
     ssm_min_ttc_s: float
@@ -191,7 +193,8 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
     t = ts["time"].to_numpy(float)
     kin = kinematics_from_positions(t, ts["road_x"].to_numpy(float),
                                     ts["road_y"].to_numpy(float))
-    start_index = facts.trigger_index
+    start_index = (None if math.isnan(facts.trigger_time_s)
+                   else int(np.searchsorted(t, facts.trigger_time_s - 1e-9)))
     if start_index is None:
         # SUMO's own models: the change starts where the ego first leaves its lane centre
         moved = np.flatnonzero(np.abs(ts["ego_lane_offset"].to_numpy(float))

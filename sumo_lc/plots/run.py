@@ -15,7 +15,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from sumo_lc.kpi.run import kinematics_from_positions
+from sumo_lc.config.scenario import Scenario
+from sumo_lc.kpi.run import RunKpis, kinematics_from_positions
+from sumo_lc.planning.planner import Plan
+from sumo_lc.plots.planning import plot_plan
 
 
 def _panel(ax: plt.Axes, x, actual, reference, label: str, xlabel: str, ylabel: str,
@@ -81,3 +84,18 @@ def plot_run(ts: pd.DataFrame, path: Path | str, *, title: str = "",
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def write_run_figures(folder: Path | str, scenario: Scenario, kpis: RunKpis,
+                      timeseries: pd.DataFrame, plan: object | None) -> list[Path]:
+    """``run.png`` (and ``plan.png`` for a Bezier plan) of a run folder."""
+    folder = Path(folder)
+    title = f"{scenario.name} ({kpis.controller}, seed {kpis.seed}): {kpis.outcome}"
+    written = [plot_run(timeseries, folder / "run.png", title=title,
+                        lane_width_m=scenario.road.lane_width)]
+    if isinstance(plan, Plan):
+        written.append(plot_plan(plan, folder / "plan.png",
+                                 leader_length_m=scenario.leader.length,
+                                 leader_width_m=scenario.leader.width,
+                                 title=f"{scenario.name}: plan at the trigger"))
+    return written

@@ -23,6 +23,31 @@ def test_run_writes_the_folder_and_prints_a_summary(tmp_path, capsys):
                 "min_ttc_leader_s", "min_gap_m", "real_time_factor"):
         assert col in kpis.columns, col
     assert kpis["seed"].iloc[0] == 3 and kpis["controller"].iloc[0] == "bezier-variable"
+    assert (out / "run.png").is_file() and (out / "plan.png").is_file()
+    # the numbers are printed before the figures are drawn
+    assert text.index("run written to") < text.index("figures: run.png, plan.png")
+
+
+def test_a_plugin_controller_runs_from_the_command_line(tmp_path, capsys):
+    out = tmp_path / "plugin"
+    assert main(["run", "--scenario", "case1_72kmh", "--controller",
+                 "tests.controllers.example_planner:ChangeAtOnce", "--out", str(out)]) == 0
+    kpis = pd.read_csv(out / "kpis.csv")
+    assert kpis["controller"].iloc[0] == "tests.controllers.example_planner:ChangeAtOnce"
+    assert kpis["outcome"].iloc[0] == "completed"
+
+
+@pytest.mark.parametrize("name, message", [
+    ("bezier-varaible", "unknown controller 'bezier-varaible': one of bezier-variable"),
+    ("nosuchpkg.mod:Planner", "cannot import module 'nosuchpkg.mod'"),
+    ("tests.controllers.example_planner:Nope", "has no 'Nope'"),
+    ("tests.controllers.example_planner:NOT_A_CLASS", "is not a class"),
+    ("tests.controllers.example_planner:NoEgoModel", "ego_model must be an EgoModel"),
+])
+def test_a_bad_controller_is_one_line(name, message, capsys):
+    assert main(["run", "--scenario", "case1_72kmh", "--controller", name]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -10,10 +10,12 @@ import pytest
 import sumo
 
 import sumo_lc
-from sumo_lc.cosim.run import CONTROLLERS, ControllerCache, run_scenario
+from sumo_lc.controllers.registry import BUILTIN_NAMES
+from sumo_lc.cosim.run import ControllerCache, run_scenario
 from sumo_lc.cosim.sumo.ssm import parse_ssm
 from sumo_lc.errors import ScenarioError, SumoStartError
 from sumo_lc.kpi.run import WALL_CLOCK_FIELDS
+from sumo_lc.plots.run import write_run_figures
 
 CACHE = ControllerCache()
 SLOW_DENSE_TARGET_LANE = [  # lane 1 full of slow cars, 16 m apart, when the ego arrives
@@ -121,14 +123,19 @@ def test_sumo_baselines_are_measured_by_the_same_code(case_runs, controller):
     assert k.controller == controller and k.outcome in ("completed", "no_gap", "timeout")
     assert math.isnan(k.rms_lateral_error_m)  # no reference to track
     assert set(r.timeseries.columns) == set(case_runs["case1_72kmh"].timeseries.columns)
-    assert controller in CONTROLLERS
+    assert controller in BUILTIN_NAMES
 
 
 def test_run_folder_and_replay_config(tmp_path):
     r = run("case2_36kmh", out_dir=tmp_path)
-    for name in ("timeseries.csv", "kpis.csv", "scenario.toml", "run.png", "plan.png",
+    for name in ("timeseries.csv", "kpis.csv", "scenario.toml",
                  "fcd.xml", "ssm.xml", "replay.sumocfg", "vtypes.add.xml"):
         assert (tmp_path / name).is_file(), name
+    assert not (tmp_path / "run.png").exists()  # figures come after the numbers, separately
+    figures = write_run_figures(tmp_path, sumo_lc.load_scenario("case2_36kmh"), r.kpis,
+                                r.timeseries, r.plan)
+    assert [f.name for f in figures] == ["run.png", "plan.png"]
+    assert all(f.stat().st_size > 10_000 for f in figures)
     ts = pd.read_csv(tmp_path / "timeseries.csv")
     for col in ("time", "ego_x", "ego_y", "ego_heading", "ego_speed", "ego_ax", "ego_ay",
                 "ref_x", "ref_y", "ref_heading", "ref_speed", "lateral_error", "steering",

@@ -1,0 +1,67 @@
+"""``sumo-lc run``: one co-simulation in SUMO, its run folder, a KPI summary, then figures."""
+
+from __future__ import annotations
+
+import argparse
+from datetime import datetime
+from pathlib import Path
+
+from sumo_lc.config.scenario import Scenario, load_scenario
+from sumo_lc.controllers.registry import ControllerRef
+from sumo_lc.cosim.run import run_scenario
+from sumo_lc.plots.run import write_run_figures
+
+
+def _default_run_dir(scenario: Scenario, controller: ControllerRef) -> Path:
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    name = f"{stamp}-{_folder_word(controller)}-seed{scenario.simulation.seed}"
+    return Path("results") / scenario.name / name
+
+
+def _print_kpi_summary(row: dict[str, object]) -> None:
+    shown = (
+        ("outcome", "outcome", ""), ("collision_partner", "collision partner", ""),
+        ("lane_change_duration_s", "lane-change duration", "s"),
+        ("planned_lane_change_duration_s", "planned manoeuvre time", "s"),
+        ("max_abs_ay_mps2", "max |a_y|", "m/s^2"), ("max_abs_ax_mps2", "max |a_x|", "m/s^2"),
+        ("max_abs_lateral_jerk_r79_mps3", "max |lateral jerk| (R79, 0.5 s)", "m/s^3"),
+        ("rms_lateral_error_m", "RMS lateral error", "m"),
+        ("max_lateral_error_m", "max lateral error", "m"),
+        ("min_ttc_leader_s", "min TTC to leader", "s"), ("ssm_min_ttc_s", "SUMO SSM min TTC", "s"),
+        ("min_gap_m", "min gap to leader", "m"),
+        ("min_ttc_target_lane_s", "min TTC in target lane", "s"),
+        ("max_pose_discrepancy_m", "max |SUMO - plant| position", "m"),
+        ("mpc_solve_time_median_s", "MPC solve median", "s"),
+        ("mpc_solve_time_p99_s", "MPC solve p99", "s"),
+        ("real_time_factor", "real-time factor", "x"),
+    )
+    for key, label, unit in shown:
+        value = row[key]
+        if isinstance(value, float):
+            text = f"{value:.3g}" if abs(value) < 1e-2 and value != 0 else f"{value:.3f}"
+        else:
+            text = str(value) or "-"
+        print(f"  {label:<34} {text} {unit}".rstrip())
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Co-simulate the scenario in SUMO, write the run folder, print the KPIs, then draw."""
+    overrides = list(args.overrides)
+    if args.seed is not None:
+        overrides.append(f"simulation.seed={args.seed}")
+    scenario = load_scenario(args.scenario, overrides)
+    controller = ControllerRef.parse(args.controller)
+    out = args.out or _default_run_dir(scenario, controller)
+    result = run_scenario(scenario, controller=controller, out_dir=out, gui=args.gui)
+    print(f"{scenario.name} / {controller} / seed {scenario.simulation.seed}")
+    _print_kpi_summary(result.kpi_row())
+    print(f"run written to {out}/ (timeseries.csv, kpis.csv, scenario.toml, replay.sumocfg)",
+          flush=True)
+    figures = write_run_figures(out, scenario, result.kpis, result.timeseries, result.plan)
+    print(f"figures: {', '.join(f.name for f in figures)}")
+    return 0
+
+
+def _folder_word(controller: ControllerRef) -> str:
+    """The controller's name as a folder-name part (``mypkg.mod:Cls`` -> ``mypkg.mod-Cls``)."""
+    return controller.name.replace(":", "-").replace("/", "-")

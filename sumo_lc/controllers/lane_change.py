@@ -1,0 +1,127 @@
+"""A lane change triggered behind a slower leader: the skeleton of the built-in planners.
+
+:class:`TriggeredLaneChange` keeps the lane (at its speed, or behind the leader with the IDM
+while the target lane is not free) until the gap to the leader falls to the trigger gap, then
+asks :meth:`~TriggeredLaneChange.plan_change` for a manoeuvre once the target lane is
+accepted, and tracks it to the end of the run. A subclass only plans: the Bezier controllers
+(the paper's method) and the quintic baseline are both this class with another planner.
+Written against the public controller interface alone (:mod:`sumo_lc.controllers.interface`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import ClassVar
+
+from sumo_lc.controllers.decision import FollowingModel, GapThresholds, GapVerdict, accept_gap
+from sumo_lc.controllers.interface import (
+    Action,
+    ControllerSummary,
+    EgoModel,
+    Neighbour,
+    Observation,
+    Phase,
+    RunSetup,
+)
+from sumo_lc.controllers.references import keep_lane_reference
+from sumo_lc.errors import InfeasiblePlanError
+from sumo_lc.kpi.outcomes import Outcome
+from sumo_lc.planning.trajectory import Trajectory
+
+RETRY_PERIOD_S = 0.5
+"""How often a change that could not be planned is tried again while waiting [s]."""
+EXPECTED_LANE_CHANGE_S = 4.0
+"""Duration over which gap acceptance predicts the target-lane gaps [s] (the paper's cases
+plan 3.3 s at 72 km/h and 6.6 s at 36 km/h, of which the ego is beside the target lane for
+the second half)."""
+
+
+class TriggeredLaneChange:
+    """Keep the lane, trigger at ``simulation.trigger_gap``, accept a gap, plan, track.
+
+    The settings come from the scenario at :meth:`reset`: ``[simulation]`` trigger gap, gap
+    acceptance and its thresholds; the IDM's desired speed is the ego's start speed. The first
+    planning attempt that fails ends the run as ``infeasible_plan`` (the situation at the
+    trigger admits no plan); later failures are retried every :data:`RETRY_PERIOD_S`.
+    """
+
+    ego_model: ClassVar[EgoModel] = EgoModel.PLANT
+
+    def reset(self, setup: RunSetup) -> None:
+        scenario, sim = setup.scenario, setup.scenario.simulation
+        self.setup = setup
+        self.trigger_gap_m = sim.trigger_gap if sim.trigger_gap >= 0 else scenario.leader.gap
+        self.gap_acceptance = sim.gap_acceptance
+        self.thresholds = GapThresholds(sim.min_time_gap_lead, sim.min_time_gap_follow,
+                                        sim.min_ttc)
+        self.following = FollowingModel(desired_speed_mps=scenario.ego.speed)
+        self.reference: Trajectory | None = None
+        self.trigger_time_s = math.nan
+        self.plan_time_s = math.nan
+        self.last_refusal = ""
+        self._attempts = 0
+        self._failure: InfeasiblePlanError | None = None
+        self._next_attempt_s = -math.inf
+        self._triggered = False
+
+    def plan_change(self, observation: Observation, leader: Neighbour) -> Trajectory:
+        """The manoeuvre from now, in the road frame on the simulation clock.
+
+        Raise :class:`~sumo_lc.errors.InfeasiblePlanError` when there is none.
+        """
+        raise NotImplementedError
+
+    def planned_duration_s(self) -> float:
+        """Duration of the manoeuvre planned (NaN before there is one)."""
+        return math.nan
+
+    def plan_object(self) -> object | None:
+        """The planner's own plan, for the run folder's ``plan.png`` (None: no figure)."""
+        return None
+
+    def step(self, observation: Observation) -> Action:
+        if self.reference is not None:
+            return Action.track(self.reference, Phase.LANE_CHANGE, "tracking the plan")
+        obs, ego = observation, observation.ego
+        leader = obs.surroundings.leader
+        if leader is not None and leader.gap_m <= self.trigger_gap_m + 1e-9:
+            self._triggered = True
+        accel = self.following.acceleration(ego.speed_mps, leader)
+        keep_lane = keep_lane_reference(obs.time_s, ego.x_m, ego.speed_mps, accel,
+                                        self.setup.speed_limit_mps)
+        if self._triggered and obs.time_s >= self._next_attempt_s:
+            verdict = (accept_gap(obs.surroundings, ego.speed_mps, self.thresholds,
+                                  EXPECTED_LANE_CHANGE_S)
+                       if self.gap_acceptance else GapVerdict(True, "gap acceptance off"))
+            if verdict.accepted and leader is not None:
+                planned = self._try_plan(obs, leader, keep_lane)
+                if planned is not None:
+                    return planned
+            else:
+                self.last_refusal = verdict.reason
+        return Action.track(keep_lane, Phase.KEEP_LANE, self.last_refusal or "cruising")
+
+    def _try_plan(self, obs: Observation, leader: Neighbour,
+                  keep_lane: Trajectory) -> Action | None:
+        self._attempts += 1
+        start = time.perf_counter()
+        try:
+            reference = self.plan_change(obs, leader)
+        except InfeasiblePlanError as err:
+            if self._attempts == 1:
+                self._failure = err
+                return Action.give_up(Outcome.INFEASIBLE_PLAN, str(err), keep_lane)
+            self.last_refusal = str(err)
+            self._next_attempt_s = obs.time_s + RETRY_PERIOD_S
+            return None
+        finally:
+            self.plan_time_s = time.perf_counter() - start
+        self.reference = reference
+        self.trigger_time_s = obs.time_s
+        return Action.track(reference, Phase.LANE_CHANGE, "plan accepted")
+
+    def summary(self) -> ControllerSummary:
+        return ControllerSummary(trigger_time_s=self.trigger_time_s,
+                                 planned_duration_s=self.planned_duration_s(),
+                                 plan_time_s=self.plan_time_s, plan=self.plan_object())

@@ -1,0 +1,141 @@
+"""Naming a controller: a built-in name, ``module:Class``, or an installed entry point.
+
+``--controller`` (in ``run`` and ``sweep``) takes one of:
+
+* a built-in name (:class:`BuiltinController`): ``bezier-variable``, ``bezier-constant``,
+  ``quintic``, ``sumo-lc2013``, ``sumo-sl2015``;
+* ``package.module:ClassName``: a class importable from ``sys.path`` that implements
+  :class:`~sumo_lc.controllers.interface.Controller`;
+* the name of an entry point in the group ``sumo_lc.controllers`` of an installed package
+  (``[project.entry-points."sumo_lc.controllers"] my-planner = "mypkg.planner:MyPlanner"``).
+
+Parsing a name imports nothing; :meth:`ControllerRef.build` imports and instantiates it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import importlib
+import importlib.metadata
+import re
+
+from sumo_lc.controllers.interface import Controller, EgoModel
+from sumo_lc.errors import SumoLcError
+
+ENTRY_POINT_GROUP = "sumo_lc.controllers"
+_PATH = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
+
+
+class ControllerError(SumoLcError):
+    """A controller name that names nothing usable."""
+
+
+class BuiltinController(enum.Enum):
+    """The controllers that come with sumo_lc (values: their ``--controller`` names)."""
+
+    BEZIER_VARIABLE = "bezier-variable"
+    BEZIER_CONSTANT = "bezier-constant"
+    QUINTIC = "quintic"
+    SUMO_LC2013 = "sumo-lc2013"
+    SUMO_SL2015 = "sumo-sl2015"
+
+
+_BUILTIN_CLASSES = {
+    BuiltinController.BEZIER_VARIABLE: "sumo_lc.controllers.bezier:BezierVariable",
+    BuiltinController.BEZIER_CONSTANT: "sumo_lc.controllers.bezier:BezierConstant",
+    BuiltinController.QUINTIC: "sumo_lc.controllers.quintic:QuinticLaneChange",
+    BuiltinController.SUMO_LC2013: "sumo_lc.controllers.sumo_models:SumoLc2013",
+    BuiltinController.SUMO_SL2015: "sumo_lc.controllers.sumo_models:SumoSl2015",
+}
+BUILTIN_NAMES = tuple(b.value for b in BuiltinController)
+DEFAULT_CONTROLLER = BuiltinController.BEZIER_VARIABLE.value
+
+
+@dataclasses.dataclass(frozen=True, order=True)
+class ControllerRef:
+    """A controller as named on the command line or in a sweep (``name``), not yet loaded."""
+
+    name: str
+
+    @classmethod
+    def parse(cls, text: str) -> ControllerRef:
+        """Check the form of a controller name; raise :class:`ControllerError` if it is none
+        of the three (the error lists the built-in names)."""
+        name = text.strip()
+        if name in BUILTIN_NAMES or _PATH.match(name) or name in _entry_points():
+            return cls(name)
+        raise ControllerError(
+            f"unknown controller '{text}': one of {', '.join(BUILTIN_NAMES)}, "
+            f"a class as package.module:ClassName, or an entry point of the group "
+            f"'{ENTRY_POINT_GROUP}'")
+
+    @property
+    def builtin(self) -> BuiltinController | None:
+        """The built-in controller of this name, if it is one."""
+        try:
+            return BuiltinController(self.name)
+        except ValueError:
+            return None
+
+    @property
+    def target(self) -> str:
+        """``module:attribute`` to import."""
+        builtin = self.builtin
+        if builtin is not None:
+            return _BUILTIN_CLASSES[builtin]
+        if _PATH.match(self.name):
+            return self.name
+        return _entry_points()[self.name]
+
+    def load(self) -> type:
+        """The controller class; :class:`ControllerError` naming what is wrong."""
+        module_name, _, attr = self.target.partition(":")
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as err:
+            raise ControllerError(f"controller '{self.name}': cannot import module "
+                                  f"'{module_name}': {err}") from None
+        obj: object = module
+        for part in attr.split("."):
+            if not hasattr(obj, part):
+                raise ControllerError(
+                    f"controller '{self.name}': module '{module_name}' has no '{attr}'")
+            obj = getattr(obj, part)
+        if not isinstance(obj, type):
+            raise ControllerError(f"controller '{self.name}': '{attr}' is not a class")
+        return obj
+
+    def build(self) -> Controller:
+        """An instance of the controller class (built without arguments), checked against
+        the :class:`~sumo_lc.controllers.interface.Controller` protocol."""
+        cls = self.load()
+        try:
+            controller = cls()
+        except Exception as err:  # a user's class: say which one failed and why
+            raise ControllerError(f"controller '{self.name}': {cls.__name__}() failed: "
+                                  f"{type(err).__name__}: {err}") from None
+        missing = [m for m in ("reset", "step", "summary") if not callable(
+            getattr(controller, m, None))]
+        if missing:
+            raise ControllerError(f"controller '{self.name}': {cls.__name__} lacks "
+                                  f"{', '.join(missing)}() (see sumo_lc.controllers.interface)")
+        if not isinstance(getattr(controller, "ego_model", None), EgoModel):
+            raise ControllerError(f"controller '{self.name}': {cls.__name__}.ego_model must be "
+                                  f"an EgoModel (EgoModel.PLANT for a planner)")
+        return controller
+
+    def __str__(self) -> str:
+        return self.name
+
+
+def _entry_points() -> dict[str, str]:
+    return {ep.name: ep.value
+            for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def controller_order(names: list[str] | tuple[str, ...]) -> list[str]:
+    """Controllers in the project's order (built-ins first, in :data:`BUILTIN_NAMES` order),
+    others after, sorted."""
+    known = [n for n in BUILTIN_NAMES if n in names]
+    return known + sorted(n for n in set(names) if n not in BUILTIN_NAMES)

@@ -1,0 +1,269 @@
+"""The one control loop of a co-simulation run, whatever controller drives the ego.
+
+Each SUMO step: read the vehicles around the ego, perceive (leader, target lane, overlaps),
+ask the controller for an :class:`~sumo_lc.controllers.interface.Action`, move the ego (the MPC
+tracks the action's reference on the plant, whose pose is written into SUMO; or SUMO's own
+models move it), record the step, and stop on a collision, a controller giving up, a failing
+solver, or completion. How the ego moves is an :class:`EgoActuation`: :class:`PlantActuation`
+or :class:`SumoActuation`; the rest of the loop is the same for every controller.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Protocol
+
+import pandas as pd
+
+from sumo_lc.config.scenario import Scenario
+from sumo_lc.control.mpc import MpcController
+from sumo_lc.control.tracking import LoopTimings, TrackingSample, advance
+from sumo_lc.controllers.interface import (
+    Action,
+    Controller,
+    ControllerSummary,
+    EgoBody,
+    Observation,
+    Phase,
+    RunSetup,
+)
+from sumo_lc.cosim.perception import perceive
+from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
+from sumo_lc.cosim.sumo.facade import SumoSession, VehicleState
+from sumo_lc.cosim.sumo.network import RoadGeometry, ego_frame_at
+from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID
+from sumo_lc.errors import ScenarioError
+from sumo_lc.geometry.frames import RoadFrame
+from sumo_lc.kpi.outcomes import Outcome
+from sumo_lc.vehicle.params import VehicleState as PlantState
+from sumo_lc.vehicle.plant import VehiclePlant
+
+SETTLED_HEADING_RAD = math.radians(1.0)
+SETTLED_OFFSET_M = 0.1
+"""The settle band around the target lane's centre: |offset| <= 0.1 m, |heading| <= 1 deg."""
+LEFT_LANE_OFFSET_M = 0.1
+"""The ego has left its lane's centre once its CoM is farther from it than this [m]."""
+SENSOR_RANGE_M = 200.0
+"""Vehicles farther than this from the ego are not perceived (a long-range radar's reach)."""
+MAX_CONSECUTIVE_FALLBACKS = 25
+"""Half a second of MPC fallbacks in a row ends the run as ``solver_failure``."""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class LoopResult:
+    """What the loop hands back: the per-step table, how the run ended, the controller's own
+    summary and where the wall time went."""
+
+    timeseries: pd.DataFrame
+    outcome: Outcome
+    collision_partner: str
+    summary: ControllerSummary
+    timings: LoopTimings
+    loop_wall_time_s: float
+
+
+@dataclasses.dataclass
+class SettleWatch:
+    """Completion: the ego has stayed in the settle band around the target lane's centre
+    (:data:`SETTLED_OFFSET_M`, :data:`SETTLED_HEADING_RAD`) for ``settle_time_s``."""
+
+    lane_width_m: float
+    settle_time_s: float
+    since_s: float | None = None
+
+    def done(self, time_s: float, body: EgoBody) -> bool:
+        settled = (abs(body.y_m - self.lane_width_m) <= SETTLED_OFFSET_M
+                   and abs(body.yaw_rad) <= SETTLED_HEADING_RAD)
+        if not settled:
+            self.since_s = None
+            return False
+        self.since_s = time_s if self.since_s is None else self.since_s
+        return time_s - self.since_s >= self.settle_time_s - 1e-9
+
+
+class EgoActuation(Protocol):
+    """How the ego moves: sees the ego, applies the controller's action, writes it back."""
+
+    def ego(self, states: tuple[VehicleState, ...]) -> tuple[EgoBody, EgoBody, VehicleState] | None:
+        """(the ego as the controller sees it, where SUMO has it, SUMO's record); None when
+        the ego has left the simulation."""
+        ...
+
+    def apply(self, action: Action, time_s: float, timings: LoopTimings) -> TrackingSample | None:
+        """Move the ego for one period from ``time_s``; the tracking sample, if the MPC ran."""
+        ...
+
+    def write_back(self, sumo: SumoSession) -> None:
+        """Tell SUMO where the ego is at the next step (nothing when SUMO drives)."""
+        ...
+
+
+class PlantActuation:
+    """sumo_lc drives: the MPC tracks the reference on the plant, whose pose goes into SUMO."""
+
+    def __init__(self, scenario: Scenario, road: RoadFrame, mpc: MpcController,
+                 start: EgoBody) -> None:
+        self.scenario = scenario
+        self.road = road
+        self.mpc = mpc
+        self.plant = VehiclePlant(scenario.vehicle,
+                                  PlantState.straight(scenario.ego.speed, start.x_m, 0.0),
+                                  dt_s=scenario.simulation.step_length)
+        self._sample: TrackingSample | None = None
+
+    def ego(self, states: tuple[VehicleState, ...]) -> tuple[EgoBody, EgoBody, VehicleState]:
+        state = find(states, EGO_ID)
+        if state is None:
+            raise ScenarioError(f"vehicle '{EGO_ID}' left the simulation unexpectedly")
+        in_sumo = ego_body_from_sumo(state, self.road, self.scenario.ego.cg_to_front)
+        return plant_body(self.plant.state, self.scenario.ego), in_sumo, state
+
+    def apply(self, action: Action, time_s: float, timings: LoopTimings) -> TrackingSample:
+        if action.reference is None:
+            raise ScenarioError(f"the controller gave no reference at t = {time_s:g} s: "
+                                "a controller with ego_model = EgoModel.PLANT must answer "
+                                "every step with Action.track(reference, ...)")
+        self._sample = advance(self.plant, self.mpc, action.reference, time_s, timings)
+        return self._sample
+
+    def write_back(self, sumo: SumoSession) -> None:
+        nxt = self._sample.next_state
+        x, y, yaw = self.road.pose_to_network(nxt.x_m, nxt.y_m, nxt.yaw_rad)
+        sumo.set_pose(EGO_ID, x, y, yaw, nxt.speed_mps)
+
+
+class SumoActuation:
+    """SUMO's own models drive the ego; the loop only watches."""
+
+    def __init__(self, scenario: Scenario, road: RoadFrame) -> None:
+        self.cg_to_front_m = scenario.ego.cg_to_front
+        self.road = road
+
+    def ego(self, states: tuple[VehicleState, ...]) -> tuple[EgoBody, EgoBody, VehicleState] | None:
+        state = find(states, EGO_ID)
+        if state is None:
+            return None  # SUMO took the ego off the road (end of its route)
+        body = ego_body_from_sumo(state, self.road, self.cg_to_front_m)
+        return body, body, state
+
+    def apply(self, action: Action, time_s: float, timings: LoopTimings) -> None:
+        return None
+
+    def write_back(self, sumo: SumoSession) -> None:
+        pass
+
+
+def find(states: tuple[VehicleState, ...], veh_id: str) -> VehicleState | None:
+    """The state of ``veh_id`` among ``states`` (None if absent)."""
+    for s in states:
+        if s.veh_id == veh_id:
+            return s
+    return None
+
+
+def _sumo_collision(sumo: SumoSession) -> str:
+    for c in sumo.collisions():
+        if EGO_ID in (c.collider, c.victim):
+            return c.victim if c.collider == EGO_ID else c.collider
+    return ""
+
+
+def _drive_leader(sumo: SumoSession, scenario: Scenario, time_s: float) -> None:
+    """The leader's speed for the step to ``time_s``: constant, or braking once it brakes."""
+    leader = scenario.leader
+    if leader.brake_time < 0 or time_s < leader.brake_time:
+        return  # hold_constant_speed at the start keeps it
+    speed = max(0.0, leader.speed - leader.brake_decel * (time_s - leader.brake_time))
+    sumo.hold_constant_speed(LEADER_ID, speed)
+
+
+def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
+             controller: Controller, mpc: MpcController | None) -> LoopResult:
+    """Drive one run from SUMO's current time to completion or ``simulation.duration``.
+
+    ``mpc`` is the (reset) tracking controller for a controller with a PLANT ego model, None
+    when SUMO drives. Ego and leader must be in the simulation (verified insertion).
+    """
+    sim, ego = scenario.simulation, scenario.ego
+    frame_road = ego_frame_at(road, 0.0)
+    lane_width = road.lane_centre_spacing_m
+    dt = sim.step_length
+    actuation: EgoActuation
+    if mpc is not None:
+        sumo.take_over(EGO_ID, cg_to_front_m=ego.cg_to_front)
+        sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
+        start = ego_body_from_sumo(find(sumo.vehicle_states(), EGO_ID), frame_road,
+                                   ego.cg_to_front)
+        actuation = PlantActuation(scenario, frame_road, mpc, start)
+    else:
+        sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
+        actuation = SumoActuation(scenario, frame_road)
+    t_end = sumo.time_s + sim.duration
+    controller.reset(RunSetup(scenario=scenario, step_s=dt, start_time_s=sumo.time_s,
+                              end_time_s=t_end, lane_width_m=lane_width,
+                              speed_limit_mps=road.speed_limit_mps))
+    recorder = StepRecorder(frame_road, lane_width)
+    settle = SettleWatch(lane_width, sim.settle_time)
+    outcome, partner = Outcome.TIMEOUT, ""
+    left_lane = False
+    fallbacks_in_row = 0
+    step = 0
+    drawn = None
+    sumo.watch_around(EGO_ID, SENSOR_RANGE_M)
+    timings = LoopTimings()
+    clock = time.perf_counter
+    loop_start = clock()
+    while sumo.time_s < t_end - 1e-9:
+        t0 = clock()
+        now = sumo.time_s
+        states = sumo.states_around(EGO_ID)
+        seen = actuation.ego(states)
+        if seen is None:
+            break
+        body, in_sumo, ego_state = seen
+        sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
+        t1 = clock()
+        action = controller.step(Observation(step, now, body, sur))
+        if (sumo.gui and action.phase is Phase.LANE_CHANGE and action.reference is not None
+                and action.reference is not drawn):
+            drawn = action.reference
+            pts = frame_road.to_network(drawn.x_m[::10], drawn.y_m[::10])
+            sumo.draw_polygon("plan", [tuple(p) for p in pts], color=(0, 200, 0, 255))
+        timings.perception_s += t1 - t0
+        timings.decision_s += clock() - t1
+        sample = actuation.apply(action, now, timings)
+        t2 = clock()
+        recorder.record(now, action.phase.value, in_sumo, ego_state, sur,
+                        find(states, LEADER_ID),
+                        tracking_columns(sample, frame_road) if sample else None,
+                        body if sample else None)
+        timings.logging_s += clock() - t2
+        timings.steps += 1
+        partner = sur.collision_partner or _sumo_collision(sumo)
+        if partner:
+            outcome = Outcome.COLLISION
+            break
+        if action.outcome is not None:
+            outcome = action.outcome
+            break
+        fallbacks_in_row = fallbacks_in_row + 1 if sample and sample.command.fallback else 0
+        if fallbacks_in_row >= MAX_CONSECUTIVE_FALLBACKS:
+            outcome = Outcome.SOLVER_FAILURE
+            break
+        left_lane = left_lane or abs(body.y_m) > LEFT_LANE_OFFSET_M
+        if settle.done(now, body):
+            outcome = Outcome.COMPLETED
+            break
+        t3 = clock()
+        actuation.write_back(sumo)
+        _drive_leader(sumo, scenario, now + dt)
+        sumo.step()
+        timings.sumo_s += clock() - t3
+        step += 1
+    if outcome is Outcome.TIMEOUT and not left_lane:
+        outcome = Outcome.NO_GAP
+    return LoopResult(timeseries=recorder.frame(), outcome=outcome, collision_partner=partner,
+                      summary=controller.summary(), timings=timings,
+                      loop_wall_time_s=clock() - loop_start)

@@ -1,0 +1,34 @@
+"""The closed sets of a run's record: how a run ended, and whether a sweep job ran at all.
+
+Both are string enums (``enum.StrEnum``), so their values are what the CSV files hold.
+"""
+
+from __future__ import annotations
+
+import enum
+
+
+class Outcome(enum.StrEnum):
+    """How a run ended; the same meaning whichever controller drove the ego."""
+
+    COMPLETED = "completed"
+    """The ego settled on the target lane's centre (offset and heading in the settle band)
+    for ``simulation.settle_time``."""
+    COLLISION = "collision"
+    """The ego's footprint overlapped another vehicle's (our oriented-rectangle check or
+    SUMO's own)."""
+    NO_GAP = "no_gap"
+    """The ego never left its lane before the end of the run."""
+    TIMEOUT = "timeout"
+    """The ego left its lane but did not settle on the target lane before the end."""
+    INFEASIBLE_PLAN = "infeasible_plan"
+    """The controller found no plan at the trigger and gave up."""
+    SOLVER_FAILURE = "solver_failure"
+    """Half a second of MPC fallbacks in a row."""
+
+
+class RowStatus(enum.StrEnum):
+    """Whether a sweep job produced a run (``ok``, whatever its outcome) or raised."""
+
+    OK = "ok"
+    FAILED = "failed"

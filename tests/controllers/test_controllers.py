@@ -1,0 +1,76 @@
+"""The built-in controllers through the one interface, in real SUMO: the quintic baseline, a
+plug-in planner, and what the registry accepts and refuses."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from sumo_lc.controllers.interface import Controller, EgoModel
+from sumo_lc.controllers.quintic import PEAK_LATERAL_ACCEL_FACTOR, quintic_duration_s
+from sumo_lc.controllers.registry import (
+    BUILTIN_NAMES,
+    BuiltinController,
+    ControllerError,
+    ControllerRef,
+    controller_order,
+)
+from sumo_lc.planning.quintic import quintic_lane_change
+
+PLUGIN = "tests.controllers.example_planner:ChangeAtOnce"
+
+
+@pytest.mark.parametrize("name", BUILTIN_NAMES)
+def test_every_builtin_is_a_controller(name):
+    controller = ControllerRef.parse(name).build()
+    assert isinstance(controller, Controller)
+    assert isinstance(controller.ego_model, EgoModel)
+    assert ControllerRef.parse(name).builtin is BuiltinController(name)
+
+
+def test_parsing_imports_nothing_and_refuses_what_names_nothing():
+    assert ControllerRef.parse(" quintic ").name == "quintic"
+    assert ControllerRef.parse("pkg.mod:Cls").builtin is None
+    with pytest.raises(ControllerError, match="one of bezier-variable"):
+        ControllerRef.parse("nope")
+    with pytest.raises(ControllerError, match="cannot import"):
+        ControllerRef.parse("nope.nope:X").build()
+
+
+def test_controller_order_puts_builtins_first():
+    assert controller_order(["z:Z", "sumo-lc2013", "quintic", "bezier-variable"]) == [
+        "bezier-variable", "quintic", "sumo-lc2013", "z:Z"]
+
+
+@pytest.mark.parametrize("lane_width, ay_max", [(3.5, 4.0), (3.5, 1.0), (3.2, 2.5)])
+def test_quintic_duration_meets_ay_max_exactly(lane_width, ay_max):
+    duration = quintic_duration_s(lane_width, ay_max, time_min_s=0.5)
+    move = quintic_lane_change(20.0, duration, lateral_m=lane_width, dt_s=0.001, tail_s=0.0)
+    # the lateral part of the move peaks at ay_max (the closed form 10/sqrt(3) W/T^2)
+    y = move.y_m
+    ydd = (y[2:] - 2 * y[1:-1] + y[:-2]) / 0.001**2
+    assert abs(ydd).max() == pytest.approx(ay_max, rel=1e-3)
+    assert PEAK_LATERAL_ACCEL_FACTOR * lane_width / duration**2 == pytest.approx(ay_max)
+
+
+def test_quintic_duration_respects_time_min():
+    assert quintic_duration_s(3.5, 15.0, time_min_s=2.0) == 2.0
+
+
+@pytest.mark.parametrize("name, seed", [("case1_72kmh", 0), ("traffic_dense", 3)])
+def test_quintic_controller_completes_with_the_same_mpc(run_case, name, seed):
+    r = run_case(name, f"simulation.seed={seed}", "simulation.fcd=false",
+                 controller="quintic")
+    k = r.kpis
+    assert k.outcome == "completed" and k.controller == "quintic"
+    assert k.rms_lateral_error_m < 0.05  # tracked by the MPC like the Bezier plans
+    assert k.planned_lane_change_duration_s == pytest.approx(
+        quintic_duration_s(3.5, 4.0, 1.0))
+    assert not math.isnan(k.lane_change_start_s)
+
+
+def test_a_plugin_runs_through_the_same_loop(run_case):
+    r = run_case("case1_72kmh", "simulation.fcd=false", controller=PLUGIN)
+    assert r.kpis.outcome == "completed" and r.kpis.controller == PLUGIN
+    assert r.kpis.max_pose_discrepancy_m < 1e-9
