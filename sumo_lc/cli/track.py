@@ -1,11 +1,11 @@
 """The ``sumo-lc track`` subcommand: plan, then track with the MPC on the plant (no SUMO).
 
-``cli.build_parser`` calls :func:`add_commands` with its subparsers. The command runs both
+The parser is :func:`sumo_lc.cli.main.build_parser`'s. The command runs both
 speed modes (the paper's Fig. 10c / 11c compare their lateral accelerations), whatever the
 scenario's ``planner.velocity_mode``, and writes into one folder:
 
 * ``timeseries.csv``: both modes stacked, a ``velocity_mode`` column first, then
-  :data:`sumo_lc.control.tracking.TIMESERIES_COLUMNS` (SI units, ego frame of METHOD.md);
+  :data:`sumo_lc.control.tracking.TIMESERIES_COLUMNS` (SI units, ego frame of docs/METHOD.md);
 * ``kpis.csv``: one row per mode (:meth:`sumo_lc.control.plan_tracking.PlanTracking.kpi_row`);
 * ``scenario.toml``: the resolved scenario (``--scenario DIR/scenario.toml`` repeats the run);
 * ``tracking.png``: Fig. 10 / 11 (a)-(e) with the cross-track error.
@@ -63,20 +63,3 @@ def cmd_track(args: argparse.Namespace) -> int:
         print(f"  {line}")
     print(f"results written to {folder}")
     return 0
-
-
-def add_commands(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``track`` on the ``sumo-lc`` subparsers."""
-    p = subparsers.add_parser(
-        "track", help="plan, then track both speed modes with MPC on the plant (no SUMO)",
-        description="Plan the scenario's manoeuvre with variable and with constant speed "
-                    "(planner.velocity_mode is overridden), track each with the MPC on the "
-                    "vehicle plant on a clear road, and write timeseries.csv, kpis.csv, "
-                    "scenario.toml and tracking.png (the paper's Fig. 10/11).")
-    p.add_argument("--scenario", required=True, metavar="NAME|PATH",
-                   help="scenario name (see 'sumo-lc list') or path to a TOML file")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a scenario key, e.g. --set leader.gap=35 (repeatable)")
-    p.add_argument("--out", type=Path, metavar="DIR",
-                   help="output folder (default results/<scenario>/track-<YYYYmmdd-HHMMSS>)")
-    p.set_defaults(handler=cmd_track)

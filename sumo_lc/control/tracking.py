@@ -12,12 +12,12 @@ import dataclasses
 import math
 import time
 
-import numpy as np
 import pandas as pd
 
 from sumo_lc.control.config import MpcConfig
-from sumo_lc.control.mpc import ControlOutput, MpcController, SolveStatus
+from sumo_lc.control.mpc import ControlOutput, MpcController
 from sumo_lc.geometry.frames import wrap_angle
+from sumo_lc.kpi.tracking import TrackingKpis, compute_kpis
 from sumo_lc.planning.trajectory import Trajectory
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
 from sumo_lc.vehicle.plant import VehiclePlant
@@ -134,28 +134,6 @@ class TrackingSample:
         }
 
 
-@dataclasses.dataclass(frozen=True)
-class TrackingKpis:
-    """Summary of one closed loop (SI units)."""
-
-    rms_lateral_error_m: float
-    max_lateral_error_m: float
-    rms_speed_error_mps: float
-    max_abs_ay_mps2: float
-    max_abs_ax_mps2: float
-    max_abs_lateral_jerk_mps3: float
-    bound_violations: int
-    """Steps whose command or command increment leaves the MpcConfig bounds."""
-    fallbacks: int
-    solve_time_median_s: float
-    solve_time_p99_s: float
-    solve_time_max_s: float
-
-    def to_frame(self) -> pd.DataFrame:
-        """The KPIs as a one-row table."""
-        return pd.DataFrame([dataclasses.asdict(self)])
-
-
 @dataclasses.dataclass(frozen=True, eq=False)
 class TrackingResult:
     """A closed-loop run: the per-period ``timeseries`` (:data:`TIMESERIES_COLUMNS`) and its
@@ -259,46 +237,3 @@ def track(
     rows = [advance(plant, mpc, reference, t0 + k * dt).to_row() for k in range(n_steps)]
     frame = pd.DataFrame(rows, columns=list(TIMESERIES_COLUMNS))
     return TrackingResult(timeseries=frame, kpis=compute_kpis(frame, controller))
-
-
-def compute_kpis(timeseries: pd.DataFrame, config: MpcConfig) -> TrackingKpis:
-    """KPIs of a :data:`TIMESERIES_COLUMNS` table; bounds are those of ``config``.
-
-    Command increments are taken against the previous row's command, the first one against
-    the initial actual actuator state (clipped to the bounds), as the controller does.
-    """
-    ts = timeseries
-    t = ts["time"].to_numpy(float)
-    lat = ts["lateral_error"].to_numpy(float)
-    dv = ts["speed_error"].to_numpy(float)
-    ay = ts["ego_ay"].to_numpy(float)
-    steer = ts["steering"].to_numpy(float)
-    acc = ts["accel_cmd"].to_numpy(float)
-    lim = config.max_steering_angle
-    steer0 = float(np.clip(ts["ego_steering"].iloc[0], -lim, lim))
-    acc0 = float(np.clip(ts["ego_accel"].iloc[0], config.min_accel, config.max_accel))
-    tol = 1e-6
-    d_steer = np.diff(steer, prepend=steer0)
-    d_acc = np.diff(acc, prepend=acc0)
-    bad = (
-        (np.abs(steer) > config.max_steering_angle + tol)
-        | (acc < config.min_accel - tol)
-        | (acc > config.max_accel + tol)
-        | (np.abs(d_steer) > config.max_steering_increment_rad + tol)
-        | (np.abs(d_acc) > config.max_accel_increment_mps2 + tol)
-    )
-    jerk = np.gradient(ay, t) if t.size > 1 else np.zeros(1)
-    solve = ts["solve_time_s"].to_numpy(float)
-    return TrackingKpis(
-        rms_lateral_error_m=float(np.sqrt(np.mean(lat**2))),
-        max_lateral_error_m=float(np.max(np.abs(lat))),
-        rms_speed_error_mps=float(np.sqrt(np.mean(dv**2))),
-        max_abs_ay_mps2=float(np.max(np.abs(ay))),
-        max_abs_ax_mps2=float(np.max(np.abs(ts["ego_ax"].to_numpy(float)))),
-        max_abs_lateral_jerk_mps3=float(np.max(np.abs(jerk))),
-        bound_violations=int(np.count_nonzero(bad)),
-        fallbacks=int(np.count_nonzero(ts["status"] != SolveStatus.OK.value)),
-        solve_time_median_s=float(np.median(solve)),
-        solve_time_p99_s=float(np.percentile(solve, 99)),
-        solve_time_max_s=float(np.max(solve)),
-    )

@@ -74,7 +74,8 @@ def moving_average(t_s: np.ndarray, values: np.ndarray, window_s: float) -> np.n
     return np.convolve(padded, kernel, mode="valid")
 
 
-def _max_abs(values: np.ndarray) -> float:
+def max_abs(values: np.ndarray) -> float:
+    """Largest |value| among the finite ones (NaN if none)."""
     finite = values[np.isfinite(values)]
     return float(np.abs(finite).max()) if finite.size else math.nan
 
@@ -222,25 +223,25 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         lane_change_duration_s=end - start,
         planned_lane_change_duration_s=facts.planned_duration_s,
         lane_change_distance_m=distance,
-        max_abs_ay_mps2=_max_abs(kin.ay_mps2),
-        max_abs_ax_mps2=_max_abs(kin.ax_mps2),
-        max_abs_ay_r79_mps2=_max_abs(ay_r79),
-        max_abs_lateral_jerk_mps3=_max_abs(kin.jerk_y_mps3),
-        max_abs_longitudinal_jerk_mps3=_max_abs(kin.jerk_x_mps3),
-        max_abs_lateral_jerk_r79_mps3=_max_abs(jerk_r79),
+        max_abs_ay_mps2=max_abs(kin.ay_mps2),
+        max_abs_ax_mps2=max_abs(kin.ax_mps2),
+        max_abs_ay_r79_mps2=max_abs(ay_r79),
+        max_abs_lateral_jerk_mps3=max_abs(kin.jerk_y_mps3),
+        max_abs_longitudinal_jerk_mps3=max_abs(kin.jerk_x_mps3),
+        max_abs_lateral_jerk_r79_mps3=max_abs(jerk_r79),
         rms_lateral_error_m=_rms(ts["lateral_error"].to_numpy(float)),
-        max_lateral_error_m=_max_abs(ts["lateral_error"].to_numpy(float)),
+        max_lateral_error_m=max_abs(ts["lateral_error"].to_numpy(float)),
         rms_speed_error_mps=_rms(ts["speed_error"].to_numpy(float)),
         min_ttc_leader_s=_min(ts["ttc_leader"].to_numpy(float)),
         min_gap_m=_min(ts["gap_to_leader"].to_numpy(float)),
         min_ttc_target_lane_s=_min(np.fmin(ts["ttc_target_leader"].to_numpy(float),
                                            ts["ttc_target_follower"].to_numpy(float))),
         min_time_headway_s=_min(ts["time_headway"].to_numpy(float)),
-        max_drac_mps2=_max_abs(ts["drac"].to_numpy(float)),
+        max_drac_mps2=max_abs(ts["drac"].to_numpy(float)),
         pet_s=facts.pet_s,
         ssm_min_ttc_s=facts.ssm_min_ttc_s,
         ssm_conflicts=facts.ssm_conflicts,
-        max_pose_discrepancy_m=_max_abs(ts["pose_discrepancy"].to_numpy(float)),
+        max_pose_discrepancy_m=max_abs(ts["pose_discrepancy"].to_numpy(float)),
         mpc_solve_time_median_s=float(np.median(solve)) if solve.size else math.nan,
         mpc_solve_time_p99_s=float(np.percentile(solve, 99)) if solve.size else math.nan,
         mpc_solve_time_max_s=float(solve.max()) if solve.size else math.nan,
