@@ -31,7 +31,7 @@ from sumo_lc.controllers.interface import (
 )
 from sumo_lc.cosim.perception import perceive
 from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
-from sumo_lc.cosim.sumo.facade import SumoSession, VehicleState
+from sumo_lc.cosim.sumo.facade import SumoSession, SumoVehicle
 from sumo_lc.cosim.sumo.network import RoadGeometry, ego_frame_at
 from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID
 from sumo_lc.errors import ScenarioError
@@ -86,7 +86,7 @@ class SettleWatch:
 class EgoActuation(Protocol):
     """How the ego moves: sees the ego, applies the controller's action, writes it back."""
 
-    def ego(self, states: tuple[VehicleState, ...]) -> tuple[EgoBody, EgoBody, VehicleState] | None:
+    def ego(self, states: tuple[SumoVehicle, ...]) -> tuple[EgoBody, EgoBody, SumoVehicle] | None:
         """(the ego as the controller sees it, where SUMO has it, SUMO's record); None when
         the ego has left the simulation."""
         ...
@@ -113,7 +113,7 @@ class PlantActuation:
                                   dt_s=scenario.simulation.step_length)
         self._sample: TrackingSample | None = None
 
-    def ego(self, states: tuple[VehicleState, ...]) -> tuple[EgoBody, EgoBody, VehicleState]:
+    def ego(self, states: tuple[SumoVehicle, ...]) -> tuple[EgoBody, EgoBody, SumoVehicle]:
         state = find(states, EGO_ID)
         if state is None:
             raise ScenarioError(f"vehicle '{EGO_ID}' left the simulation unexpectedly")
@@ -141,7 +141,7 @@ class SumoActuation:
         self.cg_to_front_m = scenario.ego.cg_to_front
         self.road = road
 
-    def ego(self, states: tuple[VehicleState, ...]) -> tuple[EgoBody, EgoBody, VehicleState] | None:
+    def ego(self, states: tuple[SumoVehicle, ...]) -> tuple[EgoBody, EgoBody, SumoVehicle] | None:
         state = find(states, EGO_ID)
         if state is None:
             return None  # SUMO took the ego off the road (end of its route)
@@ -155,7 +155,7 @@ class SumoActuation:
         pass
 
 
-def find(states: tuple[VehicleState, ...], veh_id: str) -> VehicleState | None:
+def find(states: tuple[SumoVehicle, ...], veh_id: str) -> SumoVehicle | None:
     """The state of ``veh_id`` among ``states`` (None if absent)."""
     for s in states:
         if s.veh_id == veh_id:

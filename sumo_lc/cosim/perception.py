@@ -2,7 +2,7 @@
 
 The road frame is the ego lane's: x along the lane from its start, y to the left of its
 centre line, so the target lane's centre is at y = W. Pure functions over the facade's
-:class:`~sumo_lc.cosim.sumo.facade.VehicleState` records: no SUMO calls here.
+:class:`~sumo_lc.cosim.sumo.facade.SumoVehicle` records: no SUMO calls here.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
-from sumo_lc.cosim.sumo.facade import VehicleState
+from sumo_lc.cosim.sumo.facade import SumoVehicle
 from sumo_lc.geometry import boxes as geometry
 from sumo_lc.geometry.frames import RoadFrame
 
@@ -34,7 +34,7 @@ class _Other:
     width: float
 
 
-def _in_road_frame(state: VehicleState, road: RoadFrame) -> _Other:
+def _in_road_frame(state: SumoVehicle, road: RoadFrame) -> _Other:
     fx, fy, yaw = road.pose_to_road(state.front_x_m, state.front_y_m, state.yaw_rad)
     half = 0.5 * state.length_m
     cx, cy = fx - half * math.cos(yaw), fy - half * math.sin(yaw)
@@ -44,7 +44,7 @@ def _in_road_frame(state: VehicleState, road: RoadFrame) -> _Other:
 
 def perceive(
     ego: EgoBody,
-    states: Sequence[VehicleState],
+    states: Sequence[SumoVehicle],
     road: RoadFrame,
     lane_width_m: float,
     leader_id: str,

@@ -16,7 +16,7 @@ import pandas as pd
 from sumo_lc.config.scenario import EgoConfig
 from sumo_lc.control.tracking import TIMESERIES_COLUMNS, TrackingSample
 from sumo_lc.controllers.interface import EgoBody, Surroundings
-from sumo_lc.cosim.sumo.facade import VehicleState
+from sumo_lc.cosim.sumo.facade import SumoVehicle
 from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.kpi import safety
 from sumo_lc.vehicle.params import VehicleState as PlantState
@@ -30,8 +30,8 @@ class StepRecorder:
         self.lane_width_m = lane_width_m
         self.rows: list[dict[str, object]] = []
 
-    def record(self, time_s: float, phase: str, ego_sumo: EgoBody, ego_state: VehicleState,
-               sur: Surroundings, leader: VehicleState | None, tracking: dict | None,
+    def record(self, time_s: float, phase: str, ego_sumo: EgoBody, ego_state: SumoVehicle,
+               sur: Surroundings, leader: SumoVehicle | None, tracking: dict | None,
                plant: EgoBody | None) -> None:
         net_x, net_y, net_yaw = self.road.pose_to_network(ego_sumo.x_m, ego_sumo.y_m,
                                                           ego_sumo.yaw_rad)
@@ -81,7 +81,7 @@ class StepRecorder:
         return pd.DataFrame(self.rows)
 
 
-def ego_body_from_sumo(state: VehicleState, road: RoadFrame, cg_to_front_m: float) -> EgoBody:
+def ego_body_from_sumo(state: SumoVehicle, road: RoadFrame, cg_to_front_m: float) -> EgoBody:
     """SUMO's ego (front bumper) as its CoM in the road frame."""
     fx, fy, yaw = road.pose_to_road(state.front_x_m, state.front_y_m, state.yaw_rad)
     return EgoBody(

@@ -126,7 +126,7 @@ class VehiclePose:
 
 
 @dataclasses.dataclass(frozen=True)
-class VehicleState:
+class SumoVehicle:
     """Any vehicle in the simulation as SUMO reports it (front bumper reference)."""
 
     veh_id: str
@@ -156,7 +156,7 @@ class VehicleState:
 
 
 @dataclasses.dataclass(frozen=True)
-class Neighbour:
+class LaneNeighbour:
     """Another vehicle found by a leader/follower query and the bumper-to-bumper gap [m]."""
 
     veh_id: str
@@ -358,7 +358,7 @@ class SumoSession:
         with self._calls("getIDList"):
             return tuple(self._api.vehicle.getIDList())
 
-    def vehicle_states(self) -> tuple[VehicleState, ...]:
+    def vehicle_states(self) -> tuple[SumoVehicle, ...]:
         """Every vehicle's state after the last step (from subscriptions), sorted by id."""
         with self._calls("getAllSubscriptionResults"):
             results = self._api.vehicle.getAllSubscriptionResults()
@@ -371,7 +371,7 @@ class SumoSession:
             self._api.vehicle.subscribeContext(
                 veh_id, _C.CMD_GET_VEHICLE_VARIABLE, range_m, _STATE_VARS)
 
-    def states_around(self, veh_id: str) -> tuple[VehicleState, ...]:
+    def states_around(self, veh_id: str) -> tuple[SumoVehicle, ...]:
         """``veh_id`` and the vehicles within the range given to :meth:`watch_around`, sorted
         by id (empty if ``veh_id`` has left the simulation)."""
         with self._calls(f"getContextSubscriptionResults({veh_id})"):
@@ -379,7 +379,7 @@ class SumoSession:
         return tuple(_state(v, r) for v, r in sorted(results.items()) if r)
 
     def vehicles_near(self, x_m: float, y_m: float, radius_m: float,
-                      exclude: Sequence[str] = ()) -> tuple[VehicleState, ...]:
+                      exclude: Sequence[str] = ()) -> tuple[SumoVehicle, ...]:
         """Vehicles whose footprint centre is within ``radius_m`` of (x_m, y_m)."""
         states = [s for s in self.vehicle_states() if s.veh_id not in exclude]
         if not states:
@@ -388,23 +388,23 @@ class SumoSession:
         near = np.hypot(centres[:, 0] - x_m, centres[:, 1] - y_m) <= radius_m
         return tuple(s for s, keep in zip(states, near, strict=True) if keep)
 
-    def leader(self, veh_id: str, lookahead_m: float = 200.0) -> Neighbour | None:
+    def leader(self, veh_id: str, lookahead_m: float = 200.0) -> LaneNeighbour | None:
         """The vehicle ahead of ``veh_id`` in its lane (SUMO's getLeader), if any."""
         with self._calls(f"getLeader({veh_id})"):
             found = self._api.vehicle.getLeader(veh_id, lookahead_m)
             if not found or not found[0]:
                 return None
-            return Neighbour(found[0], found[1] + self._api.vehicle.getMinGap(veh_id))
+            return LaneNeighbour(found[0], found[1] + self._api.vehicle.getMinGap(veh_id))
 
-    def follower(self, veh_id: str, lookback_m: float = 200.0) -> Neighbour | None:
+    def follower(self, veh_id: str, lookback_m: float = 200.0) -> LaneNeighbour | None:
         """The vehicle behind ``veh_id`` in its lane (SUMO's getFollower), if any."""
         with self._calls(f"getFollower({veh_id})"):
             found = self._api.vehicle.getFollower(veh_id, lookback_m)
             if not found or not found[0]:
                 return None
-            return Neighbour(found[0], found[1] + self._api.vehicle.getMinGap(found[0]))
+            return LaneNeighbour(found[0], found[1] + self._api.vehicle.getMinGap(found[0]))
 
-    def neighbours(self, veh_id: str, side: str, ahead: bool) -> tuple[Neighbour, ...]:
+    def neighbours(self, veh_id: str, side: str, ahead: bool) -> tuple[LaneNeighbour, ...]:
         """Leaders (``ahead``) or followers on the ``side`` ('left'/'right') lane(s)."""
         if side not in ("left", "right"):
             raise ValueError(f"side must be 'left' or 'right', not {side!r}")
@@ -413,7 +413,7 @@ class SumoSession:
             found = self._api.vehicle.getNeighbors(veh_id, mode)
             follower_gap = self._api.vehicle.getMinGap
             return tuple(
-                Neighbour(other, gap + follower_gap(veh_id if ahead else other))
+                LaneNeighbour(other, gap + follower_gap(veh_id if ahead else other))
                 for other, gap in found)
 
     def collisions(self) -> tuple[Collision, ...]:
@@ -451,9 +451,9 @@ class SumoSession:
                                  f"{_safe_time(self._api)}: {_one_line(err)}") from None
 
 
-def _state(veh_id: str, r: Mapping[int, Any]) -> VehicleState:
+def _state(veh_id: str, r: Mapping[int, Any]) -> SumoVehicle:
     fx, fy = r[_C.VAR_POSITION]
-    return VehicleState(
+    return SumoVehicle(
         veh_id=veh_id, front_x_m=fx, front_y_m=fy, yaw_rad=yaw_from_navigation(r[_C.VAR_ANGLE]),
         speed_mps=r[_C.VAR_SPEED], accel_mps2=r[_C.VAR_ACCELERATION], length_m=r[_C.VAR_LENGTH],
         width_m=r[_C.VAR_WIDTH], lane_index=r[_C.VAR_LANE_INDEX],
