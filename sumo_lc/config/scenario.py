@@ -10,6 +10,7 @@ defaults; ``Scenario.to_toml()`` writes the scenario back with every default fil
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import difflib
 import math
@@ -20,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from sumo_lc.config.fields import flag, quantity, spec_of, text, validate
+from sumo_lc.config.resources import networks_dir, scenarios_dir
 from sumo_lc.config.traffic import TrafficConfig
 from sumo_lc.control.config import MpcConfig
 from sumo_lc.errors import ParameterError, ScenarioError
@@ -29,6 +31,11 @@ from sumo_lc.vehicle.params import VehicleParams
 
 SCENARIO_DIR_ENV = "SUMO_LC_SCENARIOS"
 REPO_ROOT = Path(__file__).resolve().parents[2]
+"""Root of the source checkout holding this package (kept for tests that read the repository).
+
+Not used to find data: an installed wheel has no repository; the shipped scenarios and
+networks are found by :mod:`sumo_lc.config.resources`.
+"""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -168,9 +175,10 @@ class Scenario:
 
     @property
     def network_path(self) -> Path:
-        """The network file: ``road.network`` resolved against networks/ when relative."""
+        """The network file: ``road.network`` resolved against the shipped networks/ when
+        relative (see :func:`sumo_lc.config.resources.networks_dir`)."""
         path = Path(self.road.network)
-        return path if path.is_absolute() else REPO_ROOT / "networks" / path
+        return path if path.is_absolute() else networks_dir() / path
 
     def with_overrides(self, overrides: Mapping[str, Any] | Sequence[str]) -> Scenario:
         """A copy with dotted keys replaced (``{"leader.gap": 35}`` or ``["leader.gap=35"]``)."""
@@ -241,11 +249,18 @@ def _toml_value(value: Any) -> str:
 
 
 def scenario_dirs() -> list[Path]:
-    """Scenario folders, in lookup order: $SUMO_LC_SCENARIOS, the repo's scenarios/, ./scenarios."""
+    """Scenario folders, in lookup order: $SUMO_LC_SCENARIOS, the shipped scenarios, ./scenarios.
+
+    The shipped folder is the repository's ``scenarios/`` in a checkout or editable install and
+    the package's copy in a wheel install (:func:`sumo_lc.config.resources.scenarios_dir`).
+    Folders that do not exist are left out.
+    """
     dirs = []
     if os.environ.get(SCENARIO_DIR_ENV):
         dirs.append(Path(os.environ[SCENARIO_DIR_ENV]))
-    dirs += [REPO_ROOT / "scenarios", Path.cwd() / "scenarios"]
+    with contextlib.suppress(FileNotFoundError):  # a broken install: user folders still work
+        dirs.append(scenarios_dir())
+    dirs.append(Path.cwd() / "scenarios")
     unique: list[Path] = []
     for d in dirs:
         if d.is_dir() and d.resolve() not in [u.resolve() for u in unique]:

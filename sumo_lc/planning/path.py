@@ -1,6 +1,6 @@
 """The XY path: collision-avoidance curve P1 (Eq. 5-15) and lane-change curve P2 (Eq. 16-25).
 
-Frame of METHOD.md: origin at the ego's centre of mass at the trigger, x forward, y towards the
+Frame of docs/METHOD.md: origin at the ego's centre of mass at the trigger, x forward, y towards the
 target lane, whose centre is at y = W. Functions here are pure; they take the situation as a
 :class:`Situation` and return control points as ``(4, 2)`` arrays (P2's as ``(..., 4, 2)`` for
 a batch of end points, which the genetic algorithm evaluates at once).
@@ -19,7 +19,7 @@ from sumo_lc.planning.bezier import FloatArray
 
 @dataclasses.dataclass(frozen=True)
 class Situation:
-    """What the planner is told at the trigger (SI units, frame of METHOD.md).
+    """What the planner is told at the trigger (SI units, frame of docs/METHOD.md).
 
     Attributes:
         ego_speed_mps: v0, the ego's speed.

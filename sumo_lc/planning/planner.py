@@ -64,7 +64,7 @@ class DenseProfile:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Plan:
-    """A lane-change collision-avoidance plan in the ego frame of METHOD.md.
+    """A lane-change collision-avoidance plan in the ego frame of docs/METHOD.md.
 
     Attributes:
         situation: what the planner was told.
@@ -185,7 +185,7 @@ class Plan:
         return Trajectory(time_s=times, **out)
 
     def to_dict(self) -> dict[str, Any]:
-        """The plan as plain JSON-ready data, in the ego frame of METHOD.md, SI units."""
+        """The plan as plain JSON-ready data, in the ego frame of docs/METHOD.md, SI units."""
         return {
             "collision_avoidance": {
                 "control_points": self.collision_avoidance.control_points.tolist()},

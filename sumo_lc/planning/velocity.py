@@ -3,7 +3,7 @@
 Along a curve with XY control points fixed, the planned speed is Z(t) = sum_i z_i B_i,3(t),
 linear in the free z's. Derivatives in the equations are in t; the physical quantities are
     a_x = Z Z' / |P'|   (tangential),   a_y = K Z^2   (lateral),
-which is what costs and constraints use here (METHOD.md, "Physical consistency"):
+which is what costs and constraints use here (docs/METHOD.md, "Physical consistency"):
     J = w1 int (1 - Z/vmax)^2 dt + w2 int (a_y/ay_max)^2 dt + w3 int (a_x/ax_max)^2 dt
     s.t. v_min <= Z <= vmax,  |a_y| <= min(mu g, ay_max),  |a_x| <= ax_max,
          a_x^2 + a_y^2 <= (mu g)^2    (friction circle, Eq. 31)

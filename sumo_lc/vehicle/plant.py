@@ -1,6 +1,6 @@
 """The plant: a nonlinear single-track (bicycle) vehicle with Fiala tyres and lagged actuators.
 
-This is the stand-in for the paper's CarSim plant (METHOD.md, "Tracking by MPC"). Its state is
+This is the stand-in for the paper's CarSim plant (docs/METHOD.md, "Tracking by MPC"). Its state is
 the paper's xi = [vy, vx, psi, r, Y, X] (Eq. 42: lateral and longitudinal velocity in the body
 frame, yaw, yaw rate, global position), followed by the two actuator states, the road-wheel
 steering angle delta and the achieved longitudinal acceleration a:

@@ -3,7 +3,7 @@
 The network is kept as netconvert plain-XML sources (``networks/two_lane.nod.xml`` and
 ``networks/two_lane.edg.xml``) beside the built ``networks/two_lane.net.xml``. Lane 0 (right)
 is the ego's lane, lane 1 (left) the target lane; SUMO drives on the right, so the ego changes
-to the left, which is +y in the ego frame of METHOD.md.
+to the left, which is +y in the ego frame of docs/METHOD.md.
 
 Geometry is always read from the ``.net.xml`` with sumolib, never hard-coded. The ego frame
 (origin on the ego lane's centre line, x along the lane, y to the left) is related to network
@@ -27,17 +27,32 @@ from pathlib import Path
 
 import numpy as np
 
+from sumo_lc.config.resources import installed_data_dir, networks_dir
 from sumo_lc.errors import ScenarioError, SumoStartError
 from sumo_lc.geometry.frames import RoadFrame
-
-NETWORKS_DIR = Path(__file__).resolve().parents[3] / "networks"
-"""The repository's ``networks/`` folder (sources and built networks)."""
 
 NETWORK_NAME = "two_lane"
 """Stem of the project's network files: ``two_lane.nod.xml``, ``.edg.xml``, ``.net.xml``."""
 
-DEFAULT_NETWORK = NETWORKS_DIR / f"{NETWORK_NAME}.net.xml"
-"""The built two-lane network shipped with the repository."""
+
+def default_network() -> Path:
+    """The built two-lane network shipped with sumo_lc (in the shipped ``networks/`` folder)."""
+    return networks_dir() / f"{NETWORK_NAME}.net.xml"
+
+
+def __getattr__(name: str) -> Path:
+    """``NETWORKS_DIR`` and ``DEFAULT_NETWORK``, resolved when first read (PEP 562).
+
+    ``NETWORKS_DIR`` is the shipped ``networks/`` folder (the repository's in a checkout or
+    editable install, the package's copy in a wheel install; see
+    :func:`sumo_lc.config.resources.networks_dir`), ``DEFAULT_NETWORK`` its built network.
+    Resolved on access so that importing this module never fails on a broken install.
+    """
+    if name == "NETWORKS_DIR":
+        return networks_dir()
+    if name == "DEFAULT_NETWORK":
+        return default_network()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 NETCONVERT_OPTIONS = (
     "--no-turnarounds", "true",
@@ -153,14 +168,14 @@ def ego_frame_at(road: RoadGeometry, lane_pos_m: float, lane_index: int = EGO_LA
     )
 
 
-def load_road(net_path: Path | str = DEFAULT_NETWORK, edge_id: str | None = None) -> RoadGeometry:
-    """Read the road geometry from a ``.net.xml`` with sumolib.
+def load_road(net_path: Path | str | None = None, edge_id: str | None = None) -> RoadGeometry:
+    """Read the road geometry from a ``.net.xml`` with sumolib (default: the shipped network).
 
     ``edge_id`` may be omitted when the network has exactly one normal edge. Raises
     :class:`SumoStartError` naming the path when the file is missing or unreadable, or when
     the edge has fewer than two lanes.
     """
-    path = Path(net_path)
+    path = default_network() if net_path is None else Path(net_path)
     if not path.is_file():
         raise SumoStartError(f"network file not found: {path}")
     import sumolib  # local: sumolib's import is slow and only needed here
@@ -226,20 +241,29 @@ def netconvert_binary() -> Path:
     return Path(found)
 
 
-def build_network(sources_dir: Path | str = NETWORKS_DIR, output_dir: Path | str | None = None,
+def build_network(sources_dir: Path | str | None = None, output_dir: Path | str | None = None,
                   name: str = NETWORK_NAME) -> Path:
     """Run netconvert on ``<name>.nod.xml`` and ``<name>.edg.xml`` in ``sources_dir``.
 
-    Writes ``<name>.net.xml`` into ``output_dir`` (default: ``sources_dir``) and returns its
-    path. netconvert runs in ``sources_dir`` with relative input names, so the output differs
-    between builds only in the date and version of its header comment.
+    ``sources_dir`` defaults to the shipped ``networks/`` folder: the repository's in a
+    checkout or editable install. Writes ``<name>.net.xml`` into ``output_dir`` (default:
+    ``sources_dir``) and returns its path. netconvert runs in ``sources_dir`` with relative
+    input names, so the output differs between builds only in the date and version of its
+    header comment. Refuses (:class:`SumoStartError`) to write into an installed wheel's copy
+    of the networks, which belongs to the installer: pass ``output_dir`` there.
     """
-    src = Path(sources_dir).resolve()
+    src = (networks_dir() if sources_dir is None else Path(sources_dir)).resolve()
     out_dir = src if output_dir is None else Path(output_dir).resolve()
     nod, edg = src / f"{name}.nod.xml", src / f"{name}.edg.xml"
     for f in (nod, edg):
         if not f.is_file():
             raise SumoStartError(f"network source not found: {f}")
+    installed = installed_data_dir("networks")
+    if installed is not None and out_dir.is_relative_to(installed.resolve()):
+        raise SumoStartError(
+            f"not writing into the installed package's networks ({out_dir}): that copy "
+            f"belongs to pip; pass --output DIR, or rebuild in a source checkout "
+            f"(pip install -e .)")
     out_dir.mkdir(parents=True, exist_ok=True)
     out = out_dir / f"{name}.net.xml"
     out_arg = out.name if out_dir == src else str(out)
@@ -263,8 +287,12 @@ def main(argv: list[str] | None = None) -> int:
                                      description="Rebuild the SUMO network from its sources.")
     sub = parser.add_subparsers(dest="command", required=True)
     build = sub.add_parser("build", help="run netconvert on the plain-XML sources")
-    build.add_argument("--sources", type=Path, default=NETWORKS_DIR)
-    build.add_argument("--output", type=Path, default=None)
+    build.add_argument("--sources", type=Path, default=None,
+                       help="folder of the .nod.xml/.edg.xml sources (default: the shipped "
+                            "networks/, the repository's in a checkout or editable install)")
+    build.add_argument("--output", type=Path, default=None,
+                       help="folder to write the .net.xml into (default: the sources' folder; "
+                            "required when sumo-lc is installed non-editable)")
     args = parser.parse_args(argv)
     try:
         out = build_network(args.sources, args.output)
