@@ -145,6 +145,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("sumo-lc: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (sumo-lc list | head): not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

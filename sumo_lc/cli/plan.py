@@ -8,7 +8,6 @@ import sys
 
 from sumo_lc.cli.scenario_args import scenario_of
 from sumo_lc.planning.planner import plan_manoeuvre
-from sumo_lc.plots.planning import plot_family, plot_plan
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -34,16 +33,20 @@ def cmd_plan(args: argparse.Namespace) -> int:
               f"{d['max_longitudinal_accel']:.2f} m/s^2, max curvature = "
               f"{d['max_curvature']:.4f} 1/m")
     if args.plot:
-        out = plot_plan(plan, args.plot, leader_length_m=scenario.leader.length,
+        from sumo_lc.plots import planning as figures  # matplotlib only when drawing
+
+        out = figures.plot_plan(plan, args.plot, leader_length_m=scenario.leader.length,
                         leader_width_m=scenario.leader.width,
                         title=f"{scenario.name}: {scenario.description}")
         print(f"plot written to {out}", file=sys.stderr if args.json else sys.stdout)
     return 0
 
 
-def cmd_plot_family(args: argparse.Namespace) -> int:
+def cmd_figures.plot_family(args: argparse.Namespace) -> int:
     """Fig. 5, 8 and 9: families of plans around the scenario."""
+    from sumo_lc.plots import planning as figures  # the handler module stays light
+
     scenario = scenario_of(args)
-    out = plot_family(scenario.situation, scenario.planner, args.out)
+    out = figures.plot_family(scenario.situation, scenario.planner, args.out)
     print(f"plot written to {out}")
     return 0

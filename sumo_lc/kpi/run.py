@@ -15,7 +15,8 @@ import math
 
 import numpy as np
 import pandas as pd
-from scipy.signal import butter, sosfilt
+
+from sumo_lc.kpi.filters import butter_lowpass_sos, sosfilt_from_rest
 
 R79_CUTOFF_HZ = 0.5
 R79_JERK_WINDOW_S = 0.5
@@ -57,10 +58,9 @@ def r79_lateral_acceleration(t_s: np.ndarray, ay_mps2: np.ndarray) -> np.ndarray
     if t_s.size < 2:
         return ay_mps2.copy()
     fs = 1.0 / float(np.median(np.diff(t_s)))
-    sos = butter(4, R79_CUTOFF_HZ, btype="low", fs=fs, output="sos")
+    sos = butter_lowpass_sos(4, R79_CUTOFF_HZ, fs)
     # start the filter at rest on the first value so that it does not ring from zero
-    zi = np.zeros((sos.shape[0], 2))
-    out, _ = sosfilt(sos, ay_mps2 - ay_mps2[0], zi=zi)
+    out = sosfilt_from_rest(sos, ay_mps2 - ay_mps2[0])
     return out + ay_mps2[0]
 
 
