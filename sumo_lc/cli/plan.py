@@ -42,7 +42,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_figures.plot_family(args: argparse.Namespace) -> int:
+def cmd_plot_family(args: argparse.Namespace) -> int:
     """Fig. 5, 8 and 9: families of plans around the scenario."""
     from sumo_lc.plots import planning as figures  # the handler module stays light
 
