@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import json
 import os
 import shlex
 import signal
@@ -29,6 +30,7 @@ from sumo_lc.sweep.spec import (
     parse_seeds,
     plan_sweep,
 )
+from sumo_lc.sweep.store import COMMAND_TXT, SCENARIOS_DIR, SWEEP_JSON, SweepStore
 
 SWEEPS_DIR = Path("results") / "sweeps"
 EXIT_INTERRUPTED = 130
@@ -96,8 +98,6 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Validate the whole sweep, then run its missing jobs into the sweep folder."""
-    from sumo_lc.sweep.store import SweepStore
-
     spec = SweepSpec(
         scenarios=tuple(args.scenarios), seeds=parse_seeds(args.seeds),
         controllers=tuple(args.controllers or DEFAULT_CONTROLLERS),
@@ -127,15 +127,52 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def sweep_description(store: SweepStore) -> list[str]:
+    """What the sweep covered, from its ``sweep.json`` (nothing if there is none)."""
+    path = store.root / SWEEP_JSON
+    if not path.is_file():
+        return []
+    spec = json.loads(path.read_text(encoding="utf-8"))
+    return [f"Scenarios {', '.join(spec['scenarios'])}; seeds {spec['seeds']} "
+            f"({spec['n_seeds']}); controllers {', '.join(spec['controllers'])}; "
+            f"{spec['n_jobs']} jobs."]
+
+
+def sweep_command_lines(store: SweepStore) -> list[str]:
+    """Every timestamped command line of ``command.txt`` (none if there is no such file)."""
+    path = store.root / COMMAND_TXT
+    if not path.is_file():
+        return []
+    return [line for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+
+
+def sweep_scenarios(store: SweepStore) -> dict[str, str]:
+    """Resolved scenario of every scenario x grid point: file stem -> TOML text."""
+    folder = store.root / SCENARIOS_DIR
+    return {p.stem: p.read_text(encoding="utf-8") for p in sorted(folder.glob("*.toml"))}
+
+
 def cmd_report(args: argparse.Namespace) -> int:
-    """Aggregate a sweep folder into summary.csv, summary.md, paired.csv and plots."""
-    from sumo_lc.report.tables import write_report
+    """Aggregate a sweep folder into summary.csv, summary.md, paired.csv and plots.
+
+    The folder is read here (rows merged into ``runs.csv`` by the store); ``sumo_lc.report``
+    only receives the table and texts.
+    """
+    # Imported here, not at the top: matplotlib (report.plots) is only needed by this command.
+    from sumo_lc.report.output import write_report
+    from sumo_lc.report.tables import build_report
 
     sweep_dir = Path(args.sweep_dir)
     if not sweep_dir.is_dir():
         raise SweepError(f"{sweep_dir}: no such sweep folder")
-    written = write_report(sweep_dir, args.out, plots=not args.no_plots,
-                           seed=args.bootstrap_seed, n_resamples=args.bootstrap_resamples)
+    store = SweepStore(sweep_dir)
+    report = build_report(store.load_runs(), seed=args.bootstrap_seed,
+                          n_resamples=args.bootstrap_resamples)
+    written = write_report(report, args.out if args.out is not None else sweep_dir,
+                           title=f"Sweep report: {sweep_dir.name}",
+                           description=sweep_description(store),
+                           command_lines=sweep_command_lines(store),
+                           scenarios=sweep_scenarios(store), plots=not args.no_plots)
     for path in written:
         print(path)
     return 0

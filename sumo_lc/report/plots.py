@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -22,12 +21,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from sumo_lc.sweep.runner import STATUS_OK
-
-if TYPE_CHECKING:
-    from sumo_lc.report.tables import Report
+from sumo_lc.report.frames import CASE_KEYS, GROUP_KEYS, Report, controller_order, ok_runs
 
 TTC_KPI = "min_ttc_leader_s"
+"""The ``RunKpis`` field of the TTC CDF: the minimum TTC to the leader [s]."""
+CRITICAL_TTC_S = 1.5
+"""The TTC marked on the CDF as critical [s]."""
 
 
 def _case_label(scenario: str, grid_id: str) -> str:
@@ -35,13 +34,11 @@ def _case_label(scenario: str, grid_id: str) -> str:
 
 
 def _controllers(report: Report) -> list[str]:
-    from sumo_lc.report.tables import controller_order
-
     return controller_order(report.runs["controller"].unique())
 
 
 def _ok_runs(report: Report) -> pd.DataFrame:
-    return report.runs[report.runs["status"] == STATUS_OK]
+    return ok_runs(report.runs)
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
@@ -55,7 +52,7 @@ def plot_kpi_boxplots(report: Report, kpis: Sequence[str], path: Path) -> Path:
     """Box plots of ``kpis`` (finite values of ok runs): boxes per controller within each case."""
     ok = _ok_runs(report)
     controllers = _controllers(report)
-    cases = list(ok.groupby(["scenario", "grid_id"], sort=False).groups)
+    cases = list(ok.groupby(list(CASE_KEYS), sort=False).groups)
     fig, axes = plt.subplots(len(kpis), 1, figsize=(max(6.0, 1.6 * len(cases) * len(controllers)
                                                         ** 0.5 + 3), 3.0 * len(kpis)),
                              squeeze=False)
@@ -91,8 +88,7 @@ def plot_ttc_cdf(report: Report, path: Path, kpi: str = TTC_KPI) -> Path:
     """Empirical CDF of ``kpi`` (min TTC to the leader) per controller and case."""
     ok = _ok_runs(report)
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
-    for (scenario, grid_id, controller), group in ok.groupby(
-            ["scenario", "grid_id", "controller"], sort=True):
+    for (scenario, grid_id, controller), group in ok.groupby(list(GROUP_KEYS), sort=True):
         x = np.sort(pd.to_numeric(group[kpi], errors="coerce").dropna().to_numpy(dtype=float))
         if not x.size:
             continue
@@ -102,7 +98,8 @@ def plot_ttc_cdf(report: Report, path: Path, kpi: str = TTC_KPI) -> Path:
             label = f"{scenario}: {label}"
         finite = np.isfinite(x)
         ax.step(x[finite], y[finite], where="post", label=label)
-    ax.axvline(1.5, color="red", ls="--", lw=1, label="1.5 s (critical TTC)")
+    ax.axvline(CRITICAL_TTC_S, color="red", ls="--", lw=1,
+               label=f"{CRITICAL_TTC_S:g} s (critical TTC)")
     ax.set_xlabel(f"{kpi} [s]")
     ax.set_ylabel("fraction of runs ≤ x")
     ax.set_ylim(0, 1.02)

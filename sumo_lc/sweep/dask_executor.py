@@ -26,6 +26,7 @@ import uuid
 from collections.abc import Iterator, Sequence
 from typing import Any
 
+from sumo_lc.cosim.run import ControllerCache
 from sumo_lc.sweep.runner import JobResult, execute_job, failed_result
 from sumo_lc.sweep.spec import Job, SweepError
 
@@ -54,16 +55,12 @@ class ControllerCachePlugin(_plugin_base()):  # type: ignore[misc]
 
     def setup(self, worker: Any) -> None:
         """Build this worker's cache (runs on the worker)."""
-        from sumo_lc.cosim.run import ControllerCache
-
         self.cache = ControllerCache()
 
 
 def run_job_on_worker(job: Job) -> JobResult:
     """The Dask task: run one job with this worker's ControllerCache."""
-    from distributed import get_worker
-
-    plugin = get_worker().plugins[PLUGIN_NAME]
+    plugin = require_distributed().get_worker().plugins[PLUGIN_NAME]
     return execute_job(job, plugin.cache)
 
 

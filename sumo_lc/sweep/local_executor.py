@@ -30,6 +30,7 @@ from collections.abc import Iterator, Sequence
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
+from sumo_lc.cosim.run import ControllerCache
 from sumo_lc.sweep.runner import JobResult, execute_job, failed_result
 from sumo_lc.sweep.spec import Job, SweepError
 
@@ -38,11 +39,9 @@ _START_TIMEOUT_S = 300.0
 
 
 def _worker_main(conn: Connection) -> None:
-    """Worker process: import, build one ControllerCache, then run jobs until told to stop."""
+    """Worker process: build one ControllerCache, then run jobs until told to stop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        from sumo_lc.cosim.run import ControllerCache
-
         cache = ControllerCache()
     except BaseException as err:  # report why the worker cannot start, then exit
         conn.send(("error", f"{type(err).__name__}: {err}\n{traceback.format_exc()}"))

@@ -19,12 +19,12 @@ import traceback
 from collections.abc import Iterator, Sequence
 from typing import Any, Protocol
 
+from tqdm import tqdm
+
 from sumo_lc.cosim.run import ControllerCache, run_scenario
+from sumo_lc.kpi.outcomes import RowStatus
 from sumo_lc.sweep.spec import SEED_KEY, Job, SweepPlan
 from sumo_lc.sweep.store import SweepStore
-
-STATUS_OK = "ok"
-STATUS_FAILED = "failed"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,7 +33,8 @@ class JobResult:
 
     Attributes:
         job_id: the :attr:`Job.job_id` it answers.
-        status: ``'ok'`` (the run finished, whatever its outcome) or ``'failed'``.
+        status: :attr:`RowStatus.OK` (the run finished, whatever its outcome) or
+            :attr:`RowStatus.FAILED` (the job raised, or its worker died).
         kpis: ``RunResult.kpi_row()`` (the flat KPI row, the CSV boundary); empty if failed.
         error: ``'Type: message'`` of a failed job, else ``''``.
         traceback: the failed job's traceback (kept in the row file, not in runs.csv).
@@ -42,7 +43,7 @@ class JobResult:
     """
 
     job_id: str
-    status: str
+    status: RowStatus
     kpis: dict[str, Any]
     error: str = ""
     traceback: str = ""
@@ -70,7 +71,7 @@ def worker_name() -> str:
 def failed_result(job: Job, error: str, job_wall_time_s: float = 0.0,
                   worker: str = "") -> JobResult:
     """A ``failed`` result for a job that never reported (its worker died, it was lost)."""
-    return JobResult(job.job_id, STATUS_FAILED, {}, error=error,
+    return JobResult(job.job_id, RowStatus.FAILED, {}, error=error,
                      job_wall_time_s=job_wall_time_s, worker=worker)
 
 
@@ -82,12 +83,12 @@ def execute_job(job: Job, cache: ControllerCache) -> JobResult:
         result = run_scenario(scenario, controller=job.controller, out_dir=None, cache=cache)
         kpis = dict(result.kpi_row())
     except Exception as err:  # a failed job is a row, never the end of the sweep
-        return JobResult(job.job_id, STATUS_FAILED, {}, error=f"{type(err).__name__}: {err}",
+        return JobResult(job.job_id, RowStatus.FAILED, {},
+                         error=f"{type(err).__name__}: {err}",
                          traceback=traceback.format_exc(),
                          job_wall_time_s=time.perf_counter() - start, worker=worker_name())
-    return JobResult(job.job_id, STATUS_OK, kpis,
+    return JobResult(job.job_id, RowStatus.OK, kpis,
                      job_wall_time_s=time.perf_counter() - start, worker=worker_name())
-
 
 
 class Executor(Protocol):
@@ -133,7 +134,7 @@ def pending_jobs(plan: SweepPlan, store: SweepStore, retry_failed: bool) -> tupl
     done = store.statuses()
     return tuple(job for job in plan.jobs
                  if job.job_id not in done
-                 or (retry_failed and done[job.job_id] != STATUS_OK))
+                 or (retry_failed and done[job.job_id] != RowStatus.OK))
 
 
 def run_sweep(
@@ -150,8 +151,6 @@ def run_sweep(
     stderr is a terminal. KeyboardInterrupt stops the executor, merges the finished rows and
     returns with ``interrupted=True``.
     """
-    from tqdm import tqdm
-
     start = time.perf_counter()
     started_ns = time.time_ns()
     todo = pending_jobs(plan, store, retry_failed)
@@ -167,7 +166,7 @@ def run_sweep(
             with contextlib.closing(executor.run(todo)) as results:
                 for result in results:
                     store.write_row(result.to_row(by_id[result.job_id]))
-                    failed += result.status != STATUS_OK
+                    failed += result.status != RowStatus.OK
                     bar.update(1)
                     bar.set_postfix(failed=failed, refresh=False)
     except KeyboardInterrupt:
@@ -179,5 +178,5 @@ def run_sweep(
     # and the loop's bookkeeping must not make the summary disagree with the folder.
     written = {k: v for k, v in store.statuses_since(started_ns).items() if k in by_id}
     return SweepOutcome(len(plan.jobs), skipped, len(written),
-                        sum(v != STATUS_OK for v in written.values()), interrupted,
+                        sum(v != RowStatus.OK for v in written.values()), interrupted,
                         time.perf_counter() - start)

@@ -27,9 +27,10 @@ from collections.abc import Sequence
 from typing import Any
 
 from sumo_lc.config.scenario import Scenario, load_scenario, parse_assignment
+from sumo_lc.controllers.registry import DEFAULT_CONTROLLER, ControllerRef
 from sumo_lc.errors import SumoLcError
 
-DEFAULT_CONTROLLERS = ("bezier-variable",)
+DEFAULT_CONTROLLERS = (DEFAULT_CONTROLLER,)
 BASE_GRID_ID = "base"
 SEED_KEY = "simulation.seed"
 MAX_SEED = 2**31 - 1
@@ -216,17 +217,16 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
 
     Raises :class:`SweepError` listing every problem at once, before anything runs.
     """
-    from sumo_lc.cosim.run import CONTROLLERS
-
     problems: list[str] = []
     if not spec.scenarios:
         problems.append("no --scenario given")
     if not spec.seeds:
         problems.append("no seeds")
-    unknown = [c for c in spec.controllers if c not in CONTROLLERS]
-    if unknown:
-        problems.append(f"unknown controller(s) {', '.join(unknown)}; "
-                        f"known: {', '.join(CONTROLLERS)}")
+    for name in spec.controllers:
+        try:
+            ControllerRef.parse(name).build()  # a user's controller fails here, not in a worker
+        except SumoLcError as err:
+            problems.append(str(err))
     if len(set(spec.controllers)) != len(spec.controllers):
         problems.append(f"a controller is given twice ({', '.join(spec.controllers)})")
     points = grid_points(spec.grid)

@@ -32,6 +32,7 @@ from typing import Any
 
 import pandas as pd
 
+from sumo_lc.kpi.outcomes import RowStatus
 from sumo_lc.sweep.spec import BASE_GRID_ID, GridCase, SweepError, SweepPlan
 
 ROWS_DIR = "rows"
@@ -135,19 +136,19 @@ class SweepStore:
             out.append(json.loads(path.read_text(encoding="utf-8")))
         return out
 
-    def statuses_since(self, time_ns: int) -> dict[str, str]:
+    def statuses_since(self, time_ns: int) -> dict[str, RowStatus]:
         """``job_id -> status`` of the rows written at or after ``time_ns`` (``time.time_ns``)."""
         if not self.rows_dir.is_dir():
             return {}
         out = {}
         for path in self.rows_dir.glob("*.json"):
             if path.stat().st_mtime_ns >= time_ns:
-                out[path.stem] = json.loads(path.read_text(encoding="utf-8"))["status"]
+                out[path.stem] = RowStatus(json.loads(path.read_text(encoding="utf-8"))["status"])
         return out
 
-    def statuses(self) -> dict[str, str]:
+    def statuses(self) -> dict[str, RowStatus]:
         """``job_id -> status`` of every recorded row."""
-        return {row["job_id"]: row["status"] for row in self.rows()}
+        return {row["job_id"]: RowStatus(row["status"]) for row in self.rows()}
 
     def merge(self) -> Path | None:
         """Rebuild ``runs.csv`` from the row files (atomically); ``None`` if there are none."""

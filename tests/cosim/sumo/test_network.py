@@ -84,8 +84,8 @@ def test_frame_round_trip(ox: float, oy: float, heading: float, x: float, y: flo
                           yaw: float) -> None:
     frame = RoadFrame(ox, oy, heading)
     net = frame.to_network(x, y)
-    np.testing.assert_allclose(frame.to_ego(*net), (x, y), atol=1e-8)
-    back = float(frame.yaw_to_ego(frame.yaw_to_network(yaw)))
+    np.testing.assert_allclose(frame.to_road(*net), (x, y), atol=1e-8)
+    back = float(frame.yaw_to_road(frame.yaw_to_network(yaw)))
     assert math.isclose(math.remainder(back - yaw, 2 * math.pi), 0.0, abs_tol=1e-9)
     # rigid: distances are kept
     a, b = frame.to_network([x, 0.0], [y, 0.0])
@@ -98,7 +98,7 @@ def test_frame_is_vectorised() -> None:
     xs, ys = np.linspace(0, 100, 7), np.linspace(0, 3.5, 7)
     out = frame.to_network(xs, ys)
     assert out.shape == (7, 2)
-    np.testing.assert_allclose(frame.to_ego(out[:, 0], out[:, 1]), np.stack((xs, ys), -1),
+    np.testing.assert_allclose(frame.to_road(out[:, 0], out[:, 1]), np.stack((xs, ys), -1),
                                atol=1e-12)
 
 

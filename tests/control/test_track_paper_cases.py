@@ -177,12 +177,10 @@ def test_track_command_infeasible_plan_is_one_line_and_non_zero(
     assert not (tmp_path / "x").exists()
 
 
-def test_default_folder_is_timestamped_and_never_reused(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    monkeypatch.chdir(tmp_path)
+def test_default_folder_is_timestamped_and_never_reused(results_dir: Path) -> None:
     now = dt.datetime(2024, 5, 6, 7, 8, 9, tzinfo=dt.UTC)
     first = default_folder("case1_72kmh", now)
     assert first == Path("results/case1_72kmh/track-20240506-070809")
     first.mkdir(parents=True)
+    assert (results_dir / "case1_72kmh" / "track-20240506-070809").is_dir()  # in tmp_path
     assert default_folder("case1_72kmh", now) == first.with_name("track-20240506-070809-2")

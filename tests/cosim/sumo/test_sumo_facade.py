@@ -1,4 +1,4 @@
-"""The SUMO facade against a real SUMO (libsumo), no mocks."""
+"""The SUMO facade against a real SUMO (libsumo), no mocks (``road``: tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from sumo_lc.cosim.sumo.facade import (
     navigation_angle_deg,
     yaw_from_navigation,
 )
-from sumo_lc.cosim.sumo.network import DEFAULT_NETWORK, RoadGeometry, ego_frame_at, load_road
+from sumo_lc.cosim.sumo.network import DEFAULT_NETWORK, RoadGeometry, ego_frame_at
 from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID, VehicleStart, routes_xml, write_routes
 from sumo_lc.cosim.sumo.ssm import parse_ssm
 from sumo_lc.errors import ParameterError, SumoStartError
@@ -31,11 +31,6 @@ LEADER = VehicleStart(front_pos_m=134.5, speed_mps=8.33, length_m=LENGTH, width_
 STARTS = {LEADER_ID: LEADER, EGO_ID: EGO}
 POSE_TOL_M = 1e-9  # measured: 0 on positions, ~1e-13 after the CoM <-> bumper conversions
 YAW_TOL_RAD = 1e-9
-
-
-@pytest.fixture(scope="module")
-def road() -> RoadGeometry:
-    return load_road(DEFAULT_NETWORK)
 
 
 def _routes(tmp_path: Path, road: RoadGeometry, traffic: TrafficConfig | None = None,
