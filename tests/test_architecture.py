@@ -335,7 +335,6 @@ def test_only_the_facade_runs_netconvert() -> None:
 HEAVY = ("casadi", "libsumo", "matplotlib", "scipy.signal")
 
 
-@pytest.mark.xfail(strict=False, reason="lazy __init__ pending")
 def test_importing_sumo_lc_is_light() -> None:
     """``import sumo_lc`` loads no solver, SUMO, plotting or signal processing."""
     code = textwrap.dedent(f"""

@@ -19,6 +19,7 @@ import enum
 import importlib
 import importlib.metadata
 import re
+from collections.abc import Iterable
 
 from sumo_lc.controllers.interface import Controller, EgoModel
 from sumo_lc.errors import SumoLcError
@@ -134,8 +135,9 @@ def _entry_points() -> dict[str, str]:
             for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
 
 
-def controller_order(names: list[str] | tuple[str, ...]) -> list[str]:
+def controller_order(names: Iterable[str]) -> list[str]:
     """Controllers in the project's order (built-ins first, in :data:`BUILTIN_NAMES` order),
-    others after, sorted."""
+    others after, sorted; each once."""
+    names = set(names)
     known = [n for n in BUILTIN_NAMES if n in names]
-    return known + sorted(n for n in set(names) if n not in BUILTIN_NAMES)
+    return known + sorted(n for n in names if n not in BUILTIN_NAMES)

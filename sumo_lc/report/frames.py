@@ -13,10 +13,10 @@ Shared by :mod:`sumo_lc.report.tables` (which computes the tables) and
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
 
 import pandas as pd
 
+from sumo_lc.controllers.registry import controller_order
 from sumo_lc.kpi.outcomes import RowStatus
 
 CASE_KEYS = ("scenario", "grid_id")
@@ -29,9 +29,6 @@ NON_KPI_COLUMNS = ("job_id", "seed", "status", "outcome", "error", "job_wall_tim
 MAIN_KPIS = ("min_ttc_leader_s", "max_abs_ay_mps2", "lane_change_duration_s",
              "max_abs_lateral_jerk_mps3", "min_ttc_target_lane_s")
 """``RunKpis`` fields that tables and plots show first, in this order."""
-CONTROLLER_ORDER = ("bezier-variable", "bezier-constant", "quintic", "sumo-lc2013",
-                    "sumo-sl2015")
-"""The built-in controllers, the paper's method first (their ``--controller`` names)."""
 MACHINE_KPIS = ("wall_time_s",)
 """KPIs that measure the machine: never among the main KPIs shown by default."""
 
@@ -72,12 +69,6 @@ def kpi_columns(runs: pd.DataFrame) -> tuple[str, ...]:
 def ok_runs(runs: pd.DataFrame) -> pd.DataFrame:
     """The rows whose job produced a run (status ``ok``), whatever the run's outcome."""
     return runs[runs["status"] == RowStatus.OK]
-
-
-def controller_order(names: Sequence[str]) -> list[str]:
-    """Controllers in the project's order (bezier-variable first), unknown ones after, sorted."""
-    known = {c: i for i, c in enumerate(CONTROLLER_ORDER)}
-    return sorted(dict.fromkeys(names), key=lambda c: (known.get(c, len(known)), c))
 
 
 def in_reading_order(runs: pd.DataFrame) -> pd.DataFrame:

@@ -22,7 +22,7 @@ def test_same_output_as_scipy(order, cutoff, fs, seed):
 
 def test_r79_filter_is_minus_3_db_at_its_cutoff_and_passes_dc():
     sos = butter_lowpass_sos(4, 0.5, 50.0)
-    freq, response = sosfreqz(sos, worN=[0.0, 0.5], fs=50.0)
+    _, response = sosfreqz(sos, worN=[0.0, 0.5], fs=50.0)
     assert abs(response[0]) == pytest.approx(1.0, abs=1e-12)
     assert abs(response[1]) == pytest.approx(1 / np.sqrt(2), abs=1e-9)
 

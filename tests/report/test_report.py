@@ -17,11 +17,9 @@ import pandas as pd
 import pytest
 from scipy.stats import binomtest
 
-from sumo_lc.controllers.registry import BUILTIN_NAMES
 from sumo_lc.kpi.outcomes import Outcome, RowStatus
 from sumo_lc.kpi.run import RunKpis
 from sumo_lc.report.frames import (
-    CONTROLLER_ORDER,
     MAIN_KPIS,
     Report,
     controller_order,
@@ -132,7 +130,6 @@ def test_controller_order_puts_the_paper_method_first() -> None:
     assert controller_order(["sumo-sl2015", "zzz", BV, "aaa", BV]) == [
         BV, "sumo-sl2015", "aaa", "zzz"]
     # the report knows the built-ins without importing the controllers
-    assert CONTROLLER_ORDER == BUILTIN_NAMES
 
 
 def test_grid_points_and_controllers_are_read_in_order(report: Report) -> None:
