@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import math
 
+import pandas as pd
 import pytest
 
+from sumo_lc.cli.main import main
 from sumo_lc.controllers.interface import Controller, EgoModel
 from sumo_lc.controllers.quintic import PEAK_LATERAL_ACCEL_FACTOR, quintic_duration_s
 from sumo_lc.controllers.registry import (
@@ -74,3 +76,17 @@ def test_a_plugin_runs_through_the_same_loop(run_case):
     r = run_case("case1_72kmh", "simulation.fcd=false", controller=PLUGIN)
     assert r.kpis.outcome == "completed" and r.kpis.controller == PLUGIN
     assert r.kpis.max_pose_discrepancy_m < 1e-9
+
+
+def test_quintic_and_a_plugin_in_a_sweep_and_its_report(tmp_path, sweep_cli):
+    """A user's planner runs in sweep workers (built once per worker) beside the built-ins,
+    and the report lists every controller, built-ins first."""
+    out = tmp_path / "sweep"
+    assert sweep_cli(out, "--controller", PLUGIN, "--controller", "quintic",
+                     "--controller", "bezier-variable", scenario="case1_72kmh",
+                     seeds="0-1") == 0
+    runs = pd.read_csv(out / "runs.csv")
+    assert len(runs) == 6 and set(runs["outcome"]) == {"completed"}
+    assert main(["report", str(out), "--no-plots", "--bootstrap-resamples", "50"]) == 0
+    summary = pd.read_csv(out / "summary.csv")
+    assert summary["controller"].tolist() == ["bezier-variable", "quintic", PLUGIN]
