@@ -3,13 +3,24 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from datetime import datetime
 from pathlib import Path
 
 from sumo_lc.config.scenario import Scenario, load_scenario
 from sumo_lc.controllers.registry import ControllerRef
 from sumo_lc.cosim.run import run_scenario
+from sumo_lc.errors import InfeasiblePlanError, SolverError
+from sumo_lc.kpi.outcomes import Outcome
 from sumo_lc.plots.run import write_run_figures
+
+OUTCOME_EXIT_CODES = {
+    Outcome.INFEASIBLE_PLAN: InfeasiblePlanError.exit_code,
+    Outcome.SOLVER_FAILURE: SolverError.exit_code,
+}
+"""Outcomes that mean the controller could not do its job: ``sumo-lc run`` writes the run
+folder, says why on stderr and exits with these codes (3, 4); a collision, a timeout or no
+gap are results of the experiment and exit 0. (In a sweep every outcome is a row.)"""
 
 
 def _default_run_dir(scenario: Scenario, controller: ControllerRef) -> Path:
@@ -20,7 +31,8 @@ def _default_run_dir(scenario: Scenario, controller: ControllerRef) -> Path:
 
 def _print_kpi_summary(row: dict[str, object]) -> None:
     shown = (
-        ("outcome", "outcome", ""), ("collision_partner", "collision partner", ""),
+        ("outcome", "outcome", ""), ("outcome_detail", "why", ""),
+        ("collision_partner", "collision partner", ""),
         ("lane_change_duration_s", "lane-change duration", "s"),
         ("planned_lane_change_duration_s", "planned manoeuvre time", "s"),
         ("max_abs_ay_mps2", "max |a_y|", "m/s^2"), ("max_abs_ax_mps2", "max |a_x|", "m/s^2"),
@@ -59,7 +71,10 @@ def cmd_run(args: argparse.Namespace) -> int:
           flush=True)
     figures = write_run_figures(out, scenario, result.kpis, result.timeseries, result.plan)
     print(f"figures: {', '.join(f.name for f in figures)}")
-    return 0
+    code = OUTCOME_EXIT_CODES.get(Outcome(result.kpis.outcome), 0)
+    if code:
+        print(f"sumo-lc: {result.kpis.outcome}: {result.kpis.outcome_detail}", file=sys.stderr)
+    return code
 
 
 def _folder_word(controller: ControllerRef) -> str:

@@ -59,6 +59,8 @@ class LoopResult:
     timeseries: pd.DataFrame
     outcome: Outcome
     collision_partner: str
+    detail: str
+    """One line on why the run ended so (empty when completed)."""
     summary: ControllerSummary
     timings: LoopTimings
     loop_wall_time_s: float
@@ -206,11 +208,12 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
                               speed_limit_mps=road.speed_limit_mps))
     recorder = StepRecorder(frame_road, lane_width)
     settle = SettleWatch(lane_width, sim.settle_time)
-    outcome, partner = Outcome.TIMEOUT, ""
+    outcome, partner, detail = Outcome.TIMEOUT, "", ""
     left_lane = False
     fallbacks_in_row = 0
     step = 0
     drawn = None
+    action: Action | None = None
     sumo.watch_around(EGO_ID, SENSOR_RANGE_M)
     timings = LoopTimings()
     clock = time.perf_counter
@@ -244,13 +247,16 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         partner = sur.collision_partner or _sumo_collision(sumo)
         if partner:
             outcome = Outcome.COLLISION
+            detail = f"collision with {partner} at t = {now:g} s"
             break
         if action.outcome is not None:
-            outcome = action.outcome
+            outcome, detail = action.outcome, action.note
             break
         fallbacks_in_row = fallbacks_in_row + 1 if sample and sample.command.fallback else 0
         if fallbacks_in_row >= MAX_CONSECUTIVE_FALLBACKS:
             outcome = Outcome.SOLVER_FAILURE
+            detail = (f"{MAX_CONSECUTIVE_FALLBACKS} MPC fallbacks in a row up to t = {now:g} s "
+                      f"(last status {sample.command.status.value})")
             break
         left_lane = left_lane or abs(body.y_m) > LEFT_LANE_OFFSET_M
         if settle.done(now, body):
@@ -262,8 +268,12 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         sumo.step()
         timings.sumo_s += clock() - t3
         step += 1
-    if outcome is Outcome.TIMEOUT and not left_lane:
-        outcome = Outcome.NO_GAP
+    if outcome is Outcome.TIMEOUT:
+        outcome = Outcome.TIMEOUT if left_lane else Outcome.NO_GAP
+        last = f" (last: {action.note})" if action is not None and action.note else ""
+        detail = (f"not settled in the target lane within {sim.duration:g} s" if left_lane
+                  else f"never left its lane in {sim.duration:g} s{last}")
     return LoopResult(timeseries=recorder.frame(), outcome=outcome, collision_partner=partner,
+                      detail=detail,
                       summary=controller.summary(), timings=timings,
                       loop_wall_time_s=clock() - loop_start)

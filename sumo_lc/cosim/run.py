@@ -186,6 +186,7 @@ def run_scenario(
         facts = RunFacts(
             scenario=scenario.name, seed=scenario.simulation.seed, controller=ref.name,
             outcome=loop.outcome.value, collision_partner=loop.collision_partner,
+            outcome_detail=loop.detail,
             trigger_time_s=loop.summary.trigger_time_s,
             planned_duration_s=loop.summary.planned_duration_s,
             pet_s=_pet(frame, scenario.road.lane_width),

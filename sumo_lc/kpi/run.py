@@ -120,6 +120,9 @@ class RunKpis:
     controller: str
     outcome: str
     collision_partner: str
+    outcome_detail: str
+    """Why the run ended so, in one line (the planner's reason for infeasible_plan, the
+    collision partner, ...); empty for completed."""
     lane_change_start_s: float
     lane_change_end_s: float
     lane_change_duration_s: float
@@ -177,6 +180,7 @@ class RunFacts:
     controller: str
     outcome: str
     collision_partner: str
+    outcome_detail: str
     trigger_time_s: float
     """When the controller committed to the lane change [s]; NaN: never, or unknown
     (SUMO's models), then the change starts where the ego first leaves its lane centre."""
@@ -218,6 +222,7 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         controller=facts.controller,
         outcome=facts.outcome,
         collision_partner=facts.collision_partner,
+        outcome_detail=facts.outcome_detail,
         lane_change_start_s=start,
         lane_change_end_s=end,
         lane_change_duration_s=end - start,

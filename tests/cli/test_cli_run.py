@@ -86,3 +86,14 @@ def test_gui_run_in_sumo_gui(tmp_path):
     kpis = pd.read_csv(tmp_path / "gui" / "kpis.csv")
     assert kpis["outcome"].iloc[0] == "completed"
     assert kpis["max_pose_discrepancy_m"].iloc[0] < 1e-9
+
+
+def test_an_infeasible_plan_writes_the_folder_says_why_and_exits_3(tmp_path, capsys):
+    out = tmp_path / "infeasible"
+    assert main(["run", "--scenario", "case1_72kmh", "--set", "leader.gap=10",
+                 "--out", str(out)]) == 3
+    err = capsys.readouterr().err
+    assert err.startswith("sumo-lc: infeasible_plan: infeasible plan (Eq. 13")
+    kpis = pd.read_csv(out / "kpis.csv")
+    assert kpis["outcome"].iloc[0] == "infeasible_plan"
+    assert kpis["outcome_detail"].iloc[0].startswith("infeasible plan (Eq. 13")
