@@ -15,6 +15,7 @@ of the pure tests (planning, geometry, report...) never loads them.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -40,6 +41,18 @@ class RunCase(Protocol):
 class SweepCli(Protocol):
     def __call__(self, out: Path, *extra: str, scenario: str = ..., seeds: str = ...,
                  jobs: int = ...) -> int: ...
+
+
+@pytest.fixture(scope="session", autouse=True)
+def solver_cache_of_the_session(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """Every MPC of the session (subprocesses included) caches its solver in a fresh folder,
+    not the user's ``~/.cache``, without the C compilation (15 s per setting; the same
+    numbers: ``tests/control/test_solver_cache.py`` tests that path on its own)."""
+    folder = tmp_path_factory.mktemp("solver_cache")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("SUMO_LC_CACHE_DIR", str(folder))
+        patch.setenv("SUMO_LC_MPC_CODEGEN", "0")
+        yield folder
 
 
 @pytest.fixture(scope="session")

@@ -164,3 +164,16 @@ def test_other_qp_solvers_agree(controller: MpcController, solver: str) -> None:
     assert b.status is SolveStatus.OK
     assert b.steering_rad == pytest.approx(a.steering_rad, abs=1e-6)
     assert b.accel_mps2 == pytest.approx(a.accel_mps2, abs=1e-6)
+
+
+def test_the_reference_window_is_the_trajectorys_own_sampling(controller: MpcController) -> None:
+    """``columns_at`` (what a step samples) gives the very numbers of ``at``, also past the
+    reference's end and before its start."""
+    ref = case("20mps_variable")
+    names = ("x_m", "y_m", "heading_rad", "speed_mps", "time_s", "ay_mps2")
+    for t0 in (-0.5, 0.0, 1.234, float(ref.time_s[-1]) - 0.1, float(ref.time_s[-1]) + 3.0):
+        times = t0 + CONFIG.sample_time * np.arange(1, CONFIG.prediction_horizon + 1)
+        whole = ref.at(times)
+        rows = ref.columns_at(times, names)
+        for name, row in zip(names, rows, strict=True):
+            assert row.tobytes() == getattr(whole, name).tobytes(), (t0, name)

@@ -24,30 +24,59 @@ CasADi 3.8.2, Np 20, Nc 5): a real-time-iteration Gauss-Newton / LTV QP, condens
 2 Nc input increments plus the slack. Each step linearises the predicted errors around the
 shifted previous solution (exact Jacobians by CasADi AD of the RK4 single-shooting rollout),
 builds the 11-variable dense QP and solves it with daqp (dual active set), QP data and solver
-inside ONE ``casadi.Function`` built in the constructor; a step only passes parameters (state,
-previous command, warm start, reference window). Closed-loop lane changes: about 0.35 ms
-median and 0.7 ms p99 per QP call (0.5 ms for the whole ``step``, reference sampling
-included), against 1.4 ms for sqpmethod and 15 ms for IPOPT solving the same nonlinear problem
-to convergence, and 120-170 ms for rebuilding the problem each step. qpOASES is as fast but
-prints a licence banner on stdout; qrqp takes 1.2 ms, OSQP 0.5 ms. One Gauss-Newton iteration
-per step suffices because the warm start, the previous solution, is only 0.02 s old. Solver
-failure never raises: the shifted previous solution is applied, then, once that runs out, a
-safe stop (steering to 0, moderate braking, both within the increment bounds).
+inside ONE ``casadi.Function``; a step only passes parameters (state, previous command, warm
+start, reference window), through a ``FunctionBuffer`` bound once to preallocated arrays
+(CasADi's argument conversion cost more than the QP itself). The QP data (an SX function of
+about 78k instructions) are generated as C and compiled once per machine and settings (gcc
+-O1, about 15 s) into the disk cache of :mod:`sumo_lc.control.solver_cache`; a controller then
+loads in about 10 ms instead of building in about 1.3 s, and evaluates the data 7x faster than
+CasADi's SX virtual machine, with bit-identical results. Without a compiler the serialized
+SX function is cached instead (loads in about 0.2 s). Closed-loop lane changes: about
+0.12-0.2 ms median per QP call and 0.2-0.3 ms for the whole ``step`` (reference sampling
+included; 0.35 / 0.45 ms with SX QP data), against 0.65 / 0.85 ms for the same QP called with
+argument conversion on SX data, 3 ms for sqpmethod and 35 ms for IPOPT solving the same
+nonlinear problem to convergence, and 1.3 s for rebuilding the problem each step. qpOASES is
+as fast but prints a licence banner on stdout; qrqp and OSQP are slower. One Gauss-Newton
+iteration per step suffices because the warm start, the previous solution, is only 0.02 s
+old. Solver failure never raises: the shifted previous solution is applied, then, once that
+runs out, a safe stop (steering to 0, moderate braking, both within the increment bounds).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import enum
+import inspect
+import json
 import math
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from sumo_lc.control.config import MpcConfig
+from sumo_lc.control.solver_cache import (
+    CompileWhen,
+    SolverCache,
+    SolverKey,
+    distribution_version,
+    machine_tag,
+    settings_fields,
+    source_digest,
+)
 from sumo_lc.planning.trajectory import Trajectory
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
+
+QP_DATA_NAME = "mpc_qp_data"
+QP_STEP_NAME = "mpc_step"
+QP_SOLVER_ONLY_FIELDS = ("qp_solver",)
+"""MpcConfig fields that only :func:`qp_step_function` reads, not :func:`qp_data_function`."""
+_WINDOW_COLUMNS = ("x_m", "y_m", "heading_rad", "speed_mps")
+"""The reference rows the QP tracks, in the order of its ``ref`` parameter."""
 
 
 class SolveStatus(enum.Enum):
@@ -193,13 +222,12 @@ def symbolic_problem(config: MpcConfig, vehicle: VehicleParams) -> MpcProblem:
     )
 
 
-def _build_qp_step(problem: MpcProblem, cfg: MpcConfig) -> ca.Function:
-    """One Gauss-Newton (real-time iteration) QP around ``du_guess``, data and solver in one
-    Function: (x0, u_prev, du_guess, vec(ref), z0) -> z* = [du*; eps*]."""
+def qp_data_function(problem: MpcProblem, cfg: MpcConfig) -> ca.Function:
+    """The SX function of the Gauss-Newton (real-time iteration) QP data around ``du_guess``:
+    (x0, u_prev, du_guess, vec(ref)) -> (H, g, A, lba, uba) of the QP in z = [du; eps]."""
     pb = problem
     nc = cfg.control_horizon
     n_u = 2 * nc
-    n_z = n_u + 1
     du_guess = ca.SX.sym("du_guess", n_u)
     jr = ca.jacobian(pb.residuals, pb.du)
     js = ca.jacobian(pb.slips, pb.du)
@@ -224,9 +252,16 @@ def _build_qp_step(problem: MpcProblem, cfg: MpcConfig) -> ca.Function:
     lba = ca.vertcat(ca.repmat(u_lo - pb.u_prev, nc, 1), -big, -cfg.max_slip_angle - s_lin0)
     uba = ca.vertcat(ca.repmat(u_hi - pb.u_prev, nc, 1), cfg.max_slip_angle - s_lin0, big)
     params = [pb.x0, pb.u_prev, du_guess, ca.vec(pb.ref)]
-    data = ca.Function("mpc_qp_data", params, [h, g, a, lba, uba],
+    return ca.Function(QP_DATA_NAME, params, [h, g, a, lba, uba],
                        {"cse": True} if cfg.common_subexpressions else {})
 
+
+def qp_step_function(data: ca.Function, cfg: MpcConfig) -> ca.Function:
+    """The QP data function ``data`` (:func:`qp_data_function`, or the same compiled) and the
+    ``cfg.qp_solver`` conic in one MX Function: (x0, u_prev, du_guess, vec(ref), z0) -> z* =
+    [du*; eps*]. Cheap to build (milliseconds) once ``data`` exists."""
+    nc = cfg.control_horizon
+    n_z = 2 * nc + 1
     opts: dict = {"error_on_fail": False}
     if cfg.qp_solver == "qpoases":
         opts.update({"printLevel": "none", "sparse": False})
@@ -235,62 +270,272 @@ def _build_qp_step(problem: MpcProblem, cfg: MpcConfig) -> ca.Function:
     elif cfg.qp_solver == "qrqp":
         opts.update({"print_iter": False, "print_header": False, "print_info": False})
     qp = ca.conic(
-        "mpc_qp", cfg.qp_solver, {"h": ca.Sparsity.dense(n_z, n_z), "a": a.sparsity()}, opts
+        "mpc_qp", cfg.qp_solver, {"h": ca.Sparsity.dense(n_z, n_z), "a": data.sparsity_out(2)},
+        opts,
     )
-    sym = [ca.MX.sym(f"p{k}", v.sparsity()) for k, v in enumerate(params)]
+    sym = [ca.MX.sym(f"p{k}", data.sparsity_in(k)) for k in range(data.n_in())]
     z0 = ca.MX.sym("z0", n_z)
     hm, gm, am, lbam, ubam = data(*sym)
     du_hi = np.tile([cfg.max_steering_increment_rad, cfg.max_accel_increment_mps2], nc)
     lbx = ca.DM(np.concatenate([-du_hi, [0.0]]))
     ubx = ca.DM(np.concatenate([du_hi, [np.inf]]))
     sol = qp(h=ca.densify(hm), g=gm, a=am, lba=lbam, uba=ubam, lbx=lbx, ubx=ubx, x0=z0)
-    return ca.Function("mpc_step", [*sym, z0], [sol["x"]])
+    return ca.Function(QP_STEP_NAME, [*sym, z0], [sol["x"]])
+
+
+def _build_qp_step(problem: MpcProblem, cfg: MpcConfig) -> ca.Function:
+    """One Gauss-Newton (real-time iteration) QP around ``du_guess``, data and solver in one
+    Function: (x0, u_prev, du_guess, vec(ref), z0) -> z* = [du*; eps*]."""
+    return qp_step_function(qp_data_function(problem, cfg), cfg)
+
+
+# ---------------------------------------------------------------------- building, cached
+@dataclasses.dataclass(frozen=True)
+class SolverSource:
+    """Where a controller's QP function came from."""
+
+    compiled: bool
+    """The QP data are compiled C (a shared library), not CasADi's SX virtual machine."""
+    cached: bool
+    """Loaded from the disk cache; False: built (and compiled) in this process."""
+    elapsed_s: float
+    """Wall time to obtain the function (build or load, compile included) [s]."""
+
+    def describe(self) -> str:
+        """E.g. ``"compiled C, from the cache (0.004 s)"``."""
+        kind = "compiled C" if self.compiled else "CasADi SX"
+        where = "from the cache" if self.cached else "built"
+        return f"{kind}, {where} ({self.elapsed_s:.3f} s)"
+
+
+def solver_key(config: MpcConfig, vehicle: VehicleParams) -> SolverKey:
+    """Everything that determines the QP step function: the settings' values, the CasADi and
+    sumo-lc versions and the source of this module and of :mod:`sumo_lc.control.config`."""
+    return _key(settings_fields(config), vehicle)
+
+
+def data_key(config: MpcConfig, vehicle: VehicleParams) -> SolverKey:
+    """Everything that determines the QP data function (:func:`qp_data_function`), i.e. its C
+    source and library: :func:`solver_key` without the settings it does not read
+    (:data:`QP_SOLVER_ONLY_FIELDS`), so that the QP solvers share one compiled library."""
+    fields = settings_fields(config)
+    for name in QP_SOLVER_ONLY_FIELDS:
+        del fields[name]
+    return _key(fields, vehicle)
+
+
+def _key(config_fields: dict[str, str], vehicle: VehicleParams) -> SolverKey:
+    sources = [Path(__file__), Path(inspect.getfile(MpcConfig))]
+    return SolverKey.of({
+        "config": config_fields,
+        "vehicle": settings_fields(vehicle),
+        "casadi": ca.__version__,
+        "sumo_lc": distribution_version("sumo-lc"),
+        "sources": source_digest(*sources),
+    })
+
+
+def load_qp_step(
+    config: MpcConfig, vehicle: VehicleParams, cache: SolverCache | None
+) -> tuple[ca.Function, SolverSource]:
+    """The QP step function (:func:`qp_step_function`) for these settings, and its source.
+
+    Without a cache: built in this process (CasADi SX virtual machine, about 1 s). With one,
+    in order: the compiled QP data library of the cache (milliseconds); else, if
+    ``cache.codegen`` and no other process is compiling it, the C source (cached, or
+    generated) compiled now (about 15 s, once per machine and settings); else the serialized
+    function of the cache (about 0.15 s); else built, and serialized into the cache. A
+    damaged entry is rebuilt; every path gives the same numbers.
+    """
+    t0 = time.perf_counter()
+    if cache is None:
+        step = _build_qp_step(symbolic_problem(config, vehicle), config)
+        return step, SolverSource(False, False, _since(t0))
+    key = solver_key(config, vehicle)
+    sx_data: ca.Function | None = None  # built for the C source, reused if compiling fails
+    if cache.codegen:
+        lib_name = library_entry_name(cache, data_key(config, vehicle))
+        data = _external(cache, lib_name)
+        if data is not None:
+            return qp_step_function(data, config), SolverSource(True, True, _since(t0))
+        # One compiler per entry: a process that finds the lock taken (or no writable
+        # folder) does not wait; it uses the serialized function this time.
+        with cache.exclusive(lib_name) as mine:
+            data = _external(cache, lib_name) if mine else None  # compiled meanwhile?
+            if mine and data is None:
+                if cache.compile_when is CompileWhen.NOW:
+                    data, sx_data = _compile(cache, lib_name, config, vehicle)
+                else:
+                    compile_in_background(config, vehicle, cache)
+        if data is not None:
+            return qp_step_function(data, config), SolverSource(True, False, _since(t0))
+    step_name = key.file_name(QP_STEP_NAME, ".casadi")
+    text = cache.read(step_name)
+    if sx_data is None and text is not None:
+        with contextlib.suppress(RuntimeError, UnicodeDecodeError):
+            step = ca.Function.deserialize(text.decode("ascii"))
+            if _has_step_signature(step, config):
+                return step, SolverSource(False, True, _since(t0))
+        text = None  # damaged: rewrite it
+    if sx_data is None:
+        sx_data = qp_data_function(symbolic_problem(config, vehicle), config)
+    step = qp_step_function(sx_data, config)
+    if text is None:
+        cache.write(step_name, step.serialize().encode("ascii"))
+    return step, SolverSource(False, False, _since(t0))
+
+
+def compile_in_background(config: MpcConfig, vehicle: VehicleParams,
+                          cache: SolverCache) -> subprocess.Popen:
+    """Start a detached process that compiles the QP data of these settings into ``cache``
+    (``python -m sumo_lc.control.compile_solver``); it outlives this one, holds the entry's
+    lock while it compiles, and leaves the library for the next process to load."""
+    settings = {"config": dataclasses.asdict(config), "vehicle": dataclasses.asdict(vehicle),
+                "folder": str(cache.folder), "compiler": cache.compiler,
+                "flags": list(cache.compile_flags), "timeout_s": cache.compile_timeout_s}
+    return subprocess.Popen(
+        [sys.executable, "-m", "sumo_lc.control.compile_solver", json.dumps(settings)],
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True)
+
+
+def library_entry_name(cache: SolverCache, key: SolverKey) -> str:
+    """The cache entry of the compiled QP data for ``key`` (:func:`data_key`): the key plus
+    what the library depends on besides its C source (machine, compiler, flags)."""
+    lib_key = key.extended(machine=machine_tag(), compiler=Path(cache.compiler).name,
+                           flags=list(cache.compile_flags))
+    return lib_key.file_name(QP_DATA_NAME, ".so")
+
+
+def _since(t0: float) -> float:
+    return time.perf_counter() - t0
+
+
+def _external(cache: SolverCache, lib_name: str) -> ca.Function | None:
+    """The QP data function of the cache's library ``lib_name``, None if missing/damaged."""
+    path = cache.verified_path(lib_name)
+    if path is None:
+        return None
+    try:
+        return ca.external(QP_DATA_NAME, str(path))
+    except RuntimeError:
+        return None
+
+
+def _compile(
+    cache: SolverCache, lib_name: str, config: MpcConfig, vehicle: VehicleParams
+) -> tuple[ca.Function | None, ca.Function | None]:
+    """Compile the QP data (C source from the cache, else generated and cached) into the
+    cache's library ``lib_name`` and load it: (compiled data or None if the compiler is
+    unusable, the SX data function if it had to be built for the C source)."""
+    c_name = data_key(config, vehicle).file_name(QP_DATA_NAME, ".c")
+    source = cache.read(c_name)
+    sx_data = None
+    if source is None:
+        sx_data = qp_data_function(symbolic_problem(config, vehicle), config)
+        generator = ca.CodeGenerator(f"{QP_DATA_NAME}.c", {"with_header": False})
+        generator.add(sx_data)
+        source = generator.dump().encode()
+        cache.write(c_name, source)
+    if cache.compile_entry(source, lib_name) is None:
+        return None, sx_data
+    return _external(cache, lib_name), sx_data
+
+
+def _has_step_signature(step: ca.Function, config: MpcConfig) -> bool:
+    """A sanity check of a deserialized function: the inputs and output of a QP step."""
+    n_u = 2 * config.control_horizon
+    nx = 8 if config.model_actuator_lag else 6
+    sizes = [nx, 2, n_u, 4 * config.prediction_horizon, n_u + 1]
+    return (
+        step.n_in() == len(sizes)
+        and step.n_out() == 1
+        and [step.nnz_in(k) for k in range(len(sizes))] == sizes
+        and step.nnz_out(0) == n_u + 1
+    )
 
 
 class MpcController:
     """The tracking MPC: build once, then ``step(state, reference, time_s)`` each period.
 
-    The QP function is built in the constructor (about 0.15 s); :meth:`step` samples the
-    reference window, calls it once and returns a :class:`ControlOutput`. The controller keeps
-    the previous command (for the increment bounds) and the previous solution (warm start and
+    The QP function comes from the disk cache (:func:`load_qp_step`: milliseconds when warm,
+    about 1 s to build when cold, plus about 15 s once per machine and settings to compile
+    its QP data to C); ``cache=False`` builds it in this process without touching the disk.
+    :meth:`step` samples the reference window, calls it once through preallocated buffers
+    (no argument conversion) and returns a :class:`ControlOutput`. The controller keeps the
+    previous command (for the increment bounds) and the previous solution (warm start and
     fallback) between steps; :meth:`reset` forgets them.
     """
 
-    def __init__(self, config: MpcConfig, vehicle_params: VehicleParams) -> None:
+    def __init__(
+        self,
+        config: MpcConfig,
+        vehicle_params: VehicleParams,
+        *,
+        cache: SolverCache | bool = True,
+    ) -> None:
+        """``cache``: True for :meth:`SolverCache.from_environment`, False for none, or a
+        :class:`~sumo_lc.control.solver_cache.SolverCache`."""
         self.config = config
         self.vehicle_params = vehicle_params
-        problem = symbolic_problem(config, vehicle_params)
-        self._nx = problem.x0.numel()
-        self._n_u = 2 * config.control_horizon
-        self._n_z = self._n_u + 1
-        self._qp = _build_qp_step(problem, config)
+        if cache is True:
+            cache = SolverCache.from_environment()
+        qp, self.solver_source = load_qp_step(config, vehicle_params, cache or None)
+        self._qp = qp
         cfg = config
-        nc = cfg.control_horizon
-        self._u_lo = np.array([-cfg.max_steering_angle, cfg.min_accel])
-        self._u_hi = np.array([cfg.max_steering_angle, cfg.max_accel])
-        self._du_max = np.array([cfg.max_steering_increment_rad, cfg.max_accel_increment_mps2])
-        self._steps_ahead = cfg.sample_time * np.arange(1, cfg.prediction_horizon + 1)
-        self._cum = np.kron(np.tril(np.ones((nc, nc))), np.eye(2))
+        nc, np_ = cfg.control_horizon, cfg.prediction_horizon
+        self._nx = qp.nnz_in(0)
+        self._n_u = 2 * nc
+        self._n_z = self._n_u + 1
+        self._u_lo = (-cfg.max_steering_angle, cfg.min_accel)
+        self._u_hi = (cfg.max_steering_angle, cfg.max_accel)
+        self._du_max = (cfg.max_steering_increment_rad, cfg.max_accel_increment_mps2)
+        tol = 1e-6
+        self._du_tol = tuple(d + tol for d in self._du_max)
+        self._u_lo_tol = tuple(lo - tol for lo in self._u_lo)
+        self._u_hi_tol = tuple(hi + tol for hi in self._u_hi)
+        self._steps_ahead = cfg.sample_time * np.arange(1, np_ + 1)
+        # The QP's arguments and result, bound once to a FunctionBuffer: a step writes them
+        # in place and evaluates without CasADi's argument conversion (~0.2 ms a call).
+        self._x0 = np.zeros(self._nx)
+        self._u_arg = np.zeros(2)
+        self._z0 = np.zeros(self._n_z)
+        self._du_guess = self._z0[: self._n_u]  # a view: z0 = [du_guess; 0]
+        self._ref = np.zeros(4 * np_)
+        self._ref_rows = self._ref.reshape(np_, 4).T  # (4, Np) view of vec(ref)
+        self._z = np.zeros(self._n_z)
+        self._buffer, self._evaluate = qp.buffer()
+        for k, arg in enumerate((self._x0, self._u_arg, self._du_guess, self._ref, self._z0)):
+            self._buffer.set_arg(k, memoryview(arg))
+        self._buffer.set_res(0, memoryview(self._z))
         self._warm_up()
         self.reset()
 
     def _warm_up(self) -> None:
         """One throw-away solve (driving straight at 10 m/s), so that the first real step does
         not pay for the solver's memory allocation."""
-        state = VehicleState.straight(10.0).to_array()[: self._nx]
-        x_ref = 10.0 * self._steps_ahead
-        zeros = np.zeros_like(x_ref)
-        ref = np.vstack([x_ref, zeros, zeros, zeros + 10.0]).ravel(order="F")
-        self._qp(state, np.zeros(2), np.zeros(self._n_u), ref, np.zeros(self._n_z))
+        self._x0[:] = VehicleState.straight(10.0).to_array()[: self._nx]
+        self._u_arg[:] = 0.0
+        self._z0[:] = 0.0
+        self._ref_rows[:] = 0.0
+        self._ref_rows[0] = 10.0 * self._steps_ahead
+        self._ref_rows[3] = 10.0
+        self._evaluate()
 
     # ------------------------------------------------------------------ stepping
     def reset(self) -> None:
         """Forget the previous command and solution (next step starts from the state's
         actuator outputs)."""
-        self._u_prev: np.ndarray | None = None
+        self._u_prev: tuple[float, float] | None = None
         self._du_prev = np.zeros(self._n_u)
         self._shift_left = 0
         self._fallbacks = 0
+
+    @property
+    def qp_function(self) -> ca.Function:
+        """The QP step function: (x0, u_prev, du_guess, vec(ref), z0) -> z* = [du*; eps*]
+        (:func:`qp_step_function`), for benchmarks and diagnostics."""
+        return self._qp
 
     @property
     def fallback_count(self) -> int:
@@ -306,61 +551,77 @@ class MpcController:
         cfg = self.config
         if self._u_prev is None:
             measured = np.nan_to_num([state.steering_rad, state.accel_mps2], nan=0.0)
-            self._u_prev = np.clip(measured, self._u_lo, self._u_hi)
+            lo, hi = self._u_lo, self._u_hi
+            self._u_prev = (min(max(float(measured[0]), lo[0]), hi[0]),
+                            min(max(float(measured[1]), lo[1]), hi[1]))
         u_prev = self._u_prev
-        x0 = state.to_array()[: self._nx]
-        du_guess = np.concatenate([self._du_prev[2:], np.zeros(2)])
-        z_guess = np.concatenate([du_guess, [0.0]])
+        x0 = (state.vy_mps, state.vx_mps, state.yaw_rad, state.yaw_rate_radps, state.y_m,
+              state.x_m, state.steering_rad, state.accel_mps2)[: self._nx]
+        n_u = self._n_u
 
-        z, ok, solve_time = None, False, 0.0
-        if np.all(np.isfinite(x0)) and math.isfinite(time_s):
-            window = reference.at(time_s + self._steps_ahead)
-            heading = np.asarray(window.heading_rad)
-            turns = round((state.course_rad - heading[0]) / (2 * math.pi))
-            ref = np.vstack(
-                [window.x_m, window.y_m, heading + 2 * math.pi * turns, window.speed_mps]
-            )
+        ok, solve_time = False, 0.0
+        if all(map(math.isfinite, x0)) and math.isfinite(time_s):
+            ref = self._ref_rows
+            ref[:] = reference.columns_at(time_s + self._steps_ahead, _WINDOW_COLUMNS)
+            turns = round((state.course_rad - ref[2, 0]) / (2 * math.pi))
+            ref[2] += 2 * math.pi * turns
+            self._x0[:] = x0
+            self._u_arg[:] = u_prev
+            self._du_guess[: n_u - 2] = self._du_prev[2:]
+            self._du_guess[n_u - 2 :] = 0.0
             t0 = time.perf_counter()
             try:
-                z = np.asarray(self._qp(x0, u_prev, du_guess, ref.ravel(order="F"), z_guess))
-                ok = self._feasible(z.ravel(), u_prev)
+                self._evaluate()
+                z = self._z.tolist()
+                ok = self._buffer.ret() == 0 and self._feasible(z, u_prev)
             except RuntimeError:
                 ok = False
             solve_time = time.perf_counter() - t0
 
         if ok:
-            du = z.ravel()[: self._n_u]
-            self._du_prev = du
+            self._du_prev = self._z[:n_u].copy()
             self._shift_left = cfg.control_horizon - 1
             status = SolveStatus.OK
-            u = u_prev + du[:2]
+            steer, accel = u_prev[0] + z[0], u_prev[1] + z[1]
         else:
             self._fallbacks += 1
             if self._shift_left > 0:
                 self._du_prev = np.concatenate([self._du_prev[2:], np.zeros(2)])
                 self._shift_left -= 1
-                u = u_prev + self._du_prev[:2]
+                steer = u_prev[0] + float(self._du_prev[0])
+                accel = u_prev[1] + float(self._du_prev[1])
                 status = SolveStatus.SHIFTED
             else:
-                target = np.array([0.0, max(-cfg.safe_stop_decel, cfg.min_accel)])
-                u = u_prev + np.clip(target - u_prev, -self._du_max, self._du_max)
-                self._du_prev = np.zeros(self._n_u)
+                d_max = self._du_max
+                target = (0.0, max(-cfg.safe_stop_decel, cfg.min_accel))
+                steer = u_prev[0] + min(max(target[0] - u_prev[0], -d_max[0]), d_max[0])
+                accel = u_prev[1] + min(max(target[1] - u_prev[1], -d_max[1]), d_max[1])
+                self._du_prev = np.zeros(n_u)
                 status = SolveStatus.SAFE_STOP
-        u = np.clip(u, self._u_lo, self._u_hi)
+        lo, hi = self._u_lo, self._u_hi
+        u = (min(max(steer, lo[0]), hi[0]), min(max(accel, lo[1]), hi[1]))
         self._u_prev = u
         return ControlOutput(
-            steering_rad=float(u[0]),
-            accel_mps2=float(u[1]),
+            steering_rad=u[0],
+            accel_mps2=u[1],
             solve_time_s=solve_time,
             status=status,
             fallback_count=self._fallbacks,
         )
 
-    def _feasible(self, z: np.ndarray, u_prev: np.ndarray) -> bool:
-        if z.shape != (self._n_z,) or not np.all(np.isfinite(z)):
+    def _feasible(self, z: list[float], u_prev: tuple[float, float]) -> bool:
+        """The solution is finite and within the increment and command bounds (+ 1e-6)."""
+        if len(z) != self._n_z or not all(map(math.isfinite, z)):
             return False
-        du = z[: self._n_u]
-        if np.any(np.abs(du.reshape(-1, 2)) > self._du_max + 1e-6):
-            return False
-        u = u_prev + (self._cum @ du).reshape(-1, 2)
-        return bool(np.all(u >= self._u_lo - 1e-6) and np.all(u <= self._u_hi + 1e-6))
+        d_steer, d_accel = self._du_tol
+        lo_steer, lo_accel = self._u_lo_tol
+        hi_steer, hi_accel = self._u_hi_tol
+        steer, accel = u_prev
+        for k in range(0, self._n_u, 2):
+            if abs(z[k]) > d_steer or abs(z[k + 1]) > d_accel:
+                return False
+            steer += z[k]
+            accel += z[k + 1]
+            if not (lo_steer <= steer <= hi_steer and lo_accel <= accel <= hi_accel):
+                return False
+        return True

@@ -1,13 +1,14 @@
 """A time-sampled reference trajectory: what the planner hands to the tracking controller.
 
 All arrays share one length and are sampled at ``time_s``; positions are in the ego frame of
-METHOD.md (origin at the ego's centre of mass at the trigger, x forward, y towards the target
+docs/METHOD.md (origin at the ego's centre of mass at the trigger, x forward, y towards the target
 lane) unless the producer says otherwise.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from functools import cached_property
 
 import numpy as np
@@ -23,6 +24,7 @@ COLUMNS = (
     "ax_mps2",
     "ay_mps2",
 )
+_ROW = {name: row for row, name in enumerate(COLUMNS)}
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -81,26 +83,54 @@ class Trajectory:
         Called every control period, so all columns are interpolated in one go.
         """
         t = np.atleast_1d(np.asarray(time_s, dtype=float))
+        values = self._interpolate(t, None)
+        values[0] = t
+        return Trajectory.from_rows(values)
+
+    def columns_at(self, time_s: np.ndarray | float, columns: Sequence[str]) -> np.ndarray:
+        """The rows ``columns`` (names of :data:`COLUMNS`) of ``at(time_s)``, as one
+        ``(len(columns), n)`` float array [SI units of each column], without building a
+        :class:`Trajectory`: the same numbers, for per-step code that needs only a few."""
+        t = np.atleast_1d(np.asarray(time_s, dtype=float))
+        rows = [_ROW[name] for name in columns]
+        values = self._interpolate(t, rows)
+        for k, row in enumerate(rows):
+            if row == 0:
+                values[k] = t
+        return values
+
+    def _interpolate(self, t: np.ndarray, rows: list[int] | None) -> np.ndarray:
+        """Rows ``rows`` (default all) of the table interpolated at the 1-D times ``t``, with
+        the straight-line extension past the end (the time row is left to the caller)."""
         times = self.time_s
+        table = self._table
         if times.size == 1:
-            values = np.repeat(self._table, t.size, axis=1)
+            values = np.repeat(table if rows is None else table[rows], t.size, axis=1)
         else:
             hi = np.searchsorted(times, t, side="right")
-            np.clip(hi, 1, times.size - 1, out=hi)
+            np.minimum(hi, times.size - 1, out=hi)  # = np.clip(hi, 1, n - 1), without its
+            np.maximum(hi, 1, out=hi)  # Python overhead
             lo = hi - 1
             w = (t - times[lo]) / (times[hi] - times[lo])
-            np.clip(w, 0.0, 1.0, out=w)
-            values = self._table[:, lo] * (1.0 - w) + self._table[:, hi] * w  # exact at ends
+            np.minimum(w, 1.0, out=w)
+            np.maximum(w, 0.0, out=w)
+            if rows is None:
+                values = table[:, lo] * (1.0 - w) + table[:, hi] * w  # exact at ends
+            else:
+                index = np.asarray(rows)[:, np.newaxis]
+                values = table[index, lo] * (1.0 - w) + table[index, hi] * w
         if t.max() > times[-1]:
             beyond = t > times[-1]
             dt = t[beyond] - times[-1]
             v, psi = self.speed_mps[-1], self.heading_rad[-1]
-            values[1, beyond] = self.x_m[-1] + v * np.cos(psi) * dt
-            values[2, beyond] = self.y_m[-1] + v * np.sin(psi) * dt
-            for row in (4, 6, 7):  # curvature, a_x, a_y
-                values[row, beyond] = 0.0
-        values[0] = t
-        return Trajectory.from_rows(values)
+            for k, row in enumerate(range(len(COLUMNS)) if rows is None else rows):
+                if row == 1:  # x
+                    values[k, beyond] = self.x_m[-1] + v * np.cos(psi) * dt
+                elif row == 2:  # y
+                    values[k, beyond] = self.y_m[-1] + v * np.sin(psi) * dt
+                elif row in (4, 6, 7):  # curvature, a_x, a_y
+                    values[k, beyond] = 0.0
+        return values
 
     @cached_property
     def _table(self) -> np.ndarray:
