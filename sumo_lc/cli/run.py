@@ -34,7 +34,7 @@ def _print_kpi_summary(row: dict[str, object]) -> None:
         ("outcome", "outcome", ""), ("outcome_detail", "why", ""),
         ("collision_partner", "collision partner", ""),
         ("lane_change_duration_s", "lane-change duration", "s"),
-        ("planned_lane_change_duration_s", "planned manoeuvre time", "s"),
+        ("planned_manoeuvre_time_s", "planned manoeuvre time", "s"),
         ("max_abs_ay_mps2", "max |a_y|", "m/s^2"), ("max_abs_ax_mps2", "max |a_x|", "m/s^2"),
         ("max_abs_lateral_jerk_r79_mps3", "max |lateral jerk| (R79, 0.5 s)", "m/s^3"),
         ("rms_lateral_error_m", "RMS lateral error", "m"),

@@ -124,6 +124,10 @@ class SimulationConfig:
     settle_time: float = quantity(
         1.0, unit="s", ge=0.0, le=30.0,
         doc="Time the ego must stay settled in the target lane for 'completed'.")
+    pet_horizon: float = quantity(
+        10.0, unit="s", ge=0.0, le=120.0,
+        doc="After completion, keep recording until the target-lane follower has passed the "
+            "point where the ego entered the lane (for PET), at most this long.")
     ssm: bool = flag(True, doc="Run SUMO's SSM device on the ego as a cross-check.")
     fcd: bool = flag(True, doc="Write SUMO's FCD output into the run folder so the run can be "
                                "replayed (runs without a folder, as in sweeps, skip it).")
@@ -309,6 +313,10 @@ def load_scenario(
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    except UnicodeDecodeError as err:
+        raise ScenarioError(
+            f"{path}: not UTF-8 text (byte {err.object[err.start]:#04x} at offset {err.start}):"
+            " a scenario file must be UTF-8 encoded TOML") from None
     except OSError as err:
         raise ScenarioError(f"{path}: cannot read: {err.strerror}") from None
     scenario = _build(path.stem, path, data, origin=str(path))

@@ -90,7 +90,14 @@ class Neighbour:
     front_x_m: float
     overlaps_laterally: bool = True
     """Whether its footprint overlaps the ego's across the road: only then is the gap a
-    longitudinal conflict (TTC, headway and DRAC are measured only then)."""
+    longitudinal conflict (the 1-D TTC, time gap and DRAC are measured only then)."""
+    x_m: float = math.nan
+    """Road x of its footprint's centre [m]."""
+    y_m: float = math.nan
+    """Road y of its footprint's centre [m]."""
+    yaw_rad: float = math.nan
+    length_m: float = math.nan
+    width_m: float = math.nan
 
 
 @dataclasses.dataclass(frozen=True)

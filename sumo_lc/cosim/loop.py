@@ -11,7 +11,6 @@ or :class:`SumoActuation`; the rest of the loop is the same for every controller
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from typing import Protocol
 
@@ -28,6 +27,7 @@ from sumo_lc.controllers.interface import (
     Observation,
     Phase,
     RunSetup,
+    Surroundings,
 )
 from sumo_lc.cosim.perception import perceive
 from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
@@ -37,14 +37,10 @@ from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID
 from sumo_lc.errors import ScenarioError
 from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.kpi.outcomes import Outcome
+from sumo_lc.kpi.phases import crossed, settled
 from sumo_lc.vehicle.params import VehicleState as PlantState
 from sumo_lc.vehicle.plant import VehiclePlant
 
-SETTLED_HEADING_RAD = math.radians(1.0)
-SETTLED_OFFSET_M = 0.1
-"""The settle band around the target lane's centre: |offset| <= 0.1 m, |heading| <= 1 deg."""
-LEFT_LANE_OFFSET_M = 0.1
-"""The ego has left its lane's centre once its CoM is farther from it than this [m]."""
 SENSOR_RANGE_M = 200.0
 """Vehicles farther than this from the ego are not perceived (a long-range radar's reach)."""
 MAX_CONSECUTIVE_FALLBACKS = 25
@@ -69,20 +65,49 @@ class LoopResult:
 @dataclasses.dataclass
 class SettleWatch:
     """Completion: the ego has stayed in the settle band around the target lane's centre
-    (:data:`SETTLED_OFFSET_M`, :data:`SETTLED_HEADING_RAD`) for ``settle_time_s``."""
+    (:data:`~sumo_lc.kpi.phases.SETTLE_OFFSET_M`, :data:`~sumo_lc.kpi.phases.
+    SETTLE_HEADING_RAD`, :func:`~sumo_lc.kpi.phases.settled`) for ``settle_time_s``."""
 
     lane_width_m: float
     settle_time_s: float
     since_s: float | None = None
 
     def done(self, time_s: float, body: EgoBody) -> bool:
-        settled = (abs(body.y_m - self.lane_width_m) <= SETTLED_OFFSET_M
-                   and abs(body.yaw_rad) <= SETTLED_HEADING_RAD)
-        if not settled:
+        if not settled(body.y_m, body.yaw_rad, self.lane_width_m):
             self.since_s = None
             return False
         self.since_s = time_s if self.since_s is None else self.since_s
         return time_s - self.since_s >= self.settle_time_s - 1e-9
+
+
+@dataclasses.dataclass
+class PetWatch:
+    """Keeps a completed run recording until the PET against the target-lane follower is
+    known: the follower seen when the ego entered the lane (its centre past the lane line)
+    has brought its front to where the ego's rear was then, or ``horizon_s`` has passed
+    since completion (the KPIs then say the PET was cut off)."""
+
+    horizon_s: float
+    conflict_x_m: float | None = None
+    follower_id: str = ""
+    completed_s: float | None = None
+
+    def entered(self, ego: EgoBody, sur: Surroundings) -> None:
+        if sur.target_follower is not None:
+            self.conflict_x_m = ego.rear_x_m
+            self.follower_id = sur.target_follower.veh_id
+
+    def observe(self, sur: Surroundings) -> None:
+        f = sur.target_follower
+        if (self.conflict_x_m is not None and f is not None and f.veh_id == self.follower_id
+                and f.front_x_m >= self.conflict_x_m):
+            self.conflict_x_m = None  # reached: PET is in the record
+
+    def completed(self, time_s: float) -> None:
+        self.completed_s = time_s
+
+    def done(self, time_s: float) -> bool:
+        return self.conflict_x_m is None or time_s >= self.completed_s + self.horizon_s - 1e-9
 
 
 class EgoActuation(Protocol):
@@ -209,7 +234,8 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     recorder = StepRecorder(frame_road, lane_width)
     settle = SettleWatch(lane_width, sim.settle_time)
     outcome, partner, detail = Outcome.TIMEOUT, "", ""
-    left_lane = False
+    entered = False
+    pet = PetWatch(sim.pet_horizon)
     fallbacks_in_row = 0
     step = 0
     drawn = None
@@ -241,7 +267,8 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         recorder.record(now, action.phase.value, in_sumo, ego_state, sur,
                         find(states, LEADER_ID),
                         tracking_columns(sample, frame_road) if sample else None,
-                        body if sample else None)
+                        body if sample else None,
+                        tuple(s for s in states if s.veh_id != EGO_ID))
         timings.logging_s += clock() - t2
         timings.steps += 1
         partner = sur.collision_partner or _sumo_collision(sumo)
@@ -258,9 +285,14 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
             detail = (f"{MAX_CONSECUTIVE_FALLBACKS} MPC fallbacks in a row up to t = {now:g} s "
                       f"(last status {sample.command.status.value})")
             break
-        left_lane = left_lane or abs(body.y_m) > LEFT_LANE_OFFSET_M
-        if settle.done(now, body):
+        if not entered and crossed(in_sumo.y_m, lane_width):
+            entered = True
+            pet.entered(in_sumo, sur)
+        pet.observe(sur)
+        if outcome is not Outcome.COMPLETED and settle.done(now, body):
             outcome = Outcome.COMPLETED
+            pet.completed(now)
+        if outcome is Outcome.COMPLETED and pet.done(now):
             break
         t3 = clock()
         actuation.write_back(sumo)
@@ -269,10 +301,10 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         timings.sumo_s += clock() - t3
         step += 1
     if outcome is Outcome.TIMEOUT:
-        outcome = Outcome.TIMEOUT if left_lane else Outcome.NO_GAP
+        outcome = Outcome.TIMEOUT if entered else Outcome.NO_GAP
         last = f" (last: {action.note})" if action is not None and action.note else ""
-        detail = (f"not settled in the target lane within {sim.duration:g} s" if left_lane
-                  else f"never left its lane in {sim.duration:g} s{last}")
+        detail = (f"not settled in the target lane within {sim.duration:g} s" if entered
+                  else f"never crossed into the target lane in {sim.duration:g} s{last}")
     return LoopResult(timeseries=recorder.frame(), outcome=outcome, collision_partner=partner,
                       detail=detail,
                       summary=controller.summary(), timings=timings,

@@ -42,6 +42,11 @@ def _in_road_frame(state: SumoVehicle, road: RoadFrame) -> _Other:
                   state.speed_mps, state.length_m, state.width_m)
 
 
+def _neighbour(o: _Other, gap_m: float, overlap: bool) -> Neighbour:
+    return Neighbour(o.veh_id, gap_m, o.speed, o.front_x, overlap, o.centre_x, o.y, o.yaw,
+                     o.length, o.width)
+
+
 def perceive(
     ego: EgoBody,
     states: Sequence[SumoVehicle],
@@ -74,16 +79,15 @@ def perceive(
         overlap = abs(o.y - ego.y_m) < 0.5 * (o.width + ego.width_m)
         ahead_gap, behind_gap = o.rear_x - ego_front, ego_rear - o.front_x
         if o.veh_id == leader_id and overlap and ahead_gap > -ego.length_m - o.length:
-            leader = Neighbour(o.veh_id, ahead_gap, o.speed, o.front_x)
+            leader = _neighbour(o, ahead_gap, True)
         if abs(o.y - lane_width_m) < 0.5 * lane_width_m:
             if ahead_gap <= 0 and behind_gap <= 0:  # alongside: blocks the change
                 ahead_gap = -1.0
             if ahead_gap <= 0 < behind_gap:
                 if target_follower is None or behind_gap < target_follower.gap_m:
-                    target_follower = Neighbour(o.veh_id, behind_gap, o.speed, o.front_x,
-                                                overlap)
+                    target_follower = _neighbour(o, behind_gap, overlap)
             elif target_leader is None or ahead_gap < target_leader.gap_m:
-                target_leader = Neighbour(o.veh_id, ahead_gap, o.speed, o.front_x, overlap)
+                target_leader = _neighbour(o, ahead_gap, overlap)
         if math.hypot(o.centre_x - ego.x_m, o.y - ego.y_m) < ego_reach + o.length:
             touching.append(o)
     partner = None

@@ -15,7 +15,7 @@ import pandas as pd
 
 from sumo_lc.config.scenario import EgoConfig
 from sumo_lc.control.tracking import TIMESERIES_COLUMNS, TrackingSample
-from sumo_lc.controllers.interface import EgoBody, Surroundings
+from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
 from sumo_lc.cosim.sumo.facade import SumoVehicle
 from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.kpi import safety
@@ -32,7 +32,10 @@ class StepRecorder:
 
     def record(self, time_s: float, phase: str, ego_sumo: EgoBody, ego_state: SumoVehicle,
                sur: Surroundings, leader: SumoVehicle | None, tracking: dict | None,
-               plant: EgoBody | None) -> None:
+               plant: EgoBody | None, others: tuple[SumoVehicle, ...] = ()) -> None:
+        """One step: the ego where SUMO has it (``ego_sumo``), SUMO's record of it, what it
+        perceives, SUMO's leader record, the tracking row (None when SUMO drives) and the
+        plant's body; ``others``: every other vehicle within sensor range."""
         net_x, net_y, net_yaw = self.road.pose_to_network(ego_sumo.x_m, ego_sumo.y_m,
                                                           ego_sumo.yaw_rad)
         lead = sur.leader
@@ -47,33 +50,49 @@ class StepRecorder:
                        ego_speed=ego_v, ego_accel=ego_state.accel_mps2, status="sumo",
                        fallback=False)
         t_lead, t_follow = sur.target_leader, sur.target_follower
-        ttc, headway, drac = (safety.conflict_measures(gap, ego_v, lead.speed_mps) if lead
-                              else (math.inf, math.inf, 0.0))
+        ttc, time_gap, drac = (safety.conflict_measures(gap, ego_v, lead.speed_mps) if lead
+                               else (math.inf, math.inf, 0.0))
+        if leader is not None:
+            lx, ly, lyaw = self.road.pose_to_road(leader.front_x_m, leader.front_y_m,
+                                                  leader.yaw_rad)
+            half = 0.5 * leader.length_m
+            lx, ly = lx - half * math.cos(lyaw), ly - half * math.sin(lyaw)
+        else:
+            lx = ly = lyaw = math.nan
+        slowest = min(others, key=lambda o: o.accel_mps2, default=None)
         row.update(
             leader_x=leader.centre_m[0] if leader else math.nan,
             leader_y=leader.centre_m[1] if leader else math.nan,
             leader_speed=leader.speed_mps if leader else math.nan,
+            leader_road_x=lx, leader_road_y=ly, leader_road_yaw=lyaw,
+            leader_length=leader.length_m if leader else math.nan,
+            leader_width=leader.width_m if leader else math.nan,
             gap_to_leader=gap,
             ttc_leader=ttc,
-            time_headway=headway,
+            time_gap_leader=time_gap,
+            time_headway_leader=((gap + lead.length_m) / ego_v if lead and ego_v > 0
+                                 else math.inf),
             drac=drac,
             lane_index=ego_state.lane_index,
             sumo_ego_x=net_x, sumo_ego_y=net_y,
             pose_discrepancy=(math.hypot(plant.x_m - ego_sumo.x_m, plant.y_m - ego_sumo.y_m)
                               if plant is not None else 0.0),
-            road_x=ego_sumo.x_m, road_y=ego_sumo.y_m,
+            road_x=ego_sumo.x_m, road_y=ego_sumo.y_m, road_yaw=ego_sumo.yaw_rad,
             ego_lane_offset=ego_sumo.y_m, target_lane_offset=ego_sumo.y_m - self.lane_width_m,
             ego_rear_road_x=ego_sumo.rear_x_m,
-            target_leader_id=t_lead.veh_id if t_lead else "",
-            target_leader_gap=t_lead.gap_m if t_lead else math.nan,
+            **_neighbour_columns("target_leader", t_lead),
             ttc_target_leader=safety.conflict_measures(t_lead.gap_m, ego_v, t_lead.speed_mps)[0]
             if t_lead and t_lead.overlaps_laterally else math.inf,
-            target_follower_id=t_follow.veh_id if t_follow else "",
-            target_follower_gap=t_follow.gap_m if t_follow else math.nan,
+            **_neighbour_columns("target_follower", t_follow),
             target_follower_front_road_x=t_follow.front_x_m if t_follow else math.nan,
             ttc_target_follower=safety.conflict_measures(
                 t_follow.gap_m, t_follow.speed_mps, ego_v)[0]
             if t_follow and t_follow.overlaps_laterally else math.inf,
+            drac_target_follower=safety.conflict_measures(
+                t_follow.gap_m, t_follow.speed_mps, ego_v)[2]
+            if t_follow and t_follow.overlaps_laterally else 0.0,
+            others_min_accel=slowest.accel_mps2 if slowest else math.nan,
+            others_min_accel_id=slowest.veh_id if slowest else "",
         )
         self.rows.append(row)
 
@@ -106,3 +125,17 @@ def tracking_columns(sample: TrackingSample, road: RoadFrame) -> dict[str, objec
         row[f"{prefix}_x"], row[f"{prefix}_y"], row[f"{prefix}_heading"] = x, y, yaw
     row.pop("time")
     return row
+
+
+def _neighbour_columns(prefix: str, n: Neighbour | None) -> dict[str, object]:
+    """A neighbour's id, gap [m] and pose in the road frame (centre, heading, size, speed)."""
+    if n is None:
+        return {f"{prefix}_id": "", f"{prefix}_gap": math.nan,
+                **dict.fromkeys([f"{prefix}_{k}" for k in _POSE_KEYS], math.nan)}
+    return {f"{prefix}_id": n.veh_id, f"{prefix}_gap": n.gap_m, f"{prefix}_road_x": n.x_m,
+            f"{prefix}_road_y": n.y_m, f"{prefix}_road_yaw": n.yaw_rad,
+            f"{prefix}_speed": n.speed_mps, f"{prefix}_length": n.length_m,
+            f"{prefix}_width": n.width_m}
+
+
+_POSE_KEYS = ("road_x", "road_y", "road_yaw", "speed", "length", "width")

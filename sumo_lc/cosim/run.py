@@ -17,7 +17,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from sumo_lc.config.scenario import Scenario
@@ -32,9 +31,10 @@ from sumo_lc.cosim.sumo.network import RoadGeometry, check_lane_width, load_road
 from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID, VehicleStart, write_routes
 from sumo_lc.cosim.sumo.ssm import parse_ssm
 from sumo_lc.errors import ScenarioError
-from sumo_lc.kpi import safety
+from sumo_lc.kpi.outcomes import World
 from sumo_lc.kpi.run import RunFacts, RunKpis, compute_run_kpis
 
+_BACKGROUND_MODEL = {World.SUBLANE: "SL2015", World.LC2013: "LC2013"}
 SUMO_BASELINE_LANE_CHANGE_DURATION_S = 3.0
 """``--lanechange.duration`` of the LC2013 baseline: a continuous 3 s change, since LC2013's
 default instantaneous jump makes lateral KPIs meaningless."""
@@ -165,6 +165,7 @@ def run_scenario(
     road = load_road(scenario.network_path)
     _validate(scenario, road)
     ego_model = driver.ego_model
+    world = World.LC2013 if ego_model is EgoModel.SUMO_LC2013 else World.SUBLANE
     with tempfile.TemporaryDirectory(prefix="sumo_lc_") as tmp:
         work = Path(tmp) if out_dir is None else Path(out_dir)
         work.mkdir(parents=True, exist_ok=True)
@@ -174,7 +175,8 @@ def run_scenario(
                      ego_lane_change_model=(None if ego_model is EgoModel.PLANT
                                             else ego_model.value),
                      seed=scenario.simulation.seed,
-                     prefill_end_m=_relevant_traffic_end_m(scenario, road))
+                     prefill_end_m=_relevant_traffic_end_m(scenario, road),
+                     background_lane_change_model=_BACKGROUND_MODEL[world])
         options = _options(scenario, ego_model, road, work, gui, keep_files=out_dir is not None)
         mpc = cache.mpc(scenario) if ego_model is EgoModel.PLANT else None
         with SumoSession.start(options) as sumo:
@@ -185,11 +187,13 @@ def run_scenario(
         frame = loop.timeseries
         facts = RunFacts(
             scenario=scenario.name, seed=scenario.simulation.seed, controller=ref.name,
+            world=world.value,
             outcome=loop.outcome.value, collision_partner=loop.collision_partner,
             outcome_detail=loop.detail,
             trigger_time_s=loop.summary.trigger_time_s,
             planned_duration_s=loop.summary.planned_duration_s,
-            pet_s=_pet(frame, scenario.road.lane_width),
+            lane_width_m=road.lane_centre_spacing_m, ego_length_m=scenario.ego.length,
+            ego_width_m=scenario.ego.width, ego_cg_to_front_m=scenario.ego.cg_to_front,
             ssm_min_ttc_s=ssm.min_ttc_s if ssm else math.nan,
             ssm_conflicts=len(ssm.conflicts) if ssm else 0,
             plan_time_s=loop.summary.plan_time_s, loop_wall_time_s=loop.loop_wall_time_s,
@@ -210,16 +214,3 @@ def _relevant_traffic_end_m(scenario: Scenario, road: RoadGeometry) -> float:
     gain_mps = max(scenario.ego.speed - traffic.speed_min * scale, 0.0)
     return (scenario.simulation.ego_start + SENSOR_RANGE_M + 50.0
             + gain_mps * scenario.simulation.duration)
-
-
-def _pet(frame: pd.DataFrame, lane_width_m: float) -> float:
-    """PET of the lane change against the target-lane follower (inf without one)."""
-    entered = np.flatnonzero(frame["target_lane_offset"].to_numpy(float) > -lane_width_m / 2)
-    if entered.size == 0:
-        return math.inf
-    follower = frame["target_follower_front_road_x"].to_numpy(float)
-    if np.isnan(follower[entered[0]]):
-        return math.inf
-    return float(safety.lane_change_pet_s(
-        frame["time"].to_numpy(float), frame["ego_rear_road_x"].to_numpy(float),
-        follower, int(entered[0])))

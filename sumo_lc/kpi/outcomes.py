@@ -32,3 +32,16 @@ class RowStatus(enum.StrEnum):
 
     OK = "ok"
     FAILED = "failed"
+
+
+class World(enum.StrEnum):
+    """The traffic world of a run: what SUMO's background drivers run with.
+
+    SUMO refuses LC2013 under the sublane model, so SUMO's LC2013 ego cannot share the world
+    of the others: its background traffic runs LC2013 without the sublane model. Every other
+    controller's run (sumo_lc's plant, SL2015) has the same background: SL2015 under the
+    sublane model, with the same vehicles, departures and speeds on a seed.
+    """
+
+    SUBLANE = "sublane-sl2015"
+    LC2013 = "lc2013-no-sublane"

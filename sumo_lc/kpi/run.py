@@ -16,12 +16,12 @@ import math
 import numpy as np
 import pandas as pd
 
+from sumo_lc.kpi import safety
 from sumo_lc.kpi.filters import butter_lowpass_sos, sosfilt_from_rest
+from sumo_lc.kpi.phases import LaneChangePhases, lane_change_phases
 
 R79_CUTOFF_HZ = 0.5
 R79_JERK_WINDOW_S = 0.5
-LANE_CENTRE_TOLERANCE_M = 0.1
-"""The ego has reached the target lane once its CoM stays within this of the lane centre."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,43 +90,33 @@ def _rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(v**2))) if v.size else math.nan
 
 
-def lane_change_window(
-    t_s: np.ndarray, target_offset_m: np.ndarray, start_index: int | None,
-    tolerance_m: float = LANE_CENTRE_TOLERANCE_M,
-) -> tuple[float, float]:
-    """(start, end) of the lane change [s]; NaN where it did not start or end.
-
-    It starts at ``start_index`` (the trigger for a planned change; for SUMO's own models,
-    where the ego first leaves its lane centre) and ends at the first time after which the
-    ego's CoM stays within ``tolerance_m`` of the target-lane centre to the end of the run.
-    """
-    if start_index is None:
-        return math.nan, math.nan
-    inside = np.abs(target_offset_m) <= tolerance_m
-    inside[:start_index] = False
-    if not inside[-1]:
-        return float(t_s[start_index]), math.nan
-    outside = np.flatnonzero(~inside)
-    end = int(outside[-1]) + 1 if outside.size else start_index
-    return float(t_s[start_index]), float(t_s[end])
-
-
 @dataclasses.dataclass(frozen=True)
 class RunKpis:
-    """The KPIs of one run (SI units in every name). NaN where a figure does not apply."""
+    """The KPIs of one run (SI units in every name), each computed from the recorded motion by
+    the same code whatever controller drove. NaN where a figure does not apply: the manoeuvre
+    KPIs (lane change, lateral acceleration and jerk, what the ego did to others) of a run
+    that never crossed into the target lane, the tracking errors of a run SUMO drove."""
 
     scenario: str
     seed: int
     controller: str
+    world: str
+    """The traffic world the run ran in (:class:`~sumo_lc.kpi.outcomes.World`): controllers
+    are compared on a seed only within one world."""
     outcome: str
     collision_partner: str
     outcome_detail: str
     """Why the run ended so, in one line (the planner's reason for infeasible_plan, the
     collision partner, ...); empty for completed."""
+    trigger_time_s: float
+    """When the controller committed to the change (its own claim; NaN for SUMO's models)."""
     lane_change_start_s: float
+    """From the motion (:mod:`sumo_lc.kpi.phases`): the ego leaves its lane's centre band."""
+    lane_change_crossing_s: float
     lane_change_end_s: float
     lane_change_duration_s: float
-    planned_lane_change_duration_s: float
+    planned_manoeuvre_time_s: float
+    """Duration of the planned manoeuvre (P1 + P2 for the Bezier plans) [s]."""
     lane_change_distance_m: float
     max_abs_ay_mps2: float
     max_abs_ax_mps2: float
@@ -134,15 +124,31 @@ class RunKpis:
     max_abs_lateral_jerk_mps3: float
     max_abs_longitudinal_jerk_mps3: float
     max_abs_lateral_jerk_r79_mps3: float
+    """UN R79: the 500 ms moving average of the derivative of the R79-filtered a_y."""
     rms_lateral_error_m: float
     max_lateral_error_m: float
     rms_speed_error_mps: float
     min_ttc_leader_s: float
+    """1-D TTC to the leader while it overlaps the ego laterally (gap / closing speed)."""
+    min_ttc_2d_leader_s: float
+    """2-D TTC: oriented boxes extrapolated at constant velocity until they touch."""
     min_gap_m: float
     min_ttc_target_lane_s: float
+    min_ttc_2d_target_lane_s: float
+    min_time_gap_s: float
+    """Bumper-to-bumper gap to the leader / ego speed."""
     min_time_headway_s: float
+    """Front-to-front distance to the leader / ego speed."""
     max_drac_mps2: float
+    max_drac_target_follower_mps2: float
+    """DRAC the ego imposed on the target-lane follower (its closing speed^2 / 2 gap)."""
+    max_decel_others_mps2: float
+    """Strongest deceleration of any other vehicle within sensor range from the change's
+    start to the end of the record."""
     pet_s: float
+    pet_cut_off: bool
+    """The target-lane follower had not reached the conflict point when recording stopped
+    (``pet_s`` is then inf as a lower bound, not a measurement)."""
     ssm_min_ttc_s: float
     ssm_conflicts: int
     max_pose_discrepancy_m: float
@@ -178,14 +184,16 @@ class RunFacts:
     scenario: str
     seed: int
     controller: str
+    world: str
     outcome: str
     collision_partner: str
     outcome_detail: str
     trigger_time_s: float
-    """When the controller committed to the lane change [s]; NaN: never, or unknown
-    (SUMO's models), then the change starts where the ego first leaves its lane centre."""
     planned_duration_s: float
-    pet_s: float
+    lane_width_m: float
+    ego_length_m: float
+    ego_width_m: float
+    ego_cg_to_front_m: float
     ssm_min_ttc_s: float
     ssm_conflicts: int
     plan_time_s: float
@@ -193,60 +201,127 @@ class RunFacts:
     wall_time_s: float
 
 
+def r79_lateral_jerk(t_s: np.ndarray, ay_mps2: np.ndarray) -> np.ndarray:
+    """UN R79 lateral jerk [m/s^3]: filter a_y (:func:`r79_lateral_acceleration`), then
+    differentiate, then take the 500 ms moving average (in that order)."""
+    if t_s.size < 3:
+        return np.full(t_s.size, np.nan)
+    filtered = r79_lateral_acceleration(t_s, ay_mps2)
+    return moving_average(t_s, np.gradient(filtered, t_s), R79_JERK_WINDOW_S)
+
+
+def _min(values: np.ndarray) -> float:
+    v = values[~np.isnan(values)]
+    return float(v.min()) if v.size else math.inf
+
+
+def _rms(values: np.ndarray) -> float:
+    v = values[np.isfinite(values)]
+    return float(np.sqrt(np.mean(v**2))) if v.size else math.nan
+
+
+def _col(ts: pd.DataFrame, name: str) -> np.ndarray:
+    return ts[name].to_numpy(float)
+
+
+def _ttc_2d(ts: pd.DataFrame, facts: RunFacts, prefix: str) -> np.ndarray:
+    """Per-step 2-D TTC of the ego against the vehicle recorded under ``prefix``."""
+    yaw = _col(ts, "road_yaw")
+    shift = facts.ego_cg_to_front_m - 0.5 * facts.ego_length_m  # CoM to footprint centre
+    return safety.ttc_2d_s(
+        _col(ts, "road_x") + shift * np.cos(yaw), _col(ts, "road_y") + shift * np.sin(yaw),
+        yaw, facts.ego_length_m, facts.ego_width_m, _col(ts, "ego_speed"),
+        _col(ts, f"{prefix}_road_x"), _col(ts, f"{prefix}_road_y"),
+        _col(ts, f"{prefix}_road_yaw"), _col(ts, f"{prefix}_length"),
+        _col(ts, f"{prefix}_width"),
+        _col(ts, "leader_speed") if prefix == "leader" else _col(ts, f"{prefix}_speed"))
+
+
+def _max_decel(accel_mps2: np.ndarray) -> float:
+    """The strongest deceleration [m/s^2] (0 if nobody braked) among finite accelerations."""
+    finite = accel_mps2[np.isfinite(accel_mps2)]
+    return max(0.0, -float(finite.min())) if finite.size else 0.0
+
+
+def _pet(ts: pd.DataFrame, phases: LaneChangePhases) -> tuple[float, bool]:
+    """PET against the target-lane follower at the crossing, and whether it was cut off."""
+    if not phases.made:
+        return math.nan, False
+    follower = _col(ts, "target_follower_front_road_x")
+    entry = phases.crossing_index
+    if np.isnan(follower[entry]):
+        return math.inf, False  # no follower: nobody to encroach on
+    pet = float(safety.lane_change_pet_s(_col(ts, "time"), _col(ts, "ego_rear_road_x"),
+                                         follower, entry))
+    return pet, math.isinf(pet)
+
+
 def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
     """All KPIs of a run from its ``timeseries`` and the loop's :class:`RunFacts`."""
-    t = ts["time"].to_numpy(float)
-    kin = kinematics_from_positions(t, ts["road_x"].to_numpy(float),
-                                    ts["road_y"].to_numpy(float))
-    start_index = (None if math.isnan(facts.trigger_time_s)
-                   else int(np.searchsorted(t, facts.trigger_time_s - 1e-9)))
-    if start_index is None:
-        # SUMO's own models: the change starts where the ego first leaves its lane centre
-        moved = np.flatnonzero(np.abs(ts["ego_lane_offset"].to_numpy(float))
-                               > LANE_CENTRE_TOLERANCE_M)
-        start_index = int(moved[0]) if moved.size else None
-    start, end = lane_change_window(t, ts["target_lane_offset"].to_numpy(float), start_index)
-    if math.isnan(end):
-        distance = math.nan
+    t = _col(ts, "time")
+    kin = kinematics_from_positions(t, _col(ts, "road_x"), _col(ts, "road_y"))
+    phases = lane_change_phases(t, _col(ts, "road_y"), _col(ts, "road_yaw"), facts.lane_width_m)
+    made = phases.made
+    if made and phases.end_index is not None:
+        road_x = _col(ts, "road_x")
+        distance = float(road_x[phases.end_index] - road_x[phases.start_index])
     else:
-        road_x = ts["road_x"].to_numpy(float)
-        distance = float(np.interp(end, t, road_x) - np.interp(start, t, road_x))
-    ay_r79 = r79_lateral_acceleration(t, np.nan_to_num(kin.ay_mps2))
-    jerk_r79 = moving_average(t, np.nan_to_num(kin.jerk_y_mps3), R79_JERK_WINDOW_S)
-    solve = ts["solve_time_s"].to_numpy(float)
+        distance = math.nan
+    ay = np.nan_to_num(kin.ay_mps2)
+    ay_r79 = r79_lateral_acceleration(t, ay)
+    jerk_r79 = r79_lateral_jerk(t, ay)
+    after_start = np.zeros(t.size, dtype=bool)
+    if made:
+        after_start[phases.start_index:] = True
+    solve = _col(ts, "solve_time_s")
     solve = solve[np.isfinite(solve)]
     sim_time = float(t[-1] - t[0]) if t.size else 0.0
+    pet, pet_cut_off = _pet(ts, phases)
+
+    def manoeuvre(value: float) -> float:
+        return value if made else math.nan
+
     return RunKpis(
         scenario=facts.scenario,
         seed=facts.seed,
         controller=facts.controller,
+        world=facts.world,
         outcome=facts.outcome,
         collision_partner=facts.collision_partner,
         outcome_detail=facts.outcome_detail,
-        lane_change_start_s=start,
-        lane_change_end_s=end,
-        lane_change_duration_s=end - start,
-        planned_lane_change_duration_s=facts.planned_duration_s,
+        trigger_time_s=facts.trigger_time_s,
+        lane_change_start_s=phases.start_s,
+        lane_change_crossing_s=phases.crossing_s,
+        lane_change_end_s=phases.end_s,
+        lane_change_duration_s=phases.duration_s,
+        planned_manoeuvre_time_s=facts.planned_duration_s,
         lane_change_distance_m=distance,
-        max_abs_ay_mps2=max_abs(kin.ay_mps2),
+        max_abs_ay_mps2=manoeuvre(max_abs(kin.ay_mps2)),
         max_abs_ax_mps2=max_abs(kin.ax_mps2),
-        max_abs_ay_r79_mps2=max_abs(ay_r79),
-        max_abs_lateral_jerk_mps3=max_abs(kin.jerk_y_mps3),
+        max_abs_ay_r79_mps2=manoeuvre(max_abs(ay_r79)),
+        max_abs_lateral_jerk_mps3=manoeuvre(max_abs(kin.jerk_y_mps3)),
         max_abs_longitudinal_jerk_mps3=max_abs(kin.jerk_x_mps3),
-        max_abs_lateral_jerk_r79_mps3=max_abs(jerk_r79),
-        rms_lateral_error_m=_rms(ts["lateral_error"].to_numpy(float)),
-        max_lateral_error_m=max_abs(ts["lateral_error"].to_numpy(float)),
-        rms_speed_error_mps=_rms(ts["speed_error"].to_numpy(float)),
-        min_ttc_leader_s=_min(ts["ttc_leader"].to_numpy(float)),
-        min_gap_m=_min(ts["gap_to_leader"].to_numpy(float)),
-        min_ttc_target_lane_s=_min(np.fmin(ts["ttc_target_leader"].to_numpy(float),
-                                           ts["ttc_target_follower"].to_numpy(float))),
-        min_time_headway_s=_min(ts["time_headway"].to_numpy(float)),
-        max_drac_mps2=max_abs(ts["drac"].to_numpy(float)),
-        pet_s=facts.pet_s,
+        max_abs_lateral_jerk_r79_mps3=manoeuvre(max_abs(jerk_r79)),
+        rms_lateral_error_m=_rms(_col(ts, "lateral_error")),
+        max_lateral_error_m=max_abs(_col(ts, "lateral_error")),
+        rms_speed_error_mps=_rms(_col(ts, "speed_error")),
+        min_ttc_leader_s=_min(_col(ts, "ttc_leader")),
+        min_ttc_2d_leader_s=_min(_ttc_2d(ts, facts, "leader")),
+        min_gap_m=_min(_col(ts, "gap_to_leader")),
+        min_ttc_target_lane_s=_min(np.fmin(_col(ts, "ttc_target_leader"),
+                                           _col(ts, "ttc_target_follower"))),
+        min_ttc_2d_target_lane_s=_min(np.fmin(_ttc_2d(ts, facts, "target_leader"),
+                                              _ttc_2d(ts, facts, "target_follower"))),
+        min_time_gap_s=_min(_col(ts, "time_gap_leader")),
+        min_time_headway_s=_min(_col(ts, "time_headway_leader")),
+        max_drac_mps2=max_abs(_col(ts, "drac")),
+        max_drac_target_follower_mps2=manoeuvre(max_abs(_col(ts, "drac_target_follower"))),
+        max_decel_others_mps2=manoeuvre(_max_decel(_col(ts, "others_min_accel")[after_start])),
+        pet_s=pet,
+        pet_cut_off=pet_cut_off,
         ssm_min_ttc_s=facts.ssm_min_ttc_s,
         ssm_conflicts=facts.ssm_conflicts,
-        max_pose_discrepancy_m=max_abs(ts["pose_discrepancy"].to_numpy(float)),
+        max_pose_discrepancy_m=max_abs(_col(ts, "pose_discrepancy")),
         mpc_solve_time_median_s=float(np.median(solve)) if solve.size else math.nan,
         mpc_solve_time_p99_s=float(np.percentile(solve, 99)) if solve.size else math.nan,
         mpc_solve_time_max_s=float(solve.max()) if solve.size else math.nan,

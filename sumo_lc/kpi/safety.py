@@ -147,3 +147,48 @@ def lane_change_pet_s(time_s: np.ndarray, ego_rear_m: np.ndarray, other_front_m:
     f0, f1 = front[k - 1], front[k]
     frac = (point - f0) / (f1 - f0)
     return float(t[k - 1] + frac * (t[k] - t[k - 1]) - t[entry_index])
+
+
+def ttc_2d_s(a_x_m: ArrayLike, a_y_m: ArrayLike, a_yaw_rad: ArrayLike, a_length_m: ArrayLike,
+             a_width_m: ArrayLike, a_speed_mps: ArrayLike,
+             b_x_m: ArrayLike, b_y_m: ArrayLike, b_yaw_rad: ArrayLike, b_length_m: ArrayLike,
+             b_width_m: ArrayLike, b_speed_mps: ArrayLike,
+             horizon_s: float = 10.0) -> np.ndarray:
+    """2-D time to collision [s]: when the two oriented rectangles first touch if each keeps
+    its velocity (speed along its heading) and heading; inf if not within ``horizon_s``.
+
+    Rectangles are given by their centres (x, y) [m], heading [rad], length and width [m];
+    arrays broadcast (one pair per element, e.g. one per recorded step). Exact, by the
+    separating-axis theorem in the relative motion: on each of the four edge normals the
+    projected centre distance moves linearly in time, so the pair overlaps on that axis over
+    one interval of time; they touch on the intersection of the four intervals. 0 when the
+    rectangles overlap now; NaN where an input is NaN (no such vehicle).
+    """
+    ax, ay, ayaw, al, aw, av = (np.asarray(v, dtype=float) for v in
+                                (a_x_m, a_y_m, a_yaw_rad, a_length_m, a_width_m, a_speed_mps))
+    bx, by, byaw, bl, bw, bv = (np.asarray(v, dtype=float) for v in
+                                (b_x_m, b_y_m, b_yaw_rad, b_length_m, b_width_m, b_speed_mps))
+    shape = np.broadcast(ax, ay, ayaw, al, aw, av, bx, by, byaw, bl, bw, bv).shape
+    dx, dy = bx - ax, by - ay
+    qx = bv * np.cos(byaw) - av * np.cos(ayaw)
+    qy = bv * np.sin(byaw) - av * np.sin(ayaw)
+    lo = np.zeros(shape)
+    hi = np.full(shape, float(horizon_s))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for yaw in (ayaw, ayaw + np.pi / 2, byaw, byaw + np.pi / 2):
+            nx, ny = np.cos(yaw), np.sin(yaw)
+            reach = (0.5 * al * np.abs(np.cos(ayaw) * nx + np.sin(ayaw) * ny)
+                     + 0.5 * aw * np.abs(-np.sin(ayaw) * nx + np.cos(ayaw) * ny)
+                     + 0.5 * bl * np.abs(np.cos(byaw) * nx + np.sin(byaw) * ny)
+                     + 0.5 * bw * np.abs(-np.sin(byaw) * nx + np.cos(byaw) * ny))
+            p = dx * nx + dy * ny
+            q = qx * nx + qy * ny
+            moving = q != 0.0
+            t1 = np.where(moving, (-reach - p) / q, -np.inf)
+            t2 = np.where(moving, (reach - p) / q, np.inf)
+            still_apart = ~moving & (np.abs(p) > reach)
+            lo = np.maximum(lo, np.where(still_apart, np.inf, np.minimum(t1, t2)))
+            hi = np.minimum(hi, np.where(still_apart, -np.inf, np.maximum(t1, t2)))
+    ttc = np.where(lo <= hi, lo, np.inf)
+    nan = np.isnan(dx) | np.isnan(dy) | np.isnan(qx) | np.isnan(qy)
+    return np.where(nan, np.nan, ttc)

@@ -26,7 +26,7 @@ from sumo_lc.planning.config import PlannerConfig
 
 _QUADRATURE_NODES = 16
 _MARGIN = 0.99
-_CHECK_SAMPLES = 401
+_CHECK_SAMPLES = 1001  # the dense profile of the returned Plan: checked where it is exposed
 _TOLERANCE = 1e-6
 # Z' = 3 sum_i (z_{i+1} - z_i) B_i,2(t) = B_2(t) @ _SLOPE @ z
 _SLOPE = 3.0 * (np.eye(4, k=1) - np.eye(4))[:3]

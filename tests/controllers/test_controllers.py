@@ -67,7 +67,7 @@ def test_quintic_controller_completes_with_the_same_mpc(run_case, name, seed):
     k = r.kpis
     assert k.outcome == "completed" and k.controller == "quintic"
     assert k.rms_lateral_error_m < 0.05  # tracked by the MPC like the Bezier plans
-    assert k.planned_lane_change_duration_s == pytest.approx(
+    assert k.planned_manoeuvre_time_s == pytest.approx(
         quintic_duration_s(3.5, 4.0, 1.0))
     assert not math.isnan(k.lane_change_start_s)
 

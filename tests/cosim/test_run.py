@@ -3,6 +3,7 @@ determinism, the SSM cross-check, baselines and the run folder."""
 
 import math
 import subprocess
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pandas as pd
@@ -40,7 +41,7 @@ def test_paper_cases_complete_as_planned(case_runs, name):
     k = r.kpis
     scenario = sumo_lc.load_scenario(name)
     assert k.outcome == "completed" and k.collision_partner == ""
-    assert abs(k.lane_change_duration_s / k.planned_lane_change_duration_s - 1) <= 0.2
+    assert abs(k.lane_change_duration_s / k.planned_manoeuvre_time_s - 1) <= 0.25
     assert k.max_abs_ay_mps2 <= scenario.planner.ay_max
     assert k.rms_lateral_error_m < 0.05 and k.max_lateral_error_m < 0.15
     assert k.mpc_fallbacks == 0
@@ -84,6 +85,48 @@ def test_blocked_target_lane_with_gap_acceptance_never_collides():
     assert r.kpis.outcome in ("no_gap", "completed")
     assert r.kpis.collision_partner == ""
     assert r.kpis.min_gap_m > 0
+    if r.kpis.outcome == "no_gap":  # no manoeuvre: its KPIs are empty, not 0
+        for name in ("max_abs_ay_mps2", "max_abs_lateral_jerk_r79_mps3",
+                     "lane_change_duration_s", "max_decel_others_mps2", "pet_s"):
+            assert math.isnan(getattr(r.kpis, name)), name
+        assert "never crossed into the target lane" in r.kpis.outcome_detail
+
+
+def test_recording_goes_on_until_the_follower_has_passed_the_entry_point():
+    """traffic_dense seed 2: the target-lane follower is 87 m back at 27 m/s at the entry;
+    the run keeps recording after completion until it has passed, so PET is measured."""
+    k = run("traffic_dense", ["simulation.seed=2", "simulation.fcd=false"]).kpis
+    assert k.outcome == "completed" and not k.pet_cut_off
+    assert 2.5 < k.pet_s < 4.5
+    assert k.simulated_time_s > k.lane_change_end_s + 1.0
+    assert k.max_drac_target_follower_mps2 >= 0 and k.max_decel_others_mps2 >= 0
+
+
+def test_every_controller_but_lc2013_shares_one_traffic_world(tmp_path):
+    """On one seed the background vehicles are the same vehicles at the same places for
+    every controller of the sublane world, until the ego can affect them (its first second,
+    before anyone changes lane); LC2013's runs are marked as another world."""
+    def background(controller):
+        out = tmp_path / controller.replace(":", "-")
+        r = run("traffic_dense", ["simulation.seed=5", "simulation.duration=1.0"],
+                controller=controller, out_dir=out)
+        trace = {}
+        for step in ET.parse(out / "fcd.xml").getroot().iter("timestep"):
+            for v in step.iter("vehicle"):
+                if v.get("id").startswith(("pre_", "bg_")):
+                    trace[(step.get("time"), v.get("id"))] = (v.get("x"), v.get("y"),
+                                                               v.get("speed"))
+        return r.kpis.world, trace
+
+    worlds = {c: background(c) for c in ("bezier-variable", "quintic", "sumo-sl2015",
+                                         "sumo-lc2013")}
+    assert {w for w, _ in worlds.values()} == {"sublane-sl2015", "lc2013-no-sublane"}
+    reference = worlds["bezier-variable"][1]
+    assert len(reference) > 50
+    for controller in ("quintic", "sumo-sl2015"):
+        assert worlds[controller][0] == "sublane-sl2015"
+        assert worlds[controller][1] == reference, controller
+    assert worlds["sumo-lc2013"][0] == "lc2013-no-sublane"
 
 
 def test_closing_follower_is_let_past_before_the_change():

@@ -1,4 +1,5 @@
-"""KPI maths against closed forms: kinematics from positions, the R79 filters, the window."""
+"""KPI maths against closed forms: kinematics from positions, the R79 filters and jerk, the
+moving average, the lane-change phases."""
 
 import math
 
@@ -6,12 +7,14 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from scipy.signal import butter, sosfreqz  # the oracle of |H|
 
+from sumo_lc.kpi.phases import lane_change_phases
 from sumo_lc.kpi.run import (
     kinematics_from_positions,
-    lane_change_window,
     moving_average,
     r79_lateral_acceleration,
+    r79_lateral_jerk,
 )
 
 DT = 0.02
@@ -58,11 +61,54 @@ def test_moving_average_is_a_500_ms_window():
     assert avg[np.searchsorted(t, 1.0) + 11] == pytest.approx(12 / 25)
 
 
-def test_lane_change_window_starts_at_the_trigger_and_ends_when_it_stays_in():
-    t = np.arange(0.0, 10.0, 0.5)
-    offset = np.full_like(t, -3.5)
-    offset[8:] = -0.05
-    offset[10] = 0.3  # overshoot leaves the band once more
-    assert lane_change_window(t, offset, 2) == (1.0, 5.5)
-    assert math.isnan(lane_change_window(t, np.full_like(t, -3.5), 2)[1])
-    assert all(math.isnan(v) for v in lane_change_window(t, offset, None))
+def test_r79_jerk_filters_then_differentiates_then_averages_a_sinusoid():
+    """a_y = A sin(w t): in steady state the filter scales it by |H(w)|, the derivative by w
+    and the 500 ms moving average by sin(w T / 2) / (w T / 2): the closed form of R79's jerk."""
+    t = np.arange(0.0, 60.0, DT)
+    amp, freq = 1.5, 0.8  # above the 0.5 Hz cut-off, where the order of the steps matters
+    w = 2 * math.pi * freq
+    jerk = r79_lateral_jerk(t, amp * np.sin(w * t))
+    _, h = sosfreqz(butter(4, 0.5, fs=1 / DT, output="sos"), worN=[freq], fs=1 / DT)
+    half = w * 0.5 / 2
+    expected = amp * w * abs(h[0]) * math.sin(half) / half
+    steady = jerk[t > 20.0]
+    assert np.abs(steady).max() == pytest.approx(expected, rel=2e-3)
+    # not the old order (average the raw derivative, no filter): that gives amp w sinc
+    assert np.abs(steady).max() < 0.2 * amp * w * abs(math.sin(half) / half)
+
+
+def _phases(y, yaw=None, width=3.5, dt=0.5):
+    t = np.arange(len(y)) * dt
+    return lane_change_phases(t, np.asarray(y, float),
+                              np.zeros(len(y)) if yaw is None else np.asarray(yaw), width)
+
+
+def test_phases_start_cross_and_end_from_the_motion():
+    p = _phases([0, 0, 0.05, 0.3, 1.0, 2.0, 3.0, 3.45, 3.6, 3.5, 3.5])
+    assert (p.start_index, p.crossing_index, p.end_index) == (2, 5, 9)
+    assert (p.start_s, p.crossing_s, p.end_s, p.duration_s) == (1.0, 2.5, 4.5, 3.5)
+    assert p.made
+
+
+def test_a_drift_inside_the_lane_is_no_lane_change():
+    p = _phases([0, 0.3, 0.6, 0.9, 0.6, 0.3, 0.0])  # SL2015-style drift: never crosses
+    assert not p.made and math.isnan(p.start_s) and math.isnan(p.duration_s)
+
+
+def test_a_crossing_without_settling_has_no_end():
+    p = _phases([0, 1, 2, 3, 3.3, 3.3], yaw=[0, 0.1, 0.1, 0.1, 0.05, 0.05])
+    assert p.made and p.end_index is None and math.isnan(p.end_s)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-0.5, 4.0), min_size=3, max_size=40))
+def test_phases_are_ordered_and_consistent(y):
+    p = _phases(y)
+    if p.made:
+        assert p.start_index <= p.crossing_index
+        assert y[p.crossing_index] > 1.75 and all(v <= 1.75 for v in y[:p.crossing_index])
+        if p.end_index is not None:
+            assert p.crossing_index <= p.end_index
+            assert all(abs(v - 3.5) <= 0.1 for v in y[p.end_index:])
+    else:
+        assert all(v <= 1.75 for v in y)

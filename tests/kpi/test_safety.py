@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from sumo_lc.geometry.boxes import OrientedBox, boxes_overlap
 from sumo_lc.kpi.safety import (
     bumper_gap_m,
     drac_mps2,
@@ -16,6 +17,7 @@ from sumo_lc.kpi.safety import (
     pet_from_occupancy_s,
     time_headway_s,
     time_to_collision_s,
+    ttc_2d_s,
 )
 
 
@@ -98,3 +100,39 @@ def test_scalar_conflict_measures_equal_the_vectorised_ones(gap, v_follow, v_lea
     assert ttc == float(time_to_collision_s(gap, v_follow, v_lead))
     assert headway == float(time_headway_s(gap, v_follow))
     assert drac == float(drac_mps2(gap, v_follow, v_lead))
+
+
+def _sampled_ttc(a, b, horizon=10.0, dt=0.005):
+    """Brute force: step both boxes forward and test the overlap (the definition)."""
+    for k in range(int(horizon / dt) + 1):
+        t = k * dt
+        boxes = [OrientedBox(np.array([x + v * math.cos(yaw) * t]),
+                             np.array([y + v * math.sin(yaw) * t]), np.array([yaw]),
+                             np.array([length]), np.array([width]))
+                 for x, y, yaw, length, width, v in (a, b)]
+        if boxes_overlap(boxes[0], boxes[1])[0]:
+            return t
+    return math.inf
+
+
+@settings(max_examples=60, deadline=None)
+@given(dx=st.floats(-40, 40), dy=st.floats(-6, 6), yaw_a=st.floats(-0.3, 0.3),
+       yaw_b=st.floats(-0.3, 0.3), va=st.floats(0, 35), vb=st.floats(0, 35))
+def test_ttc_2d_is_the_first_touch_of_the_extrapolated_boxes(dx, dy, yaw_a, yaw_b, va, vb):
+    a = (0.0, 0.0, yaw_a, 4.6, 1.8, va)
+    b = (dx, dy, yaw_b, 4.5, 1.9, vb)
+    exact = float(ttc_2d_s(*a, *b, horizon_s=10.0))
+    sampled = _sampled_ttc(a, b)
+    if math.isinf(exact):
+        assert math.isinf(sampled) or sampled >= 10.0 - 0.01
+    else:
+        assert sampled == pytest.approx(exact, abs=0.006)
+
+
+def test_ttc_2d_closed_forms():
+    # same lane: gap 30 - 4.6 = 25.4 m closing at 10 m/s
+    assert float(ttc_2d_s(0, 0, 0, 4.6, 1.8, 20, 30, 0, 0, 4.6, 1.8, 10)) == pytest.approx(2.54)
+    # next lane, parallel: never; overlapping now: 0; a missing vehicle: NaN
+    assert math.isinf(ttc_2d_s(0, 0, 0, 4.6, 1.8, 20, 30, 3.5, 0, 4.6, 1.8, 10))
+    assert float(ttc_2d_s(0, 0, 0, 4.6, 1.8, 20, 2, 0.5, 0, 4.6, 1.8, 10)) == 0.0
+    assert math.isnan(ttc_2d_s(0, 0, 0, 4.6, 1.8, 20, math.nan, 0, 0, 4.6, 1.8, 10))

@@ -89,7 +89,8 @@ def prefill_positions(traffic: TrafficConfig, road: RoadGeometry, lane: int, flo
 def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
                ego: VehicleStart, depart_s: float = 0.0,
                ego_lane_change_model: str | None = None, seed: int = 0,
-               prefill_end_m: float | None = None) -> str:
+               prefill_end_m: float | None = None,
+               background_lane_change_model: str = "SL2015") -> str:
     """The ``.rou.xml`` text: vehicle types, the route, leader, ego and background flows.
 
     Leader and ego depart at ``depart_s`` [s] exactly where and how fast ``leader`` / ``ego``
@@ -99,6 +100,8 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
     ``"LC2013"``, ``"SL2015"``) sets the ego type's SUMO lane-change model, for baselines in
     which SUMO drives the ego. With ``traffic.prefill`` the road is already populated at
     ``depart_s`` (:func:`prefill_positions`, drawn with ``seed``) up to ``prefill_end_m``.
+    The background type names its lane-change model (``background_lane_change_model``)
+    rather than leaving SUMO to pick one by whether the sublane model is on.
     """
     for name, start in (("leader", leader), ("ego", ego)):
         if start.front_pos_m > road.length_m:
@@ -116,6 +119,7 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
              width=traffic.width_m, accel=traffic.accel_mps2, decel=traffic.decel_mps2,
              sigma=traffic.sigma, tau=traffic.tau_s, minGap=traffic.min_gap_m,
              speedFactor=speed_factor_spec(traffic, road.speed_limit_mps),
+             laneChangeModel=background_lane_change_model,
              **({"actionStepLength": traffic.action_step_s} if traffic.action_step_s else {}),
              **({} if traffic.lane_changes else {"lcKeepRight": 0, "lcSpeedGain": 0})),
         "    " + _tag("route", id=ROUTE_ID, edges=road.edge_id),
@@ -157,11 +161,13 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
 def write_routes(path: Path | str, traffic: TrafficConfig, road: RoadGeometry,
                  leader: VehicleStart, ego: VehicleStart, depart_s: float = 0.0,
                  ego_lane_change_model: str | None = None, seed: int = 0,
+                 background_lane_change_model: str = "SL2015",
                  prefill_end_m: float | None = None) -> Path:
     """Write :func:`routes_xml` to ``path`` and return the path."""
     out = Path(path)
     out.write_text(routes_xml(traffic, road, leader, ego, depart_s, ego_lane_change_model,
-                              seed, prefill_end_m), encoding="utf-8")
+                              seed, prefill_end_m, background_lane_change_model),
+                   encoding="utf-8")
     return out
 
 

@@ -1,0 +1,85 @@
+"""Lane-change phases from the ego's motion alone: one definition for every controller.
+
+From the road-frame lateral offset y of the ego's centre of mass (0 on the origin lane's
+centre, W on the target lane's) and its heading, sampled every step:
+
+* **crossing**: the first sample at which y > W / 2 (the centre passes the lane line);
+* **start**: the last sample before the crossing at which |y| <= :data:`START_BAND_M`: from
+  there the ego moved across without coming back to its lane's centre (a controller's trigger
+  or plan time is reported separately, as ``trigger_time_s``);
+* **end**: the first sample after the crossing from which |y - W| <= :data:`SETTLE_OFFSET_M`
+  and |heading| <= :data:`SETTLE_HEADING_RAD` hold to the end of the record (the run records
+  ``simulation.settle_time`` of it at least when it ends as ``completed``).
+
+A run without a crossing made no lane change: its manoeuvre KPIs are NaN. The outcomes of
+:class:`~sumo_lc.kpi.outcomes.Outcome` that depend on the motion use the same definitions
+(``no_gap``: no crossing; ``timeout``: a crossing but no end).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+START_BAND_M = 0.1
+"""Band around the origin lane's centre that the change starts from [m]."""
+SETTLE_OFFSET_M = 0.1
+"""Band around the target lane's centre the change ends in [m]."""
+SETTLE_HEADING_RAD = math.radians(1.0)
+"""Heading band the change ends in [rad]."""
+
+
+def crossed(y_m: float, lane_width_m: float) -> bool:
+    """Whether a lateral offset is past the lane line (the crossing criterion)."""
+    return y_m > 0.5 * lane_width_m
+
+
+def settled(y_m: float, yaw_rad: float, lane_width_m: float) -> bool:
+    """Whether the ego is in the settle band around the target lane's centre."""
+    return abs(y_m - lane_width_m) <= SETTLE_OFFSET_M and abs(yaw_rad) <= SETTLE_HEADING_RAD
+
+
+@dataclasses.dataclass(frozen=True)
+class LaneChangePhases:
+    """Sample indices of the phases (None: did not happen) and their times [s] (NaN)."""
+
+    start_index: int | None
+    crossing_index: int | None
+    end_index: int | None
+    start_s: float
+    crossing_s: float
+    end_s: float
+
+    @property
+    def made(self) -> bool:
+        """Whether the ego crossed into the target lane."""
+        return self.crossing_index is not None
+
+    @property
+    def duration_s(self) -> float:
+        """End minus start [s] (NaN without an end)."""
+        return self.end_s - self.start_s
+
+
+def lane_change_phases(t_s: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
+                       lane_width_m: float) -> LaneChangePhases:
+    """The phases of the first lane change in a record (see the module docstring)."""
+    t = np.asarray(t_s, dtype=float)
+    y = np.asarray(y_m, dtype=float)
+    yaw = np.asarray(yaw_rad, dtype=float)
+    over = np.flatnonzero(y > 0.5 * lane_width_m)
+    if over.size == 0:
+        return LaneChangePhases(None, None, None, math.nan, math.nan, math.nan)
+    cross = int(over[0])
+    in_start_band = np.flatnonzero(np.abs(y[:cross]) <= START_BAND_M)
+    start = int(in_start_band[-1]) if in_start_band.size else 0
+    inside = (np.abs(y - lane_width_m) <= SETTLE_OFFSET_M) & (np.abs(yaw) <= SETTLE_HEADING_RAD)
+    inside[:cross] = False
+    end: int | None = None
+    if inside[-1]:
+        outside = np.flatnonzero(~inside)
+        end = int(outside[-1]) + 1 if outside.size else cross
+    return LaneChangePhases(start, cross, end, float(t[start]), float(t[cross]),
+                            float(t[end]) if end is not None else math.nan)
