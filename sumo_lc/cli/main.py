@@ -15,13 +15,9 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from sumo_lc.cli.scenario_args import add_scenario_args
-from sumo_lc.controllers.registry import BUILTIN_NAMES, DEFAULT_CONTROLLER
 from sumo_lc.errors import SumoLcError
 
 Handler = Callable[[argparse.Namespace], int]
-_CONTROLLER_HELP = (f"who drives the ego: {', '.join(BUILTIN_NAMES)}, or your own as "
-                    "package.module:ClassName (see README, 'Your own controller')")
 
 
 def _positive_int(text: str) -> int:
@@ -43,6 +39,18 @@ def _command(sub: argparse._SubParsersAction, name: str, handler: str,
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``sumo-lc`` parser.
+
+    Its helpers (the scenario options, the controller registry: numpy, the scenario loader)
+    are imported here, not at the top of the module: the console script imports this module
+    before :func:`main` runs, and a Ctrl-C during that import could only end in a traceback.
+    Imported here, inside :func:`main`'s ``try``, it ends in one line and exit code 130.
+    """
+    from sumo_lc.cli.scenario_args import add_scenario_args
+    from sumo_lc.controllers.registry import BUILTIN_NAMES, DEFAULT_CONTROLLER
+
+    controller_help = (f"who drives the ego: {', '.join(BUILTIN_NAMES)}, or your own as "
+                        "package.module:ClassName (see README, 'Your own controller')")
     parser = argparse.ArgumentParser(
         prog="sumo-lc",
         description="Lane-change collision avoidance (cubic 3-D Bezier, Chen et al. 2019): "
@@ -64,8 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
                  help="co-simulate a scenario in SUMO (the main job)")
     add_scenario_args(p)
     p.add_argument("--seed", type=int, help="SUMO and traffic seed (simulation.seed)")
-    p.add_argument("--controller", default=DEFAULT_CONTROLLER, metavar="NAME",
-                   help=_CONTROLLER_HELP + f" (default: {DEFAULT_CONTROLLER})")
+    p.add_argument("--controller", metavar="NAME",
+                   help=controller_help + " (default: the scenario's simulation.controller, "
+                                          f"{DEFAULT_CONTROLLER} unless it says otherwise)")
     p.add_argument("--out", type=Path, metavar="DIR",
                    help="run folder (default: results/<scenario>/<timestamp>-...)")
     p.add_argument("--gui", action="store_true",
@@ -97,7 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", required=True, metavar="SEEDS",
                    help="traffic seeds: 0-999, 1,5,9 or 0-9,20-29 (simulation.seed)")
     p.add_argument("--controller", dest="controllers", action="append", metavar="NAME",
-                   help=_CONTROLLER_HELP + f" (repeatable; default {DEFAULT_CONTROLLER})")
+                   help=controller_help + f" (repeatable; default {DEFAULT_CONTROLLER})")
     p.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
                    help="sweep a scenario key, e.g. traffic.flow_lane1_vph=0,600,1200 "
                         "(repeatable: cartesian product)")
@@ -126,6 +135,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seed of the paired bootstrap (default 20190101)")
     p.add_argument("--bootstrap-resamples", type=_positive_int, default=2000, metavar="N",
                    help="bootstrap resamples (default 2000)")
+    p = sub.add_parser(
+        "cache", help="inspect or empty the MPC solver cache",
+        description="The MPC's QP function is built (and its QP data compiled to C, in the "
+                    "background the first time) once per machine and settings, then loaded "
+                    "from this cache. Its folder is $SUMO_LC_CACHE_DIR/mpc, else "
+                    "$XDG_CACHE_HOME/sumo-lc/mpc, else ~/.cache/sumo-lc/mpc; "
+                    "SUMO_LC_MPC_CODEGEN=0 turns the C compilation off, "
+                    "SUMO_LC_MPC_COMPILE=now makes the first run wait for it.")
+    actions = p.add_subparsers(dest="cache_command", required=True, metavar="ACTION")
+    _command(actions, "info", "sumo_lc.cli.cache:cmd_cache_info",
+             help="print the cache folder, its entries and size")
+    _command(actions, "clear", "sumo_lc.cli.cache:cmd_cache_clear",
+             help="remove every file of the cache")
     return parser
 
 

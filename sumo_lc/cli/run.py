@@ -7,8 +7,9 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
+from sumo_lc.cli.folders import prepare_out_folder
 from sumo_lc.config.scenario import Scenario, load_scenario
-from sumo_lc.controllers.registry import ControllerRef
+from sumo_lc.controllers.registry import ControllerRef, resolve
 from sumo_lc.cosim.run import run_scenario
 from sumo_lc.errors import InfeasiblePlanError, SolverError
 from sumo_lc.kpi.outcomes import Outcome
@@ -62,8 +63,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.seed is not None:
         overrides.append(f"simulation.seed={args.seed}")
     scenario = load_scenario(args.scenario, overrides)
-    controller = ControllerRef.parse(args.controller)
+    controller, scenario = resolve(scenario, args.controller)
     out = args.out or _default_run_dir(scenario, controller)
+    prepare_out_folder(out, keep=False)  # a file, read-only or /proc: one line, before the run
     result = run_scenario(scenario, controller=controller, out_dir=out, gui=args.gui)
     print(f"{scenario.name} / {controller} / seed {scenario.simulation.seed}")
     _print_kpi_summary(result.kpi_row())

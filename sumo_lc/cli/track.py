@@ -21,6 +21,8 @@ from pathlib import Path
 
 from sumo_lc.config.scenario import load_scenario
 from sumo_lc.control.plan_tracking import kpi_table, summary_lines, timeseries_table, track_scenario
+from sumo_lc.controllers.registry import VELOCITY_MODE_KEY
+from sumo_lc.errors import ScenarioError
 
 RESULTS_DIR = Path("results")
 
@@ -42,6 +44,11 @@ def cmd_track(args: argparse.Namespace) -> int:
     from sumo_lc.plots.tracking import plot_tracking
 
     scenario = load_scenario(args.scenario, args.overrides)
+    if VELOCITY_MODE_KEY in scenario.given:
+        raise ScenarioError(
+            f"{VELOCITY_MODE_KEY} = '{scenario.planner.velocity_mode}' of scenario "
+            f"{scenario.name} would be ignored: 'sumo-lc track' tracks both speed modes; drop "
+            "the key (or use 'sumo-lc plan' for one mode)")
     runs = track_scenario(scenario)
     folder = args.out if args.out is not None else default_folder(scenario.name)
     folder.mkdir(parents=True, exist_ok=True)

@@ -128,6 +128,10 @@ class SimulationConfig:
         10.0, unit="s", ge=0.0, le=120.0,
         doc="After completion, keep recording until the target-lane follower has passed the "
             "point where the ego entered the lane (for PET), at most this long.")
+    controller: str = text(
+        "bezier-variable",
+        doc="Who drives the ego: a built-in controller, package.module:ClassName or an entry "
+            "point (see sumo-lc run --help); --controller gives it on the command line.")
     ssm: bool = flag(True, doc="Run SUMO's SSM device on the ego as a cross-check.")
     fcd: bool = flag(True, doc="Write SUMO's FCD output into the run folder so the run can be "
                                "replayed (runs without a folder, as in sweeps, skip it).")
@@ -146,7 +150,9 @@ SECTIONS: dict[str, type] = {
     "traffic": TrafficConfig,
     "simulation": SimulationConfig,
 }
-TOP_LEVEL_KEYS = ("description",)
+TOP_LEVEL_KEYS = ("name", "description")
+"""Keys outside the sections: ``name`` (default: the file's stem; a written ``scenario.toml``
+keeps its scenario's), ``description``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,6 +170,9 @@ class Scenario:
     controller: MpcConfig
     traffic: TrafficConfig
     simulation: SimulationConfig
+    given: frozenset[str] = dataclasses.field(default=frozenset(), compare=False)
+    """The dotted keys the scenario's file or an override gave (the rest are defaults): what
+    a controller may not silently override (:func:`sumo_lc.controllers.registry.resolve`)."""
 
     @property
     def situation(self) -> Situation:
@@ -187,8 +196,8 @@ class Scenario:
     def with_overrides(self, overrides: Mapping[str, Any] | Sequence[str]) -> Scenario:
         """A copy with dotted keys replaced (``{"leader.gap": 35}`` or ``["leader.gap=35"]``)."""
         data = self.to_dict()
-        _apply_overrides(data, overrides)
-        return _build(self.name, self.source, data, origin="--set")
+        keys = _apply_overrides(data, overrides)
+        return _build(self.name, self.source, data, origin="--set", given=self.given | keys)
 
     def to_dict(self) -> dict[str, Any]:
         """Every section as a plain dict, defaults included."""
@@ -200,6 +209,7 @@ class Scenario:
     def to_toml(self) -> str:
         """The resolved scenario as TOML, every default written out, loadable again."""
         lines = [f"# scenario {self.name}, resolved by sumo_lc (all defaults filled in)",
+                 f"name = {_toml_value(self.name)}",
                  f"description = {_toml_value(self.description)}", ""]
         for section, cls in SECTIONS.items():
             lines.append(f"[{section}]")
@@ -330,13 +340,17 @@ def _did_you_mean(word: str, options: Sequence[str]) -> str:
     return f" Did you mean '{hint[0]}'?" if hint else ""
 
 
-def _build(name: str, source: Path | None, data: Mapping[str, Any], origin: str) -> Scenario:
+def _build(name: str, source: Path | None, data: Mapping[str, Any], origin: str,
+           given: frozenset[str] | None = None) -> Scenario:
     unknown = [k for k in data if k not in SECTIONS and k not in TOP_LEVEL_KEYS]
     if unknown:
         key = unknown[0]
         raise ScenarioError(
             f"{origin}: unknown section or key '{key}'.{_did_you_mean(key, list(SECTIONS))} "
             f"Allowed: {', '.join([*TOP_LEVEL_KEYS, *SECTIONS])}")
+    name = data.get("name", name)
+    if not isinstance(name, str) or not name:
+        raise ScenarioError(f"{origin}: name = {name!r}: a non-empty string")
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError(f"{origin}: description = {description!r}: a string")
@@ -357,7 +371,12 @@ def _build(name: str, source: Path | None, data: Mapping[str, Any], origin: str)
             raise ScenarioError(
                 f"{origin}: {section}.{err.key} = {err.value!r}: expected {err.allowed}"
             ) from None
-    return Scenario(name=name, source=source, description=description, **sections)
+    if given is None:  # a file: what it holds
+        given = frozenset([*(k for k in TOP_LEVEL_KEYS if k in data),
+                           *(f"{s}.{k}" for s in SECTIONS
+                             if isinstance(data.get(s), Mapping) for k in data[s])])
+    return Scenario(name=name, source=source, description=description, **sections,
+                    given=given)
 
 
 def parse_assignment(assignment: str) -> tuple[str, Any]:
@@ -376,11 +395,14 @@ def parse_assignment(assignment: str) -> tuple[str, Any]:
 
 def _apply_overrides(
     data: dict[str, Any], overrides: Mapping[str, Any] | Sequence[str]
-) -> None:
+) -> frozenset[str]:
+    """Apply the overrides to ``data``; the dotted keys they set."""
     items = (overrides.items() if isinstance(overrides, Mapping)
              else [parse_assignment(a) for a in overrides])
+    keys: set[str] = set()
     for key, value in items:
         section, dot, name = key.partition(".")
+        keys.add(key)
         if section in TOP_LEVEL_KEYS and not dot:
             data[section] = value
             continue
@@ -394,6 +416,7 @@ def _apply_overrides(
                 f"--set {key}: unknown key '{name}' in [{section}].{_did_you_mean(name, allowed)} "
                 f"Allowed: {', '.join(allowed)}")
         data.setdefault(section, {})[name] = value
+    return frozenset(keys)
 
 
 _README_HEAD = """# Scenarios

@@ -20,9 +20,13 @@ import importlib
 import importlib.metadata
 import re
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 from sumo_lc.controllers.interface import Controller, EgoModel
 from sumo_lc.errors import SumoLcError
+
+if TYPE_CHECKING:
+    from sumo_lc.config.scenario import Scenario
 
 ENTRY_POINT_GROUP = "sumo_lc.controllers"
 _PATH = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
@@ -128,6 +132,43 @@ class ControllerRef:
 
     def __str__(self) -> str:
         return self.name
+
+
+_VELOCITY_MODE = {BuiltinController.BEZIER_VARIABLE: "variable",
+                  BuiltinController.BEZIER_CONSTANT: "constant"}
+CONTROLLER_KEY = "simulation.controller"
+VELOCITY_MODE_KEY = "planner.velocity_mode"
+
+
+def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
+        ControllerRef, Scenario]:
+    """The controller of a run and the scenario that says so: ``requested`` (``--controller``)
+    or the scenario's ``simulation.controller``; the returned scenario records it (and, for
+    the Bezier controllers, the speed mode they plan with), so that its written file repeats
+    the run. A controller asked for that contradicts a key the scenario gives (its own
+    ``simulation.controller``, or ``planner.velocity_mode`` against ``bezier-variable`` /
+    ``bezier-constant``) is a :class:`ControllerError` naming both."""
+    given = scenario.given
+    if requested is None:
+        ref = ControllerRef.parse(scenario.simulation.controller)
+    else:
+        ref = requested if isinstance(requested, ControllerRef) else ControllerRef.parse(
+            requested)
+        if CONTROLLER_KEY in given and scenario.simulation.controller != ref.name:
+            raise ControllerError(
+                f"--controller {ref.name} contradicts {CONTROLLER_KEY} = "
+                f"'{scenario.simulation.controller}' of scenario {scenario.name}: give one")
+    overrides: dict[str, str] = {CONTROLLER_KEY: ref.name}
+    mode = _VELOCITY_MODE.get(ref.builtin) if ref.builtin else None
+    if mode is not None:
+        if VELOCITY_MODE_KEY in given and scenario.planner.velocity_mode != mode:
+            raise ControllerError(
+                f"{VELOCITY_MODE_KEY} = '{scenario.planner.velocity_mode}' contradicts the "
+                f"controller {ref.name} (which plans with {mode} speed): use bezier-"
+                f"{scenario.planner.velocity_mode}, or drop the key")
+        overrides[VELOCITY_MODE_KEY] = mode
+    resolved = scenario.with_overrides(overrides)
+    return ref, dataclasses.replace(resolved, given=given)
 
 
 def _entry_points() -> dict[str, str]:

@@ -23,7 +23,7 @@ from sumo_lc.config.scenario import Scenario
 from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import LoopTimings
 from sumo_lc.controllers.interface import Controller, ControllerSummary, EgoModel
-from sumo_lc.controllers.registry import DEFAULT_CONTROLLER, ControllerRef
+from sumo_lc.controllers.registry import ControllerRef, resolve
 from sumo_lc.cosim.loop import SENSOR_RANGE_M, run_loop
 from sumo_lc.cosim.outputs import write_run
 from sumo_lc.cosim.sumo.facade import SumoOptions, SumoSession
@@ -144,12 +144,13 @@ def _options(scenario: Scenario, ego_model: EgoModel, road: RoadGeometry, work: 
 def run_scenario(
     scenario: Scenario,
     *,
-    controller: str | ControllerRef = DEFAULT_CONTROLLER,
+    controller: str | ControllerRef | None = None,
     out_dir: Path | None = None,
     cache: ControllerCache | None = None,
     gui: bool = False,
 ) -> RunResult:
-    """Run the scenario in SUMO with ``controller``; return (and optionally write) the result.
+    """Run the scenario in SUMO with ``controller`` (default: the scenario's
+    ``simulation.controller``); return (and optionally write) the result.
 
     Planner and solver failures are outcomes of the run (``infeasible_plan``,
     ``solver_failure``), not exceptions; a SUMO that cannot start, a network that disagrees
@@ -159,7 +160,7 @@ def run_scenario(
     :func:`sumo_lc.plots.run.write_run_figures`'s.
     """
     wall_start = time.perf_counter()
-    ref = controller if isinstance(controller, ControllerRef) else ControllerRef.parse(controller)
+    ref, scenario = resolve(scenario, controller)
     cache = cache if cache is not None else ControllerCache()
     driver = cache.controller(ref)
     road = load_road(scenario.network_path)

@@ -62,3 +62,9 @@ def test_console_script_runs_without_traceback():
                             capture_output=True, text=True, check=False)
     assert result.returncode == 2
     assert "Traceback" not in result.stderr and result.stderr.startswith("sumo-lc: error:")
+
+
+def test_track_refuses_a_speed_mode_it_would_ignore(capsys):
+    assert main(["track", "--scenario", "case1_72kmh", "--set",
+                 "planner.velocity_mode=constant"]) == 2
+    assert "tracks both speed modes" in capsys.readouterr().err

@@ -97,3 +97,31 @@ def test_an_infeasible_plan_writes_the_folder_says_why_and_exits_3(tmp_path, cap
     kpis = pd.read_csv(out / "kpis.csv")
     assert kpis["outcome"].iloc[0] == "infeasible_plan"
     assert kpis["outcome_detail"].iloc[0].startswith("infeasible plan (Eq. 13")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--set", "planner.velocity_mode=constant"],
+     "planner.velocity_mode = 'constant' contradicts the controller bezier-variable"),
+    (["--set", "planner.velocity_mode=variable", "--controller", "bezier-constant"],
+     "contradicts the controller bezier-constant"),
+    (["--set", "simulation.controller=quintic", "--controller", "sumo-lc2013"],
+     "--controller sumo-lc2013 contradicts simulation.controller = 'quintic'"),
+])
+def test_a_key_the_controller_would_override_is_refused(argv, message, capsys):
+    assert main(["run", "--scenario", "case1_72kmh", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err
+
+
+def test_the_written_scenario_repeats_the_run_controller_and_name_included(tmp_path):
+    first, again = tmp_path / "first", tmp_path / "again"
+    assert main(["run", "--scenario", "case1_72kmh", "--controller", "bezier-constant",
+                 "--set", "simulation.fcd=false", "--out", str(first)]) == 0
+    written = (first / "scenario.toml").read_text()
+    assert 'controller = "bezier-constant"' in written and 'velocity_mode = "constant"' in written
+    assert main(["run", "--scenario", str(first / "scenario.toml"), "--out", str(again)]) == 0
+    a, b = (pd.read_csv(d / "timeseries.csv").drop(columns=["solve_time_s"])
+            for d in (first, again))
+    pd.testing.assert_frame_equal(a, b)
+    k = pd.read_csv(again / "kpis.csv")
+    assert k["controller"].iloc[0] == "bezier-constant" and k["scenario"].iloc[0] == "case1_72kmh"
