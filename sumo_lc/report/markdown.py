@@ -45,12 +45,17 @@ def rate_cell(row: pd.Series, prefix: str) -> str:
 
 
 def kpi_cell(row: pd.Series, kpi: str) -> str:
-    """``mean ± std, median [p5, p95]`` of the summary row's ``<kpi>_*`` columns."""
+    """``mean ± std, median [p5, p95]`` of the summary row's ``<kpi>_*`` columns, and
+    ``(n = K)`` when the KPI has fewer values than ok runs (NaN: it did not apply, e.g. no
+    lane change was made; infinite values are counted apart)."""
     std = row[f"{kpi}_std"]
     if std <= 1e-9 * max(1.0, abs(row[f"{kpi}_mean"])):  # float noise of equal values
         std = 0.0
+    n = int(row[f"{kpi}_n"]) + int(row[f"{kpi}_n_inf"])
+    count = f" (n = {n})" if n < int(row["n_ok"]) else ""
     return (f"{fmt(row[f'{kpi}_mean'])} ± {fmt(std)}, "
-            f"{fmt(row[f'{kpi}_median'])} [{fmt(row[f'{kpi}_p5'])}, {fmt(row[f'{kpi}_p95'])}]")
+            f"{fmt(row[f'{kpi}_median'])} [{fmt(row[f'{kpi}_p5'])}, {fmt(row[f'{kpi}_p95'])}]"
+            f"{count}")
 
 
 def summary_markdown(
@@ -80,7 +85,8 @@ def summary_markdown(
     header = ["scenario", "grid point", "controller", "n ok", "collision rate",
               "completion rate", *kpis]
     rows = [[str(r["scenario"]), str(r["grid_id"]), str(r["controller"]),
-             f"{r['n_ok']}/{r['n']}", rate_cell(r, "collision"), rate_cell(r, "completion"),
+             f"{r['n_ok']}/{r['n']}" + (" (seed-invariant)" if r.get("seed_invariant") else ""),
+             rate_cell(r, "collision"), rate_cell(r, "completion"),
              *(kpi_cell(r, k) for k in kpis)]
             for _, r in report.summary.iterrows()]
     parts += ["## Per scenario, grid point and controller", "", md_table(header, rows), ""]

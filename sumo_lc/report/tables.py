@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
 
 from sumo_lc.kpi.outcomes import Outcome
+from sumo_lc.kpi.run import WALL_CLOCK_FIELDS
 from sumo_lc.report.frames import (
     CASE_KEYS,
     GROUP_KEYS,
@@ -71,6 +73,17 @@ def _outcomes(ok: pd.DataFrame) -> pd.Series:
     return ok["outcome"].astype(str)
 
 
+def seed_invariant(ok: pd.DataFrame, kpis: Sequence[str]) -> bool:
+    """Whether several ok runs (seeds) gave one and the same run: every KPI that measures
+    the simulation (not the machine) and the outcome equal. Their intervals then count one
+    run many times: the report marks the group."""
+    if len(ok) < 2:
+        return False
+    measured = [k for k in kpis if k not in WALL_CLOCK_FIELDS and k != "seed"]
+    same = ok[[*measured, "outcome"]].astype(str).nunique(dropna=False)
+    return bool((same <= 1).all())
+
+
 def summarize(runs: pd.DataFrame) -> pd.DataFrame:
     """One row per scenario x grid point x controller: counts (``n``, ``n_ok``,
     ``n_failed``), collision and completion rates with Wilson intervals, and
@@ -89,6 +102,7 @@ def summarize(runs: pd.DataFrame) -> pd.DataFrame:
             record.update(_rate_columns(prefix, int((outcome == counted).sum()), len(ok)))
         for kpi in kpis:
             record.update(_kpi_columns(kpi, ok[kpi]))
+        record["seed_invariant"] = seed_invariant(ok, kpis)
         records.append(record)
     summary = pd.DataFrame.from_records(records)
     if summary.empty:
@@ -119,6 +133,8 @@ def paired(
         by_controller = {c: case[case["controller"] == c].set_index("seed") for c in controllers}
         for a, b in itertools.combinations(controllers, 2):
             left, right = by_controller[a], by_controller[b]
+            if not _same_world(left, right):
+                continue  # another traffic world (LC2013): no pairing on seeds
             seeds = left.index.intersection(right.index).sort_values()
             for kpi in kpis:
                 va = pd.to_numeric(left.loc[seeds, kpi], errors="coerce").to_numpy(dtype=float)
@@ -140,6 +156,14 @@ def paired(
     if frame.empty:
         return frame
     return sort_groups(frame, controller_col="controller_a")
+
+
+def _same_world(left: pd.DataFrame, right: pd.DataFrame) -> bool:
+    """Whether two controllers' runs share one traffic world (rows without a ``world``
+    column, from older sweeps, are taken to)."""
+    if "world" not in left.columns or "world" not in right.columns:
+        return True
+    return set(left["world"].dropna()) == set(right["world"].dropna())
 
 
 def build_report(

@@ -282,7 +282,10 @@ def test_summary_markdown_has_the_numbers(report: Report) -> None:
             "| min_ttc_leader_s | max_abs_ay_mps2 | lane_change_duration_s |") in lines
     assert (f"| s | {FLOW}=0 | bezier-variable | 5/5 | 0.2 [0.0362, 0.624] "
             "| 0.6 [0.231, 0.882] | 2.5 ± 1.29, 2.5 [1.15, 3.85] | 1.2 ± 0.447, 1 [1, 1.8] "
-            "| 3.33 ± 0.577, 3 [3, 3.9] |") in lines
+            "| 3.33 ± 0.577, 3 [3, 3.9] (n = 3) |") in lines  # two runs changed no lane
+    # groups whose seeds all gave one run are marked: their intervals count it many times
+    assert any(ln.startswith(f"| s | {FLOW}=600 | bezier-variable | 2/2 (seed-invariant) |")
+               for ln in lines)
     assert (f"| s | {FLOW}=0 | sumo-lc2013 | 4/5 | 0 [0, 0.49] | 1 [0.51, 1] "
             "| 2 ± 1.29, 2 [0.65, 3.35] | 16 ± 0, 16 [16, 16] | 3 ± 0, 3 [3, 3] |") in lines
     assert (f"| s | {FLOW}=1200 | bezier-variable | 0/1 | – [–, –] | – [–, –] "
@@ -324,3 +327,16 @@ def test_write_report_without_plots(report: Report, tmp_path: Path) -> None:
     written = write_report(report, tmp_path, plots=False)
     assert sorted(p.name for p in written) == ["paired.csv", "summary.csv", "summary.md"]
     assert not (tmp_path / "plots").exists()
+
+
+def test_controllers_of_different_traffic_worlds_are_not_paired() -> None:
+    rows = [{"job_id": f"{c}{s}", "scenario": "s", "grid_id": "base", "controller": c,
+             "seed": s, "status": "ok", "outcome": "completed", "world": world,
+             "max_abs_ay_mps2": 1.0 + s}
+            for c, world in (("bezier-variable", "sublane-sl2015"),
+                             ("quintic", "sublane-sl2015"),
+                             ("sumo-lc2013", "lc2013-no-sublane"))
+            for s in range(3)]
+    paired = build_report(pd.DataFrame(rows), seed=1, n_resamples=50).paired
+    pairs = set(zip(paired["controller_a"], paired["controller_b"], strict=True))
+    assert pairs == {("bezier-variable", "quintic")}
