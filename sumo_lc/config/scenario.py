@@ -430,7 +430,7 @@ the file, the key, the value and what is allowed. `sumo-lc list` shows the scena
 Shipped: the paper's cases (Section 4.2: `case1_72kmh`, `case2_36kmh`, `case3_gap25/30/35`,
 `case3_leader30/40/50kmh`; no traffic) and traffic variants (`traffic_light`,
 `traffic_dense`: target-lane traffic at highway speed; `closing_follower`: a fast car closing
-in the target lane; `leader_brakes`).
+in the target lane, and `closing_follower_seeded`, its variant with random cars; `leader_brakes`).
 
 Every run writes its scenario resolved (all defaults filled in) as `scenario.toml`, which
 repeats the run exactly. This page is generated: `sumo-lc keys > scenarios/README.md`.
