@@ -1,9 +1,11 @@
 """End-to-end speed of the co-simulation: real-time factor and where the time goes.
 
 Runs paper case 1 without traffic and with dense target-lane traffic, each with the ego driven
-by planner + MPC (``bezier-variable``) and, as the floor measured in the same run, by SUMO's
-own models (``sumo-lc2013``). Every run simulates a fixed stretch (the lane change, then
-straight driving: ``settle_time`` is raised so the run does not stop at completion).
+by planner + MPC (``bezier-variable``, ``quintic``) and, as the floor measured in the same run,
+by SUMO's own models (``sumo-sl2015``: the same world, sublane model on; ``sumo-lc2013``: no
+sublane model, a cheaper SUMO step). Every run simulates a fixed stretch (the lane change, then
+straight driving: ``settle_time`` is raised so the run does not stop at completion). The MPC's
+QP data are compiled first (``SUMO_LC_MPC_COMPILE=now``), as every run after the first does.
 
     python benchmarks/bench_cosim.py [--repeats 3] [--duration 20]
 
@@ -15,13 +17,15 @@ MPC, plant and logging, and the start-up (SUMO start, routes, KPIs, outside the 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 
 import sumo_lc
 from sumo_lc.cosim.run import ControllerCache, run_scenario
 
 CASES = (("case1_72kmh", "no traffic"), ("traffic_dense", "dense target lane, 1200 veh/h"))
-CONTROLLERS = ("bezier-variable", "sumo-lc2013")
+CONTROLLERS = ("bezier-variable", "quintic", "sumo-sl2015", "sumo-lc2013")
+FLOOR = "sumo-sl2015"
 PARTS = ("sumo", "perception", "decision", "mpc", "plant", "logging")
 
 
@@ -30,18 +34,22 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--duration", type=float, default=20.0, help="simulated s per run")
     args = parser.parse_args()
+    os.environ.setdefault("SUMO_LC_MPC_COMPILE", "now")
     cache = ControllerCache()
     overrides = [f"simulation.duration={args.duration}",
                  f"simulation.settle_time={min(args.duration, 30.0)}"]
-    print("| scenario | ego driven by | real-time factor (median) | min | ms/step | "
-          + " | ".join(PARTS) + " | start-up [s] |")
-    print("|---|---|---|---|---|" + "---|" * len(PARTS) + "---|")
+    print("| scenario | ego driven by | real-time factor (median) | min | vs floor | ms/step | "
+          "beyond SUMO's step | " + " | ".join(PARTS) + " | start-up [s] |")
+    print("|---|---|---|---|---|---|---|" + "---|" * len(PARTS) + "---|")
     for name, label in CASES:
         scenario = sumo_lc.load_scenario(name, overrides)
+        rows = {}
         for controller in CONTROLLERS:
             run_scenario(scenario, controller=controller, cache=cache)  # warm caches
-            results = [run_scenario(scenario, controller=controller, cache=cache)
-                       for _ in range(args.repeats)]
+            rows[controller] = [run_scenario(scenario, controller=controller, cache=cache)
+                                for _ in range(args.repeats)]
+        floor = statistics.median(r.kpis.real_time_factor for r in rows[FLOOR])
+        for controller, results in rows.items():
             rtf = [r.kpis.real_time_factor for r in results]
             best = min(results, key=lambda r: -r.kpis.real_time_factor)
             parts = best.timings.per_step_ms()
@@ -49,7 +57,8 @@ def main() -> None:
             startup = statistics.median(r.kpis.wall_time_s - r.kpis.loop_wall_time_s
                                         for r in results)
             print(f"| {name} ({label}) | {controller} | {statistics.median(rtf):.1f}x | "
-                  f"{min(rtf):.1f}x | {per_step:.3f} | "
+                  f"{min(rtf):.1f}x | {statistics.median(rtf) / floor:.2f} | {per_step:.3f} | "
+                  f"{per_step - parts['sumo']:.3f} | "
                   + " | ".join(f"{parts[p]:.3f}" for p in PARTS) + f" | {startup:.2f} |")
 
 
