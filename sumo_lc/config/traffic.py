@@ -74,3 +74,21 @@ class TrafficConfig:
     def mean_speed_mps(self, speed_limit_mps: float) -> float:
         """Mean desired speed of background vehicles [m/s]."""
         return self.speed_mean * (speed_limit_mps if self.speed_basis == "limit_factor" else 1.0)
+
+    @property
+    def random_elements(self) -> tuple[str, ...]:
+        """What the seed draws in this traffic (empty: every seed gives the same run)."""
+        if self.flow_lane0_vph <= 0 and self.flow_lane1_vph <= 0:
+            return ()
+        found = []
+        if self.arrivals == "poisson":
+            found.append("Poisson departures")
+        if self.speed_std > 0 and self.speed_max > self.speed_min:
+            found.append("desired speeds")
+        if self.sigma > 0:
+            found.append("driver imperfection (sigma)")
+        if self.prefill:
+            found.append("prefilled positions")
+        if self.lane_changes:
+            found.append("background lane changes")
+        return tuple(found)
