@@ -79,6 +79,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run folder (default: results/<scenario>/<timestamp>-...)")
     p.add_argument("--gui", action="store_true",
                    help="run in sumo-gui (needs a display), with the plan drawn")
+    p.add_argument("--no-figures", action="store_true",
+                   help="write the numbers only (no run.png / plan.png, no matplotlib)")
+    p.add_argument("--animate", action="store_true",
+                   help="also write run.mp4 (as 'sumo-lc animate' does)")
+
+    p = _command(sub, "animate", "sumo_lc.cli.animate:cmd_animate",
+                 help="an MP4 (and GIF) of a run, from its folder's files",
+                 description="Bird's-eye view following the ego (every vehicle within 200 m, "
+                             "the reference, the plan and its safety circle where there is "
+                             "one), a time/speed/phase overlay and a strip of a_y, speed and "
+                             "gaps with a cursor; written into the run folder as run.mp4.")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR",
+                   help="a folder made by 'sumo-lc run' (needs its fcd.xml)")
+    p.add_argument("--gif", action="store_true",
+                   help="also write run.gif (at most 10 fps, 640x360)")
+    p.add_argument("--fps", type=float, default=25.0, metavar="N",
+                   help="frames per second of the MP4 (default 25)")
+    p.add_argument("--speed", type=float, default=1.0, metavar="X",
+                   help="playback speed, 1 = real time (default), 0.5 = half speed")
+    p.add_argument("--still", type=float, metavar="SECONDS",
+                   help="also write the frame at this simulation time as still-<T>s.png")
 
     p = _command(sub, "plot-family", "sumo_lc.cli.plan:cmd_plot_family",
                  help="draw Fig. 5, 8, 9 (families of plans)")

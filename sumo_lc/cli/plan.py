@@ -4,14 +4,73 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import shutil
 import sys
+from pathlib import Path
 
 from sumo_lc.cli.scenario_args import scenario_of
+from sumo_lc.errors import SumoLcError
 from sumo_lc.planning.planner import plan_manoeuvre
+
+PLAN_FIGURE_NAME = "plan.png"
+"""The file ``--plot DIR`` writes into an existing folder ``DIR``."""
+DEFAULT_FIGURE_SUFFIX = ".png"
+"""The format of ``--plot NAME`` given without an extension (matplotlib's default too)."""
+
+
+class PlotPathError(SumoLcError):
+    """A ``--plot`` file that cannot be written: unknown format, missing or unusable folder."""
+
+
+def plot_target(path: Path, supported: dict[str, str]) -> Path:
+    """The file ``--plot PATH`` writes, checked before anything is planned.
+
+    An existing folder gets :data:`PLAN_FIGURE_NAME` inside it; a name without an extension
+    gets :data:`DEFAULT_FIGURE_SUFFIX`. ``supported`` maps the extensions the figure backend
+    writes (without the dot) to their descriptions (matplotlib's
+    ``FigureCanvasBase.get_supported_filetypes()``). Raises :class:`PlotPathError` for another
+    extension, or a folder that does not exist or is not a folder.
+    """
+    if path.is_dir():
+        path = path / PLAN_FIGURE_NAME
+    elif not path.suffix:
+        path = path.with_suffix(DEFAULT_FIGURE_SUFFIX)
+    extension = path.suffix.lower().removeprefix(".")
+    if extension not in supported:
+        raise PlotPathError(f"--plot {path}: cannot write a '.{extension}' figure; allowed "
+                            f"extensions: {', '.join(sorted(supported))}")
+    parent = path.parent
+    if not parent.is_dir():
+        what = "is not a folder" if parent.exists() else "does not exist"
+        raise PlotPathError(f"--plot {path}: the folder {parent} {what}")
+    if path.is_dir():
+        raise PlotPathError(f"--plot {path}: is a folder, expected a file name")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise PlotPathError(f"--plot {path}: the folder {parent} is not writable")
+    return path
+
+
+def figure_formats() -> dict[str, str]:
+    """The figure extensions this machine can write: matplotlib's, less ``pgf`` when its TeX
+    system (``rcParams['pgf.texsystem']``, xelatex by default) is not installed."""
+    import matplotlib  # only when drawing: not for --json alone
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = dict(FigureCanvasBase.get_supported_filetypes())
+    if shutil.which(matplotlib.rcParams["pgf.texsystem"]) is None:
+        formats.pop("pgf", None)
+    return formats
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """Plan the scenario's manoeuvre; print JSON or a summary; optionally plot Fig. 1-3."""
+    figures = None
+    plot_path = None
+    if args.plot:
+        from sumo_lc.plots import planning as figures  # matplotlib only when drawing
+
+        plot_path = plot_target(args.plot, figure_formats())  # before planning
     scenario = scenario_of(args)
     plan = plan_manoeuvre(scenario.situation, scenario.planner)
     if args.json:
@@ -32,12 +91,14 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(f"  max |a_y| = {d['max_lateral_accel']:.2f} m/s^2, max |a_x| = "
               f"{d['max_longitudinal_accel']:.2f} m/s^2, max curvature = "
               f"{d['max_curvature']:.4f} 1/m")
-    if args.plot:
-        from sumo_lc.plots import planning as figures  # matplotlib only when drawing
-
-        out = figures.plot_plan(plan, args.plot, leader_length_m=scenario.leader.length,
-                        leader_width_m=scenario.leader.width,
-                        title=f"{scenario.name}: {scenario.description}")
+    if figures is not None and plot_path is not None:
+        try:
+            out = figures.plot_plan(plan, plot_path, leader_length_m=scenario.leader.length,
+                                    leader_width_m=scenario.leader.width,
+                                    title=f"{scenario.name}: {scenario.description}")
+        except OSError as err:
+            raise PlotPathError(f"--plot {plot_path}: cannot write: "
+                                f"{err.strerror or err}") from None
         print(f"plot written to {out}", file=sys.stderr if args.json else sys.stdout)
     return 0
 

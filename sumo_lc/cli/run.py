@@ -13,7 +13,6 @@ from sumo_lc.controllers.registry import ControllerRef, resolve
 from sumo_lc.cosim.run import run_scenario
 from sumo_lc.errors import InfeasiblePlanError, SolverError
 from sumo_lc.kpi.outcomes import Outcome
-from sumo_lc.plots.run import write_run_figures
 
 OUTCOME_EXIT_CODES = {
     Outcome.INFEASIBLE_PLAN: InfeasiblePlanError.exit_code,
@@ -71,8 +70,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     _print_kpi_summary(result.kpi_row())
     print(f"run written to {out}/ (timeseries.csv, kpis.csv, scenario.toml, replay.sumocfg)",
           flush=True)
-    figures = write_run_figures(out, scenario, result.kpis, result.timeseries, result.plan)
-    print(f"figures: {', '.join(f.name for f in figures)}")
+    if not args.no_figures:
+        # matplotlib only now, after the numbers are written and printed
+        from sumo_lc.plots.run import write_run_figures
+
+        figures = write_run_figures(out, scenario, result.kpis, result.timeseries,
+                                    result.plan)
+        print(f"figures: {', '.join(f.name for f in figures)}")
+    if args.animate:  # matplotlib and ffmpeg only when asked for, after the numbers
+        from sumo_lc.plots.animation import animate_run
+
+        print(f"animation: {', '.join(f.name for f in animate_run(out))}", flush=True)
     code = OUTCOME_EXIT_CODES.get(Outcome(result.kpis.outcome), 0)
     if code:
         print(f"sumo-lc: {result.kpis.outcome}: {result.kpis.outcome_detail}", file=sys.stderr)

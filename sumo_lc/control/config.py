@@ -7,6 +7,19 @@ import dataclasses
 from sumo_lc.config.fields import choice, flag, quantity, validate
 from sumo_lc.errors import ParameterError
 
+MIN_PREDICTION_HORIZON = 4
+"""Smallest prediction horizon Np [steps] the controller works with. Measured in SUMO
+(``sumo-lc run``, Nc = 1): Np = 1 and 2 lose the ego ("left the simulation"), Np = 3 completes
+case 1 only after a 16 s oscillating lane change (1.1 m lateral error, |a_y| 7.6 m/s^2);
+Np = 4 tracks case 1, case 2 and case 3 (D = 25 m) within 0.2 m."""
+MAX_PREDICTION_HORIZON = 50
+"""Largest prediction horizon Np [steps]. The cold build (``benchmarks/bench_mpc_build.py``,
+no solver cache) grows with Np x Nc: 1.1 s at the paper's Np 20 x Nc 5, 8 s and 300 MB at
+Np 50 x Nc 10 (the largest allowed) on a 2-core machine; Np 80 x Nc 20 took 42 s and 1.1 GB,
+and Np 200 x Nc 50 did not finish in 4 minutes at 11 GB."""
+MAX_CONTROL_HORIZON = 10
+"""Largest control horizon Nc [steps] (see :data:`MAX_PREDICTION_HORIZON`)."""
+
 
 @dataclasses.dataclass(frozen=True)
 class MpcConfig:
@@ -21,10 +34,14 @@ class MpcConfig:
         0.02, unit="s", gt=0.0, le=0.5, doc="Control period and prediction step (paper: 0.02)."
     )
     prediction_horizon: int = quantity(
-        20, unit="-", ge=1, le=200, integer=True, doc="Prediction horizon Np [steps]."
+        20, unit="-", ge=MIN_PREDICTION_HORIZON, le=MAX_PREDICTION_HORIZON, integer=True,
+        doc="Prediction horizon Np [steps]. Below 4 the tracking oscillates or the ego leaves "
+        "the road; the build time grows with Np x Nc (8 s at 50 x 10).",
     )
     control_horizon: int = quantity(
-        5, unit="-", ge=1, le=50, integer=True, doc="Control horizon Nc [steps] (<= Np)."
+        5, unit="-", ge=1, le=MAX_CONTROL_HORIZON, integer=True,
+        doc="Control horizon Nc [steps] (<= Np). The build time grows with Np x Nc (8 s at "
+        "50 x 10).",
     )
     weight_lateral: float = quantity(
         100.0, unit="1/m^2", ge=0.0, doc="Weight of the cross-track error e_lat."

@@ -22,8 +22,9 @@ access to it: only sumo_lc, SUMO and the network files installed on every node.
 
 from __future__ import annotations
 
+import itertools
 import uuid
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator
 from typing import Any
 
 from sumo_lc.cosim.run import ControllerCache
@@ -32,6 +33,9 @@ from sumo_lc.sweep.spec import Job, SweepError
 
 PLUGIN_NAME = "sumo-lc-controller-cache"
 _WORKER_WAIT_S = 60.0
+IN_FLIGHT_PER_WORKER = 4
+"""Jobs submitted ahead per worker thread: enough to keep every worker busy, few enough that
+a sweep of a million jobs never has a million futures (and pickled jobs) in the client."""
 
 
 def require_distributed() -> Any:
@@ -76,8 +80,11 @@ class DaskExecutor:
         self.scheduler = scheduler
         self.n_workers = n_workers
 
-    def run(self, jobs: Sequence[Job]) -> Iterator[JobResult]:
-        """Results of ``jobs`` in completion order; closing the iterator cancels the rest."""
+    def run(self, jobs: Iterable[Job]) -> Iterator[JobResult]:
+        """Results of ``jobs`` in completion order; closing the iterator cancels the rest.
+
+        Jobs are submitted :data:`IN_FLIGHT_PER_WORKER` per worker thread ahead, the next one
+        as each finishes."""
         distributed = require_distributed()
         cluster = None
         if self.scheduler is None:
@@ -91,34 +98,43 @@ class DaskExecutor:
             if cluster is not None:
                 cluster.close()
             raise SweepError(f"--scheduler {self.scheduler}: cannot connect: {err}") from None
-        futures: list[Any] = []
+        by_key: dict[str, tuple[Any, Job]] = {}  # the futures in flight and their jobs
         try:
-            _check_workers(client)
+            n_threads = _check_workers(client)
             client.register_plugin(ControllerCachePlugin(), name=PLUGIN_NAME)
             token = uuid.uuid4().hex[:8]
-            by_key = {}
-            for job in jobs:
+            queue = iter(jobs)
+
+            def submit(job: Job) -> Any:
                 future = client.submit(run_job_on_worker, job, pure=False,
                                        key=f"sumo-lc-{job.job_id}-{token}")
-                by_key[future.key] = job
-                futures.append(future)
-            for future in distributed.as_completed(futures):
-                job = by_key[future.key]
+                by_key[future.key] = (future, job)
+                return future
+
+            first = [submit(job) for job in
+                     itertools.islice(queue, IN_FLIGHT_PER_WORKER * max(n_threads, 1))]
+            running = distributed.as_completed(first)
+            for future in running:
+                _, job = by_key.pop(future.key)
                 try:
                     result = future.result()
                 except Exception as err:  # KilledWorker, lost data: a failed job, not a crash
                     result = failed_result(job, f"{type(err).__name__}: {err}")
                 future.release()
+                following = next(queue, None)
+                if following is not None:
+                    running.add(submit(following))
                 yield result
         finally:
-            if futures:
-                client.cancel(futures)
+            if by_key:
+                client.cancel([future for future, _ in by_key.values()])
             client.close()
             if cluster is not None:
                 cluster.close()
 
 
-def _check_workers(client: Any) -> None:
+def _check_workers(client: Any) -> int:
+    """Wait for a worker; refuse workers with several threads; the cluster's thread count."""
     try:
         client.wait_for_workers(1, timeout=_WORKER_WAIT_S)
     except TimeoutError:
@@ -130,3 +146,4 @@ def _check_workers(client: Any) -> None:
         raise SweepError(
             f"Dask worker(s) {', '.join(threaded)} run several threads: libsumo runs one "
             "simulation per process, start workers with 'dask worker ADDRESS --nthreads 1'")
+    return sum(info.get("nthreads", 1) for info in workers.values())

@@ -16,17 +16,20 @@ sweep uses processes. This is a small purpose-built pool rather than
 
 Workers are started with the ``spawn`` method (a fresh interpreter: no libsumo or CasADi
 state inherited from the parent) and ignore SIGINT: a Ctrl-C in the terminal reaches the
-whole process group, and only the parent decides what to stop.
+whole process group, and only the parent decides what to stop. A worker whose parent is gone
+(killed with ``kill -9``: its pipe is closed) exits quietly at its next send or receive.
+
+Jobs are pulled from the iterable one at a time, when a worker is free: a sweep of a million
+jobs never has more than one job per worker in hand.
 """
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import multiprocessing as mp
 import signal
 import traceback
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sized
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
@@ -36,25 +39,31 @@ from sumo_lc.sweep.spec import Job, SweepError
 
 _READY = "ready"
 _START_TIMEOUT_S = 300.0
+_PARENT_GONE = (BrokenPipeError, ConnectionResetError, EOFError)
+"""What the pipe raises in a worker once the parent has died (``kill -9``)."""
 
 
 def _worker_main(conn: Connection) -> None:
-    """Worker process: build one ControllerCache, then run jobs until told to stop."""
+    """Worker process: build one ControllerCache, then run jobs until told to stop.
+
+    Exits quietly (no traceback) when the parent is gone: its pipe raises one of
+    :data:`_PARENT_GONE` on the next send or receive.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        cache = ControllerCache()
-    except BaseException as err:  # report why the worker cannot start, then exit
-        conn.send(("error", f"{type(err).__name__}: {err}\n{traceback.format_exc()}"))
-        return
-    conn.send((_READY, None))
-    while True:
         try:
+            cache = ControllerCache()
+        except BaseException as err:  # report why the worker cannot start, then exit
+            conn.send(("error", f"{type(err).__name__}: {err}\n{traceback.format_exc()}"))
+            return
+        conn.send((_READY, None))
+        while True:
             job = conn.recv()
-        except EOFError:  # the parent went away
-            return
-        if job is None:
-            return
-        conn.send(execute_job(job, cache))
+            if job is None:
+                return
+            conn.send(execute_job(job, cache))
+    except _PARENT_GONE:  # the parent went away: nobody to answer, nothing to report
+        return
 
 
 @dataclasses.dataclass
@@ -125,14 +134,22 @@ class LocalExecutor:
             raise SweepError(f"--jobs {n_workers}: expected at least 1")
         self.n_workers = n_workers
 
-    def run(self, jobs: Sequence[Job]) -> Iterator[JobResult]:
-        """Results of ``jobs`` in completion order; closing the iterator stops the workers."""
+    def run(self, jobs: Iterable[Job]) -> Iterator[JobResult]:
+        """Results of ``jobs`` in completion order; closing the iterator stops the workers.
+
+        ``jobs`` is pulled one job at a time, as workers become free; with ``len()`` (a
+        sequence, :class:`~sumo_lc.sweep.runner.PendingJobs`) no more workers than jobs
+        are started.
+        """
         ctx = mp.get_context("spawn")
-        queue = collections.deque(jobs)
+        n_jobs = len(jobs) if isinstance(jobs, Sized) else self.n_workers
+        queue = iter(jobs)
         workers: list[_Worker] = []
         clean = False
         try:
-            workers = start_workers(ctx, min(self.n_workers, len(queue)))
+            if n_jobs == 0:
+                return
+            workers = start_workers(ctx, min(self.n_workers, n_jobs))
             for w in workers:
                 _assign(w, queue)
             while any(w.job is not None for w in workers):
@@ -153,8 +170,8 @@ class LocalExecutor:
                 w.stop(terminate=not clean)
 
 
-def _assign(worker: _Worker, queue: collections.deque[Job]) -> None:
-    worker.job = queue.popleft() if queue else None
+def _assign(worker: _Worker, queue: Iterator[Job]) -> None:
+    worker.job = next(queue, None)
     if worker.job is not None:
         worker.conn.send(worker.job)
 

@@ -4,6 +4,10 @@
 yet on an :class:`Executor` and writes each finished row durably to a
 :class:`~sumo_lc.sweep.store.SweepStore` as soon as it arrives. A job that raises, or whose
 worker process dies, becomes a ``failed`` row with its error text; the sweep goes on.
+
+Memory does not grow with the sweep: the plan's jobs are computed from their index
+(:class:`~sumo_lc.sweep.spec.JobGrid`), :func:`pending_jobs` looks at the row files job by
+job and keeps one byte per job, and the executors pull jobs one at a time.
 """
 
 from __future__ import annotations
@@ -12,11 +16,12 @@ import contextlib
 import dataclasses
 import datetime as dt
 import os
+import re
 import socket
 import sys
 import time
 import traceback
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any, Protocol
 
 from tqdm import tqdm
@@ -24,7 +29,7 @@ from tqdm import tqdm
 from sumo_lc.cosim.run import ControllerCache, run_scenario
 from sumo_lc.kpi.outcomes import RowStatus
 from sumo_lc.sweep.spec import SEED_KEY, Job, SweepPlan
-from sumo_lc.sweep.store import SweepStore
+from sumo_lc.sweep.store import SweepStorageError, SweepStore
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,11 +99,13 @@ def execute_job(job: Job, cache: ControllerCache) -> JobResult:
 class Executor(Protocol):
     """Runs jobs somewhere and yields their results as they complete.
 
-    Closing the returned iterator (normally, or on KeyboardInterrupt) stops every worker and
-    drops the jobs not yet finished.
+    ``jobs`` is consumed lazily, a job when a worker is free (it may be a
+    :class:`PendingJobs` of a million jobs; ``len(jobs)`` works on it). Closing the returned
+    iterator (normally, or on KeyboardInterrupt) stops every worker and drops the jobs not
+    yet finished.
     """
 
-    def run(self, jobs: Sequence[Job]) -> Iterator[JobResult]:
+    def run(self, jobs: Iterable[Job]) -> Iterator[JobResult]:
         """Results of ``jobs``, in completion order."""
         ...
 
@@ -114,6 +121,10 @@ class SweepOutcome:
         failed: of those, how many failed.
         interrupted: whether Ctrl-C / SIGINT stopped the sweep early.
         wall_time_s: wall time of this call [s].
+        failed_kept: of the ``skipped``, how many have a ``failed`` row (not rerun without
+            ``retry_failed``).
+        storage_error: why rows could not be written (disk full...), ``''`` if they could;
+            the sweep stopped there and every row written before is kept.
     """
 
     total: int
@@ -122,19 +133,78 @@ class SweepOutcome:
     failed: int
     interrupted: bool
     wall_time_s: float
+    failed_kept: int = 0
+    storage_error: str = ""
 
     @property
     def missing(self) -> int:
         """Jobs neither done before nor finished now."""
         return self.total - self.skipped - self.ran
 
+    @property
+    def failed_rows(self) -> int:
+        """Rows of the plan that say ``failed`` after this call (kept ones and new ones)."""
+        return self.failed_kept + self.failed
 
-def pending_jobs(plan: SweepPlan, store: SweepStore, retry_failed: bool) -> tuple[Job, ...]:
-    """The plan's jobs without a row in ``store`` (or whose row failed, with ``retry_failed``)."""
-    done = store.statuses()
-    return tuple(job for job in plan.jobs
-                 if job.job_id not in done
-                 or (retry_failed and done[job.job_id] != RowStatus.OK))
+
+_MISSING = 1
+"""Mark of a pending job without a row."""
+_RETRY = 2
+"""Mark of a pending job whose ``failed`` row is rerun (``retry_failed``)."""
+_PENDING_MARK = re.compile(bytes([ord("["), _MISSING, _RETRY, ord("]")]))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class PendingJobs(Iterable[Job]):
+    """The jobs of a plan still to run, one byte per plan job (1 MB per million jobs).
+
+    Attributes:
+        jobs: the plan's jobs.
+        marks: for each of them, 0 (done, not rerun), :data:`_MISSING` or :data:`_RETRY`.
+        count: how many are pending.
+        failed_kept: done jobs whose row says ``failed`` (kept, not rerun).
+    """
+
+    jobs: Sequence[Job]
+    marks: bytes
+    count: int
+    failed_kept: int
+
+    def __len__(self) -> int:
+        return self.count
+
+    def indices(self) -> Iterator[int]:
+        """Plan indices of the pending jobs, in plan order."""
+        return (m.start() for m in _PENDING_MARK.finditer(self.marks))
+
+    def __iter__(self) -> Iterator[Job]:
+        jobs = self.jobs
+        return (jobs[i] for i in self.indices())
+
+
+def pending_jobs(plan: SweepPlan, store: SweepStore, retry_failed: bool) -> PendingJobs:
+    """The plan's jobs without a row in ``store`` (or whose row failed, with ``retry_failed``).
+
+    Looks job by job (a damaged row file is set aside and its job counted as missing); a
+    folder without any row file costs no look-up at all.
+    """
+    n = len(plan.jobs)
+    if not store.has_rows():
+        return PendingJobs(plan.jobs, bytes([_MISSING]) * n, n, 0)
+    marks = bytearray(n)
+    count = failed_kept = 0
+    for i, job in enumerate(plan.jobs):
+        status = store.status_of(job.job_id)
+        if status is None:
+            marks[i] = _MISSING
+            count += 1
+        elif status != RowStatus.OK:
+            if retry_failed:
+                marks[i] = _RETRY
+                count += 1
+            else:
+                failed_kept += 1
+    return PendingJobs(plan.jobs, bytes(marks), count, failed_kept)
 
 
 def run_sweep(
@@ -149,34 +219,85 @@ def run_sweep(
 
     ``progress``: show a tqdm bar (done/total, failures, runs/s, ETA); ``None`` = only when
     stderr is a terminal. KeyboardInterrupt stops the executor, merges the finished rows and
-    returns with ``interrupted=True``.
+    returns with ``interrupted=True``. A row that cannot be written (disk full) stops the
+    executor too and returns with ``storage_error`` set; every row written before is kept.
     """
     start = time.perf_counter()
-    started_ns = time.time_ns()
     todo = pending_jobs(plan, store, retry_failed)
-    by_id = {job.job_id: job for job in todo}
+    started_ns = store.clock_ns() if len(todo) else 0
     skipped = len(plan.jobs) - len(todo)
     failed = 0
     interrupted = False
+    storage_error = ""
     show = sys.stderr.isatty() if progress is None else progress
     bar = tqdm(total=len(plan.jobs), initial=skipped, unit="run", disable=not show,
                dynamic_ncols=True, smoothing=0.1)
     try:
-        if todo:
-            with contextlib.closing(executor.run(todo)) as results:
+        if len(todo):
+            feed = _Dispatched(todo)
+            with contextlib.closing(executor.run(feed)) as results:
                 for result in results:
-                    store.write_row(result.to_row(by_id[result.job_id]))
+                    store.write_row(result.to_row(feed.answered(result.job_id)))
                     failed += result.status != RowStatus.OK
                     bar.update(1)
                     bar.set_postfix(failed=failed, refresh=False)
     except KeyboardInterrupt:
         interrupted = True
+    except SweepStorageError as err:
+        storage_error = str(err)
     finally:
         bar.close()
-        store.merge()
+        try:
+            store.merge()
+        except SweepStorageError as err:
+            storage_error = storage_error or str(err)
     # Count from the disk, not from the loop: an interrupt between a row's durable write
     # and the loop's bookkeeping must not make the summary disagree with the folder.
-    written = {k: v for k, v in store.statuses_since(started_ns).items() if k in by_id}
-    return SweepOutcome(len(plan.jobs), skipped, len(written),
-                        sum(v != RowStatus.OK for v in written.values()), interrupted,
-                        time.perf_counter() - start)
+    ran, failed = _count_written(todo, store, started_ns)
+    return SweepOutcome(len(plan.jobs), skipped, ran, failed, interrupted,
+                        time.perf_counter() - start, todo.failed_kept, storage_error)
+
+
+class _Dispatched(Iterable[Job]):
+    """The pending jobs as handed to an executor, remembering the ones it has taken and not
+    answered yet (a handful: one per worker), so that a result finds its job without a table
+    of every job."""
+
+    def __init__(self, todo: PendingJobs) -> None:
+        self._todo = todo
+        self._taken: dict[str, Job] = {}
+
+    def __len__(self) -> int:
+        return len(self._todo)
+
+    def __iter__(self) -> Iterator[Job]:
+        for job in self._todo:
+            self._taken[job.job_id] = job
+            yield job
+
+    def answered(self, job_id: str) -> Job:
+        """The job a result answers (forgotten from now on)."""
+        try:
+            return self._taken.pop(job_id)
+        except KeyError:
+            raise ValueError(f"result {job_id} answers no job handed out") from None
+
+
+def _count_written(todo: PendingJobs, store: SweepStore, started_ns: int) -> tuple[int, int]:
+    """(rows written by this call, of which failed) among the pending jobs: a missing job
+    ran if it has a row now, a retried one if its row is newer than ``started_ns``."""
+    ran = failed = 0
+    for i in todo.indices():
+        job = todo.jobs[i]
+        path = store.row_path(job.job_id)
+        if todo.marks[i] == _RETRY:
+            try:
+                if path.stat().st_mtime_ns < started_ns:
+                    continue
+            except FileNotFoundError:
+                continue
+        status = store.status_of(job.job_id)
+        if status is not None:
+            ran += 1
+            failed += status != RowStatus.OK
+    return ran, failed

@@ -20,11 +20,13 @@ the sweep goes on. A planner or solver failure is not a failed job: it is a row 
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import hashlib
 import itertools
-from collections.abc import Sequence
-from typing import Any
+import math
+from collections.abc import Iterator, Sequence
+from typing import Any, overload
 
 from sumo_lc.config.scenario import Scenario, load_scenario, parse_assignment
 from sumo_lc.controllers.registry import DEFAULT_CONTROLLER, ControllerRef
@@ -34,6 +36,12 @@ DEFAULT_CONTROLLERS = (DEFAULT_CONTROLLER,)
 BASE_GRID_ID = "base"
 SEED_KEY = "simulation.seed"
 MAX_SEED = 2**31 - 1
+MAX_JOBS = 1_000_000
+"""Largest sweep (scenarios x grid points x controllers x seeds) one folder takes: a million
+runs is about two weeks of one core at 1 s a run and a million row files. Jobs are never held
+in memory all at once (:class:`JobGrid` computes them from their index), so memory does not
+grow with the sweep (``benchmarks/bench_sweep_memory.py``); the limit keeps the folder, the
+merged ``runs.csv`` and the report (which load every row) within reach."""
 
 
 class SweepError(SumoLcError):
@@ -43,9 +51,80 @@ class SweepError(SumoLcError):
 # ---------------------------------------------------------------------------------- parsing
 
 
-def parse_seeds(text: str) -> tuple[int, ...]:
-    """Seeds from ``'0-999'``, ``'1,5,9'`` or ``'0-9,20-29'``: sorted, without duplicates."""
-    seeds: set[int] = set()
+@dataclasses.dataclass(frozen=True, eq=False)
+class SeedSet(Sequence[int]):
+    """Sorted distinct seeds held as disjoint ascending ranges (``0-999999999`` is one range,
+    not a billion integers): length, indexing and iteration without expanding them.
+
+    Equal to any sequence of the same seeds in the same order (``parse_seeds('0-2') ==
+    (0, 1, 2)``); ``str`` gives the compact form (``'0-2,5'``).
+    """
+
+    ranges: tuple[range, ...]
+    _ends: tuple[int, ...] = dataclasses.field(init=False, repr=False, default=())
+    """Cumulative lengths of the ranges (for indexing)."""
+
+    def __post_init__(self) -> None:
+        merged: list[range] = []
+        for r in sorted((r for r in self.ranges if len(r)), key=lambda r: r.start):
+            if r.step != 1:
+                raise ValueError(f"a SeedSet holds ranges of step 1, got {r!r}")
+            if merged and r.start <= merged[-1].stop:
+                last = merged.pop()
+                r = range(last.start, max(last.stop, r.stop))
+            merged.append(r)
+        object.__setattr__(self, "ranges", tuple(merged))
+        object.__setattr__(self, "_ends", tuple(itertools.accumulate(len(r) for r in merged)))
+
+    def __len__(self) -> int:
+        return self._ends[-1] if self._ends else 0
+
+    @overload
+    def __getitem__(self, index: int) -> int: ...
+    @overload
+    def __getitem__(self, index: slice) -> tuple[int, ...]: ...
+    def __getitem__(self, index: int | slice) -> int | tuple[int, ...]:
+        if isinstance(index, slice):
+            return tuple(self[i] for i in range(*index.indices(len(self))))
+        n = len(self)
+        if index < 0:
+            index += n
+        if not 0 <= index < n:
+            raise IndexError("seed index out of range")
+        ends = self._ends
+        k = bisect.bisect_right(ends, index)
+        start_index = ends[k - 1] if k else 0
+        return self.ranges[k][index - start_index]
+
+    def __iter__(self) -> Iterator[int]:
+        return itertools.chain.from_iterable(self.ranges)
+
+    def __contains__(self, seed: object) -> bool:
+        return any(seed in r for r in self.ranges)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, SeedSet):
+            return self.ranges == other.ranges
+        if isinstance(other, Sequence) and not isinstance(other, str | bytes):
+            return len(other) == len(self) and all(
+                a == b for a, b in zip(self, other, strict=True))
+        return NotImplemented
+
+    def __hash__(self) -> int:
+        return hash(self.ranges)
+
+    def __str__(self) -> str:
+        return ",".join(f"{r.start}-{r.stop - 1}" if len(r) > 1 else str(r.start)
+                        for r in self.ranges)
+
+    def __repr__(self) -> str:
+        return f"SeedSet({str(self)!r})"
+
+
+def parse_seeds(text: str) -> SeedSet:
+    """Seeds from ``'0-999'``, ``'1,5,9'`` or ``'0-9,20-29'``: sorted, without duplicates,
+    as a :class:`SeedSet` (ranges, never expanded)."""
+    seeds: list[range] = []
     for part in text.replace(" ", "").split(","):
         if not part:
             raise SweepError(f"--seeds {text!r}: empty item (expected e.g. 0-999 or 1,5,9)")
@@ -60,8 +139,8 @@ def parse_seeds(text: str) -> tuple[int, ...]:
             raise SweepError(f"--seeds {text!r}: range '{part}' runs backwards")
         if hi > MAX_SEED:
             raise SweepError(f"--seeds {text!r}: seeds go up to {MAX_SEED}")
-        seeds.update(range(lo, hi + 1))
-    return tuple(sorted(seeds))
+        seeds.append(range(lo, hi + 1))
+    return SeedSet(tuple(seeds))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,6 +155,25 @@ class GridAxis:
             raise SweepError(f"--grid {self.key}: no values")
         if self.key == SEED_KEY:
             raise SweepError(f"--grid {SEED_KEY}: give seeds with --seeds")
+        for i, value in enumerate(self.values):
+            for earlier in self.values[:i]:
+                if _same_value(earlier, value):
+                    same = (f"{_text(value)} is given twice" if _text(earlier) == _text(value)
+                            else f"{_text(earlier)} and {_text(value)} are the same value")
+                    raise SweepError(
+                        f"--grid {self.key}={','.join(_text(v) for v in self.values)}: "
+                        f"{same}; give each value once")
+
+
+def _same_value(a: Any, b: Any) -> bool:
+    """Grid values that make the same scenario: equal numbers (25 and 25.0), else equal
+    values of the same type (``True`` is not the number 1)."""
+    numbers = (int, float)
+    if isinstance(a, bool) or isinstance(b, bool):
+        return type(a) is type(b) and a == b
+    if isinstance(a, numbers) and isinstance(b, numbers):
+        return a == b
+    return type(a) is type(b) and a == b
 
 
 def parse_grid_axis(text: str) -> GridAxis:
@@ -111,6 +209,11 @@ def _text(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     return str(value)
+
+
+def grid_size(axes: Sequence[GridAxis]) -> int:
+    """How many points the axes' cartesian product has (without making them)."""
+    return math.prod(len(a.values) for a in axes)
 
 
 def grid_points(axes: Sequence[GridAxis]) -> tuple[GridPoint, ...]:
@@ -161,14 +264,15 @@ class SweepSpec:
 
     Attributes:
         scenarios: scenario names or TOML paths.
-        seeds: traffic seeds.
+        seeds: traffic seeds: a :class:`SeedSet` (as :func:`parse_seeds` gives) or any
+            sequence of distinct ints.
         controllers: controllers run on the same seeds.
         grid: swept keys; their cartesian product is the grid.
         overrides: fixed ``KEY=VALUE`` overrides applied to every job (``--set``).
     """
 
     scenarios: tuple[str, ...]
-    seeds: tuple[int, ...]
+    seeds: Sequence[int]
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
     grid: tuple[GridAxis, ...] = ()
     overrides: tuple[str, ...] = ()
@@ -182,11 +286,20 @@ class SweepSpec:
 
 
 def _compress_seeds(seeds: Sequence[int]) -> str:
-    """(0, 1, 2, 5) -> '0-2,5'."""
+    """(0, 1, 2, 5) -> '0-2,5' (a :class:`SeedSet` without expanding it)."""
+    if isinstance(seeds, SeedSet):
+        return str(seeds)
     parts = []
-    for _, group in itertools.groupby(enumerate(seeds), key=lambda t: t[1] - t[0]):
-        run = [s for _, s in group]
-        parts.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else str(run[0]))
+    first = last = None
+    for seed in seeds:
+        if last is not None and seed == last + 1:
+            last = seed
+            continue
+        if first is not None:
+            parts.append(f"{first}-{last}" if last != first else str(first))
+        first = last = seed
+    if first is not None:
+        parts.append(f"{first}-{last}" if last != first else str(first))
     return ",".join(parts)
 
 
@@ -199,17 +312,59 @@ class GridCase:
     scenario: Scenario
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class JobGrid(Sequence[Job]):
+    """Every job of seeds x cases x controllers, seed-major, computed from its index: a sweep
+    of a million jobs holds three short tuples, not a million :class:`Job` objects.
+
+    Job ``i`` is seed ``i // (cases x controllers)``, then case, then controller.
+    """
+
+    seeds: Sequence[int]
+    cases: tuple[GridCase, ...]
+    controllers: tuple[str, ...]
+
+    def __len__(self) -> int:
+        return len(self.seeds) * len(self.cases) * len(self.controllers)
+
+    @overload
+    def __getitem__(self, index: int) -> Job: ...
+    @overload
+    def __getitem__(self, index: slice) -> tuple[Job, ...]: ...
+    def __getitem__(self, index: int | slice) -> Job | tuple[Job, ...]:
+        if isinstance(index, slice):
+            return tuple(self[i] for i in range(*index.indices(len(self))))
+        n = len(self)
+        if index < 0:
+            index += n
+        if not 0 <= index < n:
+            raise IndexError("job index out of range")
+        per_seed = len(self.cases) * len(self.controllers)
+        seed_index, rest = divmod(index, per_seed)
+        case_index, controller_index = divmod(rest, len(self.controllers))
+        case = self.cases[case_index]
+        return Job(case.scenario_name, case.grid, self.controllers[controller_index],
+                   self.seeds[seed_index], case.scenario)
+
+    def __iter__(self) -> Iterator[Job]:
+        for seed in self.seeds:
+            for case in self.cases:
+                for controller in self.controllers:
+                    yield Job(case.scenario_name, case.grid, controller, seed, case.scenario)
+
+
 @dataclasses.dataclass(frozen=True)
 class SweepPlan:
     """A validated sweep: its resolved grid cases and every job, seed-major.
 
     Jobs are ordered seed by seed (all cases and controllers of seed 0, then seed 1, ...), so
-    an interrupted sweep leaves a balanced, paired sample.
+    an interrupted sweep leaves a balanced, paired sample. ``jobs`` is a :class:`JobGrid`
+    (computed on demand) when made by :func:`plan_sweep`; any sequence of jobs will do.
     """
 
     spec: SweepSpec
     cases: tuple[GridCase, ...]
-    jobs: tuple[Job, ...]
+    jobs: Sequence[Job]
 
 
 def plan_sweep(spec: SweepSpec) -> SweepPlan:
@@ -229,6 +384,14 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
             problems.append(str(err))
     if len(set(spec.controllers)) != len(spec.controllers):
         problems.append(f"a controller is given twice ({', '.join(spec.controllers)})")
+    n_cases = len(spec.scenarios) * grid_size(spec.grid)
+    n_jobs = len(spec.seeds) * n_cases * len(spec.controllers)
+    if n_jobs > MAX_JOBS:
+        problems.append(
+            f"{n_jobs:,} jobs ({len(spec.seeds):,} seed(s) x {n_cases:,} scenario x grid "
+            f"point(s) x {len(spec.controllers)} controller(s)) is more than the {MAX_JOBS:,} "
+            "a sweep folder takes: split the seeds over several sweeps")
+        raise SweepError("the sweep cannot start: " + "; ".join(problems))
     points = grid_points(spec.grid)
     cases: list[GridCase] = []
     names: dict[str, str] = {}
@@ -251,6 +414,6 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
     if problems:
         unique = list(dict.fromkeys(problems))
         raise SweepError("the sweep cannot start: " + "; ".join(unique))
-    jobs = tuple(Job(case.scenario_name, case.grid, controller, seed, case.scenario)
-                 for seed in spec.seeds for case in cases for controller in spec.controllers)
-    return SweepPlan(spec, tuple(cases), jobs)
+    frozen_cases = tuple(cases)
+    return SweepPlan(spec, frozen_cases,
+                     JobGrid(spec.seeds, frozen_cases, spec.controllers))

@@ -62,7 +62,7 @@ def test_a_sweep_then_everything_is_skipped_then_its_report(tmp_path: Path, swee
     assert summary["controller"].tolist() == ["bezier-variable", "sumo-lc2013"]
     assert summary["n_ok"].tolist() == [n_seeds, n_seeds]
     md = (out / "summary.md").read_text(encoding="utf-8")
-    assert f"| case2_36kmh | base | bezier-variable | {n_seeds}/{n_seeds} |" in md
+    assert f"| case2_36kmh | base | bezier-variable | {n_seeds}/{n_seeds}" in md  # (seed-invariant)
 
 
 def test_infeasible_plans_are_rows_real_failures_are_recorded(

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 
 import pandas as pd
@@ -58,8 +58,9 @@ class FakeExecutor:
     calls: list[list[Job]] = dataclasses.field(default_factory=list)
     closed: int = 0
 
-    def run(self, jobs: Sequence[Job]) -> Iterator[JobResult]:
-        self.calls.append(list(jobs))
+    def run(self, jobs: Iterable[Job]) -> Iterator[JobResult]:
+        jobs = list(jobs)  # as a real executor would, though one at a time
+        self.calls.append(jobs)
         try:
             for i, job in enumerate(reversed(jobs) if self.reverse else jobs):
                 if self.stop_after is not None and i == self.stop_after:
@@ -166,7 +167,7 @@ def test_retry_failed_reruns_the_failed_jobs_only(scenario: Scenario, tmp_path: 
     store = _store(tmp_path, plan)
     run_sweep(plan, FakeExecutor(_fails_on_seed(2)), store, progress=False)
     failed_ids = [j.job_id for j in plan.jobs if j.seed == 2]
-    assert pending_jobs(plan, store, retry_failed=False) == ()
+    assert list(pending_jobs(plan, store, retry_failed=False)) == []
     assert [j.job_id for j in pending_jobs(plan, store, retry_failed=True)] == failed_ids
 
     again = FakeExecutor(_fails_on_seed(2))

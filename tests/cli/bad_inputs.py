@@ -1,0 +1,254 @@
+"""Every bad input of the ``sumo-lc`` table, as data: command line, one-line message, exit code.
+
+One place for the cases: ``tests/cli/test_bad_inputs.py`` runs each through
+:func:`sumo_lc.cli.main.main` (in a fresh folder, after its :class:`Setup`) and checks that it
+ends with exactly one ``sumo-lc:`` line holding :attr:`BadInput.message`, no traceback, and
+:attr:`BadInput.exit_code`; ``docs/bad-input.md`` is this module's output, and a test fails
+when the two differ::
+
+    python -m tests.cli.bad_inputs > docs/bad-input.md
+
+Cases run before any simulation (the refusal is up front), so the whole table takes seconds.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import enum
+import shlex
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+from sumo_lc.kpi.outcomes import Outcome, RowStatus
+from sumo_lc.sweep.runner import JobResult, failed_result
+from sumo_lc.sweep.spec import SweepPlan, SweepSpec, parse_seeds, plan_sweep
+from sumo_lc.sweep.store import SweepStore
+
+BAD = 2
+"""Exit code of bad input (:class:`sumo_lc.errors.SumoLcError`)."""
+JOBS_FAILED = 1
+"""Exit code of a sweep that leaves failed rows (or rows it could not write)."""
+SWEEP = ("sweep", "--scenario", "case2_36kmh", "--seeds", "0-1", "--set",
+         "simulation.fcd=false", "--progress", "off", "--jobs", "1")
+"""A small sweep, completed by the ``--out`` of each case."""
+
+
+class Setup(enum.Enum):
+    """The world a case runs in (its working folder), and how to make it by hand."""
+
+    NONE = ""
+    NOT_UTF8 = "printf '\\xff\\xfe' > b.toml"
+    A_FILE = "touch afile"
+    READ_ONLY = "mkdir ro && mount -t tmpfs -o ro tmpfs ro"
+    READ_ONLY_SWEEP = "a finished sweep in sweep/, then its file system remounted read-only"
+    LOCKED = "another sweep running with --out ./sweep"
+    FAILED_ROWS = "the same sweep ran before into ./sweep and one job failed"
+
+
+@dataclasses.dataclass(frozen=True)
+class BadInput:
+    """One refused input.
+
+    Attributes:
+        argv: the arguments after ``sumo-lc`` (paths relative to the case's folder).
+        message: a fragment of the one line on stderr.
+        exit_code: the process's exit code.
+        setup: the world it runs in.
+    """
+
+    argv: tuple[str, ...]
+    message: str
+    exit_code: int = BAD
+    setup: Setup = Setup.NONE
+
+    @property
+    def command(self) -> str:
+        """The command line as a user types it."""
+        return shlex.join(["sumo-lc", *self.argv])
+
+
+CASES: tuple[BadInput, ...] = (
+    # scenarios and keys
+    BadInput(("run", "--scenario", "nope"), "unknown scenario 'nope'"),
+    BadInput(("run", "--scenario", "b.toml"), "b.toml: not UTF-8 text (byte 0xff at offset 0)",
+             setup=Setup.NOT_UTF8),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "leader.gapp=3"),
+             "Did you mean 'gap'"),
+    # implausible vehicles
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "vehicle.mass=1", "--set",
+              "vehicle.yaw_inertia=0.01"), "vehicle.mass = 1: expected a number in [500, 40000]"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "vehicle.yaw_inertia=0.01"),
+             "vehicle.yaw_inertia = 0.01: expected a number in [50, 2e+06]"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "vehicle.yaw_inertia=200"),
+             "yaw_inertia / (mass cg_to_front_axle cg_to_rear_axle) in [0.5, 2.5]"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "vehicle.cg_to_front_axle=0.4",
+              "--set", "vehicle.cg_to_rear_axle=0.4"),
+             "cg_to_front_axle + cg_to_rear_axle (wheelbase, now 0.8 m) in [1.5, 12] m"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set",
+              "vehicle.cornering_stiffness_front=5000"),
+             "cornering_stiffness_front = 5000.0: expected per unit static axle load"),
+    # controller horizons
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "controller.prediction_horizon=1"),
+             "controller.prediction_horizon = 1: expected an integer in [4, 50]"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "controller.prediction_horizon=2",
+              "--set", "controller.control_horizon=1"),
+             "controller.prediction_horizon = 2: expected an integer in [4, 50]"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "controller.prediction_horizon=200",
+              "--set", "controller.control_horizon=50"),
+             "controller.prediction_horizon = 200: expected an integer in [4, 50]"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "controller.control_horizon=20"),
+             "controller.control_horizon = 20: expected an integer in [1, 10]"),
+    # output folders
+    BadInput(("run", "--scenario", "case1_72kmh", "--out", "afile"),
+             "--out afile: is a file; expected a folder", setup=Setup.A_FILE),
+    BadInput(("run", "--scenario", "case1_72kmh", "--out", "afile/run"),
+             "--out afile/run: is under afile, a file", setup=Setup.A_FILE),
+    BadInput(("run", "--scenario", "case1_72kmh", "--out", "/proc/x"),
+             "--out /proc/x: cannot create or write the folder"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--out", "ro/run"),
+             "--out ro/run: cannot create or write the folder: Read-only file system",
+             setup=Setup.READ_ONLY),
+    BadInput((*SWEEP, "--out", "./afile"), "--out afile: is a file", setup=Setup.A_FILE),
+    BadInput((*SWEEP, "--out", "./afile/sweep"), "is under afile, a file",
+             setup=Setup.A_FILE),
+    BadInput((*SWEEP, "--out", "/proc/x"), "--out /proc/x: cannot create or write the folder"),
+    BadInput((*SWEEP, "--out", "ro/sweep"), "Read-only file system", setup=Setup.READ_ONLY),
+    BadInput(("report", "sweep"),
+             "Read-only file system; write the report elsewhere with --out DIR",
+             setup=Setup.READ_ONLY_SWEEP),
+    # plots
+    BadInput(("plan", "--scenario", "case1_72kmh", "--plot", "a.xyz"),
+             "--plot a.xyz: cannot write a '.xyz' figure; allowed extensions: "),
+    BadInput(("plan", "--scenario", "case1_72kmh", "--plot", "missing/plan.png"),
+             "--plot missing/plan.png: the folder missing does not exist"),
+    # sweeps
+    BadInput(("sweep", "--scenario", "case2_36kmh", "--seeds", "0-999999999"),
+             "1,000,000,000 jobs (1,000,000,000 seed(s) x 1 scenario x grid point(s) x 1 "
+             "controller(s)) is more than the 1,000,000 a sweep folder takes"),
+    BadInput(("sweep", "--scenario", "case2_36kmh", "--seeds", "0", "--grid",
+              "leader.gap=25,25"), "--grid leader.gap=25,25: 25 is given twice"),
+    BadInput(("sweep", "--scenario", "case2_36kmh", "--seeds", "0", "--grid",
+              "leader.gap=25,25.0"), "25 and 25.0 are the same value"),
+    BadInput((*SWEEP, "--out", "./sweep"), "another sweep is running in this folder (pid ",
+             setup=Setup.LOCKED),
+    BadInput((*SWEEP, "--out", "./sweep"),
+             "1 failed row(s) remain (none in this run; status=failed, see 'error' in "
+             "runs.csv); rerun with --retry-failed", exit_code=JOBS_FAILED,
+             setup=Setup.FAILED_ROWS),
+)
+
+
+# ------------------------------------------------------------------------------ worlds
+
+
+class CannotPrepare(Exception):
+    """The world cannot be made here (e.g. mounting needs root): the case is skipped."""
+
+
+def _mount_tmpfs(folder: Path, *options: str, size: str = "1m") -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    opts = ",".join((f"size={size}", *options))
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(folder)],
+                          capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise CannotPrepare(f"cannot mount a tmpfs: {done.stderr.strip()}")
+
+
+@contextlib.contextmanager
+def tmpfs(folder: Path, *options: str, size: str = "1m") -> Iterator[Path]:
+    """A tmpfs of ``size`` mounted at ``folder`` while the block runs (``options`` such as
+    ``ro``; root only, else :class:`CannotPrepare`)."""
+    _mount_tmpfs(folder, *options, size=size)
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", "-l", str(folder)], capture_output=True, check=False)
+
+
+def small_sweep_plan() -> SweepPlan:
+    """The plan of :data:`SWEEP` (two jobs)."""
+    return plan_sweep(SweepSpec(("case2_36kmh",), parse_seeds("0-1"),
+                                overrides=("simulation.fcd=false",)))
+
+
+def finished_sweep(folder: Path, failed_seeds: tuple[int, ...] = ()) -> None:
+    """The folder of :data:`SWEEP` with a row for every job (``failed`` for the given seeds),
+    as if it had run; no simulation."""
+    plan = small_sweep_plan()
+    store = SweepStore(folder)
+    store.prepare(plan, ["sumo-lc", *SWEEP, "--out", str(folder)])
+    for job in plan.jobs:
+        if job.seed in failed_seeds:
+            result = failed_result(job, "RuntimeError: boom", 0.1, "host:1")
+        else:
+            result = JobResult(job.job_id, RowStatus.OK,
+                               {"outcome": Outcome.COMPLETED.value, "min_ttc_leader_s": 2.0,
+                                "max_abs_ay_mps2": 1.5}, job_wall_time_s=0.5, worker="host:1")
+        store.write_row(result.to_row(job))
+    store.merge()
+
+
+@contextlib.contextmanager
+def prepared(setup: Setup, folder: Path) -> Iterator[None]:
+    """Make ``setup``'s world in ``folder`` (the case's working folder) for the block."""
+    if setup is Setup.NOT_UTF8:
+        (folder / "b.toml").write_bytes(b"\xff\xfe")
+    elif setup is Setup.A_FILE:
+        (folder / "afile").write_text("")
+    elif setup is Setup.READ_ONLY:
+        with tmpfs(folder / "ro", "ro"):
+            yield
+        return
+    elif setup is Setup.READ_ONLY_SWEEP:
+        with tmpfs(folder / "sweep"):
+            finished_sweep(folder / "sweep")
+            done = subprocess.run(["mount", "-o", "remount,ro", str(folder / "sweep")],
+                                  capture_output=True, text=True, check=False)
+            if done.returncode != 0:
+                raise CannotPrepare(f"cannot remount read-only: {done.stderr.strip()}")
+            yield
+        return
+    elif setup is Setup.LOCKED:
+        (folder / "sweep").mkdir()
+        with SweepStore(folder / "sweep").locked(["sumo-lc", *SWEEP, "--out", "./sweep"]):
+            yield
+        return
+    elif setup is Setup.FAILED_ROWS:
+        finished_sweep(folder / "sweep", failed_seeds=(1,))
+    yield
+
+
+# ------------------------------------------------------------------------------ the table
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def markdown() -> str:
+    """The text of ``docs/bad-input.md``."""
+    lines = [
+        "# Bad input",
+        "",
+        "What `sumo-lc` refuses, and how: one line on stderr (`sumo-lc: error: ...` naming the",
+        "file, key or value and what is allowed) and a non-zero exit code, before any",
+        "simulation runs. Generated from the test cases (`tests/cli/bad_inputs.py`, run by",
+        "`tests/cli/test_bad_inputs.py`): `python -m tests.cli.bad_inputs > docs/bad-input.md`.",
+        "Exit codes: 1 failed rows remain (or rows could not be written), 2 bad input.",
+        "",
+        "| command | given | the line says (excerpt) | exit |",
+        "|---|---|---|---|",
+    ]
+    for case in CASES:
+        given = f"`{case.setup.value}`" if case.setup.value and case.setup in (
+            Setup.NOT_UTF8, Setup.A_FILE, Setup.READ_ONLY) else case.setup.value
+        lines.append(f"| `{_cell(case.command)}` | {_cell(given)} | {_cell(case.message)} | "
+                     f"{case.exit_code} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.stdout.write(markdown())

@@ -1,0 +1,62 @@
+"""Ctrl-C at any moment after the interpreter has started ends ``sumo-lc`` with one line and
+exit code 130, never a KeyboardInterrupt traceback (issue 13: the first half second, while
+the console script imports, used to print one)."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+HEAVY = ("numpy", "pandas", "scipy", "casadi", "matplotlib", "libsumo")
+
+
+def _console_script() -> list[str]:
+    """The installed ``sumo-lc`` script, else the same two lines it runs."""
+    script = Path(sys.executable).parent / "sumo-lc"
+    if script.is_file():
+        return [str(script)]
+    return [sys.executable, "-c", "import sys; from sumo_lc.cli.main import main; "
+            "sys.exit(main())"]
+
+
+def _interpreter_start_s() -> float:
+    """Wall time of a bare interpreter start on this machine (site import included): a
+    signal before it lands in Python's own start-up, which no program can catch."""
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "pass"], check=True, timeout=60)
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def test_the_console_script_module_imports_nothing_heavy() -> None:
+    """What the console script imports before ``main()`` runs (and can catch Ctrl-C)."""
+    code = textwrap.dedent(f"""
+        import sys
+        import sumo_lc.cli.main
+        print(",".join(m for m in {HEAVY!r} if m in sys.modules))
+    """)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, timeout=120)
+    assert done.stdout.strip() == ""
+
+
+@pytest.mark.parametrize("delay_s", [0.05, 0.1, 0.2, 0.3])
+def test_ctrl_c_during_start_up_is_one_line_and_130(tmp_path: Path, delay_s: float) -> None:
+    delay_s = max(delay_s, 1.5 * _interpreter_start_s())
+    proc = subprocess.Popen([*_console_script(), "run", "--scenario", "case1_72kmh",
+                             "--out", str(tmp_path / "run")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert proc.returncode == 130, err
+    assert err.strip() == "sumo-lc: interrupted"
