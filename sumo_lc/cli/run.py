@@ -11,8 +11,18 @@ from sumo_lc.cli.folders import prepare_out_folder
 from sumo_lc.config.scenario import Scenario, load_scenario
 from sumo_lc.controllers.registry import ControllerRef, resolve
 from sumo_lc.cosim.run import run_scenario
-from sumo_lc.errors import InfeasiblePlanError, SolverError
+from sumo_lc.errors import InfeasiblePlanError, SolverError, SumoLcError
 from sumo_lc.kpi.outcomes import Outcome
+
+INCOMPLETE_MARKER = "INCOMPLETE"
+"""A file in a run folder that is being written, or whose writing failed: removed last."""
+
+
+class RunFolderError(SumoLcError):
+    """The run folder could not be written (the disk is full...); it stays marked incomplete."""
+
+    exit_code = 1
+
 
 OUTCOME_EXIT_CODES = {
     Outcome.INFEASIBLE_PLAN: InfeasiblePlanError.exit_code,
@@ -65,18 +75,29 @@ def cmd_run(args: argparse.Namespace) -> int:
     controller, scenario = resolve(scenario, args.controller)
     out = args.out or _default_run_dir(scenario, controller)
     prepare_out_folder(out, keep=False)  # a file, read-only or /proc: one line, before the run
-    result = run_scenario(scenario, controller=controller, out_dir=out, gui=args.gui)
-    print(f"{scenario.name} / {controller} / seed {scenario.simulation.seed}")
-    _print_kpi_summary(result.kpi_row())
-    print(f"run written to {out}/ (timeseries.csv, kpis.csv, scenario.toml, replay.sumocfg)",
-          flush=True)
-    if not args.no_figures:
-        # matplotlib only now, after the numbers are written and printed
-        from sumo_lc.plots.run import write_run_figures
+    marker = Path(out) / INCOMPLETE_MARKER
+    try:
+        Path(out).mkdir(parents=True, exist_ok=True)
+        marker.write_text("sumo-lc run has not finished writing this folder (or failed to)\n",
+                          encoding="utf-8")
+        result = run_scenario(scenario, controller=controller, out_dir=out, gui=args.gui)
+        print(f"{scenario.name} / {controller} / seed {scenario.simulation.seed}")
+        _print_kpi_summary(result.kpi_row())
+        print(f"run written to {out}/ (timeseries.csv, kpis.csv, scenario.toml, "
+              "replay.sumocfg)", flush=True)
+        if not args.no_figures:
+            # matplotlib only now, after the numbers are written and printed
+            from sumo_lc.plots.run import write_run_figures
 
-        figures = write_run_figures(out, scenario, result.kpis, result.timeseries,
-                                    result.plan)
-        print(f"figures: {', '.join(f.name for f in figures)}")
+            figures = write_run_figures(out, scenario, result.kpis, result.timeseries,
+                                        result.plan)
+            print(f"figures: {', '.join(f.name for f in figures)}")
+        marker.unlink()
+    except OSError as err:  # a full disk, a folder removed under us
+        raise RunFolderError(
+            f"{out}: cannot write the run folder ({err.strerror or err}"
+            f"{': ' + str(err.filename) if err.filename else ''}); it is incomplete "
+            f"({INCOMPLETE_MARKER} marks it)") from None
     if args.animate:  # matplotlib and ffmpeg only when asked for, after the numbers
         from sumo_lc.plots.animation import animate_run
 

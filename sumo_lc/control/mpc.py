@@ -262,7 +262,9 @@ def qp_step_function(data: ca.Function, cfg: MpcConfig) -> ca.Function:
     [du*; eps*]. Cheap to build (milliseconds) once ``data`` exists."""
     nc = cfg.control_horizon
     n_z = 2 * nc + 1
-    opts: dict = {"error_on_fail": False}
+    # a failed or ill-posed QP (NaN data from an extreme vehicle) is a counted fallback:
+    # never an exception, never CasADi's dump of the QP matrices on stderr
+    opts: dict = {"error_on_fail": False, "inputs_check": False}
     if cfg.qp_solver == "qpoases":
         opts.update({"printLevel": "none", "sparse": False})
     elif cfg.qp_solver == "osqp":

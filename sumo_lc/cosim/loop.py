@@ -55,6 +55,9 @@ class LoopResult:
     timeseries: pd.DataFrame
     outcome: Outcome
     collision_partner: str
+    collision_check: str
+    """Which check found the collision: ``overlap`` (our oriented rectangles, the stricter),
+    ``sumo`` (SUMO's own), ``both``; empty without a collision."""
     detail: str
     """One line on why the run ended so (empty when completed)."""
     summary: ControllerSummary
@@ -233,7 +236,7 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
                               speed_limit_mps=road.speed_limit_mps))
     recorder = StepRecorder(frame_road, lane_width)
     settle = SettleWatch(lane_width, sim.settle_time)
-    outcome, partner, detail = Outcome.TIMEOUT, "", ""
+    outcome, partner, detail, check = Outcome.TIMEOUT, "", "", ""
     entered = False
     pet = PetWatch(sim.pet_horizon)
     fallbacks_in_row = 0
@@ -271,8 +274,10 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
                         tuple(s for s in states if s.veh_id != EGO_ID))
         timings.logging_s += clock() - t2
         timings.steps += 1
-        partner = sur.collision_partner or _sumo_collision(sumo)
+        ours, sumos = sur.collision_partner or "", _sumo_collision(sumo)
+        partner = ours or sumos
         if partner:
+            check = "both" if ours and sumos else ("overlap" if ours else "sumo")
             outcome = Outcome.COLLISION
             detail = f"collision with {partner} at t = {now:g} s"
             break
@@ -306,6 +311,6 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         detail = (f"not settled in the target lane within {sim.duration:g} s" if entered
                   else f"never crossed into the target lane in {sim.duration:g} s{last}")
     return LoopResult(timeseries=recorder.frame(), outcome=outcome, collision_partner=partner,
-                      detail=detail,
+                      collision_check=check, detail=detail,
                       summary=controller.summary(), timings=timings,
                       loop_wall_time_s=clock() - loop_start)

@@ -163,6 +163,7 @@ def run_scenario(
     ref, scenario = resolve(scenario, controller)
     cache = cache if cache is not None else ControllerCache()
     driver = cache.controller(ref)
+    _ = scenario.situation  # no slower leader: InfeasiblePlanError, as sumo-lc plan says
     road = load_road(scenario.network_path)
     _validate(scenario, road)
     ego_model = driver.ego_model
@@ -190,6 +191,7 @@ def run_scenario(
             scenario=scenario.name, seed=scenario.simulation.seed, controller=ref.name,
             world=world.value,
             outcome=loop.outcome.value, collision_partner=loop.collision_partner,
+            collision_check=loop.collision_check,
             outcome_detail=loop.detail,
             trigger_time_s=loop.summary.trigger_time_s,
             planned_duration_s=loop.summary.planned_duration_s,

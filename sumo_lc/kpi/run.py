@@ -105,6 +105,9 @@ class RunKpis:
     are compared on a seed only within one world."""
     outcome: str
     collision_partner: str
+    collision_check: str
+    """Which check fired: ``overlap`` (sumo_lc's oriented rectangles, the stricter), ``sumo``
+    (SUMO's own collision detection), ``both``; empty without a collision."""
     outcome_detail: str
     """Why the run ended so, in one line (the planner's reason for infeasible_plan, the
     collision partner, ...); empty for completed."""
@@ -187,6 +190,7 @@ class RunFacts:
     world: str
     outcome: str
     collision_partner: str
+    collision_check: str
     outcome_detail: str
     trigger_time_s: float
     planned_duration_s: float
@@ -288,6 +292,7 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         world=facts.world,
         outcome=facts.outcome,
         collision_partner=facts.collision_partner,
+        collision_check=facts.collision_check,
         outcome_detail=facts.outcome_detail,
         trigger_time_s=facts.trigger_time_s,
         lane_change_start_s=phases.start_s,

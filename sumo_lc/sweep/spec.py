@@ -402,6 +402,7 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
                 scenario = base.with_overrides(point.overrides) if point.assignments else base
                 if spec.seeds:
                     scenario.with_overrides({SEED_KEY: spec.seeds[-1]})
+                _ = scenario.situation  # a leader that is not slower: the verdict of plan/run
             except SumoLcError as err:
                 where = "" if not point.assignments else f" at grid point {point.grid_id}"
                 problems.append(f"scenario {name_or_path}{where}: {err}")

@@ -1,5 +1,6 @@
 """`sumo-lc run` through the real entry point: the folder it writes and its one-line errors."""
 
+import errno
 import os
 import shutil
 import subprocess
@@ -8,6 +9,7 @@ import sys
 import pandas as pd
 import pytest
 
+import sumo_lc.plots.run
 from sumo_lc.cli.main import main
 
 
@@ -125,3 +127,21 @@ def test_the_written_scenario_repeats_the_run_controller_and_name_included(tmp_p
     pd.testing.assert_frame_equal(a, b)
     k = pd.read_csv(again / "kpis.csv")
     assert k["controller"].iloc[0] == "bezier-constant" and k["scenario"].iloc[0] == "case1_72kmh"
+
+
+def test_a_run_folder_that_cannot_be_finished_stays_marked_incomplete(tmp_path, capsys,
+                                                                       monkeypatch):
+    def disk_full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "x" / "run.png"))
+
+    monkeypatch.setattr(sumo_lc.plots.run, "write_run_figures", disk_full)
+    out = tmp_path / "x"
+    assert main(["run", "--scenario", "case1_72kmh", "--set", "simulation.fcd=false",
+                 "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err and "INCOMPLETE" in err
+    assert (out / "INCOMPLETE").is_file() and (out / "kpis.csv").is_file()
+    # a run that finishes leaves no marker
+    assert main(["run", "--scenario", "case1_72kmh", "--set", "simulation.fcd=false",
+                 "--no-figures", "--out", str(out)]) == 0
+    assert not (out / "INCOMPLETE").exists()

@@ -74,6 +74,7 @@ def test_blocked_target_lane_without_gap_acceptance_collides_with_the_right_car(
                             "simulation.duration=10"])
     assert r.kpis.outcome == "collision"
     assert r.kpis.collision_partner.startswith(("pre_lane1", "bg_lane1"))  # a lane-1 car
+    assert r.kpis.collision_check in ("overlap", "both")  # ours is the stricter check
     last = r.timeseries.iloc[-1]
     assert last["phase"] == "lane_change"
     assert last["target_leader_id"] == r.kpis.collision_partner or \
@@ -225,3 +226,19 @@ def test_prefilled_traffic_is_all_on_the_road_from_the_first_step(tmp_path):
     seen = {v.get("id"): float(v.get("pos")) for v in first.iter("vehicle")}
     for veh_id, pos in placed.items():
         assert seen.get(veh_id) == pytest.approx(pos, abs=0.01), veh_id
+
+
+def test_a_leader_that_is_not_slower_is_refused_as_plan_refuses_it():
+    with pytest.raises(sumo_lc.InfeasiblePlanError, match="ego not faster than leader"):
+        run("case1_72kmh", ["leader.speed=30"])
+
+
+def test_prefilled_traffic_starts_at_a_safe_distance_behind_the_ego():
+    """Dense both-lane traffic with lane changes (issue 13: seeds 12 and 21 rear-ended the ego
+    1.3-1.9 s in, before it did anything): no background car starts closer behind it in its
+    lane than it needs to slow down to the ego's speed."""
+    for seed in (12, 21):
+        k = run("traffic_dense", [f"simulation.seed={seed}", "traffic.lane_changes=true",
+                                  "traffic.flow_lane0_vph=1500", "traffic.flow_lane1_vph=2500",
+                                  "simulation.duration=6", "simulation.fcd=false"]).kpis
+        assert k.outcome != "collision", (seed, k.collision_partner)

@@ -129,7 +129,8 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
         (depart_s, 0, 0.0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s)),
         (depart_s, 1, 0.0, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s)),
     ]
-    clear = (ego.front_pos_m - ego.length_m - 10.0, leader.front_pos_m + 10.0)
+    clear = (ego.front_pos_m - ego.length_m - safe_distance_behind_m(traffic, road, ego),
+             leader.front_pos_m + 10.0)
     for lane, flow in ((0, traffic.flow_lane0_vph), (1, traffic.flow_lane1_vph)):
         if flow <= 0:
             continue
@@ -190,6 +191,18 @@ def _tag(name: str, **attrs: object) -> str:
     body = " ".join(f"{k}={quoteattr(_num(v) if isinstance(v, float | int) else str(v))}"
                     for k, v in attrs.items())
     return f"<{name} {body}/>"
+
+
+def safe_distance_behind_m(traffic: TrafficConfig, road: RoadGeometry,
+                           ego: VehicleStart) -> float:
+    """How far behind the ego's rear no background car is prefilled in its lane [m]: what the
+    fastest one (``speed_max``) needs to slow to the ego's speed at its comfortable
+    deceleration after its reaction time, v tau + (v^2 - v_ego^2) / (2 b), plus its minGap and
+    10 m, so that a rear-end before the ego does anything is impossible."""
+    scale = road.speed_limit_mps if traffic.speed_basis == "limit_factor" else 1.0
+    fastest = traffic.speed_max * scale
+    slowing = max(fastest**2 - ego.speed_mps**2, 0.0) / (2.0 * traffic.decel_mps2)
+    return fastest * traffic.tau_s + slowing + traffic.min_gap_m + 10.0
 
 
 def speed_factor_spec(traffic: TrafficConfig, speed_limit_mps: float) -> str:
