@@ -10,7 +10,7 @@ raise :class:`~sumo_lc.errors.SumoLcError` subclasses.
 from __future__ import annotations
 
 import argparse
-import datetime as dt
+import hashlib
 import json
 import os
 import shlex
@@ -50,14 +50,16 @@ class ReportWriteError(SumoLcError):
     """The report cannot be written into its folder (read-only, disk full)."""
 
 
-def sweep_folder(out: str | None, scenarios: list[str], now: dt.datetime | None = None) -> Path:
+def sweep_folder(out: str | None, spec: SweepSpec) -> Path:
     """``--out``: a path (contains '/') as given, a bare name under results/sweeps/; without
-    it, ``results/sweeps/<scenarios>_<UTC timestamp>``."""
+    it, ``results/sweeps/<scenarios>_<digest of the sweep's content>`` (scenarios, seeds,
+    controllers, grid, overrides), so that the same command resumes in the same folder."""
     if out:
         return Path(out) if (os.sep in out or "/" in out) else SWEEPS_DIR / out
-    stamp = (now or dt.datetime.now(dt.UTC)).strftime("%Y%m%d-%H%M%S")
-    names = "+".join(Path(s).stem for s in scenarios)
-    return SWEEPS_DIR / f"{names}_{stamp}"
+    content = json.dumps(spec.to_json(), sort_keys=True, default=str)
+    digest = hashlib.sha256(content.encode()).hexdigest()[:10]
+    names = "+".join(Path(s).stem for s in spec.scenarios)
+    return SWEEPS_DIR / f"{names}_{digest}"
 
 
 def _command_line(args: argparse.Namespace, out: Path) -> list[str]:
@@ -122,7 +124,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         grid=tuple(parse_grid_axis(g) for g in args.grid), overrides=tuple(args.overrides))
     plan = plan_sweep(spec)
     executor = _executor(args)
-    out = prepare_out_folder(sweep_folder(args.out, args.scenarios))
+    out = prepare_out_folder(sweep_folder(args.out, spec))
+    if len(spec.seeds) > 1:
+        for case in plan.cases:
+            if not case.scenario.traffic.random_elements:
+                print(f"sumo-lc: warning: scenario {case.scenario_name} ({case.grid.grid_id}) "
+                      f"has no random element: its {len(spec.seeds)} seeds are one run "
+                      "repeated (the report marks it seed-invariant)", file=sys.stderr)
     store = SweepStore(out)
     command = _command_line(args, out)
     with store.locked(command):
