@@ -41,7 +41,7 @@ from sumo_lc.sweep.runner import run_sweep
 from sumo_lc.sweep.spec import SweepSpec, plan_sweep
 from sumo_lc.sweep.store import SweepStore
 
-ALL_CONTROLLERS = ("bezier-variable", "bezier-constant", "sumo-lc2013", "sumo-sl2015")
+ALL_CONTROLLERS = ("bezier-variable", "bezier-constant", "quintic", "sumo-lc2013", "sumo-sl2015")
 
 
 @dataclasses.dataclass(frozen=True)

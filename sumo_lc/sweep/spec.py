@@ -51,6 +51,14 @@ class SweepError(SumoLcError):
 # ---------------------------------------------------------------------------------- parsing
 
 
+def _position(index: int, n: int, what: str) -> int:
+    """A sequence index (negative from the end) as a position in [0, n)."""
+    position = index + n if index < 0 else index
+    if not 0 <= position < n:
+        raise IndexError(f"{what} index {index} out of range")
+    return position
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class SeedSet(Sequence[int]):
     """Sorted distinct seeds held as disjoint ascending ranges (``0-999999999`` is one range,
@@ -86,11 +94,7 @@ class SeedSet(Sequence[int]):
     def __getitem__(self, index: int | slice) -> int | tuple[int, ...]:
         if isinstance(index, slice):
             return tuple(self[i] for i in range(*index.indices(len(self))))
-        n = len(self)
-        if index < 0:
-            index += n
-        if not 0 <= index < n:
-            raise IndexError("seed index out of range")
+        index = _position(index, len(self), "seed")
         ends = self._ends
         k = bisect.bisect_right(ends, index)
         start_index = ends[k - 1] if k else 0
@@ -334,11 +338,7 @@ class JobGrid(Sequence[Job]):
     def __getitem__(self, index: int | slice) -> Job | tuple[Job, ...]:
         if isinstance(index, slice):
             return tuple(self[i] for i in range(*index.indices(len(self))))
-        n = len(self)
-        if index < 0:
-            index += n
-        if not 0 <= index < n:
-            raise IndexError("job index out of range")
+        index = _position(index, len(self), "job")
         per_seed = len(self.cases) * len(self.controllers)
         seed_index, rest = divmod(index, per_seed)
         case_index, controller_index = divmod(rest, len(self.controllers))
