@@ -20,8 +20,15 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from sumo_lc.config.fields import flag, quantity, spec_of, text, validate
+from sumo_lc.config.fields import spec_of
 from sumo_lc.config.resources import networks_dir, scenarios_dir
+from sumo_lc.config.sections import (
+    SECTIONS,
+    EgoConfig,
+    LeaderConfig,
+    RoadConfig,
+    SimulationConfig,
+)
 from sumo_lc.config.traffic import TrafficConfig
 from sumo_lc.control.config import MpcConfig
 from sumo_lc.errors import ParameterError, ScenarioError
@@ -38,118 +45,6 @@ networks are found by :mod:`sumo_lc.config.resources`.
 """
 
 
-@dataclasses.dataclass(frozen=True)
-class RoadConfig:
-    """The road: ``[road]``."""
-
-    lane_width: float = quantity(
-        3.5, unit="m", gt=2.0, le=6.0,
-        doc="W: lane width; must agree with the network's lanes.")
-    network: str = text(
-        "two_lane.net.xml",
-        doc="SUMO network file, relative to networks/ (or absolute).")
-
-    def __post_init__(self) -> None:
-        validate(self)
-
-
-@dataclasses.dataclass(frozen=True)
-class EgoConfig:
-    """The ego vehicle at the trigger: ``[ego]``."""
-
-    speed: float = quantity(20.0, unit="m/s", gt=0.0, le=70.0, doc="v0: speed at the trigger.")
-    length: float = quantity(4.6, unit="m", gt=1.0, le=20.0, doc="Body length.")
-    width: float = quantity(1.8, unit="m", gt=0.5, le=3.0, doc="Body width.")
-    cg_to_front: float = quantity(
-        2.1, unit="m", gt=0.0, le=20.0, doc="la: centre of mass to front bumper.")
-
-    def __post_init__(self) -> None:
-        validate(self)
-        if self.cg_to_front >= self.length:
-            raise ParameterError(
-                "cg_to_front", self.cg_to_front, f"less than length = {self.length!r} m")
-
-
-@dataclasses.dataclass(frozen=True)
-class LeaderConfig:
-    """The slower vehicle ahead in the ego's lane: ``[leader]``."""
-
-    gap: float = quantity(
-        30.0, unit="m", gt=0.0, le=500.0,
-        doc="D: ego front bumper to leader rear bumper at the trigger.")
-    speed: float = quantity(8.333, unit="m/s", ge=0.0, le=70.0, doc="vf: leader speed.")
-    length: float = quantity(4.6, unit="m", gt=1.0, le=20.0, doc="Body length.")
-    width: float = quantity(1.8, unit="m", gt=0.5, le=3.0, doc="Body width.")
-    brake_time: float = quantity(
-        -1.0, unit="s", ge=-1.0, le=600.0,
-        doc="Simulation time at which the leader starts braking; -1: never.")
-    brake_decel: float = quantity(
-        3.0, unit="m/s^2", gt=0.0, le=10.0, doc="Deceleration of the leader once it brakes.")
-
-    def __post_init__(self) -> None:
-        validate(self)
-
-
-@dataclasses.dataclass(frozen=True)
-class SimulationConfig:
-    """The SUMO run: ``[simulation]``."""
-
-    seed: int = quantity(0, unit="-", ge=0, le=2**31 - 1, integer=True,
-                         doc="SUMO --seed and the traffic generator's seed.")
-    step_length: float = quantity(
-        0.02, unit="s", gt=0.0, le=0.1, doc="SUMO step = control period.")
-    duration: float = quantity(
-        40.0, unit="s", gt=0.0, le=3600.0, doc="Longest simulated time before 'timeout'.")
-    ego_start: float = quantity(
-        200.0, unit="m", ge=0.0, doc="Ego front bumper position along its lane at insertion.")
-    warmup: float = quantity(
-        0.0, unit="s", ge=0.0, le=600.0,
-        doc="Time the background traffic runs before ego and leader are inserted.")
-    trigger_gap: float = quantity(
-        -1.0, unit="m", ge=-1.0, le=500.0,
-        doc="Gap to the leader at which the manoeuvre triggers; -1: the leader's gap.")
-    lateral_resolution: float = quantity(
-        0.25, unit="m", gt=0.0, le=3.5, doc="SUMO sublane resolution (--lateral-resolution).")
-    gap_acceptance: bool = flag(
-        True, doc="Check the target lane before committing to the lane change.")
-    min_time_gap_lead: float = quantity(
-        1.0, unit="s", ge=0.0, le=10.0,
-        doc="Smallest time gap to the target-lane leader that accepts the change.")
-    min_time_gap_follow: float = quantity(
-        1.0, unit="s", ge=0.0, le=10.0,
-        doc="Smallest time gap of the target-lane follower that accepts the change.")
-    min_ttc: float = quantity(
-        4.0, unit="s", ge=0.0, le=30.0,
-        doc="Smallest TTC to a target-lane vehicle that accepts the change.")
-    settle_time: float = quantity(
-        1.0, unit="s", ge=0.0, le=30.0,
-        doc="Time the ego must stay settled in the target lane for 'completed'.")
-    pet_horizon: float = quantity(
-        10.0, unit="s", ge=0.0, le=120.0,
-        doc="After completion, keep recording until the target-lane follower has passed the "
-            "point where the ego entered the lane (for PET), at most this long.")
-    controller: str = text(
-        "bezier-variable",
-        doc="Who drives the ego: a built-in controller, package.module:ClassName or an entry "
-            "point (see sumo-lc run --help); --controller gives it on the command line.")
-    ssm: bool = flag(True, doc="Run SUMO's SSM device on the ego as a cross-check.")
-    fcd: bool = flag(True, doc="Write SUMO's FCD output into the run folder so the run can be "
-                               "replayed (runs without a folder, as in sweeps, skip it).")
-
-    def __post_init__(self) -> None:
-        validate(self)
-
-
-SECTIONS: dict[str, type] = {
-    "road": RoadConfig,
-    "ego": EgoConfig,
-    "leader": LeaderConfig,
-    "planner": PlannerConfig,
-    "vehicle": VehicleParams,
-    "controller": MpcConfig,
-    "traffic": TrafficConfig,
-    "simulation": SimulationConfig,
-}
 TOP_LEVEL_KEYS = ("name", "description")
 """Keys outside the sections: ``name`` (default: the file's stem; a written ``scenario.toml``
 keeps its scenario's), ``description``."""

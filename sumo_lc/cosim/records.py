@@ -13,7 +13,7 @@ import math
 
 import pandas as pd
 
-from sumo_lc.config.scenario import EgoConfig
+from sumo_lc.config.sections import EgoConfig
 from sumo_lc.control.tracking import TIMESERIES_COLUMNS, TrackingSample
 from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
 from sumo_lc.cosim.sumo.facade import SumoVehicle

@@ -1,7 +1,9 @@
-"""The figure of one SUMO run (the paper's Fig. 10 layout, plus the leader and safety margins).
+"""The figure of one SUMO run (the paper's Fig. 10 layout, plus the traffic and safety margins).
 
 Drawn from the run's ``timeseries`` table alone, so it can be redrawn from ``timeseries.csv``.
-Lateral positions are in the road frame (0 = ego-lane centre, W = target-lane centre).
+Lateral positions are in the road frame (0 = ego-lane centre, W = target-lane centre). Every
+time panel spans the whole run and shades the lane-change phase; labels and units come from
+:mod:`sumo_lc.kpi.labels`.
 """
 
 from __future__ import annotations
@@ -14,11 +16,22 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.patches import Patch
 
 from sumo_lc.config.scenario import Scenario
-from sumo_lc.kpi.run import RunKpis, kinematics_from_positions
+from sumo_lc.controllers.interface import Phase
+from sumo_lc.kpi.labels import axis_label, label, unit
+from sumo_lc.kpi.run import RunKpis, kinematics_from_positions, r79_lateral_acceleration
 from sumo_lc.planning.planner import Plan
 from sumo_lc.plots.planning import plot_plan
+
+TTC_CEILING_S = 10.0
+"""Largest TTC drawn [s]: beyond it (and for an infinite TTC) nobody is closing in."""
+CLIP_FACTOR = 3.0
+"""The a_y panel is zoomed onto the filtered and planned a_y when the raw peaks exceed them by
+more than this factor (a jump of SUMO's lane-change model); the raw peak is then written."""
+_PHASE_COLOUR = "tab:olive"
+TARGET_LEADER_COLOUR, TARGET_FOLLOWER_COLOUR = "tab:green", "tab:brown"
 
 
 def _panel(ax: plt.Axes, x, actual, reference, label: str, xlabel: str, ylabel: str,
@@ -35,55 +48,167 @@ def _panel(ax: plt.Axes, x, actual, reference, label: str, xlabel: str, ylabel: 
     ax.legend(fontsize=8)
 
 
+def _shade_phase(ax: plt.Axes, t: np.ndarray, phase: pd.Series) -> None:
+    """Shade the steps whose phase is the lane change."""
+    inside = (phase.astype(str) == Phase.LANE_CHANGE.value).to_numpy()
+    if not inside.any():
+        return
+    edges = np.flatnonzero(np.diff(np.r_[0, inside.astype(int), 0]))
+    for start, stop in zip(edges[::2], edges[1::2], strict=True):
+        ax.axvspan(t[start], t[stop - 1], color=_PHASE_COLOUR, alpha=0.08, lw=0, zorder=0)
+
+
+def _ttc(values: pd.Series) -> np.ndarray:
+    ttc = values.to_numpy(float)
+    return np.where(np.isfinite(ttc) & (ttc <= TTC_CEILING_S), ttc, np.nan)
+
+
+def _segments_by_id(ids: pd.Series) -> list[tuple[str, np.ndarray]]:
+    """(vehicle id, row indices) of each run of consecutive rows with the same non-empty id."""
+    text = np.where(ids.isna(), "", ids.astype(str))
+    out = []
+    start = 0
+    for k in range(1, len(text) + 1):
+        if k == len(text) or text[k] != text[start]:
+            if text[start]:
+                out.append((text[start], np.arange(start, k)))
+            start = k
+    return out
+
+
+def _gap_ttc_panel(ax: plt.Axes, t: np.ndarray, lines: list[tuple[str, pd.Series, pd.Series,
+                   str, pd.Series | None]], title: str) -> plt.Axes:
+    """Gaps [m] on the left axis, TTCs [s] on a twin right axis; one colour per vehicle role.
+    With ids, each vehicle's stretch is its own line (no line joins two vehicles) and its id
+    is written where it first appears. A negative gap: the two are side by side."""
+    twin = ax.twinx()
+    handles = []
+    lowest = 0.0
+    for name, gap, ttc, colour, ids in lines:
+        g, c = gap.to_numpy(float), _ttc(ttc)
+        stretches = (_segments_by_id(ids) if ids is not None
+                     else [("", np.arange(len(t)))])
+        for k, (vid, rows) in enumerate(stretches):
+            (h_gap,) = ax.plot(t[rows], g[rows], color=colour, lw=2,
+                               label=f"gap, {name}" if k == 0 else None)
+            (h_ttc,) = twin.plot(t[rows], c[rows], color=colour, lw=1.2, ls="--",
+                                 label=f"TTC, {name}" if k == 0 else None)
+            if k == 0:
+                handles += [h_gap, h_ttc]
+            seen = rows[np.isfinite(g[rows])]
+            if vid and seen.size:
+                ax.annotate(vid, (t[seen[0]], g[seen[0]]), textcoords="offset points",
+                            xytext=(2, 4), fontsize=7, color=colour)
+        if np.isfinite(g).any():
+            lowest = min(lowest, float(np.nanmin(g)))
+    ax.set_ylim(bottom=lowest - 2.0 if lowest < 0 else 0.0)
+    twin.set_ylim(0.0, TTC_CEILING_S)
+    ax.set_ylabel("gap [m]")
+    twin.set_ylabel(axis_label("ttc_leader").replace("TTC to the leader", "TTC"))
+    ax.set_title(title)
+    if any(np.isfinite(gap.to_numpy(float)).any() for _, gap, *_ in lines):
+        ax.legend(handles=handles, fontsize=7, loc="upper right")
+    else:
+        ax.text(0.5, 0.5, "no such vehicle within sensor range during the run",
+                transform=ax.transAxes, ha="center", va="center", color="0.4")
+    return twin
+
+
 def plot_run(ts: pd.DataFrame, path: Path | str, *, title: str = "",
              lane_width_m: float = 3.5) -> Path:
-    """Six panels: (a) Y over X, (b) Y over time, (c) a_y, (d) speed, (e) a_x, (f) gap/TTC."""
+    """Write :func:`run_figure` to ``path``; returns it."""
     path = Path(path)
+    fig = run_figure(ts, title=title, lane_width_m=lane_width_m)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5) -> plt.Figure:
+    """Seven panels: (a) Y over X, (b) Y over time, (c) a_y (raw, R79-filtered, planned),
+    (d) speed, (e) a_x, (f) gap and TTC to the leader, (g) gaps and TTCs of the target-lane
+    leader and follower (with their ids)."""
     t = ts["time"].to_numpy(float)
     x0 = float(ts["road_x"].iloc[0])
     road_x = ts["road_x"].to_numpy(float) - x0
     road_y = ts["road_y"].to_numpy(float)
     kin = kinematics_from_positions(t, ts["road_x"].to_numpy(float), road_y)
+    ay_r79 = r79_lateral_acceleration(t, np.nan_to_num(kin.ay_mps2))
     has_ref = "ref_y" in ts and ts["ref_y"].notna().any()
     # the reference in the road frame: the actual position minus the cross-track error
     ref_y = road_y - ts["lateral_error"].to_numpy(float) if has_ref else None
-    fig, axes = plt.subplots(3, 2, figsize=(13, 10))
-    (ax_a, ax_b), (ax_c, ax_d), (ax_e, ax_f) = axes
+    fig = plt.figure(figsize=(13, 13), layout="constrained")
+    grid = fig.add_gridspec(4, 2, height_ratios=(1, 1, 1, 0.9))
+    ax_a = fig.add_subplot(grid[0, 0])
+    ax_b = fig.add_subplot(grid[0, 1])
+    ax_c = fig.add_subplot(grid[1, 0], sharex=ax_b)
+    ax_d = fig.add_subplot(grid[1, 1], sharex=ax_b)
+    ax_e = fig.add_subplot(grid[2, 0], sharex=ax_b)
+    ax_f = fig.add_subplot(grid[2, 1], sharex=ax_b)
+    ax_g = fig.add_subplot(grid[3, :], sharex=ax_b)
+    time_axes = (ax_b, ax_c, ax_d, ax_e, ax_f, ax_g)
+    time_label = axis_label("time")
 
     for ax in (ax_a, ax_b):
         for y in (-lane_width_m / 2, 1.5 * lane_width_m):
             ax.axhline(y, color="0.3", lw=0.8)
         ax.axhline(lane_width_m / 2, color="0.3", lw=0.8, ls="--")
     ref_ay = ts["ref_ay"] if has_ref and "ref_ay" in ts else None
-    _panel(ax_a, road_x, road_y, ref_y, "ego (SUMO)", "X from start [m]", "Y [m]",
-           "(a) path")
-    _panel(ax_b, t, road_y, ref_y, "ego", "time [s]", "Y [m]",
+    x_label = f"{label('road_x')} from the start [{unit('road_x')}]"
+    _panel(ax_a, road_x, road_y, ref_y, "ego (SUMO)", x_label, axis_label("road_y"), "(a) path")
+    _panel(ax_b, t, road_y, ref_y, "ego", time_label, axis_label("road_y"),
            "(b) lateral position over time")
-    _panel(ax_c, t, kin.ay_mps2, ref_ay, "ego (from positions)", "time [s]",
-           "a_y [m/s^2]", "(c) lateral acceleration")
+
+    ax_c.plot(t, kin.ay_mps2, color="tab:blue", lw=0.9, alpha=0.6,
+              label="ego, from positions (raw)")
+    ax_c.plot(t, ay_r79, color="tab:blue", lw=2.2, label="ego, R79 filter (0.5 Hz)")
+    if ref_ay is not None:
+        ax_c.plot(t, ref_ay, color="tab:orange", ls="--", lw=1.5, label="reference")
+    raw_peak = float(np.nanmax(np.abs(kin.ay_mps2))) if np.isfinite(kin.ay_mps2).any() else 0.0
+    shown = max(float(np.nanmax(np.abs(ay_r79))),
+                float(np.nanmax(np.abs(ref_ay))) if ref_ay is not None else 0.0, 0.1)
+    if raw_peak > CLIP_FACTOR * shown:
+        ax_c.set_ylim(-1.6 * shown, 1.6 * shown)
+        ax_c.text(0.01, 0.03, f"raw peaks up to |a_y| = {raw_peak:.1f} m/s^2, clipped",
+                  transform=ax_c.transAxes, fontsize=8, color="tab:blue")
+    ax_c.set_xlabel(time_label)
+    ax_c.set_ylabel(axis_label("ay_from_positions"))
+    ax_c.set_title("(c) lateral acceleration")
+    ax_c.legend(fontsize=8, loc="upper right")
+
     _panel(ax_d, t, ts["ego_speed"], ts["ref_speed"] if has_ref else None, "ego",
-           "time [s]", "speed [m/s]", "(d) speed",
+           time_label, f"speed [{unit('ego_speed')}]", "(d) speed",
            extra=("leader", ts["leader_speed"], "0.5"))
-    _panel(ax_e, t, kin.ax_mps2, None, "ego (from positions)", "time [s]", "a_x [m/s^2]",
-           "(e) longitudinal acceleration",
+    _panel(ax_e, t, kin.ax_mps2, None, "ego (from positions)", time_label,
+           axis_label("ax_from_positions"), "(e) longitudinal acceleration",
            extra=("MPC command", ts["accel_cmd"], "tab:green"))
 
-    ax_f.plot(t, ts["gap_to_leader"], color="tab:purple", label="gap to leader [m]")
-    ttc = ts["ttc_leader"].to_numpy(float)
-    ax_f.plot(t, np.where(np.isfinite(ttc), ttc, np.nan), color="tab:red",
-              label="TTC to leader [s]")
-    ax_f.set_ylim(0, max(5.0, float(np.nanmax(ts["gap_to_leader"])) * 1.1))
-    ax_f.set_xlabel("time [s]")
-    ax_f.set_title("(f) gap and TTC to the leader")
-    ax_f.legend(fontsize=8)
-    for ax in axes.flat:
+    _gap_ttc_panel(ax_f, t, [("leader", ts["gap_to_leader"], ts["ttc_leader"], "tab:purple",
+                              None)],
+                   f"(f) gap and TTC to the leader (in the ego's lane; TTC up to "
+                   f"{TTC_CEILING_S:g} s)")
+    _gap_ttc_panel(ax_g, t, [
+        ("target-lane leader (ahead)", ts["target_leader_gap"], ts["ttc_target_leader"],
+         TARGET_LEADER_COLOUR, ts["target_leader_id"]),
+        ("target-lane follower (behind)", ts["target_follower_gap"], ts["ttc_target_follower"],
+         TARGET_FOLLOWER_COLOUR, ts["target_follower_id"]),
+    ], "(g) target-lane vehicles: gaps and TTCs (TTC counted while they overlap the ego "
+       "laterally); ids at first sight")
+    for ax in (ax_f, ax_g):
+        ax.set_xlabel(time_label)
+    for ax in time_axes:
+        _shade_phase(ax, t, ts["phase"])
+    if t[-1] > t[0]:  # a run of one step has no span to set
+        ax_b.set_xlim(float(t[0]), float(t[-1]))
+    for ax in (ax_a, *time_axes):
         ax.grid(alpha=0.3)
+    if (ts["phase"].astype(str) == Phase.LANE_CHANGE.value).any():
+        fig.legend(handles=[Patch(color=_PHASE_COLOUR, alpha=0.25,
+                                  label="phase: lane change (shaded)")],
+                   loc="outside lower center", fontsize=8, frameon=False)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def write_run_figures(folder: Path | str, scenario: Scenario, kpis: RunKpis,

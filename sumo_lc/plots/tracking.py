@@ -20,14 +20,26 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import numpy as np
 from matplotlib.lines import Line2D
 
 from sumo_lc.control.tracking import TrackingResult
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 _ACTUAL_WIDTHS = (3.0, 1.8, 1.4, 1.2)  # the first result drawn widest, so overlaps show both
+_MARKERS = ("o", "s", "^", "D")
+"""Path markers, one every :data:`_MARKER_PERIOD_S` of each result: where two paths coincide
+in (a), the markers of each stay visible (and show how far each got per second)."""
+_MARKER_PERIOD_S = 1.0
 _TIME_LABEL = "time since the trigger [s]"
 _MPS_TO_KMH = 3.6
+
+
+def _marker_style(k: int, colour: str) -> dict[str, object]:
+    """The path markers of result ``k``: the first hollow and large, later ones filled and
+    smaller, so that markers on top of each other show both."""
+    return {"marker": _MARKERS[k % len(_MARKERS)], "ms": 8 - 1.5 * k,
+            "mfc": "none" if k == 0 else colour, "mec": colour, "mew": 1.4}
 
 
 def plot_tracking(
@@ -38,12 +50,29 @@ def plot_tracking(
     lane_width_m: float | None = None,
     joint_times_s: Mapping[str, float] | None = None,
 ) -> Path:
-    """Draw Fig. 10/11 (a)-(e) for ``results`` (label -> result, at most 4) into ``path``.
+    """Draw Fig. 10/11 (a)-(e) for ``results`` (label -> result, at most 4) into ``path``
+    (:func:`tracking_figure`); returns the PNG's path."""
+    fig = tracking_figure(results, title=title, lane_width_m=lane_width_m,
+                          joint_times_s=joint_times_s)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def tracking_figure(
+    results: Mapping[str, TrackingResult] | TrackingResult,
+    *,
+    title: str | None = None,
+    lane_width_m: float | None = None,
+    joint_times_s: Mapping[str, float] | None = None,
+) -> plt.Figure:
+    """Fig. 10/11 (a)-(e) for ``results`` (label -> result, at most 4).
 
     ``lane_width_m`` marks the target lane's centre (Y = W) in (a) and (b);
     ``joint_times_s`` (label -> time [s], same labels as ``results``) marks each plan's
-    P1 / P2 joint in the time panels. Returns the PNG's path. A single result is labelled
-    ``"plan"``.
+    P1 / P2 joint in the time panels. A single result is labelled ``"plan"``.
     """
     if isinstance(results, TrackingResult):
         results = {"plan": results}
@@ -54,9 +83,9 @@ def plot_tracking(
     ax_xy, ax_yt, ax_ay, ax_v, ax_ax, ax_err = axes.ravel()
     time_axes = (ax_yt, ax_ay, ax_v, ax_ax, ax_err)
     peaks = []
-    for colour, width, (label, result) in zip(
+    for k, (colour, width, (label, result)) in enumerate(zip(
         _COLOURS, _ACTUAL_WIDTHS, results.items(), strict=False
-    ):
+    )):
         ts = result.timeseries
         t = ts["time"]
         actual = {"color": colour, "lw": width, "alpha": 0.6}
@@ -70,6 +99,10 @@ def plot_tracking(
             ax.plot(t, ts[ego_col], **actual)
             ax.plot(t, ts[ref_col], **ref)
         ax_xy.plot(ts["ego_x"], ts["ego_y"], **actual)
+        periods = (t.to_numpy(float) - float(t.iloc[0])) / _MARKER_PERIOD_S
+        every = np.abs(periods - np.round(periods)) < 1e-6
+        ax_xy.plot(ts["ego_x"][every], ts["ego_y"][every], ls="none", zorder=4 + k,
+                   **_marker_style(k, colour))
         ax_xy.plot(ts["ref_x"], ts["ref_y"], **ref)
         ax_err.plot(t, 100.0 * ts["lateral_error"], **actual)
         peaks.append((label, colour, float(ts["ego_ay"].abs().max()),
@@ -105,20 +138,17 @@ def plot_tracking(
         "right", functions=(lambda v: v * _MPS_TO_KMH, lambda v: v / _MPS_TO_KMH))
     kmh.set_ylabel("v [km/h]")
     ax_v.ticklabel_format(axis="y", useOffset=False)
-    handles = [Line2D([], [], color=c, lw=2.0, label=label)
-               for c, label in zip(_COLOURS, results, strict=False)]
+    handles = [Line2D([], [], color=c, lw=2.0, label=label, **_marker_style(k, c))
+               for k, (c, label) in enumerate(zip(_COLOURS, results, strict=False))]
     handles += [Line2D([], [], color="k", lw=1.8, alpha=0.6, label="actual (plant, MPC)"),
                 Line2D([], [], color="k", lw=1.0, ls=(0, (4, 2)), label="reference (plan)")]
     if joints:
         handles.append(Line2D([], [], color="k", lw=0.8, ls=":", label="P1 | P2 joint"))
     if lane_width_m is not None:
         handles.append(Line2D([], [], color="0.5", lw=0.8, ls="-.", label="target-lane centre"))
+    handles.append(Line2D([], [], ls="none", label=f"(a): a marker every {_MARKER_PERIOD_S:g} s"))
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize="small",
                frameon=False)
     if title:
         fig.suptitle(title)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return fig

@@ -21,9 +21,9 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from statistics import NormalDist
 
 import numpy as np
-from scipy.stats import norm
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,7 +57,7 @@ NAN_INTERVAL = Interval(math.nan, math.nan, math.nan)
 def _z(confidence: float) -> float:
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence = {confidence!r}: expected a number in (0, 1)")
-    return float(norm.ppf(0.5 * (1.0 + confidence)))
+    return NormalDist().inv_cdf(0.5 * (1.0 + confidence))
 
 
 def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> Interval:

@@ -56,7 +56,8 @@ def test_report_reads_the_folder_and_writes_elsewhere(sweep_dir: Path, tmp_path:
     assert main(["report", str(sweep_dir), "--out", str(out), "--no-plots",
                  "--bootstrap-resamples", "50"]) == 0
     printed = capsys.readouterr().out.split()
-    assert printed == [str(out / n) for n in ("summary.csv", "paired.csv", "summary.md")]
+    assert printed == [str(out / n) for n in ("summary.csv", "paired.csv", "summary.md",
+                                              "report.html")]
     assert (sweep_dir / "runs.csv").is_file()  # the store merged the rows
     assert not (sweep_dir / "summary.csv").exists()
     summary = pd.read_csv(out / "summary.csv").set_index("controller")

@@ -310,7 +310,7 @@ def test_write_report_writes_tables_markdown_and_plots(report: Report, tmp_path:
     names = sorted(str(p.relative_to(out)) for p in written)
     assert names == ["paired.csv", "plots/collision_rate.png", "plots/kpi_boxplots.png",
                      "plots/kpi_vs_traffic_flow_lane1_vph.png", "plots/min_ttc_cdf.png",
-                     "summary.csv", "summary.md"]
+                     "report.html", "summary.csv", "summary.md"]
     for path in written:
         assert path.stat().st_size > 0, path
         if path.suffix == ".png":
@@ -325,7 +325,8 @@ def test_write_report_writes_tables_markdown_and_plots(report: Report, tmp_path:
 
 def test_write_report_without_plots(report: Report, tmp_path: Path) -> None:
     written = write_report(report, tmp_path, plots=False)
-    assert sorted(p.name for p in written) == ["paired.csv", "summary.csv", "summary.md"]
+    assert sorted(p.name for p in written) == ["paired.csv", "report.html", "summary.csv",
+                                                "summary.md"]
     assert not (tmp_path / "plots").exists()
 
 
