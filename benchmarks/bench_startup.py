@@ -40,7 +40,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 SCENARIO = "case1_72kmh"
-GOALS_S = {"sumo-lc --help": 0.4, "sumo-lc list": 0.4, "sumo-lc run": 1.5}
+GOALS_S = {"sumo-lc --help": 0.4, "sumo-lc list": 0.4, "sumo-lc run": 1.5,
+           "sumo-lc run --no-figures": 1.5}
 """Wall-time goals [s] of the commands that have one (the README quotes them)."""
 
 
@@ -52,6 +53,7 @@ class Command:
     argv: tuple[str, ...]
     baseline: bool = False
     heavy: bool = False  # repeated --run-repeats times instead of --repeats
+    cold_cache: bool = False  # an empty solver cache each time (built, not compiled, in it)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,12 +101,19 @@ def commands(python: Path, sumo_lc: Path) -> list[Command]:
                 (cli, "plan", "--scenario", SCENARIO, "--json")),
         Command("sumo-lc run", (cli, "run", "--scenario", SCENARIO, "--out", "{out}"),
                 heavy=True),
+        Command("sumo-lc run --no-figures", (cli, "run", "--scenario", SCENARIO, "--out",
+                                             "{out}", "--no-figures"), heavy=True),
+        Command("sumo-lc run --no-figures, cold solver cache",
+                (cli, "run", "--scenario", SCENARIO, "--out", "{out}", "--no-figures"),
+                heavy=True, cold_cache=True),
     ]
 
 
-def _env() -> dict[str, str]:
+def _env(cold_cache: Path | None = None) -> dict[str, str]:
     env = {**os.environ, "MPLBACKEND": "Agg"}
     env.pop("PYTHONDONTWRITEBYTECODE", None)
+    if cold_cache is not None:  # the first run on a machine: build in the foreground only
+        env.update(SUMO_LC_CACHE_DIR=str(cold_cache), SUMO_LC_MPC_CODEGEN="0")
     return env
 
 
@@ -113,7 +122,8 @@ def time_once(command: Command, workdir: Path, index: int) -> tuple[float, str]:
     out = workdir / f"run_{index:03d}"
     argv = [a.replace("{out}", str(out)) for a in command.argv]
     start = time.perf_counter()
-    proc = subprocess.run(argv, cwd=workdir, env=_env(), stdout=subprocess.DEVNULL,
+    cold = workdir / f"cache_{index:03d}" if command.cold_cache else None
+    proc = subprocess.run(argv, cwd=workdir, env=_env(cold), stdout=subprocess.DEVNULL,
                           stderr=subprocess.PIPE, text=True, check=False)
     elapsed = time.perf_counter() - start
     if proc.returncode != 0:

@@ -147,7 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
                    help="progress bar on stderr (auto: only on a terminal)")
 
-    p = _command(sub, "report", "sumo_lc.cli.sweep:cmd_report",
+    p = _command(sub, "report", "sumo_lc.cli.report:cmd_report",
                  help="aggregate a sweep folder: summary tables, paired differences, plots")
     p.add_argument("sweep_dir", metavar="SWEEP_DIR", help="a folder made by 'sumo-lc sweep'")
     p.add_argument("--out", type=Path, metavar="DIR", help="where to write (default SWEEP_DIR)")

@@ -73,6 +73,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         overrides.append(f"simulation.seed={args.seed}")
     scenario = load_scenario(args.scenario, overrides)
     controller, scenario = resolve(scenario, args.controller)
+    _ = scenario.situation  # the planner's verdict on the situation, before any folder
+    controller.build()  # a controller that does not import or build: before any folder
     out = args.out or _default_run_dir(scenario, controller)
     prepare_out_folder(out, keep=False)  # a file, read-only or /proc: one line, before the run
     marker = Path(out) / INCOMPLETE_MARKER

@@ -22,7 +22,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from sumo_lc.cli.folders import OutputFolderError, prepare_out_folder
+from sumo_lc.cli.folders import prepare_out_folder
 from sumo_lc.errors import SumoLcError
 from sumo_lc.sweep.runner import run_sweep
 from sumo_lc.sweep.spec import (
@@ -34,9 +34,6 @@ from sumo_lc.sweep.spec import (
     plan_sweep,
 )
 from sumo_lc.sweep.store import (
-    COMMAND_TXT,
-    SCENARIOS_DIR,
-    SWEEP_JSON,
     SweepStorageError,
     SweepStore,
 )
@@ -125,16 +122,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     plan = plan_sweep(spec)
     executor = _executor(args)
     out = prepare_out_folder(sweep_folder(args.out, spec))
-    if len(spec.seeds) > 1:
-        for case in plan.cases:
-            if not case.scenario.traffic.random_elements:
-                print(f"sumo-lc: warning: scenario {case.scenario_name} ({case.grid.grid_id}) "
-                      f"has no random element: its {len(spec.seeds)} seeds are one run "
-                      "repeated (the report marks it seed-invariant)", file=sys.stderr)
     store = SweepStore(out)
     command = _command_line(args, out)
     with store.locked(command):
         store.prepare(plan, command)
+        if len(spec.seeds) > 1:
+            for case in plan.cases:
+                if not case.scenario.traffic.random_elements:
+                    print(f"note: scenario {case.scenario_name} ({case.grid.grid_id}) "
+                          f"has no random element: its {len(spec.seeds)} seeds are one run "
+                          "repeated (the report marks it seed-invariant)", file=sys.stderr)
         print(f"sweep folder {out}: {len(plan.jobs)} jobs ({len(plan.cases)} scenario x grid "
               f"point(s), {len(spec.controllers)} controller(s), {len(spec.seeds)} seed(s)) on "
               f"{args.executor} with {args.jobs} worker(s)", file=sys.stderr)
@@ -159,89 +156,4 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               "see 'error' in runs.csv); rerun with --retry-failed to run them again",
               file=sys.stderr)
         return EXIT_JOBS_FAILED
-    return 0
-
-
-def _read_text(path: Path) -> str | None:
-    """The text of a sweep folder's file; ``None`` (with one warning line) if it cannot be
-    read: a damaged description must not keep the report from the rows."""
-    try:
-        return path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        _warn(f"{path}: cannot read ({err}); the report goes without it")
-        return None
-
-
-def _warn(message: str) -> None:
-    print(f"sumo-lc: warning: {message}", file=sys.stderr, flush=True)
-
-
-def sweep_description(store: SweepStore) -> list[str]:
-    """What the sweep covered, from its ``sweep.json`` (nothing if there is none, or if it is
-    damaged: then one warning line)."""
-    path = store.root / SWEEP_JSON
-    text = _read_text(path) if path.is_file() else None
-    if text is None:
-        return []
-    try:
-        spec = json.loads(text)
-        return [f"Scenarios {', '.join(spec['scenarios'])}; seeds {spec['seeds']} "
-                f"({spec['n_seeds']}); controllers {', '.join(spec['controllers'])}; "
-                f"{spec['n_jobs']} jobs."]
-    except (ValueError, TypeError, KeyError) as err:
-        _warn(f"{path}: not a sweep description ({type(err).__name__}: {err}); "
-              "the report goes without it")
-        return []
-
-
-def sweep_command_lines(store: SweepStore) -> list[str]:
-    """Every timestamped command line of ``command.txt`` (none if there is no such file)."""
-    path = store.root / COMMAND_TXT
-    text = _read_text(path) if path.is_file() else None
-    return [] if text is None else [line for line in text.splitlines() if line.strip()]
-
-
-def sweep_scenarios(store: SweepStore) -> dict[str, str]:
-    """Resolved scenario of every scenario x grid point: file stem -> TOML text."""
-    folder = store.root / SCENARIOS_DIR
-    texts = {p.stem: _read_text(p) for p in sorted(folder.glob("*.toml"))}
-    return {stem: text for stem, text in texts.items() if text is not None}
-
-
-def cmd_report(args: argparse.Namespace) -> int:
-    """Aggregate a sweep folder into summary.csv, summary.md, paired.csv and plots.
-
-    The folder is read here (rows merged into ``runs.csv`` by the store, or in memory in a
-    read-only folder); ``sumo_lc.report`` only receives the table and texts. A report that
-    cannot be written (read-only folder, disk full) ends with one line naming the file.
-    """
-    # Imported here, not at the top: matplotlib (report.plots) is only needed by this command.
-    from sumo_lc.report.output import write_report
-    from sumo_lc.report.tables import build_report
-
-    sweep_dir = Path(args.sweep_dir)
-    if not sweep_dir.is_dir():
-        raise SweepError(f"{sweep_dir}: no such sweep folder")
-    out = args.out if args.out is not None else sweep_dir
-    option = "--out" if args.out is not None else "SWEEP_DIR"
-    try:  # a read-only folder: one line before the report is computed
-        prepare_out_folder(out, option)
-    except OutputFolderError as err:
-        if args.out is not None:
-            raise
-        raise OutputFolderError(f"{err}; write the report elsewhere with --out DIR") from None
-    store = SweepStore(sweep_dir)
-    report = build_report(store.load_runs(), seed=args.bootstrap_seed,
-                          n_resamples=args.bootstrap_resamples)
-    try:
-        written = write_report(report, out, title=f"Sweep report: {sweep_dir.name}",
-                               description=sweep_description(store),
-                               command_lines=sweep_command_lines(store),
-                               scenarios=sweep_scenarios(store), plots=not args.no_plots)
-    except OSError as err:
-        where = err.filename if isinstance(err.filename, str) and err.filename else out
-        raise ReportWriteError(f"{where}: cannot write the report: "
-                               f"{err.strerror or err}") from None
-    for path in written:
-        print(path)
     return 0

@@ -19,7 +19,8 @@ import argparse
 import datetime as dt
 from pathlib import Path
 
-from sumo_lc.config.scenario import load_scenario
+from sumo_lc.cli.folders import prepare_out_folder
+from sumo_lc.config.scenario import load_scenario, parse_assignment
 from sumo_lc.control.plan_tracking import kpi_table, summary_lines, timeseries_table, track_scenario
 from sumo_lc.controllers.registry import VELOCITY_MODE_KEY
 from sumo_lc.errors import ScenarioError
@@ -44,13 +45,13 @@ def cmd_track(args: argparse.Namespace) -> int:
     from sumo_lc.plots.tracking import plot_tracking
 
     scenario = load_scenario(args.scenario, args.overrides)
-    if VELOCITY_MODE_KEY in scenario.given:
+    if any(parse_assignment(o)[0] == VELOCITY_MODE_KEY for o in args.overrides):
         raise ScenarioError(
-            f"{VELOCITY_MODE_KEY} = '{scenario.planner.velocity_mode}' of scenario "
-            f"{scenario.name} would be ignored: 'sumo-lc track' tracks both speed modes; drop "
-            "the key (or use 'sumo-lc plan' for one mode)")
+            f"--set {VELOCITY_MODE_KEY}: 'sumo-lc track' tracks both speed modes and would "
+            "ignore it; drop it (or use 'sumo-lc plan' for one mode)")
+    folder = prepare_out_folder(args.out if args.out is not None
+                                else default_folder(scenario.name), keep=False)
     runs = track_scenario(scenario)
-    folder = args.out if args.out is not None else default_folder(scenario.name)
     folder.mkdir(parents=True, exist_ok=True)
     timeseries_table(runs).to_csv(folder / "timeseries.csv", index=False)
     kpi_table(runs).to_csv(folder / "kpis.csv", index=False)

@@ -50,6 +50,7 @@ import enum
 import inspect
 import json
 import math
+import shutil
 import subprocess
 import sys
 import time
@@ -60,6 +61,7 @@ import numpy as np
 
 from sumo_lc.control.config import MpcConfig
 from sumo_lc.control.solver_cache import (
+    FAILED_SUFFIX,
     CompileWhen,
     SolverCache,
     SolverKey,
@@ -388,10 +390,13 @@ def load_qp_step(
 
 
 def compile_in_background(config: MpcConfig, vehicle: VehicleParams,
-                          cache: SolverCache) -> subprocess.Popen:
+                          cache: SolverCache) -> subprocess.Popen | None:
     """Start a detached process that compiles the QP data of these settings into ``cache``
     (``python -m sumo_lc.control.compile_solver``); it outlives this one, holds the entry's
     lock while it compiles, and leaves the library for the next process to load."""
+    if shutil.which(cache.compiler) is None or cache.read(
+            library_entry_name(cache, data_key(config, vehicle)) + FAILED_SUFFIX) is not None:
+        return None  # nothing to gain: no compiler, or compiling these settings failed before
     settings = {"config": dataclasses.asdict(config), "vehicle": dataclasses.asdict(vehicle),
                 "folder": str(cache.folder), "compiler": cache.compiler,
                 "flags": list(cache.compile_flags), "timeout_s": cache.compile_timeout_s}

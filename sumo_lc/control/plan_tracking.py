@@ -133,14 +133,14 @@ def summary_lines(runs: dict[str, PlanTracking]) -> list[str]:
             f"{mode:<9} {run.plan.lane_change_time_s:>6.2f} {100 * k.rms_lateral_error_m:>8.2f} "
             f"{100 * k.max_lateral_error_m:>8.2f} {k.rms_speed_error_mps:>7.3f} "
             f"{k.max_abs_ay_mps2:>8.2f} {k.max_abs_ax_mps2:>8.2f} "
-            f"{1e3 * k.solve_time_median_s:>9.2f} {1e3 * k.solve_time_p99_s:>9.2f} "
+            f"{1e3 * k.mpc_solve_time_median_s:>9.2f} {1e3 * k.mpc_solve_time_p99_s:>9.2f} "
             f"{100 * run.final_lateral_offset_m:>7.2f} "
             f"{math.degrees(run.final_heading_rad):>7.3f}")
     warnings = [
         f"{mode}: {run.result.kpis.bound_violations} steps outside the MPC bounds, "
-        f"{run.result.kpis.fallbacks} fallback commands"
+        f"{run.result.kpis.mpc_fallbacks} fallback commands"
         for mode, run in runs.items()
-        if run.result.kpis.bound_violations or run.result.kpis.fallbacks
+        if run.result.kpis.bound_violations or run.result.kpis.mpc_fallbacks
     ]
     return lines + [f"warning: {w}" for w in warnings]
 

@@ -47,7 +47,7 @@ class BezierController(TriggeredLaneChange):
             lane_width_m=self.setup.lane_width_m)
         plan = plan_manoeuvre(situation, self.config)
         self.plan = plan
-        tail_s = max(scenario.simulation.duration - observation.time_s, 0.0) + 1.0
+        tail_s = max(self.setup.end_time_s - observation.time_s, 0.0) + 1.0
         return placed_at(plan.sample(self.setup.step_s, tail_s=tail_s), observation.time_s,
                          ego.x_m)
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from sumo_lc.cosim.perception import Neighbour, Surroundings
+from sumo_lc.controllers.interface import Neighbour, Surroundings
 
 
 @dataclasses.dataclass(frozen=True)

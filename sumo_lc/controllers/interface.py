@@ -34,6 +34,11 @@ if TYPE_CHECKING:
     from sumo_lc.planning.trajectory import Trajectory
 
 
+GIVE_UP_OUTCOMES = (Outcome.INFEASIBLE_PLAN, Outcome.SOLVER_FAILURE)
+"""What a controller may end a run with (:meth:`Action.give_up`); the others (completed,
+collision, no_gap, timeout) are decided from the motion, the same way for every controller."""
+
+
 class EgoModel(enum.Enum):
     """Who moves the ego in SUMO."""
 
@@ -179,6 +184,10 @@ class Action:
     @classmethod
     def give_up(cls, outcome: Outcome, note: str, reference: Trajectory | None = None,
                 phase: Phase = Phase.KEEP_LANE) -> Action:
+        if outcome not in GIVE_UP_OUTCOMES:
+            raise ValueError(f"a controller gives up with one of "
+                             f"{', '.join(o.value for o in GIVE_UP_OUTCOMES)}, not {outcome}: "
+                             "the other outcomes come from the recorded motion")
         return cls(reference, phase, note, outcome)
 
 

@@ -265,13 +265,14 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
             sumo.draw_polygon("plan", [tuple(p) for p in pts], color=(0, 200, 0, 255))
         timings.perception_s += t1 - t0
         timings.decision_s += clock() - t1
-        sample = actuation.apply(action, now, timings)
+        giving_up = action.outcome is not None and action.reference is None
+        sample = None if giving_up else actuation.apply(action, now, timings)
         t2 = clock()
         recorder.record(now, action.phase.value, in_sumo, ego_state, sur,
                         find(states, LEADER_ID),
                         tracking_columns(sample, frame_road) if sample else None,
                         body if sample else None,
-                        tuple(s for s in states if s.veh_id != EGO_ID))
+                        tuple(s for s in states if s.veh_id not in (EGO_ID, LEADER_ID)))
         timings.logging_s += clock() - t2
         timings.steps += 1
         ours, sumos = sur.collision_partner or "", _sumo_collision(sumo)
@@ -281,11 +282,11 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
             outcome = Outcome.COLLISION
             detail = f"collision with {partner} at t = {now:g} s"
             break
-        if action.outcome is not None:
+        if action.outcome is not None and outcome is not Outcome.COMPLETED:
             outcome, detail = action.outcome, action.note
             break
         fallbacks_in_row = fallbacks_in_row + 1 if sample and sample.command.fallback else 0
-        if fallbacks_in_row >= MAX_CONSECUTIVE_FALLBACKS:
+        if fallbacks_in_row >= MAX_CONSECUTIVE_FALLBACKS and outcome is not Outcome.COMPLETED:
             outcome = Outcome.SOLVER_FAILURE
             detail = (f"{MAX_CONSECUTIVE_FALLBACKS} MPC fallbacks in a row up to t = {now:g} s "
                       f"(last status {sample.command.status.value})")

@@ -8,8 +8,8 @@ centre, W on the target lane's) and its heading, sampled every step:
   there the ego moved across without coming back to its lane's centre (a controller's trigger
   or plan time is reported separately, as ``trigger_time_s``);
 * **end**: the first sample after the crossing from which |y - W| <= :data:`SETTLE_OFFSET_M`
-  and |heading| <= :data:`SETTLE_HEADING_RAD` hold to the end of the record (the run records
-  ``simulation.settle_time`` of it at least when it ends as ``completed``).
+  and |heading| <= :data:`SETTLE_HEADING_RAD` hold for ``hold_s`` (the run's
+  ``simulation.settle_time``: the run is ``completed`` exactly when there is an end).
 
 A run without a crossing made no lane change: its manoeuvre KPIs are NaN. The outcomes of
 :class:`~sumo_lc.kpi.outcomes.Outcome` that depend on the motion use the same definitions
@@ -64,7 +64,7 @@ class LaneChangePhases:
 
 
 def lane_change_phases(t_s: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
-                       lane_width_m: float) -> LaneChangePhases:
+                       lane_width_m: float, hold_s: float = 0.0) -> LaneChangePhases:
     """The phases of the first lane change in a record (see the module docstring)."""
     t = np.asarray(t_s, dtype=float)
     y = np.asarray(y_m, dtype=float)
@@ -78,8 +78,11 @@ def lane_change_phases(t_s: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
     inside = (np.abs(y - lane_width_m) <= SETTLE_OFFSET_M) & (np.abs(yaw) <= SETTLE_HEADING_RAD)
     inside[:cross] = False
     end: int | None = None
-    if inside[-1]:
-        outside = np.flatnonzero(~inside)
-        end = int(outside[-1]) + 1 if outside.size else cross
+    # stretches of settled samples: [first, last] index pairs
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], inside.astype(np.int8), [0]])))
+    for first, stop in zip(edges[::2], edges[1::2], strict=True):
+        if t[stop - 1] - t[first] >= hold_s - 1e-9:
+            end = int(first)
+            break
     return LaneChangePhases(start, cross, end, float(t[start]), float(t[cross]),
                             float(t[end]) if end is not None else math.nan)

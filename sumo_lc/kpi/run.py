@@ -146,8 +146,8 @@ class RunKpis:
     max_drac_target_follower_mps2: float
     """DRAC the ego imposed on the target-lane follower (its closing speed^2 / 2 gap)."""
     max_decel_others_mps2: float
-    """Strongest deceleration of any other vehicle within sensor range from the change's
-    start to the end of the record."""
+    """Strongest deceleration of any other vehicle within sensor range (the scripted leader
+    aside) from the change's start to the end of the record."""
     pet_s: float
     pet_cut_off: bool
     """The target-lane follower had not reached the conflict point when recording stopped
@@ -195,6 +195,7 @@ class RunFacts:
     trigger_time_s: float
     planned_duration_s: float
     lane_width_m: float
+    settle_time_s: float
     ego_length_m: float
     ego_width_m: float
     ego_cg_to_front_m: float
@@ -212,16 +213,6 @@ def r79_lateral_jerk(t_s: np.ndarray, ay_mps2: np.ndarray) -> np.ndarray:
         return np.full(t_s.size, np.nan)
     filtered = r79_lateral_acceleration(t_s, ay_mps2)
     return moving_average(t_s, np.gradient(filtered, t_s), R79_JERK_WINDOW_S)
-
-
-def _min(values: np.ndarray) -> float:
-    v = values[~np.isnan(values)]
-    return float(v.min()) if v.size else math.inf
-
-
-def _rms(values: np.ndarray) -> float:
-    v = values[np.isfinite(values)]
-    return float(np.sqrt(np.mean(v**2))) if v.size else math.nan
 
 
 def _col(ts: pd.DataFrame, name: str) -> np.ndarray:
@@ -255,6 +246,8 @@ def _pet(ts: pd.DataFrame, phases: LaneChangePhases) -> tuple[float, bool]:
     entry = phases.crossing_index
     if np.isnan(follower[entry]):
         return math.inf, False  # no follower: nobody to encroach on
+    ids = ts["target_follower_id"].astype(str).to_numpy()
+    follower = np.where(ids == ids[entry], follower, np.nan)  # that car, not a later one
     pet = float(safety.lane_change_pet_s(_col(ts, "time"), _col(ts, "ego_rear_road_x"),
                                          follower, entry))
     return pet, math.isinf(pet)
@@ -264,7 +257,8 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
     """All KPIs of a run from its ``timeseries`` and the loop's :class:`RunFacts`."""
     t = _col(ts, "time")
     kin = kinematics_from_positions(t, _col(ts, "road_x"), _col(ts, "road_y"))
-    phases = lane_change_phases(t, _col(ts, "road_y"), _col(ts, "road_yaw"), facts.lane_width_m)
+    phases = lane_change_phases(t, _col(ts, "road_y"), _col(ts, "road_yaw"), facts.lane_width_m,
+                                facts.settle_time_s)
     made = phases.made
     if made and phases.end_index is not None:
         road_x = _col(ts, "road_x")

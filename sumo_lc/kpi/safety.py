@@ -8,7 +8,7 @@ Pure numpy functions, vectorised (scalars or arrays broadcast). Conventions:
 - "Not closing" gives TTC = inf and DRAC = 0. Contact (gap <= 0) gives TTC = 0 and DRAC = inf
   when closing.
 
-Definitions (thresholds in /work/shared/SUMO-NOTES.md):
+Definitions (thresholds: README, 'One definition per KPI'):
 
 - TTC = gap / closing speed (constant speeds extrapolated).
 - Time headway = gap / follower speed (inf when the follower stands).
@@ -145,6 +145,8 @@ def lane_change_pet_s(time_s: np.ndarray, ego_rear_m: np.ndarray, other_front_m:
         return float("inf")
     k = entry_index + int(later[0])
     f0, f1 = front[k - 1], front[k]
+    if not np.isfinite(f0):  # not seen the sample before: no interpolation
+        return float(t[k] - t[entry_index])
     frac = (point - f0) / (f1 - f0)
     return float(t[k - 1] + frac * (t[k] - t[k - 1]) - t[entry_index])
 

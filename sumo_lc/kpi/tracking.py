@@ -26,10 +26,10 @@ class TrackingKpis:
     max_abs_lateral_jerk_mps3: float
     bound_violations: int
     """Steps whose command or command increment leaves the MpcConfig bounds."""
-    fallbacks: int
-    solve_time_median_s: float
-    solve_time_p99_s: float
-    solve_time_max_s: float
+    mpc_fallbacks: int
+    mpc_solve_time_median_s: float
+    mpc_solve_time_p99_s: float
+    mpc_solve_time_max_s: float
 
     def to_frame(self) -> pd.DataFrame:
         """The KPIs as a one-row table."""
@@ -77,8 +77,8 @@ def compute_kpis(timeseries: pd.DataFrame, config: MpcConfig) -> TrackingKpis:
         max_abs_ax_mps2=max_abs(motion.ax_mps2),
         max_abs_lateral_jerk_mps3=max_abs(motion.jerk_y_mps3),
         bound_violations=int(np.count_nonzero(bad)),
-        fallbacks=int(np.count_nonzero(ts["status"] != "ok")),  # SolveStatus.OK
-        solve_time_median_s=float(np.median(solve)),
-        solve_time_p99_s=float(np.percentile(solve, 99)),
-        solve_time_max_s=float(np.max(solve)),
+        mpc_fallbacks=int(ts["fallback"].astype(bool).sum()),  # as the co-simulation counts
+        mpc_solve_time_median_s=float(np.median(solve)),
+        mpc_solve_time_p99_s=float(np.percentile(solve, 99)),
+        mpc_solve_time_max_s=float(np.max(solve)),
     )

@@ -29,7 +29,7 @@ from collections.abc import Iterator, Sequence
 from typing import Any, overload
 
 from sumo_lc.config.scenario import Scenario, load_scenario, parse_assignment
-from sumo_lc.controllers.registry import DEFAULT_CONTROLLER, ControllerRef
+from sumo_lc.controllers.registry import DEFAULT_CONTROLLER, ControllerRef, resolve
 from sumo_lc.errors import SumoLcError
 
 DEFAULT_CONTROLLERS = (DEFAULT_CONTROLLER,)
@@ -384,6 +384,8 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
             problems.append(str(err))
     if len(set(spec.controllers)) != len(spec.controllers):
         problems.append(f"a controller is given twice ({', '.join(spec.controllers)})")
+    if len(set(spec.scenarios)) != len(spec.scenarios):
+        problems.append(f"a scenario is given twice ({', '.join(spec.scenarios)})")
     n_cases = len(spec.scenarios) * grid_size(spec.grid)
     n_jobs = len(spec.seeds) * n_cases * len(spec.controllers)
     if n_jobs > MAX_JOBS:
@@ -411,6 +413,12 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
                 problems.append(f"two scenarios are named '{scenario.name}' "
                                 f"({names[scenario.name]}, {name_or_path})")
                 continue
+            for controller in spec.controllers:  # the contradictions a run would refuse
+                try:
+                    resolve(scenario, controller)
+                except SumoLcError as err:
+                    where = "" if not point.assignments else f" at grid point {point.grid_id}"
+                    problems.append(f"scenario {name_or_path}{where}: {err}")
             cases.append(GridCase(scenario.name, point, scenario))
     if problems:
         unique = list(dict.fromkeys(problems))

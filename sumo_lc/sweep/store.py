@@ -36,6 +36,7 @@ import dataclasses
 import datetime as dt
 import fcntl
 import io
+import itertools
 import json
 import os
 import re
@@ -50,6 +51,7 @@ from typing import Any, TextIO
 
 import pandas as pd
 
+from sumo_lc.controllers.registry import resolve
 from sumo_lc.errors import SumoLcError
 from sumo_lc.kpi.outcomes import RowStatus
 from sumo_lc.sweep.spec import BASE_GRID_ID, GridCase, SweepError, SweepPlan
@@ -148,9 +150,9 @@ def atomic_write(path: Path, write: Callable[[TextIO], object]) -> None:
     _fsync_dir(path.parent)
 
 
-def case_file_name(case: GridCase) -> str:
-    """``<scenario>__<grid id, made file-safe>.toml``."""
-    slug = re.sub(r"[^A-Za-z0-9._=-]+", "_", case.grid.grid_id)
+def case_file_name(case: GridCase, controller: str) -> str:
+    """``<scenario>__<grid id>__<controller>.toml``, made file-safe."""
+    slug = re.sub(r"[^A-Za-z0-9._=-]+", "_", f"{case.grid.grid_id}__{controller}")
     return f"{case.scenario_name}__{slug}.toml"
 
 
@@ -193,9 +195,10 @@ class SweepStore:
     def _prepare(self, plan: SweepPlan, command: Sequence[str]) -> None:
         (self.root / SCENARIOS_DIR).mkdir(parents=True, exist_ok=True)
         self.rows_dir.mkdir(exist_ok=True)
-        for case in plan.cases:
-            path = self.root / SCENARIOS_DIR / case_file_name(case)
-            text = case.scenario.to_toml() + "\n"
+        for case, controller in itertools.product(plan.cases, plan.spec.controllers):
+            path = self.root / SCENARIOS_DIR / case_file_name(case, controller)
+            # what the runs of this case and controller ran: resolved as run_scenario does
+            text = resolve(case.scenario, controller)[1].to_toml() + "\n"
             if path.exists() and _read_or_empty(path) != text:
                 raise SweepError(
                     f"{path}: scenario {case.scenario_name} at grid point {case.grid.grid_id} "
@@ -205,7 +208,8 @@ class SweepStore:
                 atomic_write_text(path, text)
         spec = {**plan.spec.to_json(), "n_jobs": len(plan.jobs),
                 "cases": [{"scenario": c.scenario_name, "grid_id": c.grid.grid_id,
-                           "file": f"{SCENARIOS_DIR}/{case_file_name(c)}"} for c in plan.cases]}
+                           "files": {k: f"{SCENARIOS_DIR}/{case_file_name(c, k)}"
+                                     for k in plan.spec.controllers}} for c in plan.cases]}
         atomic_write_text(self.root / SWEEP_JSON, json.dumps(spec, indent=2) + "\n")
         stamp = dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
         with open(self.root / COMMAND_TXT, "a", encoding="utf-8") as f:

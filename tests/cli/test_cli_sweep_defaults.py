@@ -32,7 +32,7 @@ def test_a_seed_invariant_scenario_is_warned_about(results_dir: Path,
             "--jobs", "1"]
     assert main(argv) == 0
     err = capsys.readouterr().err
-    assert "closing_follower (base) has no random element: its 2 seeds are one run" in err
+    assert "note: scenario closing_follower (base) has no random element: its 2 seeds" in err
     assert main(argv) == 0  # the same command, no --out: the same folder, nothing to run
     assert "0 run, 2 already done" in capsys.readouterr().out
     assert len(list((results_dir / "sweeps").iterdir())) == 1

@@ -72,7 +72,7 @@ def test_lateral_and_speed_errors_are_small(
     assert k.rms_lateral_error_m < 0.05
     assert k.max_lateral_error_m < 0.15
     assert k.rms_speed_error_mps < 0.2
-    assert k.fallbacks == 0
+    assert k.mpc_fallbacks == 0
 
 
 @pytest.mark.parametrize(("case", "mode"), RUNS, ids=IDS)
@@ -136,7 +136,7 @@ REQUIRED_COLUMNS = {
 KPI_COLUMNS = {
     "scenario", "velocity_mode", "rms_lateral_error_m", "max_lateral_error_m",
     "rms_speed_error_mps", "max_abs_ay_mps2", "max_abs_ax_mps2", "bound_violations",
-    "solve_time_median_s", "solve_time_p99_s", "planned_lane_change_time_s",
+    "mpc_solve_time_median_s", "mpc_solve_time_p99_s", "planned_lane_change_time_s",
     "final_lateral_offset_m", "final_heading_rad",
 }
 

@@ -55,7 +55,7 @@ def test_lane_change_is_tracked_accurately(results: dict[str, TrackingResult], n
     assert k.max_lateral_error_m < 0.15
     assert k.rms_speed_error_mps < 0.2
     assert k.bound_violations == 0
-    assert k.fallbacks == 0
+    assert k.mpc_fallbacks == 0
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -195,7 +195,7 @@ def test_converges_from_perturbed_starts(
     )
     ts = result.timeseries
     assert result.kpis.bound_violations == 0
-    assert result.kpis.fallbacks == 0
+    assert result.kpis.mpc_fallbacks == 0
     assert result.kpis.max_lateral_error_m < 0.5 + 1.0  # bounded transient
     tail = ts[ts["time"] >= ts["time"].iloc[-1] - 0.5]
     assert tail["lateral_error"].abs().max() < 0.05

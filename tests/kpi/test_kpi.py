@@ -77,17 +77,20 @@ def test_r79_jerk_filters_then_differentiates_then_averages_a_sinusoid():
     assert np.abs(steady).max() < 0.2 * amp * w * abs(math.sin(half) / half)
 
 
-def _phases(y, yaw=None, width=3.5, dt=0.5):
+def _phases(y, yaw=None, width=3.5, dt=0.5, hold_s=1.0):
     t = np.arange(len(y)) * dt
     return lane_change_phases(t, np.asarray(y, float),
-                              np.zeros(len(y)) if yaw is None else np.asarray(yaw), width)
+                              np.zeros(len(y)) if yaw is None else np.asarray(yaw), width,
+                              hold_s)
 
 
 def test_phases_start_cross_and_end_from_the_motion():
-    p = _phases([0, 0, 0.05, 0.3, 1.0, 2.0, 3.0, 3.45, 3.6, 3.5, 3.5])
+    # 3.45 is in the band but the overshoot to 3.7 leaves it before 1 s has passed
+    p = _phases([0, 0, 0.05, 0.3, 1.0, 2.0, 3.0, 3.45, 3.7, 3.5, 3.5, 3.5])
     assert (p.start_index, p.crossing_index, p.end_index) == (2, 5, 9)
     assert (p.start_s, p.crossing_s, p.end_s, p.duration_s) == (1.0, 2.5, 4.5, 3.5)
     assert p.made
+    assert _phases([0, 0, 0.05, 0.3, 1.0, 2.0, 3.0, 3.45, 3.7, 3.5], hold_s=1.0).end_index is None
 
 
 def test_a_drift_inside_the_lane_is_no_lane_change():
@@ -107,8 +110,9 @@ def test_phases_are_ordered_and_consistent(y):
     if p.made:
         assert p.start_index <= p.crossing_index
         assert y[p.crossing_index] > 1.75 and all(v <= 1.75 for v in y[:p.crossing_index])
-        if p.end_index is not None:
+        if p.end_index is not None:  # held in the band for 1 s (two samples at 0.5 s)
             assert p.crossing_index <= p.end_index
-            assert all(abs(v - 3.5) <= 0.1 for v in y[p.end_index:])
+            assert all(abs(v - 3.5) <= 0.1 for v in y[p.end_index:p.end_index + 3])
+            assert p.end_index + 2 < len(y)
     else:
         assert all(v <= 1.75 for v in y)

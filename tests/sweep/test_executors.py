@@ -48,7 +48,9 @@ def test_a_sweep_then_everything_is_skipped_then_its_report(tmp_path: Path, swee
     assert runs.groupby("controller")["seed"].apply(sorted).map(list).to_dict() == {
         "bezier-variable": list(range(n_seeds)), "sumo-lc2013": list(range(n_seeds))}
     assert len(list((out / "rows").glob("*.json"))) == 2 * n_seeds
-    assert (out / "scenarios" / "case2_36kmh__base.toml").is_file()
+    for controller in ("bezier-variable", "sumo-lc2013"):  # each as it ran
+        text = (out / "scenarios" / f"case2_36kmh__base__{controller}.toml").read_text()
+        assert f'controller = "{controller}"' in text
     assert f"--seeds {seeds}" in (out / "command.txt").read_text()
     stamps = {p.name: p.stat().st_mtime_ns for p in (out / "rows").iterdir()}
     capsys.readouterr()
