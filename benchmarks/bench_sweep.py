@@ -110,7 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", dest="overrides", action="append",
                         default=["simulation.fcd=false"])
     parser.add_argument("--estimate-seeds", type=int, default=1000)
-    parser.add_argument("--estimate-controllers", type=int, default=4, choices=(1, 2, 3, 4))
+    parser.add_argument("--estimate-controllers", type=int, default=len(ALL_CONTROLLERS),
+                        choices=range(1, len(ALL_CONTROLLERS) + 1))
     parser.add_argument("--estimate-sample", type=int, default=25,
                         help="seeds per controller measured for the estimate (0: skip)")
     parser.add_argument("--json", type=Path, help="also write the numbers here")

@@ -141,7 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Dask scheduler, e.g. tcp://10.0.0.1:8786 (default: a LocalCluster)")
     p.add_argument("--out", metavar="DIR",
                    help="sweep folder (a bare name goes under results/sweeps/); "
-                        "default results/sweeps/<scenario>_<timestamp>")
+                        "default results/sweeps/<scenarios>_<digest of the sweep's content>, so "
+                        "that the same command resumes")
     p.add_argument("--retry-failed", action="store_true",
                    help="rerun jobs whose row says status=failed")
     p.add_argument("--progress", choices=("auto", "on", "off"), default="auto",
