@@ -176,7 +176,7 @@ def ttc_2d_s(a_x_m: ArrayLike, a_y_m: ArrayLike, a_yaw_rad: ArrayLike, a_length_
     qy = bv * np.sin(byaw) - av * np.sin(ayaw)
     lo = np.zeros(shape)
     hi = np.full(shape, float(horizon_s))
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for yaw in (ayaw, ayaw + np.pi / 2, byaw, byaw + np.pi / 2):
             nx, ny = np.cos(yaw), np.sin(yaw)
             reach = (0.5 * al * np.abs(np.cos(ayaw) * nx + np.sin(ayaw) * ny)

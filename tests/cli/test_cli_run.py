@@ -75,6 +75,7 @@ def test_sumo_failing_to_start_is_one_line(tmp_path, capsys):
     assert err.count("\n") == 1 and "broken.net.xml" in err
 
 
+@pytest.mark.slow  # sumo-gui in a virtual X server
 @pytest.mark.skipif(shutil.which("xvfb-run") is None and not os.environ.get("DISPLAY"),
                     reason="needs a display or xvfb-run for sumo-gui")
 def test_gui_run_in_sumo_gui(tmp_path):

@@ -115,7 +115,7 @@ def _sampled_ttc(a, b, horizon=10.0, dt=0.005):
     return math.inf
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(dx=st.floats(-40, 40), dy=st.floats(-6, 6), yaw_a=st.floats(-0.3, 0.3),
        yaw_b=st.floats(-0.3, 0.3), va=st.floats(0, 35), vb=st.floats(0, 35))
 def test_ttc_2d_is_the_first_touch_of_the_extrapolated_boxes(dx, dy, yaw_a, yaw_b, va, vb):

@@ -55,6 +55,7 @@ def test_animate_writes_mp4_gif_and_still(short_runs, tmp_path, capsys):
     assert (folder / "still-1s.png").stat().st_size < 400_000
 
 
+@pytest.mark.slow  # a whole run, then its animation (the writer is tested above)
 def test_run_with_animate_writes_the_mp4(results_dir, capsys):
     out = results_dir / "animated"
     assert main(["run", "--scenario", "case1_72kmh", "--set", "simulation.duration=1",

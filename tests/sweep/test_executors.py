@@ -67,6 +67,7 @@ def test_a_sweep_then_everything_is_skipped_then_its_report(tmp_path: Path, swee
     assert f"| case2_36kmh | base | bezier-variable | {n_seeds}/{n_seeds}" in md  # (seed-invariant)
 
 
+@pytest.mark.slow  # a real sweep (the logic is tested on a fake executor)
 def test_infeasible_plans_are_rows_real_failures_are_recorded(
     tmp_path: Path, sweep_cli, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -89,6 +90,7 @@ def test_infeasible_plans_are_rows_real_failures_are_recorded(
     assert "4 run, 4 already done, 4 failed" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # kills a real SUMO worker (the bookkeeping is tested on a fake executor)
 def test_a_worker_that_dies_fails_its_job_only() -> None:
     plan = plan_sweep(SweepSpec(("case2_36kmh",), tuple(range(3)),
                                 overrides=("simulation.fcd=false",)))
@@ -148,7 +150,9 @@ def _interrupt_after_rows(out: Path, sig: signal.Signals, rows: int = 2
     return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, err), kept
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", [signal.SIGINT,
+                                 pytest.param(signal.SIGTERM, marks=pytest.mark.slow)],
+                         ids=["SIGINT", "SIGTERM"])
 def test_a_signal_stops_the_sweep_and_keeps_finished_rows(tmp_path: Path,
                                                           sig: signal.Signals) -> None:
     _interrupt_after_rows(tmp_path / "sweep", sig)

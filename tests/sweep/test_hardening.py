@@ -252,6 +252,7 @@ def test_the_lock_dies_with_its_process(tmp_path: Path) -> None:
         pass
 
 
+@pytest.mark.slow  # a real sweep (the logic is tested on a fake executor)
 def test_two_identical_real_sweeps_run_every_job_once(tmp_path: Path) -> None:
     out = tmp_path / "sweep"
     argv = [sys.executable, "-c", "import sys; from sumo_lc.cli.main import main; "
@@ -402,6 +403,7 @@ def test_pending_jobs_look_job_by_job_with_rows_on_disk(tmp_path: Path) -> None:
 # ------------------------------------------------------------------ a killed sweep (item 4)
 
 
+@pytest.mark.slow  # a real sweep (the logic is tested on a fake executor)
 def test_workers_of_a_killed_sweep_exit_without_a_traceback(tmp_path: Path) -> None:
     out = tmp_path / "sweep"
     argv = [sys.executable, "-c", "import sys; from sumo_lc.cli.main import main; "
