@@ -27,6 +27,7 @@ from sumo_lc.controllers.registry import ControllerRef, resolve
 from sumo_lc.cosim.loop import SENSOR_RANGE_M, run_loop
 from sumo_lc.cosim.outputs import write_run
 from sumo_lc.cosim.sumo.facade import SumoOptions, SumoSession
+from sumo_lc.cosim.sumo.messages import emergency_brakings, messages_to
 from sumo_lc.cosim.sumo.network import RoadGeometry, check_lane_width, load_road
 from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID, VehicleStart, write_routes
 from sumo_lc.cosim.sumo.ssm import parse_ssm
@@ -34,6 +35,8 @@ from sumo_lc.errors import ScenarioError
 from sumo_lc.kpi.outcomes import World
 from sumo_lc.kpi.run import RunFacts, RunKpis, compute_run_kpis
 
+SUMO_LOG = "sumo.log"
+"""SUMO's console messages of the run (its warnings), in the run folder."""
 _BACKGROUND_MODEL = {World.SUBLANE: "SL2015", World.LC2013: "LC2013"}
 SUMO_BASELINE_LANE_CHANGE_DURATION_S = 3.0
 """``--lanechange.duration`` of the LC2013 baseline: a continuous 3 s change, since LC2013's
@@ -181,7 +184,8 @@ def run_scenario(
                      background_lane_change_model=_BACKGROUND_MODEL[world])
         options = _options(scenario, ego_model, road, work, gui, keep_files=out_dir is not None)
         mpc = cache.mpc(scenario) if ego_model is EgoModel.PLANT else None
-        with SumoSession.start(options) as sumo:
+        log = work / SUMO_LOG
+        with messages_to(log), SumoSession.start(options) as sumo:
             sumo.verify_insertion({LEADER_ID: leader_start, EGO_ID: ego_start},
                                   depart_s=scenario.simulation.warmup)
             loop = run_loop(sumo, scenario, road, driver, mpc)
@@ -200,6 +204,7 @@ def run_scenario(
             ego_width_m=scenario.ego.width, ego_cg_to_front_m=scenario.ego.cg_to_front,
             ssm_min_ttc_s=ssm.min_ttc_s if ssm else math.nan,
             ssm_conflicts=len(ssm.conflicts) if ssm else 0,
+            emergency_brakings=emergency_brakings(log),
             plan_time_s=loop.summary.plan_time_s, loop_wall_time_s=loop.loop_wall_time_s,
             wall_time_s=time.perf_counter() - wall_start)
         kpis = compute_run_kpis(frame, facts)

@@ -79,6 +79,8 @@ KPIS: dict[str, Quantity] = {
     "pet_cut_off": _Q("PET cut off", "", "recording stopped before the follower arrived"),
     "ssm_min_ttc_s": _Q("SUMO SSM min TTC", "s"),
     "ssm_conflicts": _Q("SUMO SSM conflicts", "count"),
+    "emergency_brakings_ego": _Q("emergency brakings involving the ego", "count"),
+    "emergency_brakings_all": _Q("emergency brakings (all)", "count"),
     "max_pose_discrepancy_m": _Q("max |SUMO - plant| position", "m"),
     "mpc_solve_time_median_s": _Q("MPC solve time, median", "s"),
     "mpc_solve_time_p99_s": _Q("MPC solve time, p99", "s"),

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 import pandas as pd
@@ -154,6 +156,11 @@ class RunKpis:
     (``pet_s`` is then inf as a lower bound, not a measurement)."""
     ssm_min_ttc_s: float
     ssm_conflicts: int
+    emergency_brakings_ego: int
+    """SUMO's emergency brakings (its warnings) that involve the ego: by the ego, or by the
+    vehicle that was the ego's target-lane follower at that moment."""
+    emergency_brakings_all: int
+    """Every emergency braking SUMO reported during the run."""
     max_pose_discrepancy_m: float
     mpc_solve_time_median_s: float
     mpc_solve_time_p99_s: float
@@ -201,6 +208,7 @@ class RunFacts:
     ego_cg_to_front_m: float
     ssm_min_ttc_s: float
     ssm_conflicts: int
+    emergency_brakings: tuple[EmergencyBrakingEvent, ...]
     plan_time_s: float
     loop_wall_time_s: float
     wall_time_s: float
@@ -230,6 +238,26 @@ def _ttc_2d(ts: pd.DataFrame, facts: RunFacts, prefix: str) -> np.ndarray:
         _col(ts, f"{prefix}_road_yaw"), _col(ts, f"{prefix}_length"),
         _col(ts, f"{prefix}_width"),
         _col(ts, "leader_speed") if prefix == "leader" else _col(ts, f"{prefix}_speed"))
+
+
+class EmergencyBrakingEvent(Protocol):
+    """An emergency braking SUMO reported (``veh_id``, ``time_s``)."""
+
+    veh_id: str
+    time_s: float
+
+
+def _involving_ego(ts: pd.DataFrame, events: Sequence[EmergencyBrakingEvent]) -> int:
+    """Events by the ego or by the recorded target-lane follower of that step."""
+    if not events or ts.empty:
+        return 0
+    t = _col(ts, "time")
+    follower = ts["target_follower_id"].astype(str).to_numpy()
+    count = 0
+    for event in events:
+        k = min(int(np.searchsorted(t, event.time_s - 1e-9)), t.size - 1)
+        count += event.veh_id in ("ego", follower[k])
+    return count
 
 
 def _max_decel(accel_mps2: np.ndarray) -> float:
@@ -320,6 +348,8 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         pet_cut_off=pet_cut_off,
         ssm_min_ttc_s=facts.ssm_min_ttc_s,
         ssm_conflicts=facts.ssm_conflicts,
+        emergency_brakings_ego=_involving_ego(ts, facts.emergency_brakings),
+        emergency_brakings_all=len(facts.emergency_brakings),
         max_pose_discrepancy_m=max_abs(_col(ts, "pose_discrepancy")),
         mpc_solve_time_median_s=float(np.median(solve)) if solve.size else math.nan,
         mpc_solve_time_p99_s=float(np.percentile(solve, 99)) if solve.size else math.nan,
