@@ -8,12 +8,16 @@ from datetime import datetime
 from pathlib import Path
 
 from sumo_lc.cli.folders import prepare_out_folder
-from sumo_lc.config.scenario import Scenario, load_scenario
+from sumo_lc.config.scenario import Scenario, load_scenario, parse_assignment
 from sumo_lc.controllers.registry import ControllerRef, resolve
 from sumo_lc.cosim.run import run_scenario
-from sumo_lc.errors import InfeasiblePlanError, SolverError, SumoLcError
+from sumo_lc.errors import InfeasiblePlanError, ScenarioError, SolverError, SumoLcError
 from sumo_lc.kpi.outcomes import Outcome
 
+RUN_FILES = ("timeseries.csv", "kpis.csv", "scenario.toml", "routes.rou.xml", "fcd.xml",
+             "ssm.xml", "collisions.xml", "replay.sumocfg", "vtypes.add.xml", "sumo.log",
+             "run.png", "plan.png", "run.mp4", "run.gif")
+"""The files a run folder may hold: removed before a run writes into an existing folder."""
 INCOMPLETE_MARKER = "INCOMPLETE"
 """A file in a run folder that is being written, or whose writing failed: removed last."""
 
@@ -70,6 +74,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Co-simulate the scenario in SUMO, write the run folder, print the KPIs, then draw."""
     overrides = list(args.overrides)
     if args.seed is not None:
+        if any(parse_assignment(o)[0] == "simulation.seed" for o in overrides):
+            raise ScenarioError("--seed and --set simulation.seed both give the seed: give one")
         overrides.append(f"simulation.seed={args.seed}")
     scenario = load_scenario(args.scenario, overrides)
     controller, scenario = resolve(scenario, args.controller)
@@ -80,6 +86,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     marker = Path(out) / INCOMPLETE_MARKER
     try:
         Path(out).mkdir(parents=True, exist_ok=True)
+        for name in RUN_FILES:  # a folder run into again: nothing of the last run stays
+            (Path(out) / name).unlink(missing_ok=True)
         marker.write_text("sumo-lc run has not finished writing this folder (or failed to)\n",
                           encoding="utf-8")
         result = run_scenario(scenario, controller=controller, out_dir=out, gui=args.gui)

@@ -384,6 +384,10 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
             problems.append(str(err))
     if len(set(spec.controllers)) != len(spec.controllers):
         problems.append(f"a controller is given twice ({', '.join(spec.controllers)})")
+    fixed = {parse_assignment(o)[0] for o in spec.overrides}
+    for axis in spec.grid:
+        if axis.key in fixed:
+            problems.append(f"{axis.key} is both --set and --grid: give one")
     if len(set(spec.scenarios)) != len(spec.scenarios):
         problems.append(f"a scenario is given twice ({', '.join(spec.scenarios)})")
     n_cases = len(spec.scenarios) * grid_size(spec.grid)

@@ -73,6 +73,16 @@ class BadInput:
 CASES: tuple[BadInput, ...] = (
     # scenarios and keys
     BadInput(("run", "--scenario", "nope"), "unknown scenario 'nope'"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--seed", "3", "--set", "simulation.seed=4"),
+             "--seed and --set simulation.seed both give the seed"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "planner.velocity_mode=constant"),
+             "contradicts the controller bezier-variable"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "leader.speed=30"),
+             "infeasible plan (ego not faster than leader)", 3),
+    BadInput(("sweep", "--scenario", "case1_72kmh", "--seeds", "0", "--set", "leader.gap=30",
+              "--grid", "leader.gap=25,35"), "leader.gap is both --set and --grid"),
+    BadInput(("sweep", "--scenario", "case1_72kmh", "--scenario", "case1_72kmh", "--seeds",
+              "0"), "a scenario is given twice"),
     BadInput(("run", "--scenario", "b.toml"), "b.toml: not UTF-8 text (byte 0xff at offset 0)",
              setup=Setup.NOT_UTF8),
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "leader.gapp=3"),
