@@ -245,11 +245,10 @@ class SumoSession:
 
     # -- time ----------------------------------------------------------------------------------
     def step(self) -> None:
-        """Advance one step; subscribes newly departed vehicles for :meth:`vehicle_states`."""
+        """Advance one step (no per-vehicle subscriptions: the loop reads the vehicles near the
+        ego through :meth:`watch_around`, so SUMO gathers nothing for the rest of the road)."""
         with self._calls("simulationStep"):
             self._api.simulationStep()
-            for veh_id in self._api.simulation.getDepartedIDList():
-                self._api.vehicle.subscribe(veh_id, _STATE_VARS)
 
     @property
     def time_s(self) -> float:
@@ -359,10 +358,17 @@ class SumoSession:
             return tuple(self._api.vehicle.getIDList())
 
     def vehicle_states(self) -> tuple[SumoVehicle, ...]:
-        """Every vehicle's state after the last step (from subscriptions), sorted by id."""
-        with self._calls("getAllSubscriptionResults"):
-            results = self._api.vehicle.getAllSubscriptionResults()
-        return tuple(_state(veh_id, r) for veh_id, r in sorted(results.items()) if r)
+        """Every vehicle's state after the last step, sorted by id (one query per vehicle and
+        variable: for occasional use, not every step; see :meth:`states_around`)."""
+        with self._calls("vehicle states"):
+            v = self._api.vehicle
+            getters = {_C.VAR_POSITION: v.getPosition, _C.VAR_ANGLE: v.getAngle,
+                       _C.VAR_SPEED: v.getSpeed, _C.VAR_ACCELERATION: v.getAcceleration,
+                       _C.VAR_LENGTH: v.getLength, _C.VAR_WIDTH: v.getWidth,
+                       _C.VAR_LANE_INDEX: v.getLaneIndex, _C.VAR_LANEPOSITION: v.getLanePosition,
+                       _C.VAR_LANEPOSITION_LAT: v.getLateralLanePosition}
+            return tuple(_state(veh_id, {var: get(veh_id) for var, get in getters.items()})
+                         for veh_id in sorted(v.getIDList()))
 
     def watch_around(self, veh_id: str, range_m: float) -> None:
         """Subscribe to the vehicles within ``range_m`` of ``veh_id`` (a context subscription):
