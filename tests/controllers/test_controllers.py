@@ -78,6 +78,7 @@ def test_a_plugin_runs_through_the_same_loop(run_case):
     assert r.kpis.max_pose_discrepancy_m < 1e-9
 
 
+@pytest.mark.slow  # a real two-seed sweep with worker processes
 def test_quintic_and_a_plugin_in_a_sweep_and_its_report(tmp_path, sweep_cli):
     """A user's planner runs in sweep workers (built once per worker) beside the built-ins,
     and the report lists every controller, built-ins first."""

@@ -150,8 +150,8 @@ def _interrupt_after_rows(out: Path, sig: signal.Signals, rows: int = 2
     return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, err), kept
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT,
-                                 pytest.param(signal.SIGTERM, marks=pytest.mark.slow)],
+@pytest.mark.slow  # real workers; the interrupt bookkeeping runs on a fake executor
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM],
                          ids=["SIGINT", "SIGTERM"])
 def test_a_signal_stops_the_sweep_and_keeps_finished_rows(tmp_path: Path,
                                                           sig: signal.Signals) -> None:
