@@ -3,6 +3,7 @@ README's example): change lane at once with a quintic move, then drive on."""
 
 from sumo_lc.controllers import Action, ControllerSummary, EgoModel, Phase
 from sumo_lc.controllers.references import placed_at
+from sumo_lc.kpi.outcomes import Outcome
 from sumo_lc.planning.quintic import quintic_lane_change
 
 NOT_A_CLASS = 42
@@ -31,3 +32,18 @@ class NoEgoModel:
     def reset(self, setup): ...
     def step(self, obs): ...
     def summary(self): ...
+
+
+class GivesUp:
+    """Finds no plan at the first step (a planner's honest answer), without a reference."""
+
+    ego_model = EgoModel.PLANT
+
+    def reset(self, setup):
+        pass
+
+    def step(self, obs):
+        return Action.give_up(Outcome.INFEASIBLE_PLAN, "no plan for this situation")
+
+    def summary(self):
+        return ControllerSummary()

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from sumo_lc.cli.main import main
-from sumo_lc.controllers.interface import Controller, EgoModel
+from sumo_lc.controllers.interface import Action, Controller, EgoModel
 from sumo_lc.controllers.quintic import PEAK_LATERAL_ACCEL_FACTOR, quintic_duration_s
 from sumo_lc.controllers.registry import (
     BUILTIN_NAMES,
@@ -18,6 +18,7 @@ from sumo_lc.controllers.registry import (
     ControllerRef,
     controller_order,
 )
+from sumo_lc.kpi.outcomes import Outcome
 from sumo_lc.planning.quintic import quintic_lane_change
 
 PLUGIN = "tests.controllers.example_planner:ChangeAtOnce"
@@ -91,3 +92,14 @@ def test_quintic_and_a_plugin_in_a_sweep_and_its_report(tmp_path, sweep_cli):
     assert main(["report", str(out), "--no-plots", "--bootstrap-resamples", "50"]) == 0
     summary = pd.read_csv(out / "summary.csv")
     assert summary["controller"].tolist() == ["bezier-variable", "quintic", PLUGIN]
+
+
+def test_a_controller_that_gives_up_ends_the_run_with_its_reason(run_case):
+    k = run_case("case1_72kmh", "simulation.fcd=false",
+                 controller="tests.controllers.example_planner:GivesUp").kpis
+    assert k.outcome == "infeasible_plan" and k.outcome_detail == "no plan for this situation"
+
+
+def test_a_controller_may_not_claim_an_outcome_of_the_motion():
+    with pytest.raises(ValueError, match="decided from the motion|come from the recorded"):
+        Action.give_up(Outcome.COMPLETED, "done")
