@@ -101,5 +101,5 @@ def test_a_controller_that_gives_up_ends_the_run_with_its_reason(run_case):
 
 
 def test_a_controller_may_not_claim_an_outcome_of_the_motion():
-    with pytest.raises(ValueError, match="decided from the motion|come from the recorded"):
+    with pytest.raises(ValueError, match="the other outcomes come from the recorded motion"):
         Action.give_up(Outcome.COMPLETED, "done")
