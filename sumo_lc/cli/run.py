@@ -80,6 +80,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, overrides)
     controller, scenario = resolve(scenario, args.controller)
     _ = scenario.situation  # the planner's verdict on the situation, before any folder
+    if args.animate and not scenario.simulation.fcd:
+        raise ScenarioError("--animate needs the run's FCD trace, which simulation.fcd = false "
+                            "turns off: drop one of the two")
     controller.build()  # a controller that does not import or build: before any folder
     out = args.out or _default_run_dir(scenario, controller)
     prepare_out_folder(out, keep=False)  # a file, read-only or /proc: one line, before the run

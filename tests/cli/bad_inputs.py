@@ -77,6 +77,8 @@ CASES: tuple[BadInput, ...] = (
              "--seed and --set simulation.seed both give the seed"),
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "planner.velocity_mode=constant"),
              "contradicts the controller bezier-variable"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "simulation.fcd=false", "--animate"),
+             "--animate needs the run's FCD trace"),
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "leader.speed=30"),
              "infeasible plan (ego not faster than leader)", 3),
     BadInput(("sweep", "--scenario", "case1_72kmh", "--seeds", "0", "--set", "leader.gap=30",
