@@ -26,6 +26,7 @@ from sumo_lc.config.sections import (
     SECTIONS,
     EgoConfig,
     LeaderConfig,
+    PerceptionConfig,
     RoadConfig,
     SimulationConfig,
 )
@@ -34,6 +35,7 @@ from sumo_lc.control.config import MpcConfig
 from sumo_lc.errors import ParameterError, ScenarioError
 from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.planning.path import Situation
+from sumo_lc.vehicle.mismatch import PlantConfig
 from sumo_lc.vehicle.params import VehicleParams
 
 SCENARIO_DIR_ENV = "SUMO_LC_SCENARIOS"
@@ -62,8 +64,10 @@ class Scenario:
     leader: LeaderConfig
     planner: PlannerConfig
     vehicle: VehicleParams
+    plant: PlantConfig
     controller: MpcConfig
     traffic: TrafficConfig
+    perception: PerceptionConfig
     simulation: SimulationConfig
     given: frozenset[str] = dataclasses.field(default=frozenset(), compare=False)
     """The dotted keys the scenario's file or an override gave (the rest are defaults): what

@@ -16,6 +16,7 @@ from sumo_lc.config.traffic import TrafficConfig
 from sumo_lc.control.config import MpcConfig
 from sumo_lc.errors import ParameterError
 from sumo_lc.planning.config import PlannerConfig
+from sumo_lc.vehicle.mismatch import PlantConfig
 from sumo_lc.vehicle.params import VehicleParams
 
 
@@ -121,13 +122,41 @@ class SimulationConfig:
         validate(self)
 
 
+@dataclasses.dataclass(frozen=True)
+class PerceptionConfig:
+    """What the ego's sensors get wrong: ``[perception]``. Default: perfect and instant, as
+    in the paper.
+
+    The noise is Gaussian, drawn from a generator seeded by ``simulation.seed`` (the same seed
+    gives the same run) and applies to what the controller and the MPC see of the ego and of
+    the other vehicles; the recorded motion, the KPIs and the collision check use the truth.
+    """
+
+    position_noise: float = quantity(
+        0.0, unit="m", ge=0.0, le=5.0,
+        doc="One standard deviation of the noise on each measured position coordinate.")
+    speed_noise: float = quantity(
+        0.0, unit="m/s", ge=0.0, le=5.0, doc="One standard deviation of the noise on speeds.")
+    heading_noise: float = quantity(
+        0.0, unit="rad", ge=0.0, le=0.5, doc="One standard deviation of the noise on headings.")
+    latency_steps: int = quantity(
+        0, unit="-", ge=0, le=50, integer=True,
+        doc="Age of every measurement in control periods (simulation.step_length each): "
+            "the controller and the MPC act on what was true that many periods ago.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
 SECTIONS: dict[str, type] = {
     "road": RoadConfig,
     "ego": EgoConfig,
     "leader": LeaderConfig,
     "planner": PlannerConfig,
     "vehicle": VehicleParams,
+    "plant": PlantConfig,
     "controller": MpcConfig,
     "traffic": TrafficConfig,
+    "perception": PerceptionConfig,
     "simulation": SimulationConfig,
 }
