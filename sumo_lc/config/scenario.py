@@ -26,6 +26,7 @@ from sumo_lc.config.sections import (
     SECTIONS,
     EgoConfig,
     LeaderConfig,
+    MonitorConfig,
     PerceptionConfig,
     RoadConfig,
     SimulationConfig,
@@ -68,6 +69,7 @@ class Scenario:
     controller: MpcConfig
     traffic: TrafficConfig
     perception: PerceptionConfig
+    monitor: MonitorConfig
     simulation: SimulationConfig
     given: frozenset[str] = dataclasses.field(default=frozenset(), compare=False)
     """The dotted keys the scenario's file or an override gave (the rest are defaults): what

@@ -148,6 +148,43 @@ class PerceptionConfig:
         validate(self)
 
 
+@dataclasses.dataclass(frozen=True)
+class MonitorConfig:
+    """The safety monitor of the closed-loop Bezier controllers: ``[monitor]``.
+
+    It runs every control period while a lane change is in progress and
+    ``planner.replan_period`` > 0, and checks the planned ego motion against the predicted
+    leader and target-lane vehicles with the RSS longitudinal safe distance (Shalev-Shwartz,
+    Shammah, Shashua 2017): d_min = v_r rho + a_accel rho^2 / 2 + (v_r + rho a_accel)^2 /
+    (2 b_min) - v_f^2 / (2 b_max), for a rear vehicle r behind a front vehicle f.
+    """
+
+    response_time: float = quantity(
+        0.5, unit="s", ge=0.0, le=3.0,
+        doc="rho: response time of the rear vehicle (RSS).")
+    max_accel: float = quantity(
+        1.0, unit="m/s^2", ge=0.0, le=10.0,
+        doc="a_accel: worst-case acceleration of the rear vehicle during the response time.")
+    min_brake: float = quantity(
+        4.0, unit="m/s^2", gt=0.0, le=15.0,
+        doc="b_min: the least braking the rear vehicle applies after responding; at most "
+            "mu g of vehicle.friction.")
+    max_brake: float = quantity(
+        8.0, unit="m/s^2", gt=0.0, le=15.0,
+        doc="b_max: the strongest braking of the front vehicle; at least b_min, at most mu g "
+            "of vehicle.friction.")
+    horizon: float = quantity(
+        8.0, unit="s", gt=0.0, le=30.0,
+        doc="How far ahead the monitor predicts the others (constant acceleration) and checks "
+            "the planned ego motion.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if self.max_brake < self.min_brake:
+            raise ParameterError(
+                "max_brake", self.max_brake, f"at least min_brake = {self.min_brake!r} m/s^2")
+
+
 SECTIONS: dict[str, type] = {
     "road": RoadConfig,
     "ego": EgoConfig,
@@ -158,5 +195,6 @@ SECTIONS: dict[str, type] = {
     "controller": MpcConfig,
     "traffic": TrafficConfig,
     "perception": PerceptionConfig,
+    "monitor": MonitorConfig,
     "simulation": SimulationConfig,
 }

@@ -74,6 +74,12 @@ class PlannerConfig:
     time_max: float = quantity(10.0, unit="s", gt=0.0, doc="Tmax of Eq. 23.")
     length_min: float = quantity(5.0, unit="m", gt=0.0, doc="Smin of Eq. 23.")
     length_max: float = quantity(300.0, unit="m", gt=0.0, doc="Smax of Eq. 23.")
+    replan_period: float = quantity(
+        0.0, unit="s", ge=0.0, le=10.0,
+        doc="Closed loop: while a change is in progress, re-plan from the current reference "
+            "state this often (and when the situation departs from the plan's assumptions), "
+            "with the safety monitor ([monitor]) on; 0: plan once and follow (the paper). A "
+            "positive period is at least simulation.step_length.")
     ga_population: int = quantity(
         40, unit="-", ge=4, le=10000, integer=True, doc="Genetic algorithm population size.")
     ga_generations: int = quantity(
