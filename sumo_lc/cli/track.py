@@ -2,11 +2,14 @@
 
 The parser is :func:`sumo_lc.cli.main.build_parser`'s. The command runs both
 speed modes (the paper's Fig. 10c / 11c compare their lateral accelerations), whatever the
-scenario's ``planner.velocity_mode``, and writes into one folder:
+scenario's ``planner.velocity_mode``, with the MPC built on the nominal ``[vehicle]`` driving
+the plant that ``[plant]`` makes of it (:func:`track_on_plant`), and writes into one folder:
 
 * ``timeseries.csv``: both modes stacked, a ``velocity_mode`` column first, then
   :data:`sumo_lc.control.tracking.TIMESERIES_COLUMNS` (SI units, ego frame of docs/METHOD.md);
-* ``kpis.csv``: one row per mode (:meth:`sumo_lc.control.plan_tracking.PlanTracking.kpi_row`);
+* ``kpis.csv``: one row per mode (:meth:`sumo_lc.control.plan_tracking.PlanTracking.kpi_row`),
+  the limit violations measured against the scenario's ``[planner]`` limits
+  (:func:`with_limit_kpis`);
 * ``scenario.toml``: the resolved scenario (``--scenario DIR/scenario.toml`` repeats the run);
 * ``tracking.png``: Fig. 10 / 11 (a)-(e) with the cross-track error.
 
@@ -16,14 +19,30 @@ An infeasible plan raises :class:`~sumo_lc.errors.InfeasiblePlanError` (one line
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime as dt
 from pathlib import Path
 
+import sumo_lc
 from sumo_lc.cli.folders import prepare_out_folder
-from sumo_lc.config.scenario import load_scenario, parse_assignment
-from sumo_lc.control.plan_tracking import kpi_table, summary_lines, timeseries_table, track_scenario
+from sumo_lc.cli.plan import road_planner
+from sumo_lc.config.scenario import Scenario, load_scenario, parse_assignment
+from sumo_lc.control.plan_tracking import (
+    TAIL_S,
+    VELOCITY_MODES,
+    PlanTracking,
+    build_controller,
+    kpi_table,
+    summary_lines,
+    timeseries_table,
+    with_velocity_mode,
+)
+from sumo_lc.control.tracking import track
 from sumo_lc.controllers.registry import VELOCITY_MODE_KEY
 from sumo_lc.errors import ScenarioError
+from sumo_lc.kpi.limits import LimitExcess, MotionLimits
+from sumo_lc.kpi.tracking import compute_kpis
+from sumo_lc.vehicle.mismatch import plant_params
 
 RESULTS_DIR = Path("results")
 
@@ -40,6 +59,44 @@ def default_folder(scenario_name: str, now: dt.datetime | None = None) -> Path:
     return folder
 
 
+def with_limit_kpis(run: PlanTracking) -> PlanTracking:
+    """``run`` with its KPIs measured against its ``[planner]`` limits too (the closed loop
+    knows only the MPC's settings, so its own KPIs leave the limit violations NaN)."""
+    limits = MotionLimits.of_planner(road_planner(run.scenario))
+    kpis = compute_kpis(run.result.timeseries, run.scenario.controller, limits)
+    return dataclasses.replace(run, result=dataclasses.replace(run.result, kpis=kpis))
+
+
+def limit_warnings(runs: dict[str, PlanTracking]) -> list[str]:
+    """One line per mode, motion (driven, planned) and limit exceeded."""
+    lines = []
+    for mode, run in runs.items():
+        limits = MotionLimits.of_planner(road_planner(run.scenario))
+        for motion, prefix in (("driven", ""), ("planned", "plan_")):
+            lines += [f"{mode}: {motion} {v}"
+                      for v in LimitExcess.of_kpis(run.result.kpis, prefix).violations(limits)]
+    return lines
+
+
+def track_on_plant(scenario: Scenario) -> dict[str, PlanTracking]:
+    """:func:`~sumo_lc.control.plan_tracking.track_scenario` on the scenario's plant: each
+    speed mode planned, then tracked by one MPC built on the nominal ``scenario.vehicle``
+    driving the plant ``plant_params(scenario.vehicle, scenario.plant)``.
+
+    Raises :class:`~sumo_lc.errors.ParameterError` for an implausible plant, before planning.
+    """
+    plant = plant_params(scenario.vehicle, scenario.plant)
+    mpc = build_controller(scenario)
+    runs = {}
+    for mode in VELOCITY_MODES:
+        moded = with_velocity_mode(scenario, mode)
+        plan = sumo_lc.plan(moded)
+        reference = plan.sample(moded.controller.sample_time, tail_s=TAIL_S)
+        result = track(reference, moded.vehicle, moded.controller, mpc=mpc, plant=plant)
+        runs[mode] = PlanTracking(scenario=moded, plan=plan, reference=reference, result=result)
+    return runs
+
+
 def cmd_track(args: argparse.Namespace) -> int:
     """Plan and track both speed modes; write the run folder; print a summary."""
     from sumo_lc.plots.tracking import plot_tracking
@@ -49,9 +106,10 @@ def cmd_track(args: argparse.Namespace) -> int:
         raise ScenarioError(
             f"--set {VELOCITY_MODE_KEY}: 'sumo-lc track' tracks both speed modes and would "
             "ignore it; drop it (or use 'sumo-lc plan' for one mode)")
+    plant_params(scenario.vehicle, scenario.plant)  # refuse an implausible plant up front
     folder = prepare_out_folder(args.out if args.out is not None
                                 else default_folder(scenario.name), keep=False)
-    runs = track_scenario(scenario)
+    runs = {mode: with_limit_kpis(run) for mode, run in track_on_plant(scenario).items()}
     folder.mkdir(parents=True, exist_ok=True)
     timeseries_table(runs).to_csv(folder / "timeseries.csv", index=False)
     kpi_table(runs).to_csv(folder / "kpis.csv", index=False)
@@ -69,5 +127,7 @@ def cmd_track(args: argparse.Namespace) -> int:
           f"{scenario.controller.prediction_horizon}, Nc = {scenario.controller.control_horizon})")
     for line in summary_lines(runs):
         print(f"  {line}")
+    for line in limit_warnings(runs):
+        print(f"  warning: {line}")
     print(f"results written to {folder}")
     return 0

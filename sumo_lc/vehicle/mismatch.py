@@ -62,7 +62,10 @@ def plant_params(vehicle: VehicleParams, plant: PlantConfig) -> VehicleParams:
     """The plant's parameters: the nominal ``vehicle`` changed by ``plant``.
 
     A combination that makes an implausible vehicle (see :class:`VehicleParams`) is refused
-    with a :class:`~sumo_lc.errors.ParameterError` that names the ``[plant]`` keys.
+    with a :class:`~sumo_lc.errors.ParameterError` whose key is the dotted ``[plant]`` key that
+    moved the offending quantity (``plant.tyre_stiffness_scale`` for a cornering stiffness per
+    unit load, ``plant.yaw_inertia_scale`` for the dynamic index, else ``plant.mass_scale``):
+    the check spans two sections, so no loader adds the section to the key.
     """
     if plant.is_nominal:
         return vehicle
@@ -81,8 +84,19 @@ def plant_params(vehicle: VehicleParams, plant: PlantConfig) -> VehicleParams:
     try:
         return dataclasses.replace(vehicle, **changes)
     except ParameterError as err:
+        key = _culprit(plant, err.key)
         raise ParameterError(
-            "mass_scale", plant.mass_scale,
-            f"scales that leave the plant a plausible vehicle (with tyre_stiffness_scale = "
-            f"{plant.tyre_stiffness_scale:g}, yaw_inertia_scale = {plant.yaw_inertia_scale:g}"
-            f" the plant's {err.key} = {err.value:.4g} is outside: {err.allowed})") from None
+            f"plant.{key}", getattr(plant, key),
+            f"scales that leave the plant a plausible vehicle (with mass_scale = "
+            f"{plant.mass_scale:g}, tyre_stiffness_scale = {plant.tyre_stiffness_scale:g}, "
+            f"yaw_inertia_scale = {plant.yaw_inertia_scale:g} the plant's {err.key} = "
+            f"{err.value:.4g} is outside: {err.allowed})") from None
+
+
+def _culprit(plant: PlantConfig, vehicle_key: str) -> str:
+    """The ``[plant]`` scale to blame for the plant's implausible ``vehicle_key``."""
+    if vehicle_key.startswith("cornering_stiffness") and plant.tyre_stiffness_scale != 1.0:
+        return "tyre_stiffness_scale"
+    if vehicle_key == "yaw_inertia" and plant.yaw_inertia_scale != 1.0:
+        return "yaw_inertia_scale"
+    return "mass_scale"

@@ -3,24 +3,34 @@
 This is the stand-in for the paper's CarSim plant (docs/METHOD.md, "Tracking by MPC"). Its state is
 the paper's xi = [vy, vx, psi, r, Y, X] (Eq. 42: lateral and longitudinal velocity in the body
 frame, yaw, yaw rate, global position), followed by the two actuator states, the road-wheel
-steering angle delta and the achieved longitudinal acceleration a:
+steering angle delta and the longitudinal acceleration a the powertrain / brakes ask of the
+tyres:
 
-    m (vx' - vy r) = m a - Fyf sin(delta)
+    m (vx' - vy r) = Fx - Fyf sin(delta),   Fx = Fxf + Fxr = m clip(a, -mu g, mu g)
     m (vy' + vx r) = Fyf cos(delta) + Fyr
     Iz r'          = lf Fyf cos(delta) - lr Fyr
     X' = vx cos(psi) - vy sin(psi),   Y' = vx sin(psi) + vy cos(psi)
     delta' = clip((delta_cmd - delta) / tau_delta, -rate_max, rate_max)
     a'     = (clip(a_cmd, -brake_max, drive_max) - a) / tau_a
 
-Lateral axle forces follow the Fiala brush model (Pacejka 2012, Sec. 3.2.2): linear with the
-cornering stiffness at small slip and saturating at mu Fz, Fz the static axle load (no load
-transfer, no combined slip: the longitudinal force is the commanded ``m a``, which a low-level
-powertrain / brake controller is assumed to deliver against rolling and air resistance). Slip
-angles are taken in each wheel's frame, ``alpha = atan2(-v_lateral, max(v_longitudinal,
-min_slip_speed))`` (equal to ``delta - atan((vy + lf r) / vx)`` for small angles): finite at
-standstill, and zero there whatever the steering angle. Integration is classical RK4 on
-sub-steps of the control period, in plain Python floats (faster than numpy for eight scalars):
-one 0.02 s step (4 sub-steps) takes about 0.07 ms.
+Tyres, per axle (Fz the static axle load: no load transfer). The longitudinal force m a, which
+a low-level powertrain / brake controller is assumed to deliver against rolling and air
+resistance, is split between the axles in proportion to their static loads (Fxf = m a lr / L,
+Fxr = m a lf / L) and each axle's share is clipped to +-mu Fz: the road transmits at most
+mu g of acceleration or braking whatever the actuator asks (``a`` stays the actuator's output,
+as its sensor measures it). The lateral force follows the Fiala brush model (Pacejka 2012,
+Sec. 3.2.2), linear with the cornering stiffness at small slip and saturating at the capacity
+the longitudinal force leaves on the friction circle, sqrt((mu Fz)^2 - Fx_axle^2): the
+"derated" Fiala model of Kritayakirana & Gerdes (Int. J. Vehicle Autonomous Systems 10(4),
+2012) and Hindiyeh & Gerdes (J. Dyn. Sys., Meas., Control 136(5), 2014), with the
+longitudinal force served first. Each axle's force thus stays within mu Fz; with a = 0 the
+model is the pure-slip Fiala tyre. Fx acts along the body axis (as the actuator's force, not
+rotated with the front wheels). Slip angles are taken in each wheel's frame,
+``alpha = atan2(-v_lateral, max(v_longitudinal, min_slip_speed))`` (equal to
+``delta - atan((vy + lf r) / vx)`` for small angles): finite at standstill, and zero there
+whatever the steering angle. Integration is classical RK4 on sub-steps of the control period,
+in plain Python floats (faster than numpy for eight scalars): one 0.02 s step (4 sub-steps)
+takes about 0.07 ms (the friction circle adds about 5 %).
 """
 
 from __future__ import annotations
@@ -29,6 +39,7 @@ import math
 
 import numpy as np
 
+from sumo_lc.units import GRAVITY_MPS2
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
 
 
@@ -42,6 +53,19 @@ def fiala_lateral_force(
     beyond: slope ``C`` at zero slip, smooth saturation at exactly ``mu Fz``.
     """
     return _fiala(slip_rad, cornering_stiffness, friction * normal_load)
+
+
+def friction_circle_lateral_capacity(
+    longitudinal_force: float, friction: float, normal_load: float
+) -> float:
+    """Lateral force [N] an axle can still transmit while it transmits ``longitudinal_force``.
+
+    ``sqrt((mu Fz)^2 - Fx^2)``, zero once ``|Fx|`` reaches ``mu Fz``: the friction circle
+    that derates the Fiala tyre's saturation in the plant (Kritayakirana & Gerdes 2012;
+    Hindiyeh & Gerdes 2014).
+    """
+    limit = friction * normal_load
+    return math.sqrt(max(limit * limit - longitudinal_force * longitudinal_force, 0.0))
 
 
 def linear_bicycle_yaw_rate_gain(params: VehicleParams, speed: float) -> float:
@@ -88,7 +112,10 @@ class VehiclePlant:
             p.max_steering_rate,
             p.accel_time_constant,
             p.min_slip_speed,
+            p.friction * GRAVITY_MPS2,
+            1.0 / (p.friction * GRAVITY_MPS2) ** 2,
         )
+        self._front_share = p.cg_to_rear_axle / p.wheelbase_m
 
     @property
     def state(self) -> VehicleState:
@@ -112,7 +139,13 @@ class VehiclePlant:
 
     def lateral_axle_forces(self) -> tuple[float, float]:
         """(Fyf, Fyr): front and rear lateral axle forces at the current state [N]."""
-        return self._forces(self._x)
+        return self._forces(self._x, self._tyre_accel(self._x[7]))
+
+    def longitudinal_axle_forces(self) -> tuple[float, float]:
+        """(Fxf, Fxr): front and rear longitudinal axle forces at the current state [N]: the
+        actuator's ``m a`` split by static axle load, each within ``mu Fz``."""
+        fx = self._c[0] * self._tyre_accel(self._x[7])
+        return fx * self._front_share, fx * (1.0 - self._front_share)
 
     def step(self, steering_cmd_rad: float, accel_cmd_mps2: float) -> VehicleState:
         """Advance one control period with the commands held; return the new state."""
@@ -147,25 +180,37 @@ class VehiclePlant:
         a = min(max(float(accel), -p.max_brake_decel), p.max_drive_accel)
         return s, a
 
-    def _forces(self, x: list[float]) -> tuple[float, float]:
+    def _tyre_accel(self, accel: float) -> float:
+        """The acceleration the tyres transmit of the actuator's ``accel``: within mu g (both
+        axles' shares reach mu Fz together, the split being by static load)."""
+        grip = self._c[13]
+        return grip if accel > grip else -grip if accel < -grip else accel
+
+    def _forces(self, x: list[float], tyre_accel: float) -> tuple[float, float]:
         vy, vx, _, r = x[0], x[1], x[2], x[3]
         delta = x[6]
         _, _, lf, lr, cf, cr, muf, mur, *_ = self._c
         floor = self._c[12]
+        # friction circle: with Fx split by static load, sqrt((mu Fz)^2 - Fx^2) is
+        # mu Fz sqrt(1 - u^2) on both axles, u = Fx / (mu m g); exactly mu Fz when a = 0
+        u2 = tyre_accel * tyre_accel * self._c[14]
+        derate = math.sqrt(1.0 - u2) if u2 < 1.0 else 0.0
         vyf = vy + lf * r
         cd, sd = math.cos(delta), math.sin(delta)
         # slip in the wheel frame: zero at rest whatever the steering angle
         alpha_f = math.atan2(vx * sd - vyf * cd, max(vx * cd + vyf * sd, floor))
         alpha_r = math.atan2(lr * r - vy, max(vx, floor))
-        return _fiala(alpha_f, cf, muf), _fiala(alpha_r, cr, mur)
+        return _fiala(alpha_f, cf, muf * derate), _fiala(alpha_r, cr, mur * derate)
 
     def _f(self, x: list[float], steer_cmd: float, accel_cmd: float) -> list[float]:
         m, iz, lf, lr, *_ = self._c
         tau_s, _, rate_max, tau_a = self._c[8], self._c[9], self._c[10], self._c[11]
         vy, vx, psi, r, _, _, delta, acc = x
-        fyf, fyr = self._forces(x)
+        grip = self._c[13]
+        tyre_accel = grip if acc > grip else -grip if acc < -grip else acc
+        fyf, fyr = self._forces(x, tyre_accel)
         cd, sd = math.cos(delta), math.sin(delta)
-        dvx = acc - fyf * sd / m + vy * r
+        dvx = tyre_accel - fyf * sd / m + vy * r
         if vx <= 0.0 and dvx < 0.0:
             dvx = 0.0
         dvy = (fyf * cd + fyr) / m - vx * r
