@@ -11,7 +11,9 @@ C once in a temporary cache folder, so that the cold rows are cold). Prints a ma
   whole step: the step as it was (CasADi call with argument conversion, ``Trajectory.at``
   window, numpy checks, SX virtual machine), then + QP data compiled to C, + FunctionBuffer
   call, + ``Trajectory.columns_at`` window into preallocated buffers, + scalar checks, and the
-  shipped ``MpcController.step``; all of them give the same commands (checked);
+  shipped ``MpcController.step``; all of them give the same commands (checked); and the
+  shipped step plus reading CasADi's solver statistics (``FunctionBuffer.stats()``) each step,
+  which the step does not do (it judges the QP by the KKT residuals the QP function returns);
 * the same QP with the other casadi.conic plugins (qpOASES, qrqp, OSQP; SX QP data);
 * the plant's RK4 step;
 * baselines measured in the same run on the states of the 20 m/s loop: the same nonlinear
@@ -36,7 +38,14 @@ import casadi as ca
 import numpy as np
 
 from sumo_lc.control.config import MpcConfig
-from sumo_lc.control.mpc import ControlOutput, MpcController, SolveStatus, symbolic_problem
+from sumo_lc.control.mpc import (
+    ControlOutput,
+    MpcController,
+    QpStatus,
+    SolveStatus,
+    steady_state_steering_rad,
+    symbolic_problem,
+)
 from sumo_lc.control.solver_cache import SolverCache
 from sumo_lc.control.tracking import initial_state_on
 from sumo_lc.planning.quintic import quintic_lane_change
@@ -203,9 +212,9 @@ class LeverStep:
     * ``scalar``: feasibility check and clipping on Python floats (else numpy).
     """
 
-    def __init__(self, cfg: MpcConfig, qp: ca.Function, *, buffer: bool, window: bool,
-                 scalar: bool) -> None:
-        self.cfg, self.qp = cfg, qp
+    def __init__(self, cfg: MpcConfig, veh: VehicleParams, qp: ca.Function, *, buffer: bool,
+                 window: bool, scalar: bool) -> None:
+        self.cfg, self.veh, self.qp = cfg, veh, qp
         self.buffer, self.window, self.scalar = buffer, window, scalar
         nc, np_ = cfg.control_horizon, cfg.prediction_horizon
         self.nx, self.n_u = qp.nnz_in(0), 2 * nc
@@ -257,29 +266,35 @@ class LeverStep:
                 self.evaluate()
                 z = self.z.copy()
             else:
-                z = np.asarray(self.qp(x0, u_prev, du_guess, ref_vec, z_guess)).ravel()
+                z = np.asarray(self.qp(x0, u_prev, du_guess, ref_vec, z_guess)[0]).ravel()
             ok = self._feasible(z, u_prev)
             solve_time = time.perf_counter() - t0
         if ok:
             du = z[: self.n_u]
             self.du_prev, self.shift_left, status = du, cfg.control_horizon - 1, SolveStatus.OK
             u = u_prev + du[:2]
+            qp_status = QpStatus.SOLVED
         else:
             self.fallbacks += 1
+            finite = z is not None and bool(np.all(np.isfinite(z)))
+            qp_status = QpStatus.OUT_OF_BOUNDS if finite else QpStatus.NOT_FINITE
             if self.shift_left > 0:
                 self.du_prev = np.concatenate([self.du_prev[2:], np.zeros(2)])
                 self.shift_left -= 1
                 u, status = u_prev + self.du_prev[:2], SolveStatus.SHIFTED
             else:
-                target = np.array([0.0, max(-cfg.safe_stop_decel, cfg.min_accel)])
+                kappa, v = reference.columns_at(time_s, ("curvature_1pm", "speed_mps"))[:, 0]
+                target = np.array([steady_state_steering_rad(self.veh, kappa, v),
+                                   max(-cfg.safe_stop_decel, cfg.min_accel)])
                 u = u_prev + np.clip(target - u_prev, -self.du_max, self.du_max)
-                self.du_prev, status = np.zeros(self.n_u), SolveStatus.SAFE_STOP
+                self.du_prev, status = np.zeros(self.n_u), SolveStatus.FOLLOW_CURVATURE
         if self.scalar:
             u = np.array([min(max(float(u[k]), self.u_lo[k]), self.u_hi[k]) for k in (0, 1)])
         else:
             u = np.clip(u, self.u_lo, self.u_hi)
         self.u_prev = u
-        return ControlOutput(float(u[0]), float(u[1]), solve_time, status, self.fallbacks)
+        return ControlOutput(float(u[0]), float(u[1]), solve_time, status, qp_status,
+                             self.fallbacks)
 
     def _feasible(self, z: np.ndarray, u_prev: np.ndarray) -> bool:
         if self.scalar:
@@ -301,6 +316,18 @@ class LeverStep:
             return False
         u = u_prev + (self.cum @ du).reshape(-1, 2)
         return bool(np.all(u >= self.u_lo - 1e-6) and np.all(u <= self.u_hi + 1e-6))
+
+
+def with_stats(ctrl: MpcController) -> Stepper:
+    """``ctrl.step`` that also reads the conic's statistics (its own success flag) each step."""
+    ctrl.reset()
+
+    def step(state: VehicleState, reference: Trajectory, time_s: float) -> ControlOutput:
+        out = ctrl.step(state, reference, time_s)
+        ctrl.solver_stats()
+        return out
+
+    return step
 
 
 _CONSTRUCT = textwrap.dedent("""
@@ -373,17 +400,18 @@ def main(argv: list[str] | None = None) -> int:
                   for s in ("qpoases", "qrqp", "osqp")}
     levers: list[tuple[str, Callable[[], MpcController | Stepper]]] = [
         ("step as it was (baseline)",
-         lambda: LeverStep(cfg, sx.qp_function, buffer=False, window=False, scalar=False)),
+         lambda: LeverStep(cfg, veh, sx.qp_function, buffer=False, window=False, scalar=False)),
         ("+ QP data compiled to C",
-         lambda: LeverStep(cfg, cc.qp_function, buffer=False, window=False, scalar=False)),
+         lambda: LeverStep(cfg, veh, cc.qp_function, buffer=False, window=False, scalar=False)),
         ("+ FunctionBuffer call",
-         lambda: LeverStep(cfg, cc.qp_function, buffer=True, window=False, scalar=False)),
+         lambda: LeverStep(cfg, veh, cc.qp_function, buffer=True, window=False, scalar=False)),
         ("+ columns_at window, in-place buffers",
-         lambda: LeverStep(cfg, cc.qp_function, buffer=True, window=True, scalar=False)),
+         lambda: LeverStep(cfg, veh, cc.qp_function, buffer=True, window=True, scalar=False)),
         ("+ scalar checks and clipping",
-         lambda: LeverStep(cfg, cc.qp_function, buffer=True, window=True, scalar=True)),
+         lambda: LeverStep(cfg, veh, cc.qp_function, buffer=True, window=True, scalar=True)),
         ("shipped MpcController.step, SX QP data (no C compiler)", lambda: sx),
         ("shipped MpcController.step (compiled, buffers)", lambda: cc),
+        ("shipped step + FunctionBuffer.stats() (not shipped)", lambda: with_stats(cc)),
     ]
     logs = {}
     for name, ref in cases.items():

@@ -11,7 +11,14 @@ import pytest
 from _references import case
 
 from sumo_lc.control.config import MpcConfig
-from sumo_lc.control.mpc import ControlOutput, MpcController, SolveStatus, symbolic_problem
+from sumo_lc.control.mpc import (
+    ControlOutput,
+    MpcController,
+    QpStatus,
+    SolveStatus,
+    steady_state_steering_rad,
+    symbolic_problem,
+)
 from sumo_lc.control.tracking import initial_state_on
 from sumo_lc.errors import ParameterError
 from sumo_lc.planning.trajectory import Trajectory
@@ -109,7 +116,8 @@ def test_same_inputs_same_commands() -> None:
     assert runs[0] == runs[1]
 
 
-def test_solver_failure_falls_back_shifted_then_safe_stop(controller: MpcController) -> None:
+def test_solver_failure_falls_back_shifted_then_follows_the_curvature(
+        controller: MpcController) -> None:
     ref = case("20mps_constant")
     controller.reset()
     good = dataclasses.replace(initial_state_on(ref), y_m=0.3)
@@ -129,12 +137,20 @@ def test_solver_failure_falls_back_shifted_then_safe_stop(controller: MpcControl
         previous = out
     n_shift = CONFIG.control_horizon - 1
     assert statuses[:n_shift] == [SolveStatus.SHIFTED] * n_shift
-    assert set(statuses[n_shift:]) == {SolveStatus.SAFE_STOP}
+    assert set(statuses[n_shift:]) == {SolveStatus.FOLLOW_CURVATURE}
     assert out.fallback and out.fallback_count == len(statuses)
-    assert out.steering_rad == 0.0
+    assert out.qp_status is QpStatus.NOT_RUN  # a NaN state: no QP is set up
+    # mid-lane-change: the steady-state steering of the reference's curvature there (at the
+    # reference's speed: the measured one is NaN), not 0
+    kappa, speed = ref.columns_at(0.02 * k, ("curvature_1pm", "speed_mps"))[:, 0]
+    target = steady_state_steering_rad(VEHICLE, kappa, speed)
+    assert abs(target) > 1e-3
+    assert out.steering_rad == pytest.approx(target, rel=1e-12)
     assert out.accel_mps2 == pytest.approx(-CONFIG.safe_stop_decel)
+    assert controller.qp_status_counts[QpStatus.NOT_RUN] == len(statuses)
     recovered = controller.step(good, ref, 2.0)
     assert recovered.status is SolveStatus.OK and recovered.fallback_count == len(statuses)
+    assert recovered.qp_status is QpStatus.SOLVED
 
 
 def test_standstill_and_zero_state_do_not_crash(controller: MpcController) -> None:

@@ -97,7 +97,8 @@ class MpcConfig:
         "stiff low-speed tyre dynamics stable (eigenvalue x dt > -1.6 at 3 m/s).",
     )
     safe_stop_decel: float = quantity(
-        3.0, unit="m/s^2", gt=0.0, doc="Deceleration the safe-stop fallback ramps to."
+        3.0, unit="m/s^2", gt=0.0,
+        doc="Deceleration the follow-curvature fallback ramps to (no QP solution left)."
     )
     model_actuator_lag: bool = flag(
         True, doc="Include the actuators' first-order lags in the internal model."
@@ -113,6 +114,16 @@ class MpcConfig:
         "instructions: 0.29 -> 0.17 ms a step) at ~0.6 s more build time, paid once per "
         "process: the controller is built once and reused (ControllerCache).",
     )
+    # compare=False: the MPC does not read it (it acts on the state it is given), so settings
+    # that differ only here are one controller (ControllerCache keys on MpcConfig; the solver
+    # cache leaves it out: mpc.NOT_QP_FIELDS)
+    latency_compensation: bool = dataclasses.field(default=True, compare=False, metadata=flag(
+        True,
+        doc="Predict the sensors' late plant state (perception.latency_steps periods old) "
+        "forward to now before the MPC acts on it: the commands applied since, replayed on "
+        "the nominal vehicle model (a Smith predictor). false with latency_steps = 0 (no "
+        "effect) is refused.",
+    ).metadata)
 
     def __post_init__(self) -> None:
         validate(self)

@@ -38,8 +38,20 @@ argument conversion on SX data, 3 ms for sqpmethod and 35 ms for IPOPT solving t
 nonlinear problem to convergence, and 1.3 s for rebuilding the problem each step. qpOASES is
 as fast but prints a licence banner on stdout; qrqp and OSQP are slower. One Gauss-Newton
 iteration per step suffices because the warm start, the previous solution, is only 0.02 s
-old. Solver failure never raises: the shifted previous solution is applied, then, once that
-runs out, a safe stop (steering to 0, moderate braking, both within the increment bounds).
+old.
+
+Every step checks the QP's own answer (:class:`QpStatus`): the step function also returns the
+KKT residuals of the QP at the returned point (primal feasibility, stationarity,
+complementarity; :func:`kkt_residuals`), computed in the same MX Function from the QP's data
+and the conic's multipliers (about 0.01-0.02 ms a step), so the check holds for any
+``casadi.conic`` plugin. Their own flags do not: through the FunctionBuffer, ``ret()`` is 0
+whatever daqp and qrqp return (qpOASES sets it on NaN data, and on every QP after a failed
+one), and ``FunctionBuffer.stats()["success"]`` (the conic's; about 12 us a call to read) is
+true for daqp on NaN data and for qrqp on an infeasible QP (CasADi 3.8.2); daqp stopped at
+its iteration limit answers du = 0, finite and within every bound. A step whose QP is not
+solved never raises: the shifted previous solution is applied, then, once that runs out, the
+steady-state steering of the reference's curvature (Rajamani Sec. 3.5,
+:func:`steady_state_steering_rad`) with moderate braking, both within the increment bounds.
 """
 
 from __future__ import annotations
@@ -54,6 +66,7 @@ import shutil
 import subprocess
 import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
 
 import casadi as ca
@@ -77,8 +90,27 @@ QP_DATA_NAME = "mpc_qp_data"
 QP_STEP_NAME = "mpc_step"
 QP_SOLVER_ONLY_FIELDS = ("qp_solver",)
 """MpcConfig fields that only :func:`qp_step_function` reads, not :func:`qp_data_function`."""
+NOT_QP_FIELDS = ("latency_compensation",)
+"""MpcConfig fields that neither QP function reads (what the MPC is given, not how it solves):
+left out of every cache key, so that they share one solver."""
 _WINDOW_COLUMNS = ("x_m", "y_m", "heading_rad", "speed_mps")
 """The reference rows the QP tracks, in the order of its ``ref`` parameter."""
+_N_KKT = 3
+"""Entries of the step function's second output (:func:`kkt_residuals`)."""
+_Matrix = ca.MX | ca.SX | ca.DM
+
+
+PRIMAL_TOLERANCE = 1e-6
+"""Largest violation of a QP constraint or bound at a solved point [rad, m/s^2: the units of
+the increments, commands and slip angles]; also the slack of the command-bound check."""
+DUAL_TOLERANCE = 1e-6
+"""Largest stationarity residual of a solved QP, relative to the size of its terms [-].
+Measured on closed-loop lane changes (20 and 10 m/s): at most 1e-14 with daqp, qpOASES and
+qrqp, 1e-7 with OSQP (its eps 1e-7)."""
+COMPLEMENTARITY_TOLERANCE = 1e-6
+"""Largest complementarity residual of a solved QP (per constraint, the smaller of its
+multiplier, relative as in :data:`DUAL_TOLERANCE`, and its distance to the bound that
+multiplier belongs to) [-]. Measured as :data:`DUAL_TOLERANCE`: at most 2e-7 (OSQP)."""
 
 
 class SolveStatus(enum.Enum):
@@ -86,9 +118,28 @@ class SolveStatus(enum.Enum):
 
     OK = "ok"
     SHIFTED = "shifted"
-    """The QP failed; the previous solution's next move was applied."""
-    SAFE_STOP = "safe_stop"
-    """The QP failed and no previous move was left: steer to 0 and brake."""
+    """The QP was not solved; the previous solution's next move was applied."""
+    FOLLOW_CURVATURE = "follow_curvature"
+    """The QP was not solved and no previous move was left: steer towards the steady-state
+    steering of the reference's curvature (:func:`steady_state_steering_rad`) and brake."""
+
+
+class QpStatus(enum.Enum):
+    """What a step's QP returned, judged by its own KKT residuals (:func:`qp_step_function`)."""
+
+    SOLVED = "solved"
+    """Finite, within the command and increment bounds, every KKT residual within its
+    tolerance (:data:`PRIMAL_TOLERANCE`, :data:`DUAL_TOLERANCE`,
+    :data:`COMPLEMENTARITY_TOLERANCE`): the QP's optimum."""
+    NOT_SOLVED = "not_solved"
+    """A KKT residual above its tolerance, or the solver reported an error: not the optimum
+    (e.g. daqp stopped at its iteration limit), however plausible the point looks."""
+    NOT_FINITE = "not_finite"
+    """The returned point or its residuals are NaN or infinite (e.g. NaN QP data)."""
+    OUT_OF_BOUNDS = "out_of_bounds"
+    """Finite, but outside the command or increment bounds."""
+    NOT_RUN = "not_run"
+    """The measured state or the time is not finite: no QP was set up."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,13 +153,25 @@ class ControlOutput:
     solve_time_s: float
     """Wall time of the QP function call (build of QP data + solve) [s]."""
     status: SolveStatus
+    qp_status: QpStatus
+    """What this step's QP returned (SOLVED iff ``status`` is OK)."""
     fallback_count: int
-    """Fallback steps (SHIFTED or SAFE_STOP) since construction or :meth:`reset`."""
+    """Fallback steps (SHIFTED or FOLLOW_CURVATURE) since construction or :meth:`reset`."""
 
     @property
     def fallback(self) -> bool:
         """True if this command is not a fresh QP solution."""
         return self.status is not SolveStatus.OK
+
+
+def steady_state_steering_rad(vehicle: VehicleParams, curvature_1pm: float,
+                              speed_mps: float) -> float:
+    """Front steering angle [rad] of steady cornering on a path of curvature ``curvature_1pm``
+    [1/m] at ``speed_mps`` [m/s]: delta = (L + K v^2) kappa, L the wheelbase and K the
+    understeer gradient (:attr:`VehicleParams.understeer_gradient_rad_per_mps2`) of the linear
+    bicycle (Rajamani 2012, Sec. 3.5)."""
+    return (vehicle.wheelbase_m
+            + vehicle.understeer_gradient_rad_per_mps2 * speed_mps**2) * curvature_1pm
 
 
 def _linear_bicycle_rk4(cfg: MpcConfig, veh: VehicleParams) -> tuple[ca.Function, int, bool]:
@@ -258,10 +321,46 @@ def qp_data_function(problem: MpcProblem, cfg: MpcConfig) -> ca.Function:
                        {"cse": True} if cfg.common_subexpressions else {})
 
 
-def qp_step_function(data: ca.Function, cfg: MpcConfig) -> ca.Function:
+def kkt_residuals(h: _Matrix, g: _Matrix, a: _Matrix, lba: _Matrix, uba: _Matrix,
+                  lbx: _Matrix, ubx: _Matrix, z: _Matrix, lam_a: _Matrix,
+                  lam_x: _Matrix) -> _Matrix:
+    """The KKT residuals of the convex QP min 1/2 z'Hz + g'z s.t. lba <= Az <= uba,
+    lbx <= z <= ubx at the point ``z`` with multipliers ``lam_a``, ``lam_x`` (CasADi's
+    convention: positive at an upper bound, negative at a lower one), as a 3-vector:
+
+    * primal: the largest violation of a constraint or bound [their units];
+    * stationarity: ``|Hz + g + A'lam_a + lam_x|_inf / s``, s = max(1, the largest entry of
+      the four terms) [-];
+    * complementarity: over constraints and bounds, the largest min(|lam| / s, distance to
+      the bound on lam's side) [-]: a multiplier may be nonzero only at its own bound.
+
+    All three are zero (to rounding) exactly at the QP's optimum. They are all NaN if a
+    datum, the point or a multiplier is NaN or infinite, or a bound is NaN (CasADi's
+    ``fmax``, ``mmax`` and ``norm_inf`` drop NaN operands, so this is checked explicitly);
+    infinite bounds are fine (an inactive one contributes 0). Works on MX, SX and DM."""
+    c = ca.vertcat(ca.mtimes(a, z), z)  # constraints and bounds stacked: lo <= c <= hi
+    lo, hi, lam = ca.vertcat(lba, lbx), ca.vertcat(uba, ubx), ca.vertcat(lam_a, lam_x)
+    hz, a_lam = ca.mtimes(h, z), ca.mtimes(lam_a.T, a).T  # lam' A: no transpose of A
+    gradient = hz + g + a_lam + lam_x
+    # NaN in any datum, z or lam reaches the gradient's sum; comparisons, which NaN fails,
+    # are not simplified away by CasADi (0 * x and x != x are)
+    finite = ca.logic_and(ca.fabs(ca.sum1(gradient)) < ca.inf,
+                          ca.mmin(ca.vertcat(lo, hi) <= ca.inf))
+    primal = ca.fmax(ca.mmax(ca.fmax(lo - c, c - hi)), 0)
+    scale = ca.fmax(1.0, ca.mmax(ca.fabs(ca.vertcat(hz, g, a_lam, lam_x))))
+    stationarity = ca.norm_inf(gradient) / scale
+    complementarity = ca.mmax(ca.fmax(ca.fmin(ca.fmax(lam, 0) / scale, ca.fabs(hi - c)),
+                                      ca.fmin(ca.fmax(-lam, 0) / scale, ca.fabs(c - lo))))
+    return ca.if_else(finite, ca.vertcat(primal, stationarity, complementarity), math.nan)
+
+
+def qp_step_function(data: ca.Function, cfg: MpcConfig, *,
+                     solver_options: Mapping[str, object] | None = None) -> ca.Function:
     """The QP data function ``data`` (:func:`qp_data_function`, or the same compiled) and the
-    ``cfg.qp_solver`` conic in one MX Function: (x0, u_prev, du_guess, vec(ref), z0) -> z* =
-    [du*; eps*]. Cheap to build (milliseconds) once ``data`` exists."""
+    ``cfg.qp_solver`` conic in one MX Function: (x0, u_prev, du_guess, vec(ref), z0) ->
+    (z* = [du*; eps*], :func:`kkt_residuals` at z*). Cheap to build (milliseconds) once
+    ``data`` exists. ``solver_options``: more options of the conic, over the defaults (e.g.
+    ``{"daqp": {"iter_limit": 1}}``, a QP that fails on purpose)."""
     nc = cfg.control_horizon
     n_z = 2 * nc + 1
     # a failed or ill-posed QP (NaN data from an extreme vehicle) is a counted fallback:
@@ -273,6 +372,7 @@ def qp_step_function(data: ca.Function, cfg: MpcConfig) -> ca.Function:
         opts.update({"osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7}})
     elif cfg.qp_solver == "qrqp":
         opts.update({"print_iter": False, "print_header": False, "print_info": False})
+    opts.update(solver_options or {})
     qp = ca.conic(
         "mpc_qp", cfg.qp_solver, {"h": ca.Sparsity.dense(n_z, n_z), "a": data.sparsity_out(2)},
         opts,
@@ -280,16 +380,19 @@ def qp_step_function(data: ca.Function, cfg: MpcConfig) -> ca.Function:
     sym = [ca.MX.sym(f"p{k}", data.sparsity_in(k)) for k in range(data.n_in())]
     z0 = ca.MX.sym("z0", n_z)
     hm, gm, am, lbam, ubam = data(*sym)
+    hm = ca.densify(hm)
     du_hi = np.tile([cfg.max_steering_increment_rad, cfg.max_accel_increment_mps2], nc)
     lbx = ca.DM(np.concatenate([-du_hi, [0.0]]))
     ubx = ca.DM(np.concatenate([du_hi, [np.inf]]))
-    sol = qp(h=ca.densify(hm), g=gm, a=am, lba=lbam, uba=ubam, lbx=lbx, ubx=ubx, x0=z0)
-    return ca.Function(QP_STEP_NAME, [*sym, z0], [sol["x"]])
+    sol = qp(h=hm, g=gm, a=am, lba=lbam, uba=ubam, lbx=lbx, ubx=ubx, x0=z0)
+    kkt = kkt_residuals(hm, gm, am, lbam, ubam, lbx, ubx, sol["x"], sol["lam_a"],
+                        sol["lam_x"])
+    return ca.Function(QP_STEP_NAME, [*sym, z0], [sol["x"], kkt])
 
 
 def _build_qp_step(problem: MpcProblem, cfg: MpcConfig) -> ca.Function:
     """One Gauss-Newton (real-time iteration) QP around ``du_guess``, data and solver in one
-    Function: (x0, u_prev, du_guess, vec(ref), z0) -> z* = [du*; eps*]."""
+    Function: (x0, u_prev, du_guess, vec(ref), z0) -> (z* = [du*; eps*], KKT residuals)."""
     return qp_step_function(qp_data_function(problem, cfg), cfg)
 
 
@@ -331,7 +434,7 @@ def data_key(config: MpcConfig, vehicle: VehicleParams) -> SolverKey:
 def _key(config_fields: dict[str, str], vehicle: VehicleParams) -> SolverKey:
     sources = [Path(__file__), Path(inspect.getfile(MpcConfig))]
     return SolverKey.of({
-        "config": config_fields,
+        "config": {k: v for k, v in config_fields.items() if k not in NOT_QP_FIELDS},
         "vehicle": settings_fields(vehicle),
         "casadi": ca.__version__,
         "sumo_lc": distribution_version("sumo-lc"),
@@ -450,15 +553,17 @@ def _compile(
 
 
 def _has_step_signature(step: ca.Function, config: MpcConfig) -> bool:
-    """A sanity check of a deserialized function: the inputs and output of a QP step."""
+    """A sanity check of a deserialized (or injected) function: the inputs and outputs of a
+    QP step (an entry of an older, single-output step function fails it)."""
     n_u = 2 * config.control_horizon
     nx = 8 if config.model_actuator_lag else 6
     sizes = [nx, 2, n_u, 4 * config.prediction_horizon, n_u + 1]
     return (
         step.n_in() == len(sizes)
-        and step.n_out() == 1
+        and step.n_out() == 2
         and [step.nnz_in(k) for k in range(len(sizes))] == sizes
         and step.nnz_out(0) == n_u + 1
+        and step.nnz_out(1) == _N_KKT
     )
 
 
@@ -469,7 +574,8 @@ class MpcController:
     about 1 s to build when cold, plus about 15 s once per machine and settings to compile
     its QP data to C); ``cache=False`` builds it in this process without touching the disk.
     :meth:`step` samples the reference window, calls it once through preallocated buffers
-    (no argument conversion) and returns a :class:`ControlOutput`. The controller keeps the
+    (no argument conversion), judges what the QP returned (:class:`QpStatus`, counted in
+    :attr:`qp_status_counts`) and returns a :class:`ControlOutput`. The controller keeps the
     previous command (for the increment bounds) and the previous solution (warm start and
     fallback) between steps; :meth:`reset` forgets them.
     """
@@ -480,14 +586,24 @@ class MpcController:
         vehicle_params: VehicleParams,
         *,
         cache: SolverCache | bool = True,
+        qp_step: ca.Function | None = None,
     ) -> None:
         """``cache``: True for :meth:`SolverCache.from_environment`, False for none, or a
-        :class:`~sumo_lc.control.solver_cache.SolverCache`."""
+        :class:`~sumo_lc.control.solver_cache.SolverCache`. ``qp_step``: a QP step function
+        to use instead of loading one (then ``cache`` is not used), with the inputs and
+        outputs of :func:`qp_step_function` for these settings, e.g. a test double that
+        fails on purpose; ValueError if its signature differs."""
         self.config = config
         self.vehicle_params = vehicle_params
-        if cache is True:
-            cache = SolverCache.from_environment()
-        qp, self.solver_source = load_qp_step(config, vehicle_params, cache or None)
+        if qp_step is not None:
+            if not _has_step_signature(qp_step, config):
+                raise ValueError("qp_step does not have the inputs and outputs of "
+                                 "qp_step_function for this config")
+            qp, self.solver_source = qp_step, SolverSource(False, False, 0.0)
+        else:
+            if cache is True:
+                cache = SolverCache.from_environment()
+            qp, self.solver_source = load_qp_step(config, vehicle_params, cache or None)
         self._qp = qp
         cfg = config
         nc, np_ = cfg.control_horizon, cfg.prediction_horizon
@@ -497,12 +613,12 @@ class MpcController:
         self._u_lo = (-cfg.max_steering_angle, cfg.min_accel)
         self._u_hi = (cfg.max_steering_angle, cfg.max_accel)
         self._du_max = (cfg.max_steering_increment_rad, cfg.max_accel_increment_mps2)
-        tol = 1e-6
+        tol = PRIMAL_TOLERANCE
         self._du_tol = tuple(d + tol for d in self._du_max)
         self._u_lo_tol = tuple(lo - tol for lo in self._u_lo)
         self._u_hi_tol = tuple(hi + tol for hi in self._u_hi)
         self._steps_ahead = cfg.sample_time * np.arange(1, np_ + 1)
-        # The QP's arguments and result, bound once to a FunctionBuffer: a step writes them
+        # The QP's arguments and results, bound once to a FunctionBuffer: a step writes them
         # in place and evaluates without CasADi's argument conversion (~0.2 ms a call).
         self._x0 = np.zeros(self._nx)
         self._u_arg = np.zeros(2)
@@ -511,10 +627,12 @@ class MpcController:
         self._ref = np.zeros(4 * np_)
         self._ref_rows = self._ref.reshape(np_, 4).T  # (4, Np) view of vec(ref)
         self._z = np.zeros(self._n_z)
+        self._kkt = np.zeros(_N_KKT)
         self._buffer, self._evaluate = qp.buffer()
         for k, arg in enumerate((self._x0, self._u_arg, self._du_guess, self._ref, self._z0)):
             self._buffer.set_arg(k, memoryview(arg))
         self._buffer.set_res(0, memoryview(self._z))
+        self._buffer.set_res(1, memoryview(self._kkt))
         self._warm_up()
         self.reset()
 
@@ -532,22 +650,42 @@ class MpcController:
     # ------------------------------------------------------------------ stepping
     def reset(self) -> None:
         """Forget the previous command and solution (next step starts from the state's
-        actuator outputs)."""
+        actuator outputs) and zero the counts."""
         self._u_prev: tuple[float, float] | None = None
         self._du_prev = np.zeros(self._n_u)
         self._shift_left = 0
         self._fallbacks = 0
+        self._qp_counts = dict.fromkeys(QpStatus, 0)
 
     @property
     def qp_function(self) -> ca.Function:
-        """The QP step function: (x0, u_prev, du_guess, vec(ref), z0) -> z* = [du*; eps*]
-        (:func:`qp_step_function`), for benchmarks and diagnostics."""
+        """The QP step function: (x0, u_prev, du_guess, vec(ref), z0) -> (z* = [du*; eps*],
+        KKT residuals) (:func:`qp_step_function`), for benchmarks and diagnostics."""
         return self._qp
 
     @property
     def fallback_count(self) -> int:
         """Fallback steps since construction or :meth:`reset`."""
         return self._fallbacks
+
+    @property
+    def qp_status_counts(self) -> dict[QpStatus, int]:
+        """Steps of each :class:`QpStatus` since construction or :meth:`reset` (every member
+        is a key; a copy)."""
+        return dict(self._qp_counts)
+
+    @property
+    def kkt_residuals(self) -> tuple[float, float, float]:
+        """(primal, stationarity, complementarity) residuals of the last QP called
+        (:func:`kkt_residuals`), for diagnostics."""
+        primal, stationarity, complementarity = self._kkt.tolist()
+        return primal, stationarity, complementarity
+
+    def solver_stats(self) -> dict:
+        """CasADi's statistics of the last QP call (the conic's own ``success``,
+        ``return_status``...), for diagnostics; :meth:`step` does not read them (see the
+        module docstring)."""
+        return self._buffer.stats()
 
     def step(self, state: VehicleState, reference: Trajectory, time_s: float) -> ControlOutput:
         """The command to apply from ``time_s`` for the measured ``state``.
@@ -566,7 +704,7 @@ class MpcController:
               state.x_m, state.steering_rad, state.accel_mps2)[: self._nx]
         n_u = self._n_u
 
-        ok, solve_time = False, 0.0
+        qp_status, solve_time = QpStatus.NOT_RUN, 0.0
         if all(map(math.isfinite, x0)) and math.isfinite(time_s):
             ref = self._ref_rows
             ref[:] = reference.columns_at(time_s + self._steps_ahead, _WINDOW_COLUMNS)
@@ -580,12 +718,13 @@ class MpcController:
             try:
                 self._evaluate()
                 z = self._z.tolist()
-                ok = self._buffer.ret() == 0 and self._feasible(z, u_prev)
+                qp_status = self._judge(z, u_prev)
             except RuntimeError:
-                ok = False
+                qp_status = QpStatus.NOT_SOLVED
             solve_time = time.perf_counter() - t0
+        self._qp_counts[qp_status] += 1
 
-        if ok:
+        if qp_status is QpStatus.SOLVED:
             self._du_prev = self._z[:n_u].copy()
             self._shift_left = cfg.control_horizon - 1
             status = SolveStatus.OK
@@ -600,11 +739,12 @@ class MpcController:
                 status = SolveStatus.SHIFTED
             else:
                 d_max = self._du_max
-                target = (0.0, max(-cfg.safe_stop_decel, cfg.min_accel))
+                target = (self._curvature_steering(state, reference, time_s),
+                          max(-cfg.safe_stop_decel, cfg.min_accel))
                 steer = u_prev[0] + min(max(target[0] - u_prev[0], -d_max[0]), d_max[0])
                 accel = u_prev[1] + min(max(target[1] - u_prev[1], -d_max[1]), d_max[1])
                 self._du_prev = np.zeros(n_u)
-                status = SolveStatus.SAFE_STOP
+                status = SolveStatus.FOLLOW_CURVATURE
         lo, hi = self._u_lo, self._u_hi
         u = (min(max(steer, lo[0]), hi[0]), min(max(accel, lo[1]), hi[1]))
         self._u_prev = u
@@ -613,13 +753,26 @@ class MpcController:
             accel_mps2=u[1],
             solve_time_s=solve_time,
             status=status,
+            qp_status=qp_status,
             fallback_count=self._fallbacks,
         )
 
-    def _feasible(self, z: list[float], u_prev: tuple[float, float]) -> bool:
-        """The solution is finite and within the increment and command bounds (+ 1e-6)."""
-        if len(z) != self._n_z or not all(map(math.isfinite, z)):
-            return False
+    def _judge(self, z: list[float], u_prev: tuple[float, float]) -> QpStatus:
+        """What the QP returned: ``z`` and the KKT residuals in the result buffers."""
+        kkt = self._kkt.tolist()
+        if not (all(map(math.isfinite, z)) and all(map(math.isfinite, kkt))):
+            return QpStatus.NOT_FINITE
+        if not self._within_bounds(z, u_prev):
+            return QpStatus.OUT_OF_BOUNDS
+        primal, stationarity, complementarity = kkt
+        if (self._buffer.ret() != 0 or primal > PRIMAL_TOLERANCE
+                or stationarity > DUAL_TOLERANCE or complementarity > COMPLEMENTARITY_TOLERANCE):
+            return QpStatus.NOT_SOLVED
+        return QpStatus.SOLVED
+
+    def _within_bounds(self, z: list[float], u_prev: tuple[float, float]) -> bool:
+        """The increments of ``z`` and the commands they make are within their bounds
+        (+ :data:`PRIMAL_TOLERANCE`)."""
         d_steer, d_accel = self._du_tol
         lo_steer, lo_accel = self._u_lo_tol
         hi_steer, hi_accel = self._u_hi_tol
@@ -632,3 +785,13 @@ class MpcController:
             if not (lo_steer <= steer <= hi_steer and lo_accel <= accel <= hi_accel):
                 return False
         return True
+
+    def _curvature_steering(self, state: VehicleState, reference: Trajectory,
+                            time_s: float) -> float:
+        """The fallback's steering target: :func:`steady_state_steering_rad` of the
+        reference's curvature at ``time_s``, at the measured speed (the reference's if that
+        is not finite); 0 if that is not finite either."""
+        curvature, ref_speed = reference.columns_at(time_s, ("curvature_1pm", "speed_mps"))[:, 0]
+        speed = state.speed_mps if math.isfinite(state.speed_mps) else float(ref_speed)
+        target = steady_state_steering_rad(self.vehicle_params, float(curvature), speed)
+        return target if math.isfinite(target) else 0.0

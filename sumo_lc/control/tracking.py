@@ -49,6 +49,7 @@ TIMESERIES_COLUMNS = (
     "accel_cmd",
     "solve_time_s",
     "status",
+    "qp_status",
     "fallback",
 )
 """Columns of :attr:`TrackingResult.timeseries` (SI units: s, m, rad, m/s, m/s^2, rad/s).
@@ -57,7 +58,9 @@ TIMESERIES_COLUMNS = (
 ``ego_steering`` / ``ego_accel`` the actual road-wheel angle and actuator acceleration;
 ``steering`` / ``accel_cmd`` the MPC commands applied from that row's time on. Errors are ego
 minus reference: ``lateral_error`` the cross-track offset from the reference point's tangent
-(positive to its left), ``longitudinal_error`` the along-track offset (positive ahead)."""
+(positive to its left), ``longitudinal_error`` the along-track offset (positive ahead).
+``status`` is how the command was obtained (:class:`~sumo_lc.control.mpc.SolveStatus`),
+``qp_status`` what that step's QP returned (:class:`~sumo_lc.control.mpc.QpStatus`)."""
 
 
 @dataclasses.dataclass
@@ -130,6 +133,7 @@ class TrackingSample:
             "accel_cmd": c.accel_mps2,
             "solve_time_s": c.solve_time_s,
             "status": c.status.value,
+            "qp_status": c.qp_status.value,
             "fallback": c.fallback,
         }
 
@@ -171,16 +175,18 @@ def initial_state_on(reference: Trajectory, time_s: float | None = None) -> Vehi
 
 def advance(
     plant: VehiclePlant, controller: MpcController, reference: Trajectory, time_s: float,
-    timings: LoopTimings | None = None,
+    timings: LoopTimings | None = None, measured: VehicleState | None = None,
 ) -> TrackingSample:
     """One control period from ``time_s``: MPC step on the plant's state, then plant step.
 
     ``timings``, if given, accumulates the wall time spent in the controller and the plant.
+    ``measured``, if given, is the state the MPC acts on instead of the plant's (what noisy or
+    late sensors report, :mod:`sumo_lc.cosim.sensors`); the sample keeps the true state.
     """
     state = plant.state
     ax, ay = plant.body_accelerations()
     t0 = time.perf_counter()
-    command = controller.step(state, reference, time_s)
+    command = controller.step(state if measured is None else measured, reference, time_s)
     t1 = time.perf_counter()
     next_state = plant.step(command.steering_rad, command.accel_mps2)
     if timings is not None:
@@ -207,13 +213,14 @@ def track(
     start_time_s: float | None = None,
     mpc: MpcController | None = None,
     plant_substeps: int = 4,
+    plant: VehicleParams | None = None,
 ) -> TrackingResult:
     """Drive the plant along ``reference`` with the MPC; return the time series and KPIs.
 
     Args:
         reference: the trajectory to track (the plant's frame); extrapolated straight past
             its end (:meth:`Trajectory.at`).
-        vehicle: plant parameters (also the MPC's internal model parameters).
+        vehicle: the MPC's internal model parameters (the nominal vehicle).
         controller: MPC settings; ``controller.sample_time`` is the loop period.
         initial_state: default :func:`initial_state_on` the reference at the start time.
         duration_s: simulated time [s], default the reference's remaining duration.
@@ -221,6 +228,8 @@ def track(
         mpc: an already built controller for these ``vehicle`` / ``controller`` settings,
             reused (and reset) to skip the build; default a new one.
         plant_substeps: RK4 sub-steps of the plant per control period.
+        plant: the plant's parameters, default ``vehicle``; others make the model wrong on
+            purpose (:func:`sumo_lc.vehicle.mismatch.plant_params`).
     """
     t0 = float(reference.time_s[0]) if start_time_s is None else float(start_time_s)
     state = initial_state_on(reference, t0) if initial_state is None else initial_state
@@ -233,7 +242,9 @@ def track(
     elif mpc.config != controller or mpc.vehicle_params != vehicle:
         raise ValueError("mpc was built for other settings than controller / vehicle")
     mpc.reset()
-    plant = VehiclePlant(vehicle, state, dt_s=dt, substeps=plant_substeps)
-    rows = [advance(plant, mpc, reference, t0 + k * dt).to_row() for k in range(n_steps)]
+    vehicle_plant = VehiclePlant(vehicle if plant is None else plant, state, dt_s=dt,
+                                 substeps=plant_substeps)
+    rows = [advance(vehicle_plant, mpc, reference, t0 + k * dt).to_row()
+            for k in range(n_steps)]
     frame = pd.DataFrame(rows, columns=list(TIMESERIES_COLUMNS))
     return TrackingResult(timeseries=frame, kpis=compute_kpis(frame, controller))

@@ -12,6 +12,7 @@ import multiprocessing
 import warnings
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -271,6 +272,22 @@ def test_a_valid_entry_of_the_wrong_shape_is_rebuilt(tmp_path: Path) -> None:
     cache.write(mine, cache.read(theirs) or b"")
     _, source = load_qp_step(SMALL, VEHICLE, cache)
     assert not source.cached
+
+
+def test_an_entry_of_the_single_output_step_function_is_rebuilt(tmp_path: Path) -> None:
+    """A step function without the KKT output (as cached before it had one), stored under
+    today's name, is never loaded: the source digest names it apart, and were it not, the
+    signature check rebuilds it."""
+    cache = SolverCache(tmp_path / "c", codegen=False)
+    step, _ = load_qp_step(SMALL, VEHICLE, cache)
+    assert step.n_out() == 2
+    args = [ca.MX.sym(f"a{k}", step.sparsity_in(k)) for k in range(step.n_in())]
+    old = ca.Function(QP_STEP_NAME, args, [step(*args)[0]])
+    cache.write(solver_key(SMALL, VEHICLE).file_name(QP_STEP_NAME, ".casadi"),
+                old.serialize().encode("ascii"))
+    step, source = load_qp_step(SMALL, VEHICLE, cache)
+    assert not source.cached and step.n_out() == 2
+    assert load_qp_step(SMALL, VEHICLE, cache)[1].cached
 
 
 def test_a_damaged_library_is_rebuilt(tmp_path: Path, reference: Trajectory) -> None:

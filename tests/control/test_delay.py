@@ -1,0 +1,105 @@
+"""Latency compensation (sumo_lc.control.delay): exact on a plant equal to the model, the
+identity without latency, invisible to the solver caches, refused where it has no effect, and
+a case-1 run in real SUMO that completes at a latency that times out uncompensated.
+
+Measured (``sumo-lc run --no-figures``, perception.latency_steps = N): case1_72kmh times out
+uncompensated from N = 4 on (lateral error RMS 2.3 / 4.2 cm at N = 4 / 5) and completes
+compensated at every N <= 5 with the RMS of N = 0, 0.16 cm (max 0.33 cm).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sumo_lc.config.sections import PerceptionConfig
+from sumo_lc.control.config import MpcConfig
+from sumo_lc.control.delay import DelayCompensator, replay
+from sumo_lc.control.mpc import data_key, solver_key
+from sumo_lc.controllers.interface import EgoBody, Surroundings
+from sumo_lc.controllers.registry import resolve
+from sumo_lc.cosim.sensors import Sensors
+from sumo_lc.errors import ScenarioError
+from sumo_lc.vehicle.params import VehicleParams, VehicleState
+from sumo_lc.vehicle.plant import VehiclePlant
+
+VEHICLE = VehicleParams()
+STEP_S = 0.02
+EGO = EgoBody(x_m=0.0, y_m=0.0, yaw_rad=0.0, speed_mps=20.0, length_m=4.8, width_m=1.9,
+              cg_to_front_m=1.3)
+NOBODY = Surroundings(None, None, None, None)
+
+commands = st.lists(st.tuples(st.floats(-0.08, 0.08), st.floats(-6.0, 2.5)), max_size=20)
+
+
+@settings(max_examples=40, deadline=None)
+@given(latency=st.integers(0, 6), applied=commands, speed=st.floats(3.0, 35.0))
+def test_on_the_nominal_plant_the_prediction_is_the_true_state(
+        latency: int, applied: list[tuple[float, float]], speed: float) -> None:
+    """Exact sensors ``latency`` periods late, the plant the model: replaying the commands
+    applied since the measurement on the same model gives the state now, every period."""
+    plant = VehiclePlant(VEHICLE, VehicleState(0.05, speed, 0.01, 0.02, 0.3, 10.0, 0.01, 0.4),
+                         dt_s=STEP_S)
+    sensors = Sensors(PerceptionConfig(latency_steps=latency), 0, STEP_S)
+    compensator = DelayCompensator(VEHICLE, STEP_S, latency)
+    for steering, accel in [*applied, (0.0, 0.0)]:
+        measured = sensors.sense(EGO, NOBODY, plant.state).plant
+        predicted = compensator.predict(measured)
+        assert predicted.to_array() == pytest.approx(plant.state.to_array(), abs=1e-9)
+        plant.step(steering, accel)
+        compensator.record(steering, accel)
+
+
+def test_without_latency_the_prediction_is_the_measurement() -> None:
+    compensator = DelayCompensator(VEHICLE, STEP_S, 0)
+    state = VehicleState.straight(20.0, 5.0)
+    for _ in range(3):
+        compensator.record(0.05, 1.0)
+        assert compensator.predict(state) is state
+    assert replay(VEHICLE, STEP_S, state, []) is state
+    assert compensator.latency_s == 0.0
+
+
+def test_reset_forgets_the_commands() -> None:
+    compensator = DelayCompensator(VEHICLE, STEP_S, 3)
+    state = VehicleState.straight(20.0)
+    compensator.record(0.05, 1.0)
+    assert compensator.predict(state) != state
+    compensator.reset()
+    assert compensator.predict(state) is state
+
+
+def test_the_flag_shares_the_solver_and_the_controller() -> None:
+    """Neither QP function reads the flag: one cache entry, one ControllerCache MPC."""
+    on, off = MpcConfig(), MpcConfig(latency_compensation=False)
+    assert solver_key(on, VEHICLE) == solver_key(off, VEHICLE)
+    assert data_key(on, VEHICLE) == data_key(off, VEHICLE)
+    assert on == off and hash(on) == hash(off)
+    assert dataclasses.replace(on, weight_lateral=101.0) != on
+
+
+def test_turning_it_off_without_latency_is_refused(load_case) -> None:
+    with pytest.raises(ScenarioError, match=r"controller.latency_compensation = false has no "
+                       r"effect with perception.latency_steps = 0"):
+        resolve(load_case("case1_72kmh", "controller.latency_compensation=false"), None)
+    resolve(load_case("case1_72kmh", "controller.latency_compensation=false",
+                      "perception.latency_steps=1"), None)
+    # a resolved scenario file writes every key: the default, given, stays accepted
+    resolve(load_case("case1_72kmh", "controller.latency_compensation=true"), None)
+
+
+def test_case_1_at_five_periods_of_latency_completes_compensated(run_case) -> None:
+    run = run_case("case1_72kmh", "perception.latency_steps=5", "simulation.fcd=false")
+    k = run.kpis
+    assert k.outcome == "completed"
+    assert k.rms_lateral_error_m < 0.005 and k.max_lateral_error_m < 0.01
+
+
+@pytest.mark.slow
+def test_case_1_at_five_periods_of_latency_times_out_uncompensated(run_case) -> None:
+    run = run_case("case1_72kmh", "perception.latency_steps=5",
+                   "controller.latency_compensation=false", "simulation.fcd=false")
+    assert run.kpis.outcome == "timeout"
