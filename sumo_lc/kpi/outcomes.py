@@ -21,6 +21,16 @@ class Outcome(enum.StrEnum):
     """The ego never left its lane before the end of the run."""
     TIMEOUT = "timeout"
     """The ego left its lane but did not settle on the target lane before the end."""
+    CANCELLED = "cancelled"
+    """The ego left its lane's centre band towards the target lane, never crossed the lane
+    line, and ended settled back on its lane's centre (:func:`~sumo_lc.kpi.phases.
+    unfinished_outcome`)."""
+    ABORTED = "aborted"
+    """The ego crossed into the target lane, then came back and ended settled on the origin
+    lane's centre: the change was undone after the crossing."""
+    EMERGENCY_STOP = "emergency_stop"
+    """The ego braked harder than :data:`~sumo_lc.kpi.phases.EMERGENCY_DECEL_MPS2` and came
+    to a standstill, without a collision and without completing the change."""
     INFEASIBLE_PLAN = "infeasible_plan"
     """The controller found no plan at the trigger and gave up."""
     SOLVER_FAILURE = "solver_failure"

@@ -13,7 +13,9 @@ centre, W on the target lane's) and its heading, sampled every step:
 
 A run without a crossing made no lane change: its manoeuvre KPIs are NaN. The outcomes of
 :class:`~sumo_lc.kpi.outcomes.Outcome` that depend on the motion use the same definitions
-(``no_gap``: no crossing; ``timeout``: a crossing but no end).
+(``no_gap``: no crossing; ``timeout``: a crossing but no end), and so do the outcomes of a
+change that did not complete (:func:`unfinished_outcome`: ``emergency_stop``, ``aborted``,
+``cancelled``).
 """
 
 from __future__ import annotations
@@ -23,12 +25,19 @@ import math
 
 import numpy as np
 
+from sumo_lc.kpi.outcomes import Outcome
+
 START_BAND_M = 0.1
 """Band around the origin lane's centre that the change starts from [m]."""
 SETTLE_OFFSET_M = 0.1
 """Band around the target lane's centre the change ends in [m]."""
 SETTLE_HEADING_RAD = math.radians(1.0)
 """Heading band the change ends in [rad]."""
+EMERGENCY_DECEL_MPS2 = 5.0
+"""Deceleration beyond which braking is an emergency manoeuvre [m/s^2] (UN R157, ALKS, 5.2.5:
+an emergency manoeuvre has a deceleration demand above 5 m/s^2)."""
+STANDSTILL_MPS = 0.1
+"""Below this speed the ego stands still [m/s]."""
 
 
 def crossed(y_m: float, lane_width_m: float) -> bool:
@@ -86,3 +95,36 @@ def lane_change_phases(t_s: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
             break
     return LaneChangePhases(start, cross, end, float(t[start]), float(t[cross]),
                             float(t[end]) if end is not None else math.nan)
+
+
+def unfinished_outcome(t_s: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
+                       speed_mps: np.ndarray, ax_mps2: np.ndarray, lane_width_m: float,
+                       hold_s: float) -> Outcome | None:
+    """How a run that neither collided nor completed ended, from the motion alone (the
+    same for every controller), or None when none of these applies (then ``no_gap`` or
+    ``timeout``):
+
+    * ``emergency_stop``: the ego braked harder than :data:`EMERGENCY_DECEL_MPS2` at some
+      sample and stands still (below :data:`STANDSTILL_MPS`) at the last;
+    * ``aborted``: it crossed the lane line and ends settled on the origin lane's centre
+      (|y| <= :data:`START_BAND_M` and |heading| <= :data:`SETTLE_HEADING_RAD` held for
+      ``hold_s``);
+    * ``cancelled``: it left the start band towards the target lane (y > :data:`START_BAND_M`)
+      without crossing, and ends settled on the origin lane's centre as above.
+    """
+    if t_s.size == 0:
+        return None
+    if (np.nanmin(ax_mps2, initial=np.inf) < -EMERGENCY_DECEL_MPS2
+            and speed_mps[-1] < STANDSTILL_MPS):
+        return Outcome.EMERGENCY_STOP
+    home = (np.abs(y_m) <= START_BAND_M) & (np.abs(yaw_rad) <= SETTLE_HEADING_RAD)
+    away = np.flatnonzero(~home)
+    if away.size == 0 or away[-1] == t_s.size - 1:
+        return None  # never left, or not back
+    if t_s[-1] - t_s[away[-1] + 1] < hold_s - 1e-9:
+        return None  # back, but not settled for long enough
+    if np.any(y_m > 0.5 * lane_width_m):
+        return Outcome.ABORTED
+    if np.any(y_m > START_BAND_M):
+        return Outcome.CANCELLED
+    return None

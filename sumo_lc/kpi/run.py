@@ -1,11 +1,13 @@
 """KPIs of one run, computed from its per-step records by the same code for every controller.
 
-The records are the run's ``timeseries`` table (one row per SUMO step). Accelerations and
-jerks are taken from where SUMO has the ego's centre of mass (``sumo_ego_x``, ``sumo_ego_y``),
-differentiated numerically, so that an ego driven by our MPC and one driven by SUMO's own
-models are measured the same way. Comfort figures are also given the way UN R79 measures
-them: lateral acceleration through a 4th-order Butterworth low-pass at 0.5 Hz, jerk as a
-500 ms moving average.
+The records are the run's ``timeseries`` table (one row per SUMO step). Speed, accelerations
+and jerks are taken from where SUMO has the ego's centre of mass (``road_x``, ``road_y``: the
+points of ``sumo_ego_x``, ``sumo_ego_y`` in the road frame), differentiated numerically, so
+that an ego driven by our MPC and one driven by SUMO's own models are measured the same way;
+so are the limit violations of the driven motion (:mod:`sumo_lc.kpi.limits`), those of the
+plan from the reference the MPC tracked (``ref_ax``, ``ref_ay``, ``ref_speed``). Comfort
+figures are also given the way UN R79 measures them: lateral acceleration through a
+4th-order Butterworth low-pass at 0.5 Hz, jerk as a 500 ms moving average.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import pandas as pd
 
 from sumo_lc.kpi import safety
 from sumo_lc.kpi.filters import butter_lowpass_sos, sosfilt_from_rest
+from sumo_lc.kpi.limits import MotionLimits, motion_excess
 from sumo_lc.kpi.phases import LaneChangePhases, lane_change_phases
 
 R79_CUTOFF_HZ = 0.5
@@ -97,7 +100,8 @@ class RunKpis:
     """The KPIs of one run (SI units in every name), each computed from the recorded motion by
     the same code whatever controller drove. NaN where a figure does not apply: the manoeuvre
     KPIs (lane change, lateral acceleration and jerk, what the ego did to others) of a run
-    that never crossed into the target lane, the tracking errors of a run SUMO drove."""
+    that never crossed into the target lane, the tracking errors and the plan's limit
+    violations of a run SUMO drove."""
 
     scenario: str
     seed: int
@@ -130,6 +134,25 @@ class RunKpis:
     max_abs_longitudinal_jerk_mps3: float
     max_abs_lateral_jerk_r79_mps3: float
     """UN R79: the 500 ms moving average of the derivative of the R79-filtered a_y."""
+    ax_excess_time_s: float
+    """How long the driven |a_x| (from positions, as ``max_abs_ax_mps2``) exceeded
+    ``planner.ax_max`` (:mod:`sumo_lc.kpi.limits`), over the whole run."""
+    ax_excess_max_mps2: float
+    """By how much at most (0 if never)."""
+    ay_excess_time_s: float
+    """How long the driven |a_y| exceeded min(mu g, ``planner.ay_max``)."""
+    ay_excess_max_mps2: float
+    speed_excess_time_s: float
+    """How long the driven speed exceeded ``planner.v_max``."""
+    speed_excess_max_mps: float
+    plan_ax_excess_time_s: float
+    """The same six for the reference the MPC tracked (``ref_ax``, ``ref_ay``,
+    ``ref_speed``); NaN when SUMO drove."""
+    plan_ax_excess_max_mps2: float
+    plan_ay_excess_time_s: float
+    plan_ay_excess_max_mps2: float
+    plan_speed_excess_time_s: float
+    plan_speed_excess_max_mps: float
     rms_lateral_error_m: float
     max_lateral_error_m: float
     rms_speed_error_mps: float
@@ -166,7 +189,24 @@ class RunKpis:
     mpc_solve_time_p99_s: float
     mpc_solve_time_max_s: float
     mpc_fallbacks: int
+    mpc_qp_failures: int
+    """Steps whose QP the solver did not solve (the ``qp_status`` column)."""
     plan_time_s: float
+    max_decel_before_crossing_mps2: float
+    """The ego's strongest deceleration before its centre crossed the lane line (the whole
+    run without a crossing), from positions as ``max_abs_ax_mps2``: what keeping the lane
+    cost while the change waited or was refused (0: no braking)."""
+    replans: int
+    """Re-plans a closed-loop controller adopted (0 for one that plans once)."""
+    replan_time_median_s: float
+    replan_time_p99_s: float
+    """Wall time of its re-planning calls [s] (NaN: none)."""
+    monitor_speed_replans: int
+    monitor_cancels: int
+    monitor_aborts: int
+    monitor_emergency_brakes: int
+    """How often its safety monitor switched to each decision (the time series' ``note``
+    says when and why)."""
     simulated_time_s: float
     loop_wall_time_s: float
     wall_time_s: float
@@ -183,7 +223,8 @@ class RunKpis:
 
 
 WALL_CLOCK_FIELDS = ("mpc_solve_time_median_s", "mpc_solve_time_p99_s", "mpc_solve_time_max_s",
-                     "plan_time_s", "loop_wall_time_s", "wall_time_s", "real_time_factor")
+                     "plan_time_s", "replan_time_median_s", "replan_time_p99_s",
+                     "loop_wall_time_s", "wall_time_s", "real_time_factor")
 """Fields that measure the machine, not the simulation: they differ between identical runs."""
 
 
@@ -206,12 +247,31 @@ class RunFacts:
     ego_length_m: float
     ego_width_m: float
     ego_cg_to_front_m: float
+    ax_limit_mps2: float
+    ay_limit_mps2: float
+    speed_limit_mps: float
+    """The limits the run's motion and plan are measured against (:mod:`sumo_lc.kpi.limits`):
+    the planner's ax_max (Eq. 32), min(mu g, ay_max) (Eq. 30, 31) and vmax (Eq. 33)."""
     ssm_min_ttc_s: float
     ssm_conflicts: int
     emergency_brakings: tuple[EmergencyBrakingEvent, ...]
     plan_time_s: float
     loop_wall_time_s: float
     wall_time_s: float
+    replans: int = 0
+    replan_time_median_s: float = math.nan
+    replan_time_p99_s: float = math.nan
+    monitor_decisions: tuple[tuple[str, int], ...] = ()
+    """``(decision, count)`` of the controller's safety monitor
+    (:class:`~sumo_lc.controllers.interface.ControllerSummary`)."""
+
+
+def qp_failures(ts: pd.DataFrame) -> int:
+    """Rows whose ``qp_status`` is not ``solved`` (rows without a QP, NaN, do not count)."""
+    if "qp_status" not in ts:
+        return 0
+    status = ts["qp_status"].dropna().astype(str)
+    return int((status != "solved").sum())
 
 
 def r79_lateral_jerk(t_s: np.ndarray, ay_mps2: np.ndarray) -> np.ndarray:
@@ -303,6 +363,12 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
     solve = solve[np.isfinite(solve)]
     sim_time = float(t[-1] - t[0]) if t.size else 0.0
     pet, pet_cut_off = _pet(ts, phases)
+    limits = MotionLimits(facts.ax_limit_mps2, facts.ay_limit_mps2, facts.speed_limit_mps)
+    driven = motion_excess(t, kin.ax_mps2, kin.ay_mps2, kin.speed_mps, limits)
+    planned = motion_excess(t, _col(ts, "ref_ax"), _col(ts, "ref_ay"), _col(ts, "ref_speed"),
+                            limits)
+
+    decisions = dict(facts.monitor_decisions)
 
     def manoeuvre(value: float) -> float:
         return value if made else math.nan
@@ -329,6 +395,8 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         max_abs_lateral_jerk_mps3=manoeuvre(max_abs(kin.jerk_y_mps3)),
         max_abs_longitudinal_jerk_mps3=max_abs(kin.jerk_x_mps3),
         max_abs_lateral_jerk_r79_mps3=manoeuvre(max_abs(jerk_r79)),
+        **driven.kpi_fields(),
+        **planned.kpi_fields("plan_"),
         rms_lateral_error_m=_rms(_col(ts, "lateral_error")),
         max_lateral_error_m=max_abs(_col(ts, "lateral_error")),
         rms_speed_error_mps=_rms(_col(ts, "speed_error")),
@@ -355,7 +423,18 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         mpc_solve_time_p99_s=float(np.percentile(solve, 99)) if solve.size else math.nan,
         mpc_solve_time_max_s=float(solve.max()) if solve.size else math.nan,
         mpc_fallbacks=int(ts["fallback"].fillna(False).astype(bool).sum()),
+        mpc_qp_failures=qp_failures(ts),
         plan_time_s=facts.plan_time_s,
+        max_decel_before_crossing_mps2=_max_decel(
+            kin.ax_mps2[: phases.crossing_index] if phases.crossing_index is not None
+            else kin.ax_mps2),
+        replans=facts.replans,
+        replan_time_median_s=facts.replan_time_median_s,
+        replan_time_p99_s=facts.replan_time_p99_s,
+        monitor_speed_replans=decisions.get("replan_speed", 0),
+        monitor_cancels=decisions.get("cancel", 0),
+        monitor_aborts=decisions.get("abort", 0),
+        monitor_emergency_brakes=decisions.get("emergency_brake", 0),
         simulated_time_s=sim_time,
         loop_wall_time_s=facts.loop_wall_time_s,
         wall_time_s=facts.wall_time_s,
