@@ -60,10 +60,13 @@ _LAZY = {
 
 
 def plan(scenario: Scenario, previous: Plan | None = None) -> Plan:
-    """Plan the scenario's manoeuvre at its trigger (see :func:`plan_manoeuvre`)."""
+    """Plan the scenario's manoeuvre at its trigger (see :func:`plan_manoeuvre`), with
+    ``planner.v_max`` resolved against the network's speed limit as a run resolves it."""
+    from sumo_lc.cosim.sumo.network import load_road
     from sumo_lc.planning.planner import plan_manoeuvre
 
-    return plan_manoeuvre(scenario.situation, scenario.planner, previous)
+    limit = load_road(scenario.network_path).speed_limit_mps
+    return plan_manoeuvre(scenario.situation, scenario.planner.resolved(limit), previous)
 
 
 def __getattr__(name: str) -> Any:

@@ -10,7 +10,10 @@ import sys
 from pathlib import Path
 
 from sumo_lc.cli.scenario_args import scenario_of
+from sumo_lc.config.scenario import Scenario
+from sumo_lc.cosim.sumo.network import load_road
 from sumo_lc.errors import SumoLcError
+from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.planning.planner import plan_manoeuvre
 
 PLAN_FIGURE_NAME = "plan.png"
@@ -63,6 +66,13 @@ def figure_formats() -> dict[str, str]:
     return formats
 
 
+def road_planner(scenario: Scenario) -> PlannerConfig:
+    """The scenario's ``[planner]`` resolved against its network's speed limit (``v_max = -1``
+    takes the lane speed; an explicit one above it is refused), as the controllers resolve it
+    in a run."""
+    return scenario.planner.resolved(load_road(scenario.network_path).speed_limit_mps)
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     """Plan the scenario's manoeuvre; print JSON or a summary; optionally plot Fig. 1-3."""
     figures = None
@@ -72,14 +82,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
         plot_path = plot_target(args.plot, figure_formats())  # before planning
     scenario = scenario_of(args)
-    plan = plan_manoeuvre(scenario.situation, scenario.planner)
+    planner = road_planner(scenario)
+    plan = plan_manoeuvre(scenario.situation, planner)
     if args.json:
         print(json.dumps(plan.to_dict(), indent=2))
     else:
         d = plan.to_dict()
         print(f"scenario {scenario.name}: v0 = {scenario.ego.speed:g} m/s, "
               f"leader {scenario.leader.speed:g} m/s at D = {scenario.leader.gap:g} m, "
-              f"{plan.velocity_mode} speed")
+              f"{plan.velocity_mode} speed, v_max = {planner.v_max:g} m/s")
         for label, key in (("P1 (collision avoidance)", "collision_avoidance"),
                            ("P2 (lane change)", "lane_change")):
             pts = "  ".join(f"({x:.2f}, {y:.2f}, {z:.2f})" for x, y, z in d[key]["control_points"])
@@ -108,6 +119,6 @@ def cmd_plot_family(args: argparse.Namespace) -> int:
     from sumo_lc.plots import planning as figures  # the handler module stays light
 
     scenario = scenario_of(args)
-    out = figures.plot_family(scenario.situation, scenario.planner, args.out)
+    out = figures.plot_family(scenario.situation, road_planner(scenario), args.out)
     print(f"plot written to {out}")
     return 0

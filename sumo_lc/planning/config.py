@@ -7,6 +7,11 @@ every case of the paper's Section 4.2 is feasible and behaves as the paper descr
 acceleration in the first and shortening the lane change in the second). The curvature weight
 w11 dominates J1 so that the 72 km/h lane change keeps its lateral acceleration near 2 m/s^2;
 the small weights on longitudinal acceleration (w23, w33) let the speed move by 1-2 m/s.
+
+``v_max`` defaults to the road's speed limit (-1, filled in by :meth:`PlannerConfig.resolved`
+from the network's lane speed); the paper's scenario files pin its 25 m/s. With these
+defaults the variable-speed plan is feasible from 60 to 130 km/h behind a leader 10-60 km/h
+slower 1.5-3 s ahead (tests/planning/test_highway_speeds.py).
 """
 
 from __future__ import annotations
@@ -16,6 +21,10 @@ import dataclasses
 from sumo_lc.config.fields import choice, quantity, validate
 from sumo_lc.errors import ParameterError
 from sumo_lc.units import GRAVITY_MPS2
+
+ROAD_SPEED_LIMIT = -1.0
+"""``planner.v_max`` meaning "the road's speed limit", filled in by
+:meth:`PlannerConfig.resolved`."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,7 +48,9 @@ class PlannerConfig:
         "variable", ("variable", "constant"),
         doc="'variable': z12, z13, z23 by SQP (Eq. 34-41); 'constant': every z = v0.")
     v_max: float = quantity(
-        25.0, unit="m/s", gt=0.0, le=70.0, doc="vmax: speed limit of the plan (Eq. 33).")
+        ROAD_SPEED_LIMIT, unit="m/s", ge=ROAD_SPEED_LIMIT, le=70.0,
+        doc="vmax: speed limit of the plan (Eq. 33), at most the road's; -1: the road's speed "
+            "limit (the network's lane speed).")
     v_min: float = quantity(
         1.0, unit="m/s", gt=0.0, le=70.0,
         doc="Lowest speed the plan may reach; keeps the time map d tau = |P'| dt / Z finite.")
@@ -102,11 +113,42 @@ class PlannerConfig:
                 raise ParameterError(
                     "danger_coefficient", kd, "a number in [0, 1] or 'auto'")
             object.__setattr__(self, "danger_coefficient", float(kd))
-        for lo, hi in (("v_min", "v_max"), ("time_min", "time_max"),
-                       ("length_min", "length_max")):
+        if self.v_max != ROAD_SPEED_LIMIT and not self.v_max > 0.0:
+            raise ParameterError(
+                "v_max", self.v_max, "-1 (the road's speed limit) or a number in (0, 70] m/s")
+        pairs = (("time_min", "time_max"), ("length_min", "length_max"))
+        for lo, hi in (("v_min", "v_max"), *pairs) if self.is_resolved else pairs:
             if getattr(self, lo) >= getattr(self, hi):
                 raise ParameterError(
                     lo, getattr(self, lo), f"less than {hi} = {getattr(self, hi)!r}")
+
+    @property
+    def is_resolved(self) -> bool:
+        """True once ``v_max`` is a speed, not :data:`ROAD_SPEED_LIMIT` (see :meth:`resolved`)."""
+        return self.v_max != ROAD_SPEED_LIMIT
+
+    def resolved(self, speed_limit_mps: float) -> PlannerConfig:
+        """This configuration on a road limited to ``speed_limit_mps`` [m/s]: what plans.
+
+        ``v_max = -1`` becomes the road's limit; an explicit ``v_max`` above the limit is
+        refused (:class:`ParameterError` naming both), as is a ``v_min`` not below it. Every
+        caller that plans (controllers, ``sumo-lc plan``, figures) goes through here.
+        """
+        if not speed_limit_mps > 0.0:
+            raise ValueError(f"speed_limit_mps must be positive, got {speed_limit_mps!r}")
+        if not self.is_resolved:
+            if not self.v_min < speed_limit_mps:
+                raise ParameterError(
+                    "planner.v_min", self.v_min,
+                    f"less than the road's speed limit {speed_limit_mps:g} m/s (planner.v_max "
+                    "= -1 takes that limit)")
+            return dataclasses.replace(self, v_max=float(speed_limit_mps))
+        if self.v_max > speed_limit_mps:
+            raise ParameterError(
+                "planner.v_max", self.v_max,
+                f"at most the road's speed limit {speed_limit_mps:g} m/s (the network's lane "
+                "speed), or -1 for that limit")
+        return self
 
     @property
     def lateral_accel_limit_mps2(self) -> float:

@@ -68,3 +68,17 @@ def test_track_refuses_a_speed_mode_it_would_ignore(capsys):
     assert main(["track", "--scenario", "case1_72kmh", "--set",
                  "planner.velocity_mode=constant"]) == 2
     assert "tracks both speed modes" in capsys.readouterr().err
+
+
+def test_plan_at_highway_speed_takes_the_road_limit(capsys):
+    """highway_120kmh: planner.v_max = -1 takes highway.net.xml's 36.11 m/s (130 km/h)."""
+    assert main(["plan", "--scenario", "highway_120kmh"]) == 0
+    assert "v0 = 33.333 m/s, leader 25 m/s at D = 67 m, variable speed, v_max = 36.11 m/s" in (
+        capsys.readouterr().out)
+    # the issue's case: v0 within 1 % of v_max = 25 m/s plans (it was an SLSQP failure)
+    assert main(["plan", "--scenario", "case1_72kmh", "--set", "ego.speed=24.8", "--set",
+                 "leader.gap=40", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    speeds = [p[2] for c in ("collision_avoidance", "lane_change")
+              for p in data[c]["control_points"]]
+    assert speeds[:2] == [24.8, 24.8] and max(speeds) <= 25.0 + 1e-9

@@ -13,8 +13,14 @@ from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.planning.path import Situation, tangent_point
 from sumo_lc.planning.planner import plan_manoeuvre
 
+PAPER_V_MAX_MPS = 25.0
 PLANNING = settings(max_examples=40, deadline=None,
                     suppress_health_check=[HealthCheck.filter_too_much])
+
+
+def paper_config(**kwargs) -> PlannerConfig:
+    """The planner with the paper's speed limit, v_max = 25 m/s (the scenario files' value)."""
+    return PlannerConfig(v_max=PAPER_V_MAX_MPS, **kwargs)
 
 
 @st.composite
@@ -32,7 +38,7 @@ def situations(draw):
 
 @st.composite
 def configs(draw):
-    return PlannerConfig(
+    return paper_config(
         safety_radius=draw(st.floats(0.3, 1.0)),
         velocity_mode=draw(st.sampled_from(["variable", "constant"])),
         ay_max=draw(st.floats(2.5, 6.0)),
@@ -161,7 +167,7 @@ def paper(v0=20.0, vf=8.333, gap=30.0):
 ])
 def test_infeasible_situations_raise_the_typed_error(kwargs, condition):
     with pytest.raises(InfeasiblePlanError) as err:
-        plan_manoeuvre(paper(**kwargs), PlannerConfig())
+        plan_manoeuvre(paper(**kwargs), paper_config())
     assert condition in err.value.condition
 
 
@@ -169,47 +175,47 @@ def test_p12_inside_the_safety_circle_is_refused():
     # a circle so large that it swallows P12
     with pytest.raises(InfeasiblePlanError, match="P12 inside safety circle"):
         plan_manoeuvre(paper(gap=20.0),
-                       PlannerConfig(safety_radius=1.5, min_reserved_distance=7.5))
+                       paper_config(safety_radius=1.5, min_reserved_distance=7.5))
 
 
 def test_limits_that_cannot_be_met_are_refused():
     with pytest.raises(InfeasiblePlanError, match="a_y"):
-        plan_manoeuvre(paper(gap=25.0), PlannerConfig(ay_max=0.5, velocity_mode="constant"))
+        plan_manoeuvre(paper(gap=25.0), paper_config(ay_max=0.5, velocity_mode="constant"))
 
 
 def test_case1_variable_speed_slows_down_and_lowers_the_lateral_peak():
-    variable = plan_manoeuvre(paper(), PlannerConfig())
-    constant = plan_manoeuvre(paper(), PlannerConfig(velocity_mode="constant"))
+    variable = plan_manoeuvre(paper(), paper_config())
+    constant = plan_manoeuvre(paper(), paper_config(velocity_mode="constant"))
     assert variable.lane_change.control_points[3, 2] < 20.0 - 0.3
     assert variable.max_lateral_accel_mps2 < constant.max_lateral_accel_mps2
     assert variable.manoeuvre_time_s > constant.manoeuvre_time_s
 
 
 def test_case2_variable_speed_speeds_up_and_shortens_the_lane_change():
-    variable = plan_manoeuvre(paper(v0=10.0), PlannerConfig())
-    constant = plan_manoeuvre(paper(v0=10.0), PlannerConfig(velocity_mode="constant"))
+    variable = plan_manoeuvre(paper(v0=10.0), paper_config())
+    constant = plan_manoeuvre(paper(v0=10.0), paper_config(velocity_mode="constant"))
     assert variable.lane_change.control_points[3, 2] > 10.0 + 0.5
     assert variable.manoeuvre_time_s < constant.manoeuvre_time_s
     assert variable.max_lateral_accel_mps2 > constant.max_lateral_accel_mps2
 
 
 def test_case3_path_adapts_to_gap_and_leader_speed():
-    x13 = [plan_manoeuvre(paper(gap=g), PlannerConfig()).collision_avoidance.control_points[3, 0]
+    x13 = [plan_manoeuvre(paper(gap=g), paper_config()).collision_avoidance.control_points[3, 0]
            for g in (25.0, 30.0, 35.0)]
     assert x13[0] < x13[1] < x13[2]  # Fig. 12
-    p = [plan_manoeuvre(paper(vf=vf), PlannerConfig()).collision_avoidance.control_points[3]
+    p = [plan_manoeuvre(paper(vf=vf), paper_config()).collision_avoidance.control_points[3]
          for vf in (8.333, 11.111, 13.889)]
     assert p[0][0] < p[1][0] < p[2][0]  # Fig. 13: a slower leader reserves more distance
 
 
 def test_constant_speed_time_is_path_length_over_speed():
-    plan = plan_manoeuvre(paper(), PlannerConfig(velocity_mode="constant"))
+    plan = plan_manoeuvre(paper(), paper_config(velocity_mode="constant"))
     length = sum(c.arc_length() for c in plan.curves)
     assert plan.manoeuvre_time_s == pytest.approx(length / 20.0, rel=1e-9)
 
 
 def test_sampled_trajectory_agrees_with_the_curves():
-    plan = plan_manoeuvre(paper(), PlannerConfig())
+    plan = plan_manoeuvre(paper(), paper_config())
     traj = plan.sample(0.02, tail_s=1.0)
     assert traj.time_s[0] == 0.0 and np.allclose(np.diff(traj.time_s), 0.02)
     assert traj.duration_s == pytest.approx(plan.manoeuvre_time_s + 1.0, abs=0.02)
@@ -224,8 +230,8 @@ def test_sampled_trajectory_agrees_with_the_curves():
 
 
 def test_speed_profile_check_rejects_a_profile_over_the_limit():
-    plan = plan_manoeuvre(paper(), PlannerConfig())
-    limits = velocity.SpeedLimits.from_config(dataclasses.replace(PlannerConfig(), v_max=19.0))
+    plan = plan_manoeuvre(paper(), paper_config())
+    limits = velocity.SpeedLimits.from_config(dataclasses.replace(paper_config(), v_max=19.0))
     with pytest.raises(InfeasiblePlanError, match="v_max"):
         velocity.check_limits(plan.collision_avoidance.control_points[:, :2],
                               plan.collision_avoidance.control_points[:, 2], limits, "test")
