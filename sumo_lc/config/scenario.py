@@ -20,6 +20,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from sumo_lc.config.consistency import check_across_sections, check_given_keys
 from sumo_lc.config.fields import spec_of
 from sumo_lc.config.resources import networks_dir, scenarios_dir
 from sumo_lc.config.sections import (
@@ -272,10 +273,12 @@ def _build(name: str, source: Path | None, data: Mapping[str, Any], origin: str,
             raise ScenarioError(
                 f"{origin}: {section}.{err.key} = {err.value!r}: expected {err.allowed}"
             ) from None
+    check_across_sections(origin, **sections)
     if given is None:  # a file: what it holds
         given = frozenset([*(k for k in TOP_LEVEL_KEYS if k in data),
                            *(f"{s}.{k}" for s in SECTIONS
                              if isinstance(data.get(s), Mapping) for k in data[s])])
+    check_given_keys(origin, given, sections["planner"], sections["monitor"])
     return Scenario(name=name, source=source, description=description, **sections,
                     given=given)
 
@@ -331,7 +334,9 @@ the file, the key, the value and what is allowed. `sumo-lc list` shows the scena
 Shipped: the paper's cases (Section 4.2: `case1_72kmh`, `case2_36kmh`, `case3_gap25/30/35`,
 `case3_leader30/40/50kmh`; no traffic) and traffic variants (`traffic_light`,
 `traffic_dense`: target-lane traffic at highway speed; `closing_follower`: a fast car closing
-in the target lane, and `closing_follower_seeded`, its variant with random cars; `leader_brakes`).
+in the target lane, and `closing_follower_seeded`, its variant with random cars; `leader_brakes`)
+and a highway family on a 5 km two-lane road limited to 130 km/h (`highway_100kmh`,
+`highway_120kmh`: target-lane traffic at 1200-1400 veh/h).
 
 Every run writes its scenario resolved (all defaults filled in) as `scenario.toml`, which
 repeats the run exactly. This page is generated: `sumo-lc keys > scenarios/README.md`.

@@ -157,20 +157,29 @@ class MonitorConfig:
     leader and target-lane vehicles with the RSS longitudinal safe distance (Shalev-Shwartz,
     Shammah, Shashua 2017): d_min = v_r rho + a_accel rho^2 / 2 + (v_r + rho a_accel)^2 /
     (2 b_min) - v_f^2 / (2 b_max), for a rear vehicle r behind a front vehicle f.
+
+    The defaults assume drivers who respond within 0.5 s and then brake as hard as the
+    vehicle ahead can (b_min = b_max = 6 m/s^2, within the MPC's -6 m/s^2): at equal speeds
+    the safe distance is then about 0.55 s of travel, below gap acceptance's 1 s time gaps,
+    so the monitor is the last line of defence, not a second gap acceptance. RSS's
+    worst-case calibration (b_min 4, b_max 8 m/s^2, a_accel 1-3.5 m/s^2) asks 1.9 s at
+    20 m/s and cancels most changes gap acceptance allows in dense traffic. Keys of this
+    table take effect only with planner.replan_period > 0 (given otherwise, they are
+    refused).
     """
 
     response_time: float = quantity(
         0.5, unit="s", ge=0.0, le=3.0,
         doc="rho: response time of the rear vehicle (RSS).")
     max_accel: float = quantity(
-        1.0, unit="m/s^2", ge=0.0, le=10.0,
+        0.5, unit="m/s^2", ge=0.0, le=10.0,
         doc="a_accel: worst-case acceleration of the rear vehicle during the response time.")
     min_brake: float = quantity(
-        4.0, unit="m/s^2", gt=0.0, le=15.0,
+        6.0, unit="m/s^2", gt=0.0, le=15.0,
         doc="b_min: the least braking the rear vehicle applies after responding; at most "
             "mu g of vehicle.friction.")
     max_brake: float = quantity(
-        8.0, unit="m/s^2", gt=0.0, le=15.0,
+        6.0, unit="m/s^2", gt=0.0, le=15.0,
         doc="b_max: the strongest braking of the front vehicle; at least b_min, at most mu g "
             "of vehicle.friction.")
     horizon: float = quantity(

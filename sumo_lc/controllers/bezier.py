@@ -2,9 +2,11 @@
 
 ``bezier-variable`` plans the speed on the Z axis by SQP (Eq. 26-41); ``bezier-constant`` keeps
 every z = v0 (the paper's comparison). Both keep the lane until the trigger gap, accept the
-target lane, then plan once from the ego's state (the paper's start state: on the lane centre,
+target lane, then plan from the ego's state (the paper's start state: on the lane centre,
 heading straight) and track the plan (:class:`~sumo_lc.controllers.lane_change.
-TriggeredLaneChange`).
+TriggeredLaneChange`). With ``planner.replan_period`` = 0 that plan is followed to its end
+(the paper); with a positive period a :class:`~sumo_lc.controllers.closed_loop.
+ChangeSupervisor` re-plans, monitors, cancels, aborts or brakes until the lateral move is over.
 """
 
 from __future__ import annotations
@@ -13,13 +15,26 @@ import dataclasses
 import math
 from typing import ClassVar
 
-from sumo_lc.controllers.interface import Neighbour, Observation, RunSetup
+import numpy as np
+
+from sumo_lc.controllers.closed_loop import ChangeSupervisor, ClosedLoopStats, Mode
+from sumo_lc.controllers.interface import (
+    Action,
+    ControllerSummary,
+    Neighbour,
+    Observation,
+    Phase,
+    RunSetup,
+)
 from sumo_lc.controllers.lane_change import TriggeredLaneChange
 from sumo_lc.controllers.references import placed_at
 from sumo_lc.planning.path import Situation
-from sumo_lc.planning.planner import Plan, plan_manoeuvre
+from sumo_lc.planning.planner import CurveSequence, Plan, plan_manoeuvre
+from sumo_lc.planning.replan import StartState, replan
 from sumo_lc.planning.trajectory import Trajectory
 
+RETRY_AFTER_CANCEL_S = 2.0
+"""After a cancelled change the ego keeps its lane this long before it tries again [s]."""
 MIN_CLOSING_SPEED_MPS = 0.5
 """A change behind a leader the ego already matches in speed is planned as if closing this fast:
 the method needs v0 > vf, and the path depends on vf only through kd."""
@@ -34,22 +49,82 @@ class BezierController(TriggeredLaneChange):
     def reset(self, setup: RunSetup) -> None:
         super().reset(setup)
         scenario = setup.scenario
-        self.config = dataclasses.replace(scenario.planner, velocity_mode=self.velocity_mode)
+        self.config = dataclasses.replace(
+            scenario.planner, velocity_mode=self.velocity_mode).resolved(setup.speed_limit_mps)
         self.plan: Plan | None = None
+        self.replan_period_s = scenario.planner.replan_period
+        self.supervisor: ChangeSupervisor | None = None
+        self._stats: list[ClosedLoopStats] = []
 
-    def plan_change(self, observation: Observation, leader: Neighbour) -> Trajectory:
-        scenario, ego = self.setup.scenario, observation.ego
-        situation = Situation(
-            ego_speed_mps=ego.speed_mps,
-            leader_speed_mps=min(leader.speed_mps, ego.speed_mps - MIN_CLOSING_SPEED_MPS),
+    def _situation(self, speed_mps: float, leader: Neighbour, lane_width_m: float) -> Situation:
+        scenario = self.setup.scenario
+        return Situation(
+            ego_speed_mps=speed_mps,
+            leader_speed_mps=min(leader.speed_mps, speed_mps - MIN_CLOSING_SPEED_MPS),
             gap_m=leader.gap_m, cg_to_front_m=scenario.ego.cg_to_front,
             vehicle_width_m=max(scenario.ego.width, scenario.leader.width),
-            lane_width_m=self.setup.lane_width_m)
-        plan = plan_manoeuvre(situation, self.config)
+            lane_width_m=lane_width_m)
+
+    def plan_change(self, observation: Observation, leader: Neighbour) -> Trajectory:
+        ego = observation.ego
+        plan = plan_manoeuvre(self._situation(ego.speed_mps, leader, self.setup.lane_width_m),
+                              self.config)
         self.plan = plan
         tail_s = max(self.setup.end_time_s - observation.time_s, 0.0) + 1.0
         return placed_at(plan.sample(self.setup.step_s, tail_s=tail_s), observation.time_s,
                          ego.x_m)
+
+    def _replan(self, start: StartState, target_y_m: float, leader: Neighbour | None,
+                previous: CurveSequence | None) -> CurveSequence:
+        situation = (None if leader is None or leader.gap_m <= 0
+                     or start.speed_mps <= MIN_CLOSING_SPEED_MPS
+                     else self._situation(start.speed_mps, leader, target_y_m))
+        return replan(start, target_y_m, situation, self.config, previous)
+
+    def step(self, observation: Observation) -> Action:
+        if self.replan_period_s <= 0:
+            return super().step(observation)
+        sup = self.supervisor
+        if sup is None:
+            action = super().step(observation)
+            if self.reference is not None and action.phase is Phase.LANE_CHANGE:
+                sup = self.supervisor = ChangeSupervisor(
+                    self.reference, self.plan, observation, self._replan,
+                    lane_width_m=self.setup.lane_width_m, step_s=self.setup.step_s,
+                    replan_period_s=self.replan_period_s,
+                    tail_s=max(self.setup.end_time_s - observation.time_s, 0.0) + 1.0,
+                    config=self.setup.scenario.monitor,
+                    max_brake_mps2=self.setup.scenario.monitor.max_brake,
+                    collision_avoidance_end_s=observation.time_s
+                    + self.plan.collision_avoidance_time_s,
+                    leader_margin_m=self.config.min_reserved_distance)
+            return action
+        if sup.finished:
+            if sup.mode is Mode.CANCEL:  # back in the origin lane: keep it, try again later
+                self._stats.append(sup.stats())
+                self.supervisor, self.reference = None, None
+                self._next_attempt_s = observation.time_s + RETRY_AFTER_CANCEL_S
+                return super().step(observation)
+            return self._follow_in_target_lane(observation)
+        reference = sup.step(observation)
+        self.reference = reference
+        return Action.track(reference, sup.phase, sup.note)
+
+    def summary(self) -> ControllerSummary:
+        base = super().summary()
+        stats = self._stats + ([self.supervisor.stats()] if self.supervisor else [])
+        if not stats:
+            return base
+        times = [t for s in stats for t in s.replan_times_s]
+        decisions: dict[str, int] = {}
+        for s in stats:
+            for name, count in s.decisions.items():
+                decisions[name] = decisions.get(name, 0) + count
+        return dataclasses.replace(
+            base, replans=sum(s.replans for s in stats),
+            replan_time_median_s=float(np.median(times)) if times else math.nan,
+            replan_time_p99_s=float(np.percentile(times, 99)) if times else math.nan,
+            monitor_decisions=tuple(sorted(decisions.items())))
 
     def planned_duration_s(self) -> float:
         return self.plan.manoeuvre_time_s if self.plan is not None else math.nan

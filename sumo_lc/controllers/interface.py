@@ -57,6 +57,14 @@ class Phase(enum.Enum):
 
     KEEP_LANE = "keep_lane"
     LANE_CHANGE = "lane_change"
+    FOLLOW = "follow"
+    """After the lane change: driving on in the new lane behind its leader."""
+    CANCEL = "cancel"
+    """Returning to the origin lane's centre: the change was cancelled before the crossing."""
+    ABORT = "abort"
+    """Finishing the change with the speed adapted: a conflict after the crossing."""
+    EMERGENCY_BRAKE = "emergency_brake"
+    """Braking to a stop on the planned path."""
     SUMO = "sumo"
     """SUMO's own models drive; the controller does not know the phase."""
 
@@ -202,12 +210,22 @@ class ControllerSummary:
         plan_time_s: wall time of the (last) planning call [s] (NaN: none).
         plan: the planner's own plan object, if it has one (the Bezier controllers'
             :class:`~sumo_lc.planning.planner.Plan`, drawn as ``plan.png``).
+        replans, replan_time_median_s, replan_time_p99_s, monitor_decisions: what a
+            closed-loop controller re-planned and decided (see each).
     """
 
     trigger_time_s: float = math.nan
     planned_duration_s: float = math.nan
     plan_time_s: float = math.nan
     plan: object | None = None
+    replans: int = 0
+    """Re-plans adopted during the manoeuvre (closed-loop controllers)."""
+    replan_time_median_s: float = math.nan
+    replan_time_p99_s: float = math.nan
+    """Wall time of the re-planning calls, adopted or not [s] (NaN: none)."""
+    monitor_decisions: tuple[tuple[str, int], ...] = ()
+    """How often a safety monitor switched to each decision other than 'continue'
+    (``(decision, count)`` pairs)."""
 
 
 @runtime_checkable

@@ -3,7 +3,8 @@
 :class:`TriggeredLaneChange` keeps the lane (at its speed, or behind the leader with the IDM
 while the target lane is not free) until the gap to the leader falls to the trigger gap, then
 asks :meth:`~TriggeredLaneChange.plan_change` for a manoeuvre once the target lane is
-accepted, and tracks it to the end of the run. A subclass only plans: the Bezier controllers
+accepted, tracks it to its end, and then drives on along the target lane's centre behind
+its new leader (the same IDM) until the run ends. A subclass only plans: the Bezier controllers
 (the paper's method) and the quintic baseline are both this class with another planner.
 Written against the public controller interface alone (:mod:`sumo_lc.controllers.interface`).
 """
@@ -82,7 +83,9 @@ class TriggeredLaneChange:
 
     def step(self, observation: Observation) -> Action:
         if self.reference is not None:
-            return Action.track(self.reference, Phase.LANE_CHANGE, "tracking the plan")
+            if observation.time_s < self.trigger_time_s + self.planned_duration_s():
+                return Action.track(self.reference, Phase.LANE_CHANGE, "tracking the plan")
+            return self._follow_in_target_lane(observation)
         obs, ego = observation, observation.ego
         leader = obs.surroundings.leader
         if leader is not None and leader.gap_m <= self.trigger_gap_m + 1e-9:
@@ -101,6 +104,16 @@ class TriggeredLaneChange:
             else:
                 self.last_refusal = verdict.reason
         return Action.track(keep_lane, Phase.KEEP_LANE, self.last_refusal or "cruising")
+
+    def _follow_in_target_lane(self, obs: Observation) -> Action:
+        """After the manoeuvre: drive on along the target lane's centre behind its leader
+        (the IDM of :attr:`following`), until the run ends."""
+        ego, leader = obs.ego, obs.surroundings.target_leader
+        accel = self.following.acceleration(ego.speed_mps, leader)
+        reference = keep_lane_reference(obs.time_s, ego.x_m, ego.speed_mps, accel,
+                                        self.setup.speed_limit_mps, self.setup.lane_width_m)
+        return Action.track(reference, Phase.FOLLOW,
+                            f"following {leader.veh_id}" if leader else "cruising")
 
     def _try_plan(self, obs: Observation, leader: Neighbour,
                   keep_lane: Trajectory) -> Action | None:

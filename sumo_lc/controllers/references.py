@@ -16,8 +16,9 @@ _KEEP_LANE_TAU = np.linspace(0.0, 1.0, 11)  # [s] covers the MPC's 0.4 s horizon
 
 
 def keep_lane_reference(time_s: float, x_m: float, speed_mps: float, accel_mps2: float,
-                        speed_limit_mps: float) -> Trajectory:
-    """Straight along the ego lane's centre (road frame y = 0), speed changing at ``accel``.
+                        speed_limit_mps: float, lane_y_m: float = 0.0) -> Trajectory:
+    """Straight along a lane's centre (road frame y = ``lane_y_m``: 0 the ego lane, W the
+    target lane), speed changing at ``accel``.
 
     Built every step while the ego keeps its lane, so straight into a row array: speed is
     linear in time (until clipped to [0, ``speed_limit_mps``]), which the MPC's linear
@@ -29,6 +30,7 @@ def keep_lane_reference(time_s: float, x_m: float, speed_mps: float, accel_mps2:
     rows[0] = time_s + tau
     rows[1, 0] = x_m
     rows[1, 1:] = x_m + np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(tau))
+    rows[2] = lane_y_m
     rows[5] = speed
     rows[6, :-1] = np.diff(speed) / np.diff(tau)
     rows[6, -1] = rows[6, -2]
@@ -44,3 +46,43 @@ def placed_at(trajectory: Trajectory, start_time_s: float, origin_x_m: float) ->
     """
     return dataclasses.replace(trajectory, time_s=trajectory.time_s + start_time_s,
                                x_m=trajectory.x_m + origin_x_m)
+
+
+def retimed(reference: Trajectory, start_time_s: float, speed_cap_mps: float,
+            decel_mps2: float) -> Trajectory:
+    """The same path as ``reference`` from ``start_time_s`` on, driven with a new speed
+    profile: from the reference's speed there, braking at ``decel_mps2`` [m/s^2] down to
+    ``speed_cap_mps`` [m/s] and holding it (or holding the speed if already below the cap).
+
+    Position, heading, curvature and speed are continuous at ``start_time_s``; the path is
+    followed by arc length (x, y, heading and curvature interpolated at the distance driven),
+    so the geometry of a lane change survives a slow-down. ``speed_cap_mps`` = 0 brings the
+    ego to a stop on the path. Past the reference's last sample the path goes straight on.
+    """
+    if decel_mps2 <= 0.0 or speed_cap_mps < 0.0:
+        raise ValueError("decel_mps2 must be > 0 and speed_cap_mps >= 0")
+    times = reference.time_s
+    keep = times > start_time_s
+    head = reference.at(start_time_s)
+    t_path = np.concatenate([[start_time_s], times[keep]])
+    rows = {name: np.concatenate([getattr(head, name), getattr(reference, name)[keep]])
+            for name in ("x_m", "y_m", "heading_rad", "curvature_1pm", "speed_mps")}
+    ds = np.hypot(np.diff(rows["x_m"]), np.diff(rows["y_m"]))
+    s_path = np.concatenate([[0.0], np.cumsum(ds)])
+    v0 = float(rows["speed_mps"][0])
+    brake_s = max(v0 - speed_cap_mps, 0.0) / decel_mps2
+    tau = t_path - start_time_s
+    speed = np.where(tau < brake_s, v0 - decel_mps2 * tau, min(speed_cap_mps, v0))
+    travelled = np.where(
+        tau < brake_s, v0 * tau - 0.5 * decel_mps2 * tau**2,
+        v0 * brake_s - 0.5 * decel_mps2 * brake_s**2 + min(speed_cap_mps, v0) * (tau - brake_s))
+    heading = np.unwrap(rows["heading_rad"])
+    along = np.minimum(travelled, s_path[-1])
+    beyond = travelled - along
+    x = np.interp(along, s_path, rows["x_m"]) + beyond * np.cos(heading[-1])
+    y = np.interp(along, s_path, rows["y_m"]) + beyond * np.sin(heading[-1])
+    psi = np.interp(along, s_path, heading)
+    kappa = np.where(beyond > 0, 0.0, np.interp(along, s_path, rows["curvature_1pm"]))
+    ax = np.where(tau < brake_s, -decel_mps2, 0.0)
+    return Trajectory(time_s=t_path, x_m=x, y_m=y, heading_rad=psi, curvature_1pm=kappa,
+                      speed_mps=speed, ax_mps2=ax, ay_mps2=kappa * speed**2)

@@ -23,7 +23,7 @@ from collections.abc import Iterable
 from typing import TYPE_CHECKING
 
 from sumo_lc.controllers.interface import Controller, EgoModel
-from sumo_lc.errors import SumoLcError
+from sumo_lc.errors import ScenarioError, SumoLcError
 
 if TYPE_CHECKING:
     from sumo_lc.config.scenario import Scenario
@@ -138,6 +138,9 @@ _VELOCITY_MODE = {BuiltinController.BEZIER_VARIABLE: "variable",
                   BuiltinController.BEZIER_CONSTANT: "constant"}
 CONTROLLER_KEY = "simulation.controller"
 VELOCITY_MODE_KEY = "planner.velocity_mode"
+REPLAN_KEY = "planner.replan_period"
+COMPENSATION_KEY = "controller.latency_compensation"
+LATENCY_KEY = "perception.latency_steps"
 
 
 def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
@@ -147,8 +150,16 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
     the Bezier controllers, the speed mode they plan with), so that its written file repeats
     the run. A controller asked for that contradicts a key the scenario gives (its own
     ``simulation.controller``, or ``planner.velocity_mode`` against ``bezier-variable`` /
-    ``bezier-constant``) is a :class:`ControllerError` naming both."""
+    ``bezier-constant``, or a positive ``planner.replan_period`` for a built-in that does not
+    re-plan) is a :class:`ControllerError` naming both; turning the MPC's latency
+    compensation off where there is no latency (no effect) a :class:`ScenarioError`."""
     given = scenario.given
+    if (COMPENSATION_KEY in given and not scenario.controller.latency_compensation
+            and scenario.perception.latency_steps == 0):
+        raise ScenarioError(
+            f"{COMPENSATION_KEY} = false has no effect with {LATENCY_KEY} = 0 (scenario "
+            f"{scenario.name}: no latency to compensate): expected {LATENCY_KEY} > 0, or drop "
+            "the key")
     if requested is None:
         ref = ControllerRef.parse(scenario.simulation.controller)
     else:
@@ -160,6 +171,11 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
                 f"'{scenario.simulation.controller}' of scenario {scenario.name}: give one")
     overrides: dict[str, str] = {CONTROLLER_KEY: ref.name}
     mode = _VELOCITY_MODE.get(ref.builtin) if ref.builtin else None
+    if ref.builtin is not None and mode is None and scenario.planner.replan_period > 0:
+        raise ControllerError(
+            f"{REPLAN_KEY} = {scenario.planner.replan_period!r} s has no effect on the "
+            f"controller {ref.name} (only bezier-variable and bezier-constant re-plan): drop "
+            "the key or choose a Bezier controller")
     if mode is not None:
         if VELOCITY_MODE_KEY in given and scenario.planner.velocity_mode != mode:
             raise ControllerError(

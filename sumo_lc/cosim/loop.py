@@ -17,6 +17,7 @@ from typing import Protocol
 import pandas as pd
 
 from sumo_lc.config.scenario import Scenario
+from sumo_lc.control.delay import DelayCompensator
 from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import LoopTimings, TrackingSample, advance
 from sumo_lc.controllers.interface import (
@@ -31,13 +32,16 @@ from sumo_lc.controllers.interface import (
 )
 from sumo_lc.cosim.perception import perceive
 from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
+from sumo_lc.cosim.sensors import Sensors
 from sumo_lc.cosim.sumo.facade import SumoSession, SumoVehicle
 from sumo_lc.cosim.sumo.network import RoadGeometry, ego_frame_at
 from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID
 from sumo_lc.errors import ScenarioError
 from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.kpi.outcomes import Outcome
-from sumo_lc.kpi.phases import crossed, settled
+from sumo_lc.kpi.phases import crossed, settled, unfinished_outcome
+from sumo_lc.kpi.run import kinematics_from_positions
+from sumo_lc.vehicle.mismatch import plant_params
 from sumo_lc.vehicle.params import VehicleState as PlantState
 from sumo_lc.vehicle.plant import VehiclePlant
 
@@ -138,9 +142,15 @@ class PlantActuation:
         self.scenario = scenario
         self.road = road
         self.mpc = mpc
-        self.plant = VehiclePlant(scenario.vehicle,
+        self.plant = VehiclePlant(plant_params(scenario.vehicle, scenario.plant),
                                   PlantState.straight(scenario.ego.speed, start.x_m, 0.0),
                                   dt_s=scenario.simulation.step_length)
+        latency = scenario.perception.latency_steps
+        # on the nominal vehicle: what the MPC believes, not the [plant] it drives
+        self.compensator = (DelayCompensator(scenario.vehicle, scenario.simulation.step_length,
+                                             latency)
+                            if latency > 0 and scenario.controller.latency_compensation
+                            else None)
         self._sample: TrackingSample | None = None
 
     def ego(self, states: tuple[SumoVehicle, ...]) -> tuple[EgoBody, EgoBody, SumoVehicle]:
@@ -150,12 +160,26 @@ class PlantActuation:
         in_sumo = ego_body_from_sumo(state, self.road, self.scenario.ego.cg_to_front)
         return plant_body(self.plant.state, self.scenario.ego), in_sumo, state
 
-    def apply(self, action: Action, time_s: float, timings: LoopTimings) -> TrackingSample:
+    def apply(self, action: Action, time_s: float, timings: LoopTimings,
+              measured: PlantState | None = None) -> TrackingSample:
+        """As :meth:`EgoActuation.apply`; the MPC acts on ``measured`` (what the sensors
+        report of the plant, default its true state), predicted forward to now by
+        :attr:`compensator` when the sensors are late and ``controller.latency_compensation``
+        is on (:mod:`sumo_lc.control.delay`)."""
         if action.reference is None:
             raise ScenarioError(f"the controller gave no reference at t = {time_s:g} s: "
                                 "a controller with ego_model = EgoModel.PLANT must answer "
                                 "every step with Action.track(reference, ...)")
-        self._sample = advance(self.plant, self.mpc, action.reference, time_s, timings)
+        compensator = self.compensator
+        if compensator is not None and measured is not None:
+            t0 = time.perf_counter()
+            measured = compensator.predict(measured)
+            timings.mpc_s += time.perf_counter() - t0
+        self._sample = advance(self.plant, self.mpc, action.reference, time_s, timings,
+                               measured)
+        if compensator is not None:
+            command = self._sample.command
+            compensator.record(command.steering_rad, command.accel_mps2)
         return self._sample
 
     def write_back(self, sumo: SumoSession) -> None:
@@ -209,6 +233,26 @@ def _drive_leader(sumo: SumoSession, scenario: Scenario, time_s: float) -> None:
     sumo.hold_constant_speed(LEADER_ID, speed)
 
 
+def _unfinished(frame: pd.DataFrame, entered: bool, lane_width_m: float, settle_time_s: float,
+                duration_s: float, action: Action | None) -> tuple[Outcome, str]:
+    """The outcome of a run that neither collided nor completed, from its recorded motion
+    (:func:`~sumo_lc.kpi.phases.unfinished_outcome`, else ``timeout`` / ``no_gap``)."""
+    t = frame["time"].to_numpy(dtype=float)
+    x, y = frame["road_x"].to_numpy(dtype=float), frame["road_y"].to_numpy(dtype=float)
+    motion = kinematics_from_positions(t, x, y)
+    ending = unfinished_outcome(t, y, frame["road_yaw"].to_numpy(dtype=float),
+                                motion.speed_mps, motion.ax_mps2, lane_width_m, settle_time_s)
+    last = f" (last: {action.note})" if action is not None and action.note else ""
+    if ending is Outcome.EMERGENCY_STOP:
+        return ending, f"braked to a standstill within {duration_s:g} s{last}"
+    if ending is not None:
+        how = "after" if ending is Outcome.ABORTED else "before"
+        return ending, f"back on the origin lane's centre {how} crossing the lane line{last}"
+    if entered:
+        return Outcome.TIMEOUT, f"not settled in the target lane within {duration_s:g} s"
+    return Outcome.NO_GAP, f"never crossed into the target lane in {duration_s:g} s{last}"
+
+
 def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
              controller: Controller, mpc: MpcController | None) -> LoopResult:
     """Drive one run from SUMO's current time to completion or ``simulation.duration``.
@@ -221,12 +265,13 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     lane_width = road.lane_centre_spacing_m
     dt = sim.step_length
     actuation: EgoActuation
+    on_plant: PlantActuation | None = None
     if mpc is not None:
         sumo.take_over(EGO_ID, cg_to_front_m=ego.cg_to_front)
         sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
         start = ego_body_from_sumo(find(sumo.vehicle_states(), EGO_ID), frame_road,
                                    ego.cg_to_front)
-        actuation = PlantActuation(scenario, frame_road, mpc, start)
+        actuation = on_plant = PlantActuation(scenario, frame_road, mpc, start)
     else:
         sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
         actuation = SumoActuation(scenario, frame_road)
@@ -234,6 +279,7 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     controller.reset(RunSetup(scenario=scenario, step_s=dt, start_time_s=sumo.time_s,
                               end_time_s=t_end, lane_width_m=lane_width,
                               speed_limit_mps=road.speed_limit_mps))
+    sensors = Sensors(scenario.perception, sim.seed, dt)
     recorder = StepRecorder(frame_road, lane_width)
     settle = SettleWatch(lane_width, sim.settle_time)
     outcome, partner, detail, check = Outcome.TIMEOUT, "", "", ""
@@ -256,8 +302,9 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
             break
         body, in_sumo, ego_state = seen
         sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
+        sensed = sensors.sense(body, sur, on_plant.plant.state if on_plant else None)
         t1 = clock()
-        action = controller.step(Observation(step, now, body, sur))
+        action = controller.step(Observation(step, now, sensed.ego, sensed.surroundings))
         if (sumo.gui and action.phase is Phase.LANE_CHANGE and action.reference is not None
                 and action.reference is not drawn):
             drawn = action.reference
@@ -266,13 +313,19 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         timings.perception_s += t1 - t0
         timings.decision_s += clock() - t1
         giving_up = action.outcome is not None and action.reference is None
-        sample = None if giving_up else actuation.apply(action, now, timings)
+        if giving_up:
+            sample = None
+        elif on_plant is not None:
+            sample = on_plant.apply(action, now, timings, sensed.plant)
+        else:
+            sample = actuation.apply(action, now, timings)
         t2 = clock()
         recorder.record(now, action.phase.value, in_sumo, ego_state, sur,
                         find(states, LEADER_ID),
                         tracking_columns(sample, frame_road) if sample else None,
                         body if sample else None,
-                        tuple(s for s in states if s.veh_id not in (EGO_ID, LEADER_ID)))
+                        tuple(s for s in states if s.veh_id not in (EGO_ID, LEADER_ID)),
+                        action.note)
         timings.logging_s += clock() - t2
         timings.steps += 1
         ours, sumos = sur.collision_partner or "", _sumo_collision(sumo)
@@ -306,12 +359,11 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         sumo.step()
         timings.sumo_s += clock() - t3
         step += 1
+    frame = recorder.frame()
     if outcome is Outcome.TIMEOUT:
-        outcome = Outcome.TIMEOUT if entered else Outcome.NO_GAP
-        last = f" (last: {action.note})" if action is not None and action.note else ""
-        detail = (f"not settled in the target lane within {sim.duration:g} s" if entered
-                  else f"never crossed into the target lane in {sim.duration:g} s{last}")
-    return LoopResult(timeseries=recorder.frame(), outcome=outcome, collision_partner=partner,
+        outcome, detail = _unfinished(frame, entered, lane_width, sim.settle_time,
+                                      sim.duration, action)
+    return LoopResult(timeseries=frame, outcome=outcome, collision_partner=partner,
                       collision_check=check, detail=detail,
                       summary=controller.summary(), timings=timings,
                       loop_wall_time_s=clock() - loop_start)

@@ -32,16 +32,18 @@ class StepRecorder:
 
     def record(self, time_s: float, phase: str, ego_sumo: EgoBody, ego_state: SumoVehicle,
                sur: Surroundings, leader: SumoVehicle | None, tracking: dict | None,
-               plant: EgoBody | None, others: tuple[SumoVehicle, ...] = ()) -> None:
+               plant: EgoBody | None, others: tuple[SumoVehicle, ...] = (),
+               note: str = "") -> None:
         """One step: the ego where SUMO has it (``ego_sumo``), SUMO's record of it, what it
         perceives, SUMO's leader record, the tracking row (None when SUMO drives) and the
-        plant's body; ``others``: every other vehicle within sensor range."""
+        plant's body; ``others``: every other vehicle within sensor range; ``note``: the
+        controller's one line on what it does and why (its decisions)."""
         net_x, net_y, net_yaw = self.road.pose_to_network(ego_sumo.x_m, ego_sumo.y_m,
                                                           ego_sumo.yaw_rad)
         lead = sur.leader
         ego_v = ego_sumo.speed_mps
         gap = lead.gap_m if lead else math.nan
-        row: dict[str, object] = {"time": time_s, "phase": phase}
+        row: dict[str, object] = {"time": time_s, "phase": phase, "note": note}
         if tracking is not None and plant is not None:
             row.update(tracking)
         else:  # SUMO drives the ego: the same columns, no reference and no MPC

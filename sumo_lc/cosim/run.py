@@ -31,7 +31,7 @@ from sumo_lc.cosim.sumo.messages import emergency_brakings, messages_to
 from sumo_lc.cosim.sumo.network import RoadGeometry, check_lane_width, load_road
 from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID, VehicleStart, write_routes
 from sumo_lc.cosim.sumo.ssm import parse_ssm
-from sumo_lc.errors import ScenarioError
+from sumo_lc.errors import ParameterError, ScenarioError
 from sumo_lc.kpi.outcomes import World
 from sumo_lc.kpi.run import RunFacts, RunKpis, compute_run_kpis
 
@@ -98,6 +98,11 @@ class RunResult:
 
 def _validate(scenario: Scenario, road: RoadGeometry) -> None:
     check_lane_width(road, scenario.road.lane_width)
+    try:
+        scenario.planner.resolved(road.speed_limit_mps)
+    except ParameterError as err:
+        raise ScenarioError(f"{scenario.name}: {err.key} = {err.value!r}: expected "
+                            f"{err.allowed}") from None
     sim = scenario.simulation
     if abs(scenario.controller.sample_time - sim.step_length) > 1e-12:
         raise ScenarioError(
@@ -202,10 +207,17 @@ def run_scenario(
             lane_width_m=road.lane_centre_spacing_m,
             settle_time_s=scenario.simulation.settle_time, ego_length_m=scenario.ego.length,
             ego_width_m=scenario.ego.width, ego_cg_to_front_m=scenario.ego.cg_to_front,
+            ax_limit_mps2=scenario.planner.ax_max,
+            ay_limit_mps2=scenario.planner.lateral_accel_limit_mps2,
+            speed_limit_mps=scenario.planner.resolved(road.speed_limit_mps).v_max,
             ssm_min_ttc_s=ssm.min_ttc_s if ssm else math.nan,
             ssm_conflicts=len(ssm.conflicts) if ssm else 0,
             emergency_brakings=emergency_brakings(log),
             plan_time_s=loop.summary.plan_time_s, loop_wall_time_s=loop.loop_wall_time_s,
+            replans=loop.summary.replans,
+            replan_time_median_s=loop.summary.replan_time_median_s,
+            replan_time_p99_s=loop.summary.replan_time_p99_s,
+            monitor_decisions=loop.summary.monitor_decisions,
             wall_time_s=time.perf_counter() - wall_start)
         kpis = compute_run_kpis(frame, facts)
         if out_dir is not None:

@@ -108,34 +108,47 @@ def collision_avoidance_points(situation: Situation, circle: SafetyCircle) -> Fl
     v0 < x13 < D + la - d, fails.
     """
     v0 = situation.ego_speed_mps
-    p12 = np.array([2.0 * v0 / 3.0, 0.0])
+    first = np.array([[0.0, 0.0], [v0 / 3.0, 0.0], [2.0 * v0 / 3.0, 0.0]])
+    return np.vstack([first, tangent_end(situation, circle, first[2], v0, "v0")])
+
+
+def tangent_end(
+    situation: Situation, circle: SafetyCircle, p12: FloatArray, x13_min_m: float,
+    x13_min_name: str,
+) -> FloatArray:
+    """P13 (Eq. 15): the tangent point from P12 to the safety circle, checked.
+
+    Eq. 13 keeps X1''(1) > 0: x13 > 2 x12 - x11 (``x13_min_m``, named ``x13_min_name``; v0 for
+    the paper's P1) and x13 < D + la - d; P21 of Eq. 19 needs y12 < y13 < W. Raises
+    :class:`InfeasiblePlanError` naming the condition that fails, or P12 inside the circle.
+    """
     centre = circle.centre
     clearance = float(np.hypot(*(centre - p12)))
     if clearance <= circle.radius_m:
         raise InfeasiblePlanError(
             "P12 inside safety circle",
             f"|C - P12| = {clearance:.3f} m <= r = {circle.radius_m:.3f} m "
-            f"(P12 = ({p12[0]:.2f}, 0), C = ({centre[0]:.2f}, {centre[1]:.2f}))")
+            f"(P12 = ({p12[0]:.2f}, {p12[1]:.2f}), C = ({centre[0]:.2f}, {centre[1]:.2f}))")
     p13 = tangent_point(p12, centre, circle.radius_m)
     x13, upper = float(p13[0]), circle.centre_x_m
-    if not v0 < x13 < upper:
+    if not x13_min_m < x13 < upper:
         raise InfeasiblePlanError(
-            "Eq. 13 (v0 < x13 < D + la - d)",
-            f"x13 = {x13:.3f} m not in ({v0:.3f}, {upper:.3f}) m with D = "
+            f"Eq. 13 ({x13_min_name} < x13 < D + la - d)",
+            f"x13 = {x13:.3f} m not in ({x13_min_m:.3f}, {upper:.3f}) m with D = "
             f"{situation.gap_m:.2f} m, d = {circle.reserved_distance_m:.2f} m")
-    if not p13[1] > 0.0:
-        raise InfeasiblePlanError("y13 > 0", f"y13 = {p13[1]:.4f} m")
+    if not p13[1] > p12[1]:
+        raise InfeasiblePlanError("y13 > y12", f"y13 = {p13[1]:.4f} m, y12 = {p12[1]:.4f} m")
     if not p13[1] < situation.lane_width_m:
         raise InfeasiblePlanError(
             "y13 < W", f"y13 = {p13[1]:.3f} m not below the lane width "
                        f"W = {situation.lane_width_m:.3f} m")
-    return np.array([[0.0, 0.0], [v0 / 3.0, 0.0], p12, p13])
+    return p13
 
 
 def second_control_point(p1: FloatArray, lane_width_m: float) -> FloatArray:
     """P21 (Eq. 18-19): on the line P12-P13 (heading continuity) at y = W."""
-    (x12, _), (x13, y13) = p1[2], p1[3]
-    return np.array([x13 + (lane_width_m - y13) * (x13 - x12) / y13, lane_width_m])
+    (x12, y12), (x13, y13) = p1[2], p1[3]
+    return np.array([x13 + (lane_width_m - y13) * (x13 - x12) / (y13 - y12), lane_width_m])
 
 
 def lane_change_points(p1: FloatArray, lane_width_m: float, x23: np.ndarray | float) -> FloatArray:
@@ -156,3 +169,108 @@ def lane_change_points(p1: FloatArray, lane_width_m: float, x23: np.ndarray | fl
     out[..., 3, 0] = x23
     out[..., 3, 1] = lane_width_m
     return out
+
+
+MIN_STATE_STEP_M = 0.1
+"""Shortest P20-P21 of a curve from a state (keeps |P'(0)| = 3 L2 away from 0) and shortest
+x23 - x21 (keeps X' > 0): short enough for what is left of a P2 near its end [m]."""
+
+
+@dataclasses.dataclass(frozen=True)
+class StateCurves:
+    """Lane-change curves from one state to y = Y, one per end point x23 (SI units).
+
+    Attributes:
+        points: ``(n, 4, 2)`` control points P20..P23.
+        tangent_m: L2 = |P21 - P20| of each curve.
+        curvature_gap_1pm: how far the start curvature k0 lies outside the start curvatures
+            that curves with that x23 can have (0 where the curve starts with k0 exactly);
+            where it is positive the curve is the one whose start curvature comes closest.
+        end_curvature_1pm: K(1) of each curve.
+    """
+
+    points: FloatArray
+    tangent_m: FloatArray
+    curvature_gap_1pm: FloatArray
+    end_curvature_1pm: FloatArray
+
+
+def lane_change_from_state(
+    p20: FloatArray, heading_rad: float, curvature_1pm: float, target_y_m: float,
+    x23: np.ndarray | float,
+) -> StateCurves:
+    """The lane-change curve of Eq. 16-25 generalised to start from a state, for end point(s)
+    ``x23``: P20 = (x20, y0) with heading h0 and curvature k0, to P23 = (x23, Y).
+
+    P21 = P20 + L2 t with t = (cos h0, sin h0) (heading continuity, as Eq. 17-18),
+    P22 = ((x21 + x23)/2, Y) and P23 = (x23, Y) (Eq. 25: ends on y = Y, heading 0). L2 makes
+    the start curvature k0. With P21 - P20 parallel to t,
+        K(0) = (2/3) cross(P21 - P20, P22 - 2 P21 + P20) / L2^3 = (2/3) cross(t, P22 - P20) / L2^2,
+    and cross(t, P22 - P20) = c dY - s (L2 c + X)/2 (c, s = cos h0, sin h0, dY = Y - y0,
+    X = x23 - x20), so K(0) = k0 is the quadratic
+        3 k0 L2^2 + s c L2 + (s X - 2 c dY) = 0,
+    solved in its cancellation-free form. A root is admissible when
+    1 m <= L2 <= (X - 1 m)/c: then x20 < x21 < x22 < x23, X' > 0 on [0, 1], and the curve is
+    regular and monotone in x. Of two admissible roots the one with the smaller end curvature
+    K(1) = (8/3) (y21 - Y) / (x23 - x21)^2 is taken (Eq. 25's straight end needs y21 = Y; the
+    rest of a paper P2 after any point is such a curve, with its x23).
+    The end curvature is not zero in general: it is whatever y21 = y0 + L2 s gives.
+
+    Not every k0 is reachable: K(L2) = (2/3) (N0 - b L2) / L2^2 with N0 = c dY - s X/2 and
+    b = s c/2 is extreme at the ends of the admissible interval or at L2 = 2 N0/b. A return to
+    y = 0 (dY < 0) with the heading away from it (s >= 0) has K(0) < 0 for every L2, so it
+    never starts with k0 >= 0. Where no root is admissible, ``curvature_gap_1pm`` is the
+    distance from k0 to the reachable start curvatures. Raises :class:`InfeasiblePlanError`
+    when |h0| >= 90 deg.
+    """
+    x23 = np.atleast_1d(np.asarray(x23, dtype=float))
+    c, s = math.cos(heading_rad), math.sin(heading_rad)
+    if not c > 0.0:
+        raise InfeasiblePlanError(
+            "start heading within +-90 deg",
+            f"h0 = {math.degrees(heading_rad):.1f} deg: the curve is monotone in x")
+    x20, y20 = float(p20[0]), float(p20[1])
+    reach, dy = x23 - x20, target_y_m - y20
+    a, b, q = 3.0 * curvature_1pm, s * c, s * reach - 2.0 * c * dy
+    lo, hi = MIN_STATE_STEP_M, np.maximum((reach - MIN_STATE_STEP_M) / c, MIN_STATE_STEP_M)
+
+    def end_curvature(tangent: FloatArray) -> FloatArray:
+        return (8.0 / 3.0) * (y20 + tangent * s - target_y_m) / (reach - tangent * c) ** 2
+
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        disc = b * b - 4.0 * a * q
+        half = -0.5 * (b + math.copysign(1.0, b) * np.sqrt(disc))  # NaN: no real root
+        if a == 0.0 and b == 0.0:  # straight on the target already: any L2; the uniform one
+            first = second = np.where(q == 0.0, reach / (3.0 * c), np.nan)
+        else:
+            first, second = half / a, q / half
+        ok1 = (first >= lo) & (first <= hi)  # False for NaN and inf
+        ok2 = (second >= lo) & (second <= hi)
+        take_first = ok1 & ~(ok2 & (np.abs(end_curvature(second))
+                                    < np.abs(end_curvature(first))))
+    found = ok1 | ok2
+    length = np.where(take_first, first, second)
+    if not found.all():
+        # K(L2) = (2/3) (N0 - b L2 / 2) / L2^2 is extreme at lo, hi or L2 = 4 N0 / b
+        with np.errstate(over="ignore"):
+            extreme = (np.clip(4.0 * (c * dy - s * reach / 2.0) / b, lo, hi) if b != 0.0
+                       else np.full_like(reach, lo))
+        best, gap = np.full_like(reach, lo), np.full_like(reach, np.inf)
+        for tangent in (np.full_like(reach, lo), hi, extreme):
+            k = (2.0 / 3.0) * (c * dy - s * (tangent * c + reach) / 2.0) / tangent**2
+            miss = np.abs(k - curvature_1pm)
+            better = miss < gap
+            best, gap = np.where(better, tangent, best), np.where(better, miss, gap)
+        length, gap = np.where(found, length, best), np.where(found, 0.0, gap)
+    else:
+        gap = np.zeros_like(reach)
+    out = np.empty((*x23.shape, 4, 2))
+    out[..., 0, 0], out[..., 0, 1] = x20, y20
+    out[..., 1, 0] = x20 + length * c
+    out[..., 1, 1] = y20 + length * s
+    out[..., 2, 0] = 0.5 * (out[..., 1, 0] + x23)
+    out[..., 2, 1] = target_y_m
+    out[..., 3, 0] = x23
+    out[..., 3, 1] = target_y_m
+    return StateCurves(points=out, tangent_m=length, curvature_gap_1pm=gap,
+                       end_curvature_1pm=end_curvature(length))

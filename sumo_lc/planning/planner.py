@@ -43,13 +43,13 @@ class DenseProfile:
     speed_mps: FloatArray
     ax_mps2: FloatArray
     ay_mps2: FloatArray
-    joint_index: int  # first sample of P2 (the joint P13 = P20 is sampled twice)
+    joint_index: int  # first sample of P2 (the joint P13 = P20 is sampled twice); all: 1 curve
 
     def _rate(self, values: FloatArray) -> FloatArray:
         """Time derivative, taken on each curve apart (the joint's time appears twice)."""
         j = self.joint_index
-        return np.concatenate([np.gradient(values[:j], self.time_s[:j]),
-                               np.gradient(values[j:], self.time_s[j:])])
+        parts = (np.s_[:j], np.s_[j:]) if j < values.size else (np.s_[:],)
+        return np.concatenate([np.gradient(values[p], self.time_s[p]) for p in parts])
 
     @property
     def lateral_jerk_mps3(self) -> FloatArray:
@@ -62,37 +62,21 @@ class DenseProfile:
         return self._rate(self.ax_mps2)
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class Plan:
-    """A lane-change collision-avoidance plan in the ego frame of docs/METHOD.md.
+class CurveSequence:
+    """What a plan of cubic 3-D Bezier curves offers: the curves on a dense grid with their
+    physical time axis (d tau = |P'(t)| dt / Z(t)), constraint maxima, and time samples for the
+    tracking controller.
 
-    Attributes:
-        situation: what the planner was told.
-        velocity_mode: 'variable' or 'constant'.
-        circle: the safety circle of Eq. 15.
-        danger_coefficient: kd used in Eq. 14.
-        collision_avoidance: P1, control points P10..P13 as (x [m], y [m], z [m/s]).
-        lane_change: P2, control points P20..P23.
-        lane_change_choice: the GA's (T, x23) and J1.
-        speed_costs: J2 and J3 reached (0 for the constant-speed variant).
+    A subclass provides ``curves``: one or two :class:`CubicBezier`, in driving order, each
+    starting where the one before ends; the plan starts at time 0 at its first control point
+    and ends on a straight line along x (the samples go on straight past the end).
     """
 
-    situation: Situation
-    velocity_mode: str
-    circle: SafetyCircle
-    danger_coefficient: float
-    collision_avoidance: CubicBezier
-    lane_change: CubicBezier
-    lane_change_choice: LaneChangeChoice
-    speed_costs: tuple[float, float]
-
-    @property
-    def curves(self) -> tuple[CubicBezier, CubicBezier]:
-        return self.collision_avoidance, self.lane_change
+    curves: tuple[CubicBezier, ...]
 
     @cached_property
     def dense(self) -> DenseProfile:
-        """Both curves on a dense parameter grid with their physical time axis."""
+        """The curves on a dense parameter grid, joined, with their physical time axis."""
         t = np.linspace(0.0, 1.0, _DENSE_SAMPLES)
         parts = []
         start = 0.0
@@ -110,18 +94,8 @@ class Plan:
         return DenseProfile(*cols, joint_index=_DENSE_SAMPLES)
 
     @property
-    def collision_avoidance_time_s(self) -> float:
-        """Physical time spent on P1 [s]."""
-        return float(self.dense.time_s[self.dense.joint_index - 1])
-
-    @property
-    def lane_change_time_s(self) -> float:
-        """T: physical time spent on P2, from the planned speed [s]."""
-        return self.manoeuvre_time_s - self.collision_avoidance_time_s
-
-    @property
     def manoeuvre_time_s(self) -> float:
-        """Physical time from the trigger to the end of P2 [s]."""
+        """Physical time from the start to the end of the last curve [s]."""
         return float(self.dense.time_s[-1])
 
     @property
@@ -160,10 +134,13 @@ class Plan:
         out = {name: np.empty(n) for name in (
             "x_m", "y_m", "heading_rad", "curvature_1pm", "speed_mps", "ax_mps2", "ay_mps2")}
         grid = np.linspace(0.0, 1.0, _DENSE_SAMPLES)
-        j = dense.joint_index
-        segments = ((dense.time_s[:j], times <= dense.time_s[j - 1]),
-                    (dense.time_s[j:], (times > dense.time_s[j - 1]) & (times <= end)))
-        for curve, (tau, mask) in zip(self.curves, segments, strict=True):
+        previous_end = -np.inf
+        for k, curve in enumerate(self.curves):
+            tau = dense.time_s[k * _DENSE_SAMPLES:(k + 1) * _DENSE_SAMPLES]
+            mask = times <= tau[-1]
+            if k:
+                mask &= times > previous_end
+            previous_end = float(tau[-1])
             if not mask.any():
                 continue
             t = np.interp(times[mask], tau, grid)
@@ -176,13 +153,52 @@ class Plan:
             out["speed_mps"][mask], out["ax_mps2"][mask], out["ay_mps2"][mask] = speed, ax, ay
         tail = times > end
         if tail.any():
-            last = self.lane_change.control_points[3]
+            last = self.curves[-1].control_points[3]
             out["x_m"][tail] = last[0] + last[2] * (times[tail] - end)
             out["y_m"][tail] = last[1]
             out["speed_mps"][tail] = last[2]
             for name in ("heading_rad", "curvature_1pm", "ax_mps2", "ay_mps2"):
                 out[name][tail] = 0.0
         return Trajectory(time_s=times, **out)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Plan(CurveSequence):
+    """A lane-change collision-avoidance plan in the ego frame of docs/METHOD.md.
+
+    Attributes:
+        situation: what the planner was told.
+        velocity_mode: 'variable' or 'constant'.
+        circle: the safety circle of Eq. 15.
+        danger_coefficient: kd used in Eq. 14.
+        collision_avoidance: P1, control points P10..P13 as (x [m], y [m], z [m/s]).
+        lane_change: P2, control points P20..P23.
+        lane_change_choice: the GA's (T, x23) and J1.
+        speed_costs: J2 and J3 reached (0 for the constant-speed variant).
+    """
+
+    situation: Situation
+    velocity_mode: str
+    circle: SafetyCircle
+    danger_coefficient: float
+    collision_avoidance: CubicBezier
+    lane_change: CubicBezier
+    lane_change_choice: LaneChangeChoice
+    speed_costs: tuple[float, float]
+
+    @property
+    def curves(self) -> tuple[CubicBezier, CubicBezier]:
+        return self.collision_avoidance, self.lane_change
+
+    @property
+    def collision_avoidance_time_s(self) -> float:
+        """Physical time spent on P1 [s]."""
+        return float(self.dense.time_s[self.dense.joint_index - 1])
+
+    @property
+    def lane_change_time_s(self) -> float:
+        """T: physical time spent on P2, from the planned speed [s]."""
+        return self.manoeuvre_time_s - self.collision_avoidance_time_s
 
     def to_dict(self) -> dict[str, Any]:
         """The plan as plain JSON-ready data, in the ego frame of docs/METHOD.md, SI units."""
@@ -217,38 +233,21 @@ def plan_manoeuvre(
 ) -> Plan:
     """Plan path and speed for the situation (Sections 2-3 of the paper).
 
-    ``previous`` (a plan for a nearby situation) seeds the GA when re-planning.
+    ``config`` must be resolved against the road (:meth:`PlannerConfig.resolved`: ``v_max``
+    a speed). ``previous`` (a plan for a nearby situation) seeds the GA when re-planning.
     Raises :class:`~sumo_lc.errors.InfeasiblePlanError` naming the violated condition; a
     returned plan meets every constraint on a dense grid.
     """
     v0 = situation.ego_speed_mps
+    limits = velocity.SpeedLimits.from_config(config)
+    velocity.check_start_speed(v0, limits)
     kd = config.danger_coefficient_for(v0, situation.leader_speed_mps)
     circle = safety_circle(situation, kd, config.min_reserved_distance, config.safety_radius)
     p1 = collision_avoidance_points(situation, circle)
     choice = choose_lane_change(
         p1, situation, config, None if previous is None else previous.lane_change_choice)
     p2 = choice.control_points
-    limits = velocity.SpeedLimits.from_config(config)
-    if config.velocity_mode == "constant":
-        z1 = z2 = np.full(4, v0)
-        velocity.check_limits(p1, z1, limits, "collision-avoidance")
-        velocity.check_limits(p2, z2, limits, "lane-change")
-        costs = (0.0, 0.0)
-    else:
-        first = velocity.optimise(
-            p1, np.array([v0, v0, 0.0, 0.0]), np.array([[0, 0], [0, 0], [1, 0], [0, 1.0]]),
-            np.array([v0, v0]), velocity.SpeedWeights(config.w21, config.w22, config.w23),
-            limits, config.constraint_samples, "collision-avoidance")
-        z1 = first.z
-        (x12, _), (x13, _) = p1[2], p1[3]
-        z20 = z1[3]
-        z21 = z20 + (p2[1, 0] - p2[0, 0]) / (x13 - x12) * (z1[3] - z1[2])  # Eq. 39
-        second = velocity.optimise(
-            p2, np.array([z20, z21, 0.0, 0.0]), np.array([[0.0], [0.0], [1.0], [1.0]]),
-            np.array([z20]), velocity.SpeedWeights(config.w31, config.w32, config.w33),
-            limits, config.constraint_samples, "lane-change")
-        z2 = second.z
-        costs = (first.cost, second.cost)
+    z1, z2, costs = speed_profiles(p1, p2, v0, v0, config, limits)
     return Plan(
         situation=situation,
         velocity_mode=config.velocity_mode,
@@ -259,3 +258,54 @@ def plan_manoeuvre(
         lane_change_choice=choice,
         speed_costs=costs,
     )
+
+
+def speed_profiles(
+    p1: FloatArray, p2: FloatArray, v0: float, z11: float, config: PlannerConfig,
+    limits: velocity.SpeedLimits, guess: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray, tuple[float, float]]:
+    """Z control points of P1 and P2 (Eq. 26-41) and the costs J2, J3 they reach.
+
+    z10 = v0 and z11 are fixed (Eq. 29: z11 = v0, zero start acceleration; a re-plan sets z11
+    from the start acceleration), z12, z13 by the SQP of Eq. 35, z20 and z21 by Eq. 39, z22 =
+    z23 by the SQP of Eq. 41. The constant-speed variant holds v0: (v0, z11, v0, v0) on P1,
+    v0 on P2 (every z = v0 for the paper's start), costs 0. ``guess``, (z12, z13, z23), starts
+    the SQPs (default: the paper's v0 and z20; a re-plan passes the previous plan's). Raises
+    :class:`~sumo_lc.errors.InfeasiblePlanError` naming a limit the profile breaks.
+    """
+    if config.velocity_mode == "constant":
+        z1, z2 = np.array([v0, z11, v0, v0]), np.full(4, v0)
+        velocity.check_limits(p1, z1, limits, "collision-avoidance")
+        velocity.check_limits(p2, z2, limits, "lane-change")
+        return z1, z2, (0.0, 0.0)
+    (x12, _), (x13, _) = p1[2], p1[3]
+    ratio = (p2[1, 0] - p2[0, 0]) / (x13 - x12)
+    first = velocity.optimise(
+        p1, np.array([v0, z11, 0.0, 0.0]), np.array([[0, 0], [0, 0], [1, 0], [0, 1.0]]),
+        np.array([v0, v0]) if guess is None else np.asarray(guess[:2], dtype=float),
+        velocity.SpeedWeights(config.w21, config.w22, config.w23),
+        limits, config.constraint_samples, "collision-avoidance",
+        linked=np.array([[0.0, 0.0, -ratio, 1.0 + ratio]]))  # z21 = z13 + ratio (z13 - z12)
+    z1 = first.z
+    z21 = z1[3] + ratio * (z1[3] - z1[2])  # Eq. 39
+    second = lane_change_speed(p2, z1[3], z21, config, limits,
+                               None if guess is None else float(guess[2]))
+    return z1, second.z, (first.cost, second.cost)
+
+
+def lane_change_speed(
+    p2: FloatArray, z20: float, z21: float, config: PlannerConfig,
+    limits: velocity.SpeedLimits, guess: float | None = None,
+) -> velocity.SpeedProfile:
+    """Z of a lane-change curve after fixed z20, z21: z22 = z23 by the SQP of Eq. 41 (J3),
+    started from ``guess`` (default z20), or for the constant-speed variant
+    (z20, z21, z20, z20), which holds z20 (cost 0)."""
+    if config.velocity_mode == "constant":
+        z = np.array([z20, z21, z20, z20])
+        velocity.check_limits(p2, z, limits, "lane-change")
+        return velocity.SpeedProfile(z=z, cost=0.0, iterations=0)
+    return velocity.optimise(
+        p2, np.array([z20, z21, 0.0, 0.0]), np.array([[0.0], [0.0], [1.0], [1.0]]),
+        np.array([z20 if guess is None else guess]),
+        velocity.SpeedWeights(config.w31, config.w32, config.w33),
+        limits, config.constraint_samples, "lane-change")

@@ -150,6 +150,49 @@ CASES: tuple[BadInput, ...] = (
              "1 failed row(s) remain (none in this run; status=failed, see 'error' in "
              "runs.csv); rerun with --retry-failed", exit_code=JOBS_FAILED,
              setup=Setup.FAILED_ROWS),
+    # perception
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "perception.position_noise=-0.1"),
+             "perception.position_noise = -0.1: expected a number in [0, 5] m"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "perception.latency_steps=1.5"),
+             "perception.latency_steps = 1.5: expected an integer in [0, 50]"),
+    # plant mismatch
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "plant.mass_scale=0"),
+             "plant.mass_scale = 0: expected a number in (0, 3]"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "plant.tyre_stiffness_scale=-1"),
+             "plant.tyre_stiffness_scale = -1: expected a number in (0, 3]"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "plant.friction=0"),
+             "plant.friction = 0.0: expected -1 (nominal) or a positive number"),
+    BadInput(("track", "--scenario", "case1_72kmh", "--set", "plant.tyre_stiffness_scale=0.1"),
+             "plant.tyre_stiffness_scale = 0.1: scales that leave the plant a plausible vehicle"),
+    # the closed loop: re-planning and the safety monitor
+    BadInput(("sweep", "--scenario", "case2_36kmh", "--seeds", "0", "--set",
+              "planner.replan_period=0.01"),
+             "planner.replan_period = 0.01 s is shorter than the control period "
+             "simulation.step_length = 0.02 s"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "monitor.response_time=-0.5"),
+             "monitor.response_time = -0.5: expected a number in [0, 3] s"),
+    BadInput(("plan", "--scenario", "case1_72kmh", "--set", "planner.replan_period=0.2",
+              "--set", "monitor.max_brake=9.5"),
+             "monitor.max_brake = 9.5 m/s^2 is above the friction limit vehicle.friction * g "
+             "= 0.9 * 9.80665 = 8.83 m/s^2"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--controller", "quintic", "--set",
+              "planner.replan_period=0.2"),
+             "planner.replan_period = 0.2 s has no effect on the controller quintic"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "monitor.horizon=5"),
+             "monitor.horizon is set but the safety monitor is off (planner.replan_period = 0 "
+             "plans once)"),
+    # latency compensation
+    BadInput(("run", "--scenario", "case1_72kmh", "--set",
+              "controller.latency_compensation=false"),
+             "controller.latency_compensation = false has no effect with "
+             "perception.latency_steps = 0"),
+    # the road's speed limit
+    BadInput(("plan", "--scenario", "case1_72kmh", "--set", "planner.v_max=40"),
+             "planner.v_max = 40.0: at most the road's speed limit 36 m/s (the network's lane "
+             "speed), or -1 for that limit"),
+    BadInput(("plan", "--scenario", "case1_72kmh", "--set", "planner.v_max=0"),
+             "planner.v_max = 0.0: expected -1 (the road's speed limit) or a number in "
+             "(0, 70] m/s"),
 )
 
 

@@ -15,6 +15,7 @@ from sumo_lc.controllers.registry import BUILTIN_NAMES
 from sumo_lc.cosim.run import ControllerCache, run_scenario
 from sumo_lc.cosim.sumo.ssm import parse_ssm
 from sumo_lc.errors import ScenarioError, SumoStartError
+from sumo_lc.kpi.limits import LimitExcess
 from sumo_lc.kpi.run import WALL_CLOCK_FIELDS
 from sumo_lc.plots.run import write_run_figures
 
@@ -45,6 +46,8 @@ def test_paper_cases_complete_as_planned(case_runs, name):
     assert k.max_abs_ay_mps2 <= scenario.planner.ay_max
     assert k.rms_lateral_error_m < 0.05 and k.max_lateral_error_m < 0.15
     assert k.mpc_fallbacks == 0
+    assert all(math.isfinite(v) and v >= 0.0 for prefix in ("", "plan_")  # driven and planned
+               for v in LimitExcess.of_kpis(k, prefix).kpi_fields().values())
     ts = r.timeseries
     assert ts["lane_index"].iloc[-1] == 1 and ts["lane_index"].iloc[0] == 0
     assert abs(ts["road_y"].iloc[-1] - 3.5) < 0.1

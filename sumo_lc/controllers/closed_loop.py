@@ -1,0 +1,304 @@
+"""The closed loop of a Bezier lane change: re-plan, monitor, cancel, abort, brake.
+
+With ``planner.replan_period`` > 0 a Bezier controller no longer follows its first plan
+blindly. Every control period of the manoeuvre the :class:`ChangeSupervisor`
+
+1. feeds the acceleration estimator and asks the safety monitor
+   (:func:`sumo_lc.controllers.monitor.check`, RSS against the predicted leader and
+   target-lane vehicles) about the rest of its reference;
+2. acts on the verdict: EMERGENCY_BRAKE brakes on the planned path to a stop;
+   REPLAN_SPEED re-times the path, braking down to the speed of the vehicle ahead that is
+   too close; CANCEL plans a curve back to the origin lane's centre (the generalised
+   lane-change curve of :mod:`sumo_lc.planning.replan` to y = 0) and takes it if the monitor
+   finds it safe, else aborts; ABORT finishes the change (speed adapted like REPLAN_SPEED
+   when the conflict is ahead);
+3. otherwise re-plans the change from the current reference state every re-plan period, and
+   at once when the situation departs from what the plan assumed (the leader's speed by more
+   than :data:`DEPARTURE_SPEED_MPS`, another target-lane leader), keeping the re-plan only if
+   the monitor finds it safe.
+
+Every re-plan starts from the reference's state at the switch, so position, heading,
+curvature and speed are continuous (:mod:`sumo_lc.planning.replan`). What the supervisor
+decided, and why, is the step's phase and note; the counts go into the run's summary.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import enum
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from sumo_lc.config.sections import MonitorConfig
+from sumo_lc.controllers import monitor
+from sumo_lc.controllers.interface import Neighbour, Observation, Phase
+from sumo_lc.controllers.monitor import Decision, MonitorVerdict
+from sumo_lc.controllers.references import placed_at, retimed
+from sumo_lc.errors import InfeasiblePlanError
+from sumo_lc.planning.planner import CurveSequence
+from sumo_lc.planning.replan import StartState
+from sumo_lc.planning.trajectory import Trajectory
+
+DEPARTURE_SPEED_MPS = 1.0
+"""A leader whose speed differs this much from what the plan assumed triggers a re-plan."""
+SPEED_ADAPTATION_DECEL_MPS2 = 3.0
+"""Deceleration of a speed re-plan (REPLAN_SPEED, an abort behind a vehicle ahead) [m/s^2]:
+firm but not an emergency (SUMO's default vType decelerates at 4.5)."""
+SETTLED_OFFSET_M = 0.01
+"""A reference within this of its target lane's centre (and straight) has ended its change."""
+
+
+class Mode(enum.Enum):
+    """What the supervised manoeuvre is doing."""
+
+    CHANGE = "change"
+    CANCEL = "cancel"
+    ABORT = "abort"
+    EMERGENCY = "emergency"
+
+
+_PHASES = {Mode.CHANGE: Phase.LANE_CHANGE, Mode.CANCEL: Phase.CANCEL, Mode.ABORT: Phase.ABORT,
+           Mode.EMERGENCY: Phase.EMERGENCY_BRAKE}
+
+
+@dataclasses.dataclass(frozen=True)
+class Assumptions:
+    """What a plan assumed about the others: the leader's speed, the target-lane leader."""
+
+    leader_speed_mps: float
+    target_leader_id: str
+
+    @classmethod
+    def of(cls, obs: Observation) -> Assumptions:
+        sur = obs.surroundings
+        return cls(sur.leader.speed_mps if sur.leader else math.nan,
+                   sur.target_leader.veh_id if sur.target_leader else "")
+
+    def departed(self, obs: Observation) -> str:
+        """Why the situation no longer is what was assumed ('' if it still is)."""
+        now = Assumptions.of(obs)
+        if (math.isfinite(now.leader_speed_mps) and math.isfinite(self.leader_speed_mps)
+                and abs(now.leader_speed_mps - self.leader_speed_mps) > DEPARTURE_SPEED_MPS):
+            return (f"leader speed {now.leader_speed_mps:.1f} m/s, planned for "
+                    f"{self.leader_speed_mps:.1f}")
+        if now.target_leader_id and now.target_leader_id != self.target_leader_id:
+            return f"new target-lane leader {now.target_leader_id}"
+        return ""
+
+
+@dataclasses.dataclass(frozen=True)
+class ClosedLoopStats:
+    """What the supervisor did in one run."""
+
+    replans: int
+    replan_times_s: tuple[float, ...]
+    decisions: dict[str, int]
+    """How often the monitor's verdict switched to each decision (``Decision`` values)."""
+
+    @property
+    def replan_time_median_s(self) -> float:
+        return float(np.median(self.replan_times_s)) if self.replan_times_s else math.nan
+
+    @property
+    def replan_time_p99_s(self) -> float:
+        return (float(np.percentile(self.replan_times_s, 99)) if self.replan_times_s
+                else math.nan)
+
+
+Replanner = Callable[[StartState, float, "Neighbour | None", "CurveSequence | None"],
+                     CurveSequence]
+"""``(start, target_y_m, leader, previous) -> plan`` in the start's frame: the Bezier
+controller's :func:`~sumo_lc.planning.replan.replan` with its settings; ``leader`` is the
+leader to avoid (None after the joint and for a cancel), ``previous`` seeds the GA."""
+
+
+def change_end_s(reference: Trajectory, target_y_m: float) -> float:
+    """When ``reference`` has ended its lateral move: the first time from which it stays
+    within :data:`SETTLED_OFFSET_M` of ``target_y_m`` with zero curvature [s]."""
+    moving = (np.abs(reference.y_m - target_y_m) > SETTLED_OFFSET_M) | (
+        np.abs(reference.curvature_1pm) > 1e-9)
+    index = np.flatnonzero(moving)
+    if index.size == 0:
+        return float(reference.time_s[0])
+    last = int(index[-1]) + 1
+    return float(reference.time_s[min(last, reference.time_s.size - 1)])
+
+
+class ChangeSupervisor:
+    """Drives one lane change in the closed loop (see the module docstring).
+
+    Built when the first plan is accepted; :meth:`step` answers every period until
+    :attr:`finished` (the reference's lateral move is over: in the target lane after a
+    change or an abort, in the origin lane after a cancel).
+    """
+
+    def __init__(self, reference: Trajectory, plan: CurveSequence, obs: Observation,
+                 replan: Replanner, *, lane_width_m: float, step_s: float,
+                 replan_period_s: float, tail_s: float, config: MonitorConfig,
+                 max_brake_mps2: float, collision_avoidance_end_s: float,
+                 leader_margin_m: float) -> None:
+        self.reference = reference
+        self.plan = plan
+        self.origin_x_m = float(reference.x_m[0])
+        self.mode = Mode.CHANGE
+        self.target_y_m = lane_width_m
+        self.lane_width_m = lane_width_m
+        self.step_s = step_s
+        self.replan_period_s = replan_period_s
+        self.tail_s = tail_s
+        self.config = config
+        self.max_brake_mps2 = max_brake_mps2
+        self.collision_avoidance_end_s = collision_avoidance_end_s
+        self.leader_margin_m = leader_margin_m
+        self._replan = replan
+        self.end_s = change_end_s(reference, self.target_y_m)
+        self.assumed = Assumptions.of(obs)
+        self.estimator = monitor.AccelerationEstimator()
+        self.estimator.update(obs.surroundings, obs.time_s)
+        self._next_replan_s = obs.time_s + replan_period_s
+        self._last_decision = Decision.CONTINUE
+        self._decisions: collections.Counter[str] = collections.Counter()
+        self._replan_times: list[float] = []
+        self._replans = 0
+        self.note = "plan accepted"
+        self._now_s = obs.time_s
+
+    @property
+    def finished(self) -> bool:
+        """Whether the lateral move is over (the caller then keeps the lane it ended in)."""
+        return self.mode is not Mode.EMERGENCY and self._now_s >= self.end_s
+
+    @property
+    def phase(self) -> Phase:
+        return _PHASES[self.mode]
+
+    def stats(self) -> ClosedLoopStats:
+        return ClosedLoopStats(self._replans, tuple(self._replan_times), dict(self._decisions))
+
+    def step(self, obs: Observation) -> Trajectory:
+        """The reference to track from this period on."""
+        self._now_s = t = obs.time_s
+        accelerations = self.estimator.update(obs.surroundings, t)
+        if self.mode is Mode.EMERGENCY or t >= self.end_s:
+            return self.reference
+        verdict = self._check(self.reference, obs, accelerations)
+        self._count(verdict.decision)
+        if verdict.decision is Decision.EMERGENCY_BRAKE:
+            self.reference = retimed(self.reference, t, 0.0, self.max_brake_mps2)
+            self.mode = Mode.EMERGENCY
+            self.note = f"emergency brake: {verdict.reason}"
+        elif verdict.decision is Decision.CANCEL and self.mode is Mode.CHANGE:
+            self._cancel_or_abort(obs, accelerations, verdict)
+        elif verdict.decision is Decision.ABORT and self.mode is Mode.CHANGE:
+            self.mode = Mode.ABORT
+            self.note = f"abort: {verdict.reason}"
+        elif verdict.decision in (Decision.REPLAN_SPEED, Decision.ABORT):
+            escaped = (verdict.decision is Decision.REPLAN_SPEED
+                       and verdict.conflict.role is monitor.Role.LEADER
+                       and self.mode is Mode.CHANGE
+                       and self._replan_change(obs, accelerations, verdict.reason))
+            if not escaped:
+                self._adapt_speed(obs, verdict)
+        elif verdict.decision is Decision.CONTINUE:
+            why = self.assumed.departed(obs)
+            if self.mode is not Mode.CANCEL and (why or t >= self._next_replan_s - 1e-9):
+                self._replan_change(obs, accelerations, why or "periodic re-plan")
+        return self.reference
+
+    # ------------------------------------------------------------------ decisions
+    def _check(self, reference: Trajectory, obs: Observation,
+               accelerations: dict[str, float]) -> MonitorVerdict:
+        return monitor.check(reference, obs.time_s, obs.ego, obs.surroundings, accelerations,
+                             self.lane_width_m, self.config,
+                             end_s=change_end_s(reference, self.target_y_m),
+                             leader_margin_m=self.leader_margin_m)
+
+    def _count(self, decision: Decision) -> None:
+        if decision is not self._last_decision and decision is not Decision.CONTINUE:
+            self._decisions[decision.value] += 1
+        self._last_decision = decision
+
+    def _cancel_or_abort(self, obs: Observation, accelerations: dict[str, float],
+                         verdict: MonitorVerdict) -> None:
+        candidate = self._planned(obs, 0.0, None, None)
+        if candidate is not None:
+            reference, plan = candidate
+            if not self._check(reference, obs, accelerations).conflict:
+                self._adopt(reference, plan, 0.0, obs)
+                self.mode = Mode.CANCEL
+                self.note = f"cancel: {verdict.reason}"
+                return
+        self.mode = Mode.ABORT
+        self.note = f"abort (no safe return): {verdict.reason}"
+
+    def _adapt_speed(self, obs: Observation, verdict: MonitorVerdict) -> None:
+        """Brake on the same path down to the speed of the vehicle ahead that is too close."""
+        conflict = verdict.conflict
+        ahead = _neighbour(obs, conflict.veh_id) if conflict is not None else None
+        if conflict is None or not conflict.role.ahead or ahead is None:
+            self.note = f"{self.mode.value}: {verdict.reason}"
+            return
+        current = float(self.reference.columns_at(obs.time_s, ("speed_mps",))[0, 0])
+        if current > ahead.speed_mps + 1e-6:
+            self.reference = retimed(self.reference, obs.time_s, ahead.speed_mps,
+                                     SPEED_ADAPTATION_DECEL_MPS2)
+            self.end_s = change_end_s(self.reference, self.target_y_m)
+            self._next_replan_s = obs.time_s + self.replan_period_s
+        self.note = f"speed re-planned: {verdict.reason}"
+
+    def _replan_change(self, obs: Observation, accelerations: dict[str, float],
+                       why: str) -> bool:
+        """Re-plan the change from the reference's state now; adopt it (True) if the monitor
+        finds it free of conflicts."""
+        self._next_replan_s = obs.time_s + self.replan_period_s
+        before_joint = obs.time_s < self.collision_avoidance_end_s
+        candidate = self._planned(obs, self.target_y_m,
+                                  obs.surroundings.leader if before_joint else None, self.plan)
+        if candidate is None:
+            return False
+        reference, plan = candidate
+        if self._check(reference, obs, accelerations).conflict:
+            self.note = f"re-plan refused by the monitor ({why})"
+            return False
+        self._adopt(reference, plan, self.target_y_m, obs)
+        self._replans += 1
+        self.note = f"re-planned: {why}"
+        return True
+
+    def _planned(self, obs: Observation, target_y_m: float, leader: Neighbour | None,
+                 previous: CurveSequence | None) -> tuple[Trajectory, CurveSequence] | None:
+        start = StartState.on(self.reference, obs.time_s)
+        local = dataclasses.replace(start, x_m=start.x_m - self.origin_x_m)
+        t0 = time.perf_counter()
+        try:
+            plan = self._replan(local, target_y_m, leader, previous)
+        except InfeasiblePlanError as err:
+            self.note = f"no re-plan: {err}"
+            return None
+        finally:
+            self._replan_times.append(time.perf_counter() - t0)
+        reference = placed_at(plan.sample(self.step_s, tail_s=self.tail_s), obs.time_s,
+                              start.x_m)
+        return reference, plan
+
+    def _adopt(self, reference: Trajectory, plan: CurveSequence, target_y_m: float,
+               obs: Observation) -> None:
+        self.reference, self.plan = reference, plan
+        self.origin_x_m = float(reference.x_m[0])
+        self.target_y_m = target_y_m
+        self.end_s = change_end_s(reference, target_y_m)
+        self.collision_avoidance_end_s = obs.time_s + getattr(
+            plan, "collision_avoidance_time_s", 0.0)
+        self.assumed = Assumptions.of(obs)
+
+
+def _neighbour(obs: Observation, veh_id: str) -> Neighbour | None:
+    sur = obs.surroundings
+    for n in (sur.leader, sur.target_leader, sur.target_follower):
+        if n is not None and n.veh_id == veh_id:
+            return n
+    return None

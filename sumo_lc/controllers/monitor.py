@@ -1,0 +1,501 @@
+"""The safety monitor of a closed-loop lane change: predict the others, check RSS, decide.
+
+Every control period while a change is in progress (``planner.replan_period`` > 0), the
+lane-change controller feeds :class:`AccelerationEstimator` with what perception sees and asks
+:func:`check` whether the rest of its reference is still safe against the leader and the
+target-lane leader and follower, and what to do if it is not; :func:`is_safe` asks the same of
+a candidate reference (a re-plan, a cancel curve) before it is adopted. Everything is in the
+road frame (x along the ego lane's centre, y to its left, the target lane's centre at y = W)
+on the simulation clock. Pure functions plus the one small estimator; no SUMO, no solver.
+
+What is modelled:
+
+* **Prediction.** Each other vehicle at constant acceleration (the estimator's), never
+  reversing (its speed floors at 0), keeping its lateral position (perception measures no
+  lateral speed); the ego along its reference.
+* **Lanes.** A footprint occupies every lane its lateral extent overlaps (lane k spans
+  ((k - 1/2) W, (k + 1/2) W); touching a lane line is not occupying). The ego's extent at
+  each time is that of its oriented rectangle on the reference (y, heading, length, width,
+  cg_to_front). Two vehicles are in longitudinal conflict only while they share a lane.
+* **Criterion.** Where they share a lane, the bumper gap must stay at least the RSS
+  longitudinal safe distance (Shalev-Shwartz, Shammah, Shashua 2017, Definition 1; the
+  closed form of /work/shared/KPI-DEFINITIONS.md) at every sample from now to
+  min(now + ``monitor.horizon``, end of the change): the ego is the rear vehicle behind the
+  leader and the target-lane leader, the front vehicle ahead of the target-lane follower.
+  Ahead of the follower it is the **follower's** response that RSS assumes: it reacts within
+  ``monitor.response_time``, may accelerate at ``monitor.max_accel`` until then and brakes
+  at least at ``monitor.min_brake`` after, while the ego might brake at ``monitor.max_brake``
+  (SUMO's drivers react within one action step and brake at their vType's ``decel``, 4.5
+  m/s^2 by default, up to its ``emergencyDecel``, 9 m/s^2). The leader being evaded is the
+  exception: it is held to the plan's own reserved distance (``leader_margin_m``), since the
+  manoeuvre exists because the ego is closer to it than it could follow.
+* **Decision** (:class:`Decision`), from the most severe conflict: EMERGENCY_BRAKE when the
+  gap to a vehicle ahead in a lane the ego occupies is already below
+  :func:`emergency_distance_m` and the planned motion does not escape it; else
+  REPLAN_SPEED when the conflict is with a vehicle ahead of the ego (braking on the same
+  path clears it); else (the target-lane follower, or a
+  vehicle alongside) CANCEL while the ego's centre has not crossed the lane line y = W / 2
+  and the conflict is in the target lane, ABORT (finish the change, adapting speed)
+  otherwise; CONTINUE without conflict.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import enum
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from sumo_lc.config.sections import MonitorConfig
+from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
+from sumo_lc.planning.trajectory import Trajectory
+
+ArrayLike = np.ndarray | float
+
+SAMPLE_PERIOD_S = 0.1
+"""Spacing of the times at which :func:`check` compares gap and safe distance [s]: the gaps
+and distances are smooth in time, and 0.1 s keeps an 8 s horizon at 81 samples."""
+_REFERENCE_COLUMNS = ("x_m", "y_m", "heading_rad", "speed_mps")
+
+
+class Role(enum.Enum):
+    """Which of the ego's neighbours a vehicle is (:class:`Surroundings`' fields)."""
+
+    LEADER = "leader"
+    TARGET_LEADER = "target-lane leader"
+    TARGET_FOLLOWER = "target-lane follower"
+
+    @property
+    def ahead(self) -> bool:
+        """Whether the ego is the rear vehicle of the pair."""
+        return self is not Role.TARGET_FOLLOWER
+
+
+class Decision(enum.Enum):
+    """What the monitor asks of the lane-change controller (values: the time series')."""
+
+    CONTINUE = "continue"
+    """No conflict: follow the reference."""
+    REPLAN_SPEED = "replan_speed"
+    """A vehicle ahead is predicted too close: a new speed profile on the same path clears it."""
+    CANCEL = "cancel"
+    """A conflict in the target lane before the ego's centre crossed the lane line: return
+    smoothly to the origin lane's centre."""
+    ABORT = "abort"
+    """A conflict braking cannot clear, after the crossing (or one in the origin lane): finish
+    the change, adapting speed."""
+    EMERGENCY_BRAKE = "emergency_brake"
+    """The gap ahead is already below what the ego needs to stop in: brake at once."""
+
+    @property
+    def severity(self) -> int:
+        """0 (continue) to 3 (emergency brake); CANCEL and ABORT share 2."""
+        return _SEVERITY[self]
+
+
+_SEVERITY = {Decision.CONTINUE: 0, Decision.REPLAN_SPEED: 1, Decision.CANCEL: 2,
+             Decision.ABORT: 2, Decision.EMERGENCY_BRAKE: 3}
+
+
+@dataclasses.dataclass(frozen=True)
+class Conflict:
+    """A gap predicted below what it must be.
+
+    Attributes:
+        veh_id: the other vehicle.
+        role: what it is to the ego.
+        time_s: when (simulation clock) the shortfall is largest [s].
+        gap_m: the bumper gap then (negative: the footprints overlap along the road) [m].
+        required_m: the RSS safe distance then, or for EMERGENCY_BRAKE the gap the ego needs
+            to stop behind the vehicle (:func:`emergency_distance_m`) [m].
+    """
+
+    veh_id: str
+    role: Role
+    time_s: float
+    gap_m: float
+    required_m: float
+
+    @property
+    def shortfall_m(self) -> float:
+        """required_m - gap_m [m], positive in a conflict."""
+        return self.required_m - self.gap_m
+
+
+@dataclasses.dataclass(frozen=True)
+class MonitorVerdict:
+    """The monitor's answer for one control period: the decision, the conflict that drove it
+    (None for CONTINUE) and one line naming the vehicle and the numbers."""
+
+    decision: Decision
+    conflict: Conflict | None
+    reason: str
+
+
+# ------------------------------------------------------------------------------ the maths
+
+
+def rss_safe_distance_m(rear_speed_mps: ArrayLike, front_speed_mps: ArrayLike,
+                        config: MonitorConfig) -> ArrayLike:
+    """RSS longitudinal safe distance [m] of a rear vehicle behind a front vehicle.
+
+    d_min = [v_r rho + a_accel rho^2 / 2 + (v_r + rho a_accel)^2 / (2 b_min)
+    - v_f^2 / (2 b_max)]_+ (Shalev-Shwartz et al. 2017, Definition 1), with rho, a_accel,
+    b_min, b_max from ``[monitor]``. Speeds >= 0 [m/s]; arrays broadcast (a float for floats).
+    """
+    rho, accel = config.response_time, config.max_accel
+    v_r = np.asarray(rear_speed_mps, dtype=float)
+    v_f = np.asarray(front_speed_mps, dtype=float)
+    reach = v_r + rho * accel
+    d_min = (v_r * rho + 0.5 * accel * rho * rho + reach * reach / (2.0 * config.min_brake)
+             - v_f * v_f / (2.0 * config.max_brake))
+    out = np.maximum(d_min, 0.0)
+    return float(out) if out.ndim == 0 else out
+
+
+def predict_speed_mps(speed_mps: ArrayLike, accel_mps2: ArrayLike,
+                      after_s: ArrayLike) -> np.ndarray:
+    """Speed after ``after_s`` [s] at constant acceleration, floored at 0 [m/s]."""
+    v = np.asarray(speed_mps, dtype=float)
+    return np.maximum(v + np.asarray(accel_mps2, dtype=float) * np.asarray(after_s, dtype=float),
+                      0.0)
+
+
+def predict_travel_m(speed_mps: ArrayLike, accel_mps2: ArrayLike,
+                     after_s: ArrayLike) -> np.ndarray:
+    """Distance covered in ``after_s`` [s] from ``speed_mps`` at constant acceleration; a
+    braking vehicle stops and stays (never reverses) [m]. Arrays broadcast."""
+    v = np.asarray(speed_mps, dtype=float)
+    a = np.asarray(accel_mps2, dtype=float)
+    braking = a < 0.0
+    with np.errstate(over="ignore"):  # a deceleration near 0 stops at t = inf: that is right
+        stop_s = np.where(braking, v / np.where(braking, -a, 1.0), np.inf)
+    t = np.minimum(np.asarray(after_s, dtype=float), stop_s)
+    return v * t + 0.5 * a * t * t
+
+
+def predict_front_x(neighbour: Neighbour, accel_mps2: float, after_s: ArrayLike) -> np.ndarray:
+    """Road x of ``neighbour``'s front bumper ``after_s`` [s] from now [m]
+    (:func:`predict_travel_m` from its speed)."""
+    return neighbour.front_x_m + predict_travel_m(neighbour.speed_mps, accel_mps2, after_s)
+
+
+def emergency_distance_m(ego_speed_mps: float, front_speed_mps: float, front_accel_mps2: float,
+                         config: MonitorConfig) -> float:
+    """The smallest gap [m] at which the ego stops behind a vehicle ahead: keeping its speed
+    for the response time rho, then braking at b_max (``monitor.max_brake``) to a stop, while
+    the vehicle ahead follows its prediction (constant acceleration, never reversing).
+
+    A physical criterion: below it, waiting one more response time makes a collision
+    unavoidable even at the ego's strongest braking, so the ego brakes now. It is
+    max over t of (ego travel - front travel), found exactly among the piecewise-quadratic
+    difference's break and stationary points (0, rho, either stop, equal speeds), >= 0.
+    """
+    rho, brake = config.response_time, config.max_brake
+    v_e, v_f, a_f = ego_speed_mps, front_speed_mps, front_accel_mps2
+    stop_s = rho + v_e / brake
+    candidates = [0.0, rho, stop_s]
+    if a_f < 0.0:
+        candidates.append(v_f / -a_f)
+    if a_f != 0.0:
+        candidates.append((v_e - v_f) / a_f)  # equal speeds while the ego responds
+    if brake + a_f != 0.0:
+        candidates.append((v_e + brake * rho - v_f) / (brake + a_f))  # ... while it brakes
+    needed = 0.0
+    for t in candidates:  # plain Python: six points, fewer than numpy's overhead is worth
+        t = min(max(t, 0.0), stop_s)
+        ego = v_e * min(t, rho) + _travel_m(v_e, -brake, max(t - rho, 0.0))
+        needed = max(needed, ego - _travel_m(v_f, a_f, t))
+    return float(needed)
+
+
+def _travel_m(speed_mps: float, accel_mps2: float, after_s: float) -> float:
+    """:func:`predict_travel_m` of one vehicle at one time, in plain Python [m]."""
+    if accel_mps2 < 0.0:
+        after_s = min(after_s, speed_mps / -accel_mps2)
+    return speed_mps * after_s + 0.5 * accel_mps2 * after_s * after_s
+
+
+def _lane_span(low_m: float, high_m: float, lane_width_m: float) -> tuple[int, int]:
+    """First and last index k of the lanes ((k - 1/2) W, (k + 1/2) W) that the lateral extent
+    (low, high) overlaps: k > low / W - 1/2 and k < high / W + 1/2 (as vectorised in
+    :func:`check`)."""
+    return (math.floor(low_m / lane_width_m - 0.5) + 1,
+            math.ceil(high_m / lane_width_m + 0.5) - 1)
+
+
+def _ego_lateral_extent(y_m: ArrayLike, heading_rad: ArrayLike,
+                        ego: EgoBody) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest and highest road y of the ego's oriented rectangle with its CoM at y [m]."""
+    sin, cos = np.sin(heading_rad), np.abs(np.cos(heading_rad))
+    front, rear = ego.cg_to_front_m * sin, -(ego.length_m - ego.cg_to_front_m) * sin
+    half = 0.5 * ego.width_m * cos
+    return y_m + np.minimum(front, rear) - half, y_m + np.maximum(front, rear) + half
+
+
+# ------------------------------------------------------------------------------ estimating
+
+
+class AccelerationEstimator:
+    """Accelerations of the perceived vehicles, which perception does not measure.
+
+    Fed every control period with :meth:`update`; keyed by ``veh_id``. The estimate is the
+    least-squares slope of the vehicle's speed over the last ``window_s``: with the default
+    0.3 s, 16 samples at a 0.02 s step, the slope's standard deviation is 2.7 s^-1 times the
+    speed noise's (0.27 m/s^2 for ``perception.speed_noise`` = 0.1 m/s, where a plain finite
+    difference would give 7 m/s^2), and it lags a change of acceleration by about half the
+    window. 0 until a vehicle has been seen twice. A vehicle not seen for longer than
+    ``memory_s`` is forgotten (its history starts again when it reappears).
+    """
+
+    def __init__(self, window_s: float = 0.3, memory_s: float = 0.5) -> None:
+        if not window_s > 0.0 or not memory_s >= 0.0:
+            raise ValueError(f"window_s > 0 and memory_s >= 0, got {window_s}, {memory_s}")
+        self.window_s = window_s
+        self.memory_s = memory_s
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every vehicle (a new run)."""
+        self._history: dict[str, collections.deque[tuple[float, float]]] = {}
+        self._estimates: dict[str, float] = {}
+        self._time_s = -math.inf
+
+    def update(self, surroundings: Surroundings, time_s: float) -> dict[str, float]:
+        """Take this period's speeds; the accelerations of the vehicles seen now [m/s^2]."""
+        if time_s < self._time_s:
+            raise ValueError(f"time went back from {self._time_s} s to {time_s} s: reset() "
+                             "before a new run")
+        self._time_s = time_s
+        seen: dict[str, float] = {}
+        for n in (surroundings.leader, surroundings.target_leader,
+                  surroundings.target_follower):
+            if n is not None:
+                seen[n.veh_id] = n.speed_mps
+        for veh_id, speed in seen.items():
+            samples = self._history.setdefault(veh_id, collections.deque())
+            if samples and samples[-1][0] == time_s:
+                samples.pop()
+            samples.append((time_s, speed))
+            while samples[0][0] < time_s - self.window_s - 1e-9:
+                samples.popleft()
+            self._estimates[veh_id] = _slope(samples)
+        for veh_id in [v for v, s in self._history.items()
+                       if v not in seen and s[-1][0] < time_s - self.memory_s - 1e-9]:
+            del self._history[veh_id]
+            del self._estimates[veh_id]
+        return {veh_id: self._estimates[veh_id] for veh_id in seen}
+
+    def acceleration_mps2(self, veh_id: str) -> float:
+        """The latest estimate for ``veh_id`` [m/s^2] (0 for a vehicle not known)."""
+        return self._estimates.get(veh_id, 0.0)
+
+
+def _slope(samples: collections.deque[tuple[float, float]]) -> float:
+    """Least-squares slope of speed over time [m/s^2]; 0 for one sample. Plain Python: a
+    handful of samples, for which numpy's per-call overhead would dominate."""
+    n = len(samples)
+    if n < 2:
+        return 0.0
+    t0 = samples[-1][0]
+    mean_t = sum(t - t0 for t, _ in samples) / n
+    mean_v = sum(v for _, v in samples) / n
+    num = sum((t - t0 - mean_t) * (v - mean_v) for t, v in samples)
+    den = sum((t - t0 - mean_t) ** 2 for t, _ in samples)
+    return num / den if den > 0.0 else 0.0
+
+
+# ------------------------------------------------------------------------------ checking
+
+
+def _neighbours(surroundings: Surroundings) -> list[tuple[Role, Neighbour]]:
+    pairs = ((Role.LEADER, surroundings.leader),
+             (Role.TARGET_LEADER, surroundings.target_leader),
+             (Role.TARGET_FOLLOWER, surroundings.target_follower))
+    out = [(role, n) for role, n in pairs if n is not None]
+    for _, n in out:
+        if not all(math.isfinite(v) for v in (n.y_m, n.yaw_rad, n.length_m, n.width_m)):
+            raise ValueError(f"neighbour {n.veh_id} lacks its footprint (y_m, yaw_rad, "
+                             "length_m, width_m), which sumo_lc.cosim.perception fills")
+    return out
+
+
+def _sample_times(now_s: float, end_s: float) -> np.ndarray:
+    """From now to ``end_s`` (both included) at most :data:`SAMPLE_PERIOD_S` apart."""
+    span = max(end_s - now_s, 0.0)
+    n = math.ceil(span / SAMPLE_PERIOD_S - 1e-9)
+    return now_s + np.arange(n + 1) * (span / n) if n > 0 else np.array([now_s])
+
+
+def _decision_for(role: Role, gap_now_m: float, in_target_lane: bool,
+                  crossed: bool) -> Decision:
+    """The answer to a predicted RSS conflict (not an emergency)."""
+    if role.ahead and gap_now_m > 0.0:
+        return Decision.REPLAN_SPEED
+    return Decision.CANCEL if in_target_lane and not crossed else Decision.ABORT
+
+
+def check(
+    reference: Trajectory,
+    now_s: float,
+    ego: EgoBody,
+    surroundings: Surroundings,
+    accelerations: Mapping[str, float],
+    lane_width_m: float,
+    config: MonitorConfig,
+    *,
+    end_s: float = math.inf,
+    leader_margin_m: float = 0.0,
+) -> MonitorVerdict:
+    """The monitor's verdict on following ``reference`` from ``now_s`` (see the module
+    docstring for the model).
+
+    Args:
+        reference: the ego's reference, road frame, simulation clock.
+        now_s: the current time [s].
+        ego: the ego now (its pose and speed for the emergency criterion and the crossing;
+            its dimensions for the planned footprint).
+        surroundings: the leader and the target-lane leader and follower, as perceived.
+        accelerations: estimated accelerations by ``veh_id`` [m/s^2]
+            (:meth:`AccelerationEstimator.update`); a vehicle missing counts as 0.
+        lane_width_m: W [m].
+        config: ``[monitor]``.
+        end_s: when the change ends (simulation clock) [s]; the check stops at
+            min(now + horizon, end_s).
+        leader_margin_m: the gap the planned motion must keep to the leader it evades
+            (the lane-change controller passes the plan's own reserved distance d0). The
+            leader is the one vehicle not held to RSS: the manoeuvre exists because the ego
+            is already closer to it than it could follow, and it escapes sideways, which a
+            longitudinal safe distance ignores.
+
+    Every vehicle and time sample in one set of numpy operations: about 0.2 ms a call (three
+    neighbours, a Bezier reference of 2166 samples, 34 time samples; 0.15-0.2 ms wall, 0.18-0.21
+    ms CPU on the project's 2-core machine under load).
+    """
+    others = _neighbours(surroundings)
+    horizon_end = min(now_s + config.horizon, end_s)
+    if not others:
+        return MonitorVerdict(Decision.CONTINUE, None,
+                              f"clear until t = {max(horizon_end, now_s):.2f} s: no vehicle")
+    w = lane_width_m
+    crossed = ego.y_m >= 0.5 * w
+    cos_e = math.cos(ego.yaw_rad)
+    ego_front_now = ego.x_m + ego.cg_to_front_m * cos_e
+    ego_rear_now = ego.x_m - (ego.length_m - ego.cg_to_front_m) * cos_e
+    ego_lanes_now = _lane_span(*_ego_lateral_extent(ego.y_m, ego.yaw_rad, ego), w)
+    rows, facts = [], []
+    for role, n in others:
+        long_len = n.length_m * math.cos(n.yaw_rad)
+        reach = (0.5 * n.length_m * abs(math.sin(n.yaw_rad))
+                 + 0.5 * n.width_m * abs(math.cos(n.yaw_rad)))
+        first, last = _lane_span(n.y_m - reach, n.y_m + reach, w)
+        gap_now = float(n.front_x_m - long_len - ego_front_now if role.ahead
+                        else ego_rear_now - n.front_x_m)
+        accel = accelerations.get(n.veh_id, 0.0)
+        rows.append((role.ahead, n.front_x_m, long_len, n.speed_mps, accel, first, last))
+        facts.append((gap_now, accel, first <= 1 <= last,
+                      max(first, ego_lanes_now[0]) <= min(last, ego_lanes_now[1])))
+
+    # emergency: a vehicle ahead in a lane the ego occupies now, closer than it can stop
+    # in, that the planned motion does not escape either (checked below)
+    emergencies: list[tuple[float, Conflict]] = []
+    v_e = ego.speed_mps
+    stopping_m = v_e * config.response_time + v_e * v_e / (2.0 * config.max_brake)
+    for (role, n), (gap_now, accel, _, shares_now) in zip(others, facts, strict=True):
+        if role.ahead and shares_now and 0.0 < gap_now < stopping_m:  # else surely enough
+            needed = emergency_distance_m(ego.speed_mps, n.speed_mps, accel, config)
+            if gap_now < needed:
+                emergencies.append(
+                    (accel, Conflict(n.veh_id, role, float(now_s), gap_now, needed)))
+    # the rest of the manoeuvre: vehicles along axis 0, time samples along axis 1
+    times = _sample_times(now_s, horizon_end)
+    x, y, heading, speed = reference.columns_at(times, _REFERENCE_COLUMNS)
+    cos = np.cos(heading)
+    front_e = x + ego.cg_to_front_m * cos
+    rear_e = x - (ego.length_m - ego.cg_to_front_m) * cos
+    low, high = _ego_lateral_extent(y, heading, ego)
+    first_e = np.floor(low / w - 0.5) + 1.0
+    last_e = np.ceil(high / w + 0.5) - 1.0
+    ahead, front0, long_len, speed0, accel, first_o, last_o = np.array(rows, dtype=float).T[
+        :, :, np.newaxis]
+    after = times - now_s
+    travel = predict_travel_m(speed0, accel, after)
+    speed_o = np.maximum(speed0 + accel * after, 0.0)
+    front_o = front0 + travel
+    is_ahead = ahead > 0.5
+    gap = np.where(is_ahead, front_o - long_len - front_e, rear_e - front_o)
+    required = rss_safe_distance_m(np.where(is_ahead, speed, speed_o),
+                                   np.where(is_ahead, speed_o, speed), config)
+    is_leader = np.array([role is Role.LEADER for role, _ in others])[:, np.newaxis]
+    required = np.where(is_leader, leader_margin_m, required)
+    shares = np.maximum(first_o, first_e) <= np.minimum(last_o, last_e)
+    margin = np.where(shares, gap - required, np.inf)
+    at = np.argmin(margin, axis=1)
+
+    rows_k = np.arange(len(others))
+    worst_margin = margin[rows_k, at].tolist()
+    unescaped = {n.veh_id for (_, n), m in zip(others, worst_margin, strict=True) if m < 0.0}
+    emergencies = [e for e in emergencies if e[1].veh_id in unescaped]
+    if emergencies:
+        front_accel, worst = max(emergencies, key=lambda e: e[1].shortfall_m)
+        return MonitorVerdict(
+            Decision.EMERGENCY_BRAKE, worst,
+            f"{worst.role.value} {worst.veh_id} ({front_accel:+.1f} m/s^2): gap "
+            f"{worst.gap_m:.1f} m now, below the {worst.required_m:.1f} m the ego needs to "
+            f"stop behind it from {ego.speed_mps:.1f} m/s ({config.response_time:g} s "
+            f"response, then {config.max_brake:g} m/s^2) and the plan does not escape it: "
+            "emergency brake")
+
+    conflicts: list[tuple[Decision, Conflict]] = []
+    closest: Conflict | None = None
+    for i, (role, n) in enumerate(others):
+        if worst_margin[i] == math.inf:
+            continue  # never in a shared lane
+        j = int(at[i])
+        found = Conflict(n.veh_id, role, float(times[j]), float(gap[i, j]),
+                         float(required[i, j]))
+        if worst_margin[i] < 0.0:
+            gap_now, _, in_target, _ = facts[i]
+            conflicts.append((_decision_for(role, gap_now, in_target, crossed), found))
+        elif closest is None or found.shortfall_m > closest.shortfall_m:
+            closest = found
+    if not conflicts:
+        names = ", ".join(f"{role.value} {n.veh_id}" for role, n in others)
+        detail = (f"; closest {closest.role.value} {closest.veh_id}, "
+                  f"{-closest.shortfall_m:.1f} m above the RSS distance at t = "
+                  f"{closest.time_s:.2f} s" if closest is not None else "")
+        return MonitorVerdict(Decision.CONTINUE, None,
+                              f"clear until t = {times[-1]:.2f} s: {names}{detail}")
+    decision, worst = max(conflicts, key=lambda c: (c[0].severity, c[1].shortfall_m,
+                                                    -c[1].time_s))
+    what = {Decision.REPLAN_SPEED: "re-plan the speed",
+            Decision.CANCEL: "before the crossing: cancel",
+            Decision.ABORT: ("after the crossing" if crossed else "braking cannot clear it")
+            + ": finish the change, adapting speed"}[decision]
+    return MonitorVerdict(
+        decision, worst,
+        f"{worst.role.value} {worst.veh_id}: gap {worst.gap_m:.1f} m at t = "
+        f"{worst.time_s:.2f} s, "
+        f"{'the margin is' if worst.role is Role.LEADER else 'RSS needs'} "
+        f"{worst.required_m:.1f} m: {what}")
+
+
+def is_safe(
+    candidate: Trajectory,
+    now_s: float,
+    ego: EgoBody,
+    surroundings: Surroundings,
+    accelerations: Mapping[str, float],
+    lane_width_m: float,
+    config: MonitorConfig,
+    *,
+    end_s: float = math.inf,
+    leader_margin_m: float = 0.0,
+) -> bool:
+    """Whether :func:`check` would let the ego follow ``candidate`` (a re-plan, a cancel
+    curve) from now: no emergency and no conflict until min(now + horizon, ``end_s``)."""
+    return check(candidate, now_s, ego, surroundings, accelerations, lane_width_m, config,
+                 end_s=end_s, leader_margin_m=leader_margin_m).decision is Decision.CONTINUE

@@ -1,0 +1,99 @@
+"""The closed loop of the Bezier controllers: re-timing on the planned path, the end of a
+change, the outcomes from the motion, and the loop in real SUMO."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sumo_lc.controllers.closed_loop import change_end_s
+from sumo_lc.controllers.references import retimed
+from sumo_lc.kpi.outcomes import Outcome
+from sumo_lc.kpi.phases import EMERGENCY_DECEL_MPS2, unfinished_outcome
+from sumo_lc.planning.quintic import quintic_lane_change
+
+W = 3.5
+CHANGE = quintic_lane_change(20.0, 4.0, lateral_m=W, dt_s=0.02, tail_s=6.0)
+
+
+@given(start=st.floats(0.0, 5.0), cap=st.floats(0.0, 25.0), decel=st.floats(0.5, 9.0))
+@settings(max_examples=60, deadline=None)
+def test_retiming_keeps_the_path_and_is_continuous_at_the_switch(start, cap, decel):
+    new = retimed(CHANGE, start, cap, decel)
+    head = CHANGE.at(start)
+    for name in ("x_m", "y_m", "heading_rad", "curvature_1pm", "speed_mps"):
+        assert getattr(new, name)[0] == pytest.approx(getattr(head, name)[0], abs=1e-9), name
+    # every new point lies on the old path (monotone in x; 1 mm: the chords' sag)
+    on = new.x_m <= CHANGE.x_m[-1]
+    np.testing.assert_allclose(new.y_m[on], np.interp(new.x_m[on], CHANGE.x_m, CHANGE.y_m),
+                               atol=1e-3)
+    # the speed never rises, reaches the cap (or keeps a lower speed) and brakes at decel
+    assert np.all(np.diff(new.speed_mps) <= 1e-12)
+    assert new.speed_mps[-1] == pytest.approx(min(cap, head.speed_mps[0]), abs=1e-9) or (
+        new.time_s[-1] - start < (head.speed_mps[0] - cap) / decel)
+    assert np.all(-np.diff(new.speed_mps) / np.diff(new.time_s) <= decel + 1e-9)
+
+
+def test_a_stop_on_the_path_ends_at_rest_where_braking_says():
+    new = retimed(CHANGE, 1.0, 0.0, 5.0)
+    v0 = float(CHANGE.at(1.0).speed_mps[0])
+    assert new.speed_mps[-1] == 0.0
+    travelled = np.sum(np.hypot(np.diff(new.x_m), np.diff(new.y_m)))
+    assert travelled == pytest.approx(v0**2 / (2 * 5.0), rel=1e-3)
+
+
+def test_the_change_ends_when_the_reference_settles_on_its_target():
+    assert change_end_s(CHANGE, W) == pytest.approx(4.0, abs=0.021)
+    assert change_end_s(CHANGE, 0.0) == pytest.approx(float(CHANGE.time_s[-1]))
+
+
+def _motion(y, speed=None, ax=None):
+    t = np.arange(len(y)) * 0.02
+    n = len(y)
+    return (t, np.asarray(y, float), np.zeros(n), np.full(n, 20.0) if speed is None else speed,
+            np.zeros(n) if ax is None else ax)
+
+
+def test_outcomes_of_an_unfinished_change_come_from_the_motion():
+    t = np.arange(0, 10, 0.02)
+    back = np.where(t < 3, 1.2 * np.sin(np.pi * t / 3), 0.0)  # out to 1.2 m and back
+    over = np.where(t < 5, 2.4 * np.sin(np.pi * t / 5), 0.0)  # past W/2 and back
+    assert unfinished_outcome(*_motion(back), W, 1.0) is Outcome.CANCELLED
+    assert unfinished_outcome(*_motion(over), W, 1.0) is Outcome.ABORTED
+    assert unfinished_outcome(*_motion(np.zeros_like(t)), W, 1.0) is None
+    late = np.where(t < 9.5, 1.2 * np.sin(np.pi * t / 9.5), 0.0)  # back, not yet held 1 s
+    assert unfinished_outcome(*_motion(late), W, 1.0) is None
+    speed = np.maximum(20.0 - 6.0 * t, 0.0)
+    hard = np.where(speed > 0, -6.0, 0.0)
+    assert unfinished_outcome(*_motion(np.zeros_like(t), speed, hard), W, 1.0) is (
+        Outcome.EMERGENCY_STOP)
+    gentle = np.where(speed > 0, -(EMERGENCY_DECEL_MPS2 - 1.0), 0.0)
+    assert unfinished_outcome(*_motion(np.zeros_like(t), speed, gentle), W, 1.0) is None
+
+
+@pytest.mark.slow
+def test_closed_loop_stops_where_the_one_shot_plan_collides(run_case):
+    # leader_brakes: the leader brakes at 9 m/s^2 at once; the ego (20 m/s, 30 m behind)
+    # can stop: 0.5 s response + 20^2 / 12 = 43 m against 30 m + the leader's 3.9 m to rest
+    # would not be enough at 6 m/s^2, but the monitor brakes within 0.14 s
+    hard = ("leader.brake_decel=9", "leader.brake_time=0.1")
+    closed = run_case("leader_brakes", *hard, "planner.replan_period=0.2")
+    assert closed.kpis.outcome == Outcome.EMERGENCY_STOP.value
+    assert closed.kpis.monitor_emergency_brakes == 1
+    assert closed.kpis.min_gap_m > 0.5
+    phases = set(closed.timeseries["phase"])
+    assert "emergency_brake" in phases
+
+
+def test_closed_loop_replans_a_paper_case_and_completes(run_case):
+    result = run_case("case1_72kmh", "planner.replan_period=0.2", "simulation.duration=8")
+    k = result.kpis
+    assert k.outcome == Outcome.COMPLETED.value
+    assert k.replans >= 1 and math.isfinite(k.replan_time_median_s)
+    notes = set(result.timeseries["note"])
+    assert any(n.startswith("re-planned") for n in notes)
+    assert k.max_lateral_error_m < 0.05
