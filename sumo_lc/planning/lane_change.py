@@ -49,10 +49,10 @@ WARM_GENERATIONS_FRACTION = 0.15
 """Share of ``planner.ga_generations`` a warm-started GA runs (at least one generation)."""
 WARM_WINDOW = 0.1
 """Half-width of a warm GA's x23 range, as a share of the seed's x23 - x20."""
-_SCREEN_SEEDS = 40  # screened end points whose J1 picks a seed when there is no warm start
+_SCREEN_SEEDS = 20  # screened end points whose J1 picks a seed when there is no warm start
 _SCREEN_LAMBDAS = (0.1, 0.5, 0.9)
 _NEWTON_STEPS = 3
-_REACH_SAMPLES = 301  # end points screened before the GA (geometric: 2.5 % apart)
+_REACH_SAMPLES = 151  # end points screened before the GA (geometric: 5 % apart)
 END_CURVATURE_MAX_1PM = 1e-3
 """Largest |K(1)| of a lane-change curve from a state [1/m]. Eq. 25 ends P2 straight (K = 0);
 the curve from a state ends with K(1) = (8/3) (y21 - Y) / (x23 - x21)^2, and the reference goes
