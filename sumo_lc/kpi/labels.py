@@ -108,6 +108,7 @@ KPIS: dict[str, Quantity] = {
     "mpc_fallbacks": _Q("MPC fallbacks", "count"),
     "mpc_qp_failures": _Q("QP failures", "count", "steps the QP solver did not solve"),
     "plan_time_s": _Q("planning time", "s"),
+    "v_max_mps": _Q("speed limit of the plan", "m/s", "planner.v_max resolved"),
     "max_decel_before_crossing_mps2": _Q("max deceleration before the crossing", "m/s^2",
                                          "what keeping the lane cost"),
     "replans": _Q("re-plans", "count"),

@@ -125,6 +125,9 @@ class RunKpis:
     lane_change_end_s: float
     lane_change_duration_s: float
     planned_manoeuvre_time_s: float
+    v_max_mps: float
+    """The speed limit the run was measured (and planned) against: ``planner.v_max``
+    resolved against the road's limit [m/s]."""
     """Duration of the planned manoeuvre (P1 + P2 for the Bezier plans) [s]."""
     lane_change_distance_m: float
     max_abs_ay_mps2: float
@@ -388,6 +391,7 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         lane_change_end_s=phases.end_s,
         lane_change_duration_s=phases.duration_s,
         planned_manoeuvre_time_s=facts.planned_duration_s,
+        v_max_mps=facts.speed_limit_mps,
         lane_change_distance_m=distance,
         max_abs_ay_mps2=manoeuvre(max_abs(kin.ay_mps2)),
         max_abs_ax_mps2=max_abs(kin.ax_mps2),

@@ -39,6 +39,7 @@ from sumo_lc.planning.path import (
     lane_change_from_state,
     lane_change_points,
     second_control_point,
+    straight_end_x23,
 )
 
 _QUADRATURE_NODES = 16
@@ -50,7 +51,7 @@ WARM_GENERATIONS_FRACTION = 0.15
 WARM_WINDOW = 0.1
 """Half-width of a warm GA's x23 range, as a share of the seed's x23 - x20."""
 _SCREEN_SEEDS = 20  # screened end points whose J1 picks a seed when there is no warm start
-_SCREEN_LAMBDAS = (0.1, 0.5, 0.9)
+_SCREEN_LAMBDAS = (_LAMBDA_MARGIN, 0.1, 0.5, 0.9)
 _NEWTON_STEPS = 3
 _REACH_SAMPLES = 151  # end points screened before the GA (geometric: 5 % apart)
 END_CURVATURE_MAX_1PM = 1e-3
@@ -296,16 +297,17 @@ def choose_state_lane_change(
     shortfall over Km), ends with |K(1)| <= :data:`END_CURVATURE_MAX_1PM`, and, given a
     ``circle``, stays outside it (Eq. 15's clearance, on the constraint grid).
     Genes: lam, and x23 from x20 + 0.2 m (the shortest L2 plus the shortest x23 - x21) to
-    x20 + Smax, narrowed before the GA to where end points meet the three path constraints
-    (screened at 301 distances 2.5 % apart, and at the seed's). The GA then starts warm from
-    the feasible individual of least J1 among up to 40 screened end points (each with lam =
-    0.1, 0.5, 0.9) and ``warm``'s seed: the screening does the cold GA's job of finding the
-    feasible region in a seventh of the evaluations, and keeps a chain of re-plans from
-    clinging to an end point that a fresh look would not choose. Where none is feasible the
-    GA runs only from ``warm`` (a re-plan has to fit the control period; the caller falls back
-    to P1 + P2 or keeps its plan). Raises
-    :class:`InfeasiblePlanError` as :func:`choose_lane_change` does, and before the GA, naming
-    the path constraint least violated, when no screened end point meets them.
+    x20 + Smax, narrowed before the GA to where end points meet the three path constraints,
+    screened at 151 distances 5 % apart, at the seeds' and at the one whose curve ends straight
+    (:func:`~sumo_lc.planning.path.straight_end_x23`: often a narrow window the grid misses).
+    The GA then starts warm from the feasible individual of least J1 among up to 20 of the
+    screened end points, the seeds among them, each with lam = 0.001, 0.1, 0.5, 0.9, and
+    ``warm``'s own seed: the screening does the cold GA's job of finding the feasible region in
+    a tenth of the evaluations, and keeps a chain of re-plans from clinging to an end point a
+    fresh look would not choose. Where none is feasible the GA runs only from ``warm`` (a
+    re-plan has to fit the control period; the caller falls back to P1 + P2 or keeps its
+    plan). Raises :class:`InfeasiblePlanError` as :func:`choose_lane_change` does, and before
+    the GA, naming the path constraint least violated, when no screened end point meets them.
     """
     x20 = float(p20[0])
     lower = np.array([x20 + 2.0 * MIN_STATE_STEP_M, _LAMBDA_MARGIN])
@@ -330,8 +332,11 @@ def choose_state_lane_change(
 
     grid = x20 + np.geomspace(lower[0] - x20, upper[0] - x20, _REACH_SAMPLES)
     seeds = [x for x in (None if previous is None else previous.x23_m,
-                         None if warm is None else float(warm.genes[0])) if x is not None]
-    grid = np.unique(np.concatenate([grid, np.clip(seeds, lower[0], upper[0])]))
+                         None if warm is None else float(warm.genes[0]),
+                         straight_end_x23(p20, heading_rad, curvature_1pm, target_y_m))
+             if x is not None]
+    seeds = np.clip(seeds, lower[0], upper[0])
+    grid = np.unique(np.concatenate([grid, seeds]))
     screened = path_violations(curves(grid))
     total = sum(v for _, v in screened)
     meets = np.nonzero(total == 0.0)[0]
@@ -364,8 +369,9 @@ def choose_state_lane_change(
             worst=[*terms.worst, *extra])
 
     # start near the individual of least J1 among screened ones and the warm start's seed
-    picked = grid[meets[np.linspace(0, meets.size - 1, min(meets.size, _SCREEN_SEEDS))
-                        .round().astype(int)]]
+    spread = meets[np.linspace(0, meets.size - 1, min(meets.size, _SCREEN_SEEDS))
+                   .round().astype(int)]
+    picked = np.union1d(grid[spread], np.intersect1d(grid[meets], seeds))
     genes = np.array([(x23, lam) for lam in _SCREEN_LAMBDAS for x23 in picked]
                      + ([] if warm is None else [tuple(warm.genes)]))
     terms = terms_of(genes)

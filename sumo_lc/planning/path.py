@@ -246,10 +246,11 @@ def lane_change_from_state(
             first, second = half / a, q / half
         ok1 = (first >= lo) & (first <= hi)  # False for NaN and inf
         ok2 = (second >= lo) & (second <= hi)
-        take_first = ok1 & ~(ok2 & (np.abs(end_curvature(second))
-                                    < np.abs(end_curvature(first))))
+        end1, end2 = end_curvature(first), end_curvature(second)
+        take_first = ok1 & ~(ok2 & (np.abs(end2) < np.abs(end1)))
     found = ok1 | ok2
     length = np.where(take_first, first, second)
+    end = np.where(take_first, end1, end2)
     if not found.all():
         # K(L2) = (2/3) (N0 - b L2 / 2) / L2^2 is extreme at lo, hi or L2 = 4 N0 / b
         with np.errstate(over="ignore"):
@@ -262,6 +263,7 @@ def lane_change_from_state(
             better = miss < gap
             best, gap = np.where(better, tangent, best), np.where(better, miss, gap)
         length, gap = np.where(found, length, best), np.where(found, 0.0, gap)
+        end = end_curvature(length)
     else:
         gap = np.zeros_like(reach)
     out = np.empty((*x23.shape, 4, 2))
@@ -273,4 +275,18 @@ def lane_change_from_state(
     out[..., 3, 0] = x23
     out[..., 3, 1] = target_y_m
     return StateCurves(points=out, tangent_m=length, curvature_gap_1pm=gap,
-                       end_curvature_1pm=end_curvature(length))
+                       end_curvature_1pm=end)
+
+
+def straight_end_x23(
+    p20: FloatArray, heading_rad: float, curvature_1pm: float, target_y_m: float
+) -> float | None:
+    """The end point x23 whose curve from the state (:func:`lane_change_from_state`) ends
+    straight, K(1) = 0 as Eq. 25's: y21 = Y, so L2 = dY / sin h0, and the quadratic, linear in
+    x23, gives x23 = x20 + dY cot h0 - 3 k0 dY^2 / sin^3 h0 (the x23 of a paper P2 for any
+    point on it). None when the heading does not point towards Y (L2 would not be positive).
+    The curve it names may still be inadmissible (x21 beyond x23)."""
+    dy, s = target_y_m - float(p20[1]), math.sin(heading_rad)
+    if s == 0.0 or not dy / s > 0.0:
+        return None
+    return float(p20[0]) + dy * math.cos(heading_rad) / s - 3.0 * curvature_1pm * dy**2 / s**3

@@ -250,7 +250,7 @@ def _rebuild_plan(scenario: Scenario, kpis: dict[str, Any], ts: pd.DataFrame,
     config = dataclasses.replace(scenario.planner, velocity_mode=modes[controller])
     try:
         # the run's kpis.csv holds the v_max it planned with (the road's limit for -1)
-        config = config.resolved(float(kpis.get("speed_limit_mps", math.nan)))
+        config = config.resolved(float(kpis.get("v_max_mps", math.nan)))
         plan: Plan = plan_manoeuvre(scenario.situation, config)
     except ValueError:
         return None

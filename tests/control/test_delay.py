@@ -91,6 +91,7 @@ def test_turning_it_off_without_latency_is_refused(load_case) -> None:
     resolve(load_case("case1_72kmh", "controller.latency_compensation=true"), None)
 
 
+@pytest.mark.slow
 def test_case_1_at_five_periods_of_latency_completes_compensated(run_case) -> None:
     run = run_case("case1_72kmh", "perception.latency_steps=5", "simulation.fcd=false")
     k = run.kpis

@@ -30,6 +30,7 @@ def runs() -> dict[str, dict[str, PlanTracking]]:
 
 
 @pytest.mark.parametrize("mode", VELOCITY_MODES)
+@pytest.mark.slow
 def test_a_mismatched_plant_still_tracks_case_1_within_the_bound(
     runs: dict[str, dict[str, PlanTracking]], mode: str
 ) -> None:
@@ -42,6 +43,7 @@ def test_a_mismatched_plant_still_tracks_case_1_within_the_bound(
 
 
 @pytest.mark.parametrize("mode", VELOCITY_MODES)
+@pytest.mark.slow
 def test_the_mismatch_is_in_the_plant_not_in_the_model(
     runs: dict[str, dict[str, PlanTracking]], mode: str
 ) -> None:

@@ -89,6 +89,7 @@ def test_closed_loop_stops_where_the_one_shot_plan_collides(run_case):
     assert "emergency_brake" in phases
 
 
+@pytest.mark.slow
 def test_closed_loop_replans_a_paper_case_and_completes(run_case):
     result = run_case("case1_72kmh", "planner.replan_period=0.2", "simulation.duration=8")
     k = result.kpis

@@ -137,6 +137,7 @@ def _kpis(run) -> pd.Series:
     return pd.Series(run.kpis.to_row()).drop(list(WALL_CLOCK_FIELDS))
 
 
+@pytest.mark.slow
 def test_a_noisy_late_run_is_the_same_run_on_the_same_seed(run_case):
     a, b = _noisy_run(run_case, 0), _noisy_run(run_case, 0)
     c = _noisy_run(run_case, 1, "simulation.duration=1")  # the noise differs from the start
