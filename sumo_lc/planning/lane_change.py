@@ -46,7 +46,7 @@ _QUADRATURE_NODES = 16
 _MIN_STRAIGHT_M = 1.0  # keeps P21 != P22 (|P2'| > 0 everywhere)
 _LAMBDA_MARGIN = 1e-3  # keeps Eq. 22's inequalities strict
 _LOWER_BOUNDS = ("Eq. 23 T >= Tmin", "Eq. 23 S >= Smin")
-WARM_GENERATIONS_FRACTION = 0.15
+WARM_GENERATIONS_FRACTION = 0.1
 """Share of ``planner.ga_generations`` a warm-started GA runs (at least one generation)."""
 WARM_WINDOW = 0.1
 """Half-width of a warm GA's x23 range, as a share of the seed's x23 - x20."""

@@ -31,17 +31,19 @@ the paper's variant. Nothing is optimised, so a start acceleration that the retu
 cannot absorb within the limits makes the re-plan infeasible.
 
 Warm start (``previous``): the previous plan's (x23, lam), moved into the new frame, seeds a
-GA whose x23 range is the seed's +-10 % and which runs 15 % of ``planner.ga_generations``
-(3 of 20; :class:`~sumo_lc.planning.lane_change.WarmStart`). A re-plan has to fit the control
+GA whose x23 range is the seed's +-10 % and which runs 10 % of ``planner.ga_generations``
+(2 of 20; :class:`~sumo_lc.planning.lane_change.WarmStart`). A re-plan has to fit the control
 period, and one period later the optimum has moved little, so a short local search from the
-last answer does the full search's job: over 460 re-plans every 0.1 s along eight paper cases
-its J1 was within 0.3 % of a 40-generation GA's from nothing for 91 %, lower for 55 %, at
-worst 12 % higher. For the single curve, end points screened before the GA compete with the
-seed (``choose_state_lane_change``). Where nothing near the seed is feasible the GA runs again
-cold. The previous plan seeds only a plan of its kind: what is left of a P1 + P2 is a P1 + P2,
-of a P2 or a single curve a single curve; the first single curve after P1 + P2 starts from the
-screening. A plan to another lane centre (a cancel after a finish) is no seed. The SQPs start
-from the previous plan's z12, z13 and z23.
+last answer does the full search's job. For the single curve, end points screened before the
+GA compete with the seed (``choose_state_lane_change``). Measured on the re-plans every 0.1 s
+along eight paper cases (437): J1 within 0.3 % of planning the same state afresh with 40
+generations for 90 %, lower for half, at worst 12 % higher (a P1 + P2); for 58 of the single
+curves, within 1 % of the optimum of a 36 000-point grid search, within 0.3 % for 95 %.
+Where nothing near the seed is feasible the GA runs again cold. The previous plan seeds only
+a plan of its kind: what is left of a P1 + P2 is a P1 + P2, of a P2 or a single curve a
+single curve; the first single curve after P1 + P2 starts from the screening. A plan to
+another lane centre (a cancel after a finish) is no seed. The SQPs start from the previous
+plan's z12, z13 and z23.
 
 Frame: x from the start state's position (P10 = (0, y0)), y the road frame's; the samples
 start at x = 0, time 0 and the caller places them (``controllers.references.placed_at``).
