@@ -4,8 +4,8 @@ constraints, the cancel curve, and the paper's plan from the paper's start state
 Tolerances at the switch (the re-plan's first sample against the state it starts from): 1e-9
 in every quantity (m, rad, 1/m, m/s, m/s^2). The construction makes them exact up to rounding:
 P10 is the state's position, P11 lies on its tangent, the start curvature solves K(0) = k0
-and z1 follows from a0 (replan.py); the largest jump measured over 300 random re-plans was
-5e-14.
+and z1 follows from a0 (replan.py); the largest jump measured over 298 random re-plans was
+1.1e-13 m/s^2 (acceleration; heading 4e-16 rad, curvature 2.5e-15 1/m).
 """
 
 import dataclasses
@@ -122,7 +122,7 @@ def test_a_replan_continues_the_old_reference_and_meets_the_constraints(
     assert_meets_the_constraints(new, config)
 
 
-def test_replans_every_period_along_a_paper_case_continue_each_other():
+def test_replans_every_period_along_a_paper_case_continue_each_other_deterministically():
     situation, config = Situation(20.0, 8.333, 30.0, 2.1, 1.8, 3.5), PlannerConfig(v_max=36.0)
     previous = plan_manoeuvre(situation, config)
     leader_x, elapsed, kinds = situation.gap_m + 2.1, 0.0, []
@@ -139,6 +139,9 @@ def test_replans_every_period_along_a_paper_case_continue_each_other():
         new = replan(state, situation.lane_width_m, seen, config, previous)
         assert_continues(new, state)
         assert_meets_the_constraints(new, config)
+        again = replan(state, situation.lane_width_m, seen, config, previous)  # deterministic
+        for ours, theirs in zip(new.curves, again.curves, strict=True):
+            np.testing.assert_array_equal(ours.control_points, theirs.control_points)
         kinds.append(len(new.curves))
         previous = new
     assert kinds[0] == 2 and kinds[-1] == 1, kinds  # P1 + P2 from P1, one curve after
