@@ -28,6 +28,7 @@ from sumo_lc.controllers.interface import (
 )
 from sumo_lc.controllers.lane_change import TriggeredLaneChange
 from sumo_lc.controllers.references import placed_at
+from sumo_lc.planning.lateral_return import LateralReturn, lateral_return
 from sumo_lc.planning.path import Situation
 from sumo_lc.planning.planner import CurveSequence, Plan, plan_manoeuvre
 from sumo_lc.planning.replan import StartState, replan
@@ -75,7 +76,12 @@ class BezierController(TriggeredLaneChange):
                          ego.x_m)
 
     def _replan(self, start: StartState, target_y_m: float, leader: Neighbour | None,
-                previous: CurveSequence | None) -> CurveSequence:
+                previous: CurveSequence | None) -> CurveSequence | LateralReturn:
+        """The change re-planned from ``start`` (a Bezier re-plan), or for a cancel (target
+        the origin lane) the quintic return of :mod:`sumo_lc.planning.lateral_return`: no
+        curvature-continuous Bezier return exists while the path still turns left."""
+        if target_y_m != self.setup.lane_width_m:
+            return lateral_return(start, target_y_m, self.config)
         situation = (None if leader is None or leader.gap_m <= 0
                      or start.speed_mps <= MIN_CLOSING_SPEED_MPS
                      else self._situation(start.speed_mps, leader, target_y_m))

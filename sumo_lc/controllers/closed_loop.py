@@ -8,9 +8,9 @@ blindly. Every control period of the manoeuvre the :class:`ChangeSupervisor`
    target-lane vehicles) about the rest of its reference;
 2. acts on the verdict: EMERGENCY_BRAKE brakes on the planned path to a stop;
    REPLAN_SPEED re-times the path, braking down to the speed of the vehicle ahead that is
-   too close; CANCEL plans a curve back to the origin lane's centre (the generalised
-   lane-change curve of :mod:`sumo_lc.planning.replan` to y = 0) and takes it if the monitor
-   finds it safe, else aborts; ABORT finishes the change (speed adapted like REPLAN_SPEED
+   too close; CANCEL plans a return to the origin lane's centre (the quintic of
+   :mod:`sumo_lc.planning.lateral_return`, continuous with the reference) and takes it if the
+   monitor finds it safe, else aborts; ABORT finishes the change (speed adapted like REPLAN_SPEED
    when the conflict is ahead);
 3. otherwise re-plans the change from the current reference state every re-plan period, and
    at once when the situation departs from what the plan assumed (the leader's speed by more
@@ -30,6 +30,7 @@ import enum
 import math
 import time
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
@@ -39,7 +40,6 @@ from sumo_lc.controllers.interface import Neighbour, Observation, Phase
 from sumo_lc.controllers.monitor import Decision, MonitorVerdict
 from sumo_lc.controllers.references import placed_at, retimed
 from sumo_lc.errors import InfeasiblePlanError
-from sumo_lc.planning.planner import CurveSequence
 from sumo_lc.planning.replan import StartState
 from sumo_lc.planning.trajectory import Trajectory
 
@@ -109,8 +109,17 @@ class ClosedLoopStats:
                 else math.nan)
 
 
-Replanner = Callable[[StartState, float, "Neighbour | None", "CurveSequence | None"],
-                     CurveSequence]
+class Manoeuvre(Protocol):
+    """What the supervisor needs of a plan: samples in its start's frame, and when its
+    collision-avoidance curve ends (0 without one)."""
+
+    @property
+    def collision_avoidance_time_s(self) -> float: ...
+
+    def sample(self, dt_s: float, tail_s: float = 0.0) -> Trajectory: ...
+
+
+Replanner = Callable[[StartState, float, "Neighbour | None", "Manoeuvre | None"], Manoeuvre]
 """``(start, target_y_m, leader, previous) -> plan`` in the start's frame: the Bezier
 controller's :func:`~sumo_lc.planning.replan.replan` with its settings; ``leader`` is the
 leader to avoid (None after the joint and for a cancel), ``previous`` seeds the GA."""
@@ -136,7 +145,7 @@ class ChangeSupervisor:
     change or an abort, in the origin lane after a cancel).
     """
 
-    def __init__(self, reference: Trajectory, plan: CurveSequence, obs: Observation,
+    def __init__(self, reference: Trajectory, plan: Manoeuvre, obs: Observation,
                  replan: Replanner, *, lane_width_m: float, step_s: float,
                  replan_period_s: float, tail_s: float, config: MonitorConfig,
                  max_brake_mps2: float, collision_avoidance_end_s: float,
@@ -270,7 +279,7 @@ class ChangeSupervisor:
         return True
 
     def _planned(self, obs: Observation, target_y_m: float, leader: Neighbour | None,
-                 previous: CurveSequence | None) -> tuple[Trajectory, CurveSequence] | None:
+                 previous: Manoeuvre | None) -> tuple[Trajectory, Manoeuvre] | None:
         start = StartState.on(self.reference, obs.time_s)
         local = dataclasses.replace(start, x_m=start.x_m - self.origin_x_m)
         t0 = time.perf_counter()
@@ -285,14 +294,13 @@ class ChangeSupervisor:
                               start.x_m)
         return reference, plan
 
-    def _adopt(self, reference: Trajectory, plan: CurveSequence, target_y_m: float,
+    def _adopt(self, reference: Trajectory, plan: Manoeuvre, target_y_m: float,
                obs: Observation) -> None:
         self.reference, self.plan = reference, plan
         self.origin_x_m = float(reference.x_m[0])
         self.target_y_m = target_y_m
         self.end_s = change_end_s(reference, target_y_m)
-        self.collision_avoidance_end_s = obs.time_s + getattr(
-            plan, "collision_avoidance_time_s", 0.0)
+        self.collision_avoidance_end_s = obs.time_s + plan.collision_avoidance_time_s
         self.assumed = Assumptions.of(obs)
 
 

@@ -12,9 +12,13 @@ from hypothesis import strategies as st
 
 from sumo_lc.controllers.closed_loop import change_end_s
 from sumo_lc.controllers.references import retimed
+from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.kpi.outcomes import Outcome
 from sumo_lc.kpi.phases import EMERGENCY_DECEL_MPS2, unfinished_outcome
+from sumo_lc.planning.config import PlannerConfig
+from sumo_lc.planning.lateral_return import lateral_return
 from sumo_lc.planning.quintic import quintic_lane_change
+from sumo_lc.planning.replan import StartState
 
 W = 3.5
 CHANGE = quintic_lane_change(20.0, 4.0, lateral_m=W, dt_s=0.02, tail_s=6.0)
@@ -98,3 +102,27 @@ def test_closed_loop_replans_a_paper_case_and_completes(run_case):
     notes = set(result.timeseries["note"])
     assert any(n.startswith("re-planned") for n in notes)
     assert k.max_lateral_error_m < 0.05
+
+
+@given(y0=st.floats(0.0, 1.7), heading=st.floats(-0.05, 0.12), curvature=st.floats(-0.01, 0.01),
+       speed=st.floats(8.0, 35.0), accel=st.floats(-1.5, 1.5))
+@settings(max_examples=60, deadline=None)
+def test_a_cancel_continues_the_reference_and_ends_on_the_origin_lane(y0, heading, curvature,
+                                                                      speed, accel):
+    config = PlannerConfig().resolved(36.0)
+    start = StartState(0.0, y0, heading, curvature, speed, accel)
+    try:
+        back = lateral_return(start, 0.0, config)
+    except InfeasiblePlanError:
+        return  # a return this sharp is refused, never returned out of limits
+    ref = back.sample(0.02, tail_s=1.0)
+    first = StartState.on(ref, 0.0)
+    assert first.x_m == pytest.approx(0.0, abs=1e-12)
+    assert first.y_m == pytest.approx(y0, abs=1e-9)
+    assert first.heading_rad == pytest.approx(heading, abs=1e-9)
+    assert first.curvature_1pm == pytest.approx(curvature, abs=1e-9)
+    assert first.speed_mps == pytest.approx(speed, abs=1e-9)
+    assert first.accel_mps2 == pytest.approx(accel, abs=1e-9)
+    assert ref.y_m[-1] == pytest.approx(0.0, abs=1e-9) and abs(ref.heading_rad[-1]) < 1e-9
+    dense = back.sample(0.002)
+    assert np.abs(dense.ay_mps2).max() <= config.lateral_accel_limit_mps2 + 1e-6
