@@ -220,10 +220,14 @@ class ChangeSupervisor:
 
     # ------------------------------------------------------------------ decisions
     def _check(self, reference: Trajectory, obs: Observation,
-               accelerations: dict[str, float]) -> MonitorVerdict:
+               accelerations: dict[str, float],
+               target_y_m: float | None = None) -> MonitorVerdict:
+        """The monitor on ``reference`` until its move to ``target_y_m`` (default the
+        current target) ends."""
+        target = self.target_y_m if target_y_m is None else target_y_m
         return monitor.check(reference, obs.time_s, obs.ego, obs.surroundings, accelerations,
                              self.lane_width_m, self.config,
-                             end_s=change_end_s(reference, self.target_y_m),
+                             end_s=change_end_s(reference, target),
                              leader_margin_m=self.leader_margin_m)
 
     def _count(self, decision: Decision) -> None:
@@ -236,7 +240,12 @@ class ChangeSupervisor:
         candidate = self._planned(obs, 0.0, None, None)
         if candidate is not None:
             reference, plan = candidate
-            if not self._check(reference, obs, accelerations).conflict:
+            leader = obs.surroundings.leader
+            if leader is not None and leader.speed_mps < float(reference.speed_mps[0]):
+                # back behind the slow leader: brake to its speed on the way
+                reference = retimed(reference, obs.time_s, leader.speed_mps,
+                                    SPEED_ADAPTATION_DECEL_MPS2)
+            if not self._check(reference, obs, accelerations, 0.0).conflict:
                 self._adopt(reference, plan, 0.0, obs)
                 self.mode = Mode.CANCEL
                 self.note = f"cancel: {verdict.reason}"
