@@ -32,14 +32,32 @@ from sumo_lc.planning.trajectory import Trajectory
 
 RETRY_PERIOD_S = 0.5
 """How often a change that could not be planned is tried again while waiting [s]."""
+EARLY_DECISION_DECEL_MPS2 = 2.0
+"""Evaluated every period: once following the leader would need this much constant braking
+(:func:`following_decel_mps2`), the choice between changing lane and following is made now,
+even before the trigger gap, so that following stays comfortable when the change is refused
+(the IDM's comfortable deceleration is 3 m/s^2)."""
 EXPECTED_LANE_CHANGE_S = 4.0
 """Duration over which gap acceptance predicts the target-lane gaps [s] (the paper's cases
 plan 3.3 s at 72 km/h and 6.6 s at 36 km/h, of which the ego is beside the target lane for
 the second half)."""
 
 
+def following_decel_mps2(speed_mps: float, leader: Neighbour,
+                         standstill_gap_m: float = 2.0) -> float:
+    """The constant deceleration [m/s^2] that brings the ego down to the leader's speed at
+    ``standstill_gap_m`` behind it: closing^2 / (2 (gap - s0)) (0 when not closing; inf when
+    already inside s0)."""
+    closing = speed_mps - leader.speed_mps
+    if closing <= 0.0:
+        return 0.0
+    room = leader.gap_m - standstill_gap_m
+    return math.inf if room <= 0.0 else closing * closing / (2.0 * room)
+
+
 class TriggeredLaneChange:
-    """Keep the lane, trigger at ``simulation.trigger_gap``, accept a gap, plan, track.
+    """Keep the lane, trigger at ``simulation.trigger_gap`` (or earlier, once following would
+    need :data:`EARLY_DECISION_DECEL_MPS2`), accept a gap, plan, track.
 
     The settings come from the scenario at :meth:`reset`: ``[simulation]`` trigger gap, gap
     acceptance and its thresholds; the IDM's desired speed is the ego's start speed. The first
@@ -88,7 +106,9 @@ class TriggeredLaneChange:
             return self._follow_in_target_lane(observation)
         obs, ego = observation, observation.ego
         leader = obs.surroundings.leader
-        if leader is not None and leader.gap_m <= self.trigger_gap_m + 1e-9:
+        if leader is not None and (leader.gap_m <= self.trigger_gap_m + 1e-9
+                                   or following_decel_mps2(ego.speed_mps, leader)
+                                   >= EARLY_DECISION_DECEL_MPS2):
             self._triggered = True
         accel = self.following.acceleration(ego.speed_mps, leader)
         keep_lane = keep_lane_reference(obs.time_s, ego.x_m, ego.speed_mps, accel,

@@ -10,7 +10,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from sumo_lc.controllers.bezier import BezierVariable
 from sumo_lc.controllers.closed_loop import change_end_s
+from sumo_lc.controllers.interface import (
+    EgoBody,
+    Neighbour,
+    Observation,
+    Phase,
+    RunSetup,
+    Surroundings,
+)
+from sumo_lc.controllers.lane_change import following_decel_mps2
 from sumo_lc.controllers.references import retimed
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.kpi.outcomes import Outcome
@@ -126,3 +136,27 @@ def test_a_cancel_continues_the_reference_and_ends_on_the_origin_lane(y0, headin
     assert ref.y_m[-1] == pytest.approx(0.0, abs=1e-9) and abs(ref.heading_rad[-1]) < 1e-9
     dense = back.sample(0.002)
     assert np.abs(dense.ay_mps2).max() <= config.lateral_accel_limit_mps2 + 1e-6
+
+
+def test_following_braking_closed_form():
+    leader = Neighbour("L", 30.0, 8.0, 100.0)
+    assert following_decel_mps2(20.0, leader) == pytest.approx(12.0**2 / (2 * 28.0))
+    assert following_decel_mps2(8.0, leader) == 0.0
+    assert following_decel_mps2(20.0, Neighbour("L", 1.0, 8.0, 100.0)) == math.inf
+
+
+def test_the_change_is_decided_before_the_trigger_gap_once_following_would_brake_hard(
+        load_case):
+    # trigger gap 15 m, but following from 30 m at 11.7 m/s closing needs 2.4 m/s^2: decide now
+    scenario = load_case("case1_72kmh", "simulation.trigger_gap=15")
+    controller = BezierVariable()
+    controller.reset(RunSetup(scenario=scenario, step_s=0.02, start_time_s=0.0,
+                              end_time_s=40.0, lane_width_m=W, speed_limit_mps=36.0))
+    ego = EgoBody(100.0, 0.0, 0.0, 20.0, 4.6, 1.8, 2.1)
+    leader = Neighbour("leader", 30.0, 8.333, 134.7, True, 130.0, 0.0, 0.0, 4.6, 1.8)
+    action = controller.step(Observation(0, 0.0, ego, Surroundings(leader, None, None, None)))
+    assert action.phase is Phase.LANE_CHANGE
+    far = Neighbour("leader", 80.0, 8.333, 184.7, True, 180.0, 0.0, 0.0, 4.6, 1.8)
+    controller.reset(controller.setup)
+    action = controller.step(Observation(0, 0.0, ego, Surroundings(far, None, None, None)))
+    assert action.phase is Phase.KEEP_LANE  # 80 m: following needs 0.9 m/s^2, no decision yet
