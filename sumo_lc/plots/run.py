@@ -16,6 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from sumo_lc.config.scenario import Scenario
@@ -48,14 +49,31 @@ def _panel(ax: plt.Axes, x, actual, reference, label: str, xlabel: str, ylabel: 
     ax.legend(fontsize=8)
 
 
+_SHADED_PHASES = {Phase.LANE_CHANGE: _PHASE_COLOUR, Phase.CANCEL: "tab:purple",
+                  Phase.ABORT: "tab:orange", Phase.EMERGENCY_BRAKE: "tab:red"}
+"""The phases shaded in the time panels, and their colours."""
+
+
 def _shade_phase(ax: plt.Axes, t: np.ndarray, phase: pd.Series) -> None:
-    """Shade the steps whose phase is the lane change."""
-    inside = (phase.astype(str) == Phase.LANE_CHANGE.value).to_numpy()
-    if not inside.any():
-        return
-    edges = np.flatnonzero(np.diff(np.r_[0, inside.astype(int), 0]))
-    for start, stop in zip(edges[::2], edges[1::2], strict=True):
-        ax.axvspan(t[start], t[stop - 1], color=_PHASE_COLOUR, alpha=0.08, lw=0, zorder=0)
+    """Shade the steps of the lane change and of a cancel, abort or emergency brake."""
+    text = phase.astype(str).to_numpy()
+    for shaded, colour in _SHADED_PHASES.items():
+        inside = text == shaded.value
+        if not inside.any():
+            continue
+        edges = np.flatnonzero(np.diff(np.r_[0, inside.astype(int), 0]))
+        for start, stop in zip(edges[::2], edges[1::2], strict=True):
+            ax.axvspan(t[start], t[stop - 1], color=colour, alpha=0.08, lw=0, zorder=0)
+
+
+def _mark_replans(ax: plt.Axes, t: np.ndarray, notes: pd.Series | None) -> bool:
+    """Tick the steps at which a closed-loop controller adopted a re-plan; whether any."""
+    if notes is None:
+        return False
+    replanned = notes.astype(str).str.startswith("re-planned").to_numpy()
+    for when in t[replanned & ~np.r_[False, replanned[:-1]]]:
+        ax.axvline(when, color="tab:green", lw=0.6, alpha=0.5, zorder=0)
+    return bool(replanned.any())
 
 
 def _ttc(values: pd.Series) -> np.ndarray:
@@ -198,14 +216,19 @@ def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5) 
         ax.set_xlabel(time_label)
     for ax in time_axes:
         _shade_phase(ax, t, ts["phase"])
+    replanned = _mark_replans(ax_b, t, ts.get("note"))
     if t[-1] > t[0]:  # a run of one step has no span to set
         ax_b.set_xlim(float(t[0]), float(t[-1]))
     for ax in (ax_a, *time_axes):
         ax.grid(alpha=0.3)
-    if (ts["phase"].astype(str) == Phase.LANE_CHANGE.value).any():
-        fig.legend(handles=[Patch(color=_PHASE_COLOUR, alpha=0.25,
-                                  label="phase: lane change (shaded)")],
-                   loc="outside lower center", fontsize=8, frameon=False)
+    phases = set(ts["phase"].astype(str))
+    handles = [Patch(color=colour, alpha=0.25, label=f"phase: {shaded.value.replace('_', ' ')}")
+               for shaded, colour in _SHADED_PHASES.items() if shaded.value in phases]
+    if replanned:
+        handles.append(Line2D([], [], color="tab:green", lw=0.8, label="re-plan adopted (b)"))
+    if handles:
+        fig.legend(handles=handles, loc="outside lower center", fontsize=8, frameon=False,
+                   ncols=len(handles))
     if title:
         fig.suptitle(title)
     return fig
