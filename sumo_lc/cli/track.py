@@ -23,26 +23,20 @@ import dataclasses
 import datetime as dt
 from pathlib import Path
 
-import sumo_lc
 from sumo_lc.cli.folders import prepare_out_folder
 from sumo_lc.cli.plan import road_planner
 from sumo_lc.config.scenario import Scenario, load_scenario, parse_assignment
 from sumo_lc.control.plan_tracking import (
-    TAIL_S,
-    VELOCITY_MODES,
     PlanTracking,
-    build_controller,
     kpi_table,
     summary_lines,
     timeseries_table,
-    with_velocity_mode,
+    track_scenario,
 )
-from sumo_lc.control.tracking import track
 from sumo_lc.controllers.registry import VELOCITY_MODE_KEY
 from sumo_lc.errors import ScenarioError
 from sumo_lc.kpi.limits import LimitExcess, MotionLimits
 from sumo_lc.kpi.tracking import compute_kpis
-from sumo_lc.vehicle.mismatch import plant_params
 
 RESULTS_DIR = Path("results")
 
@@ -79,22 +73,11 @@ def limit_warnings(runs: dict[str, PlanTracking]) -> list[str]:
 
 
 def track_on_plant(scenario: Scenario) -> dict[str, PlanTracking]:
-    """:func:`~sumo_lc.control.plan_tracking.track_scenario` on the scenario's plant: each
-    speed mode planned, then tracked by one MPC built on the nominal ``scenario.vehicle``
-    driving the plant ``plant_params(scenario.vehicle, scenario.plant)``.
-
-    Raises :class:`~sumo_lc.errors.ParameterError` for an implausible plant, before planning.
-    """
-    plant = plant_params(scenario.vehicle, scenario.plant)
-    mpc = build_controller(scenario)
-    runs = {}
-    for mode in VELOCITY_MODES:
-        moded = with_velocity_mode(scenario, mode)
-        plan = sumo_lc.plan(moded)
-        reference = plan.sample(moded.controller.sample_time, tail_s=TAIL_S)
-        result = track(reference, moded.vehicle, moded.controller, mpc=mpc, plant=plant)
-        runs[mode] = PlanTracking(scenario=moded, plan=plan, reference=reference, result=result)
-    return runs
+    """:func:`~sumo_lc.control.plan_tracking.track_scenario`: each speed mode planned, then
+    tracked by one MPC built on the nominal ``scenario.vehicle`` driving the plant
+    ``plant_params(scenario.vehicle, scenario.plant)`` (an implausible one was refused when
+    the scenario loaded)."""
+    return track_scenario(scenario)
 
 
 def cmd_track(args: argparse.Namespace) -> int:
@@ -106,7 +89,6 @@ def cmd_track(args: argparse.Namespace) -> int:
         raise ScenarioError(
             f"--set {VELOCITY_MODE_KEY}: 'sumo-lc track' tracks both speed modes and would "
             "ignore it; drop it (or use 'sumo-lc plan' for one mode)")
-    plant_params(scenario.vehicle, scenario.plant)  # refuse an implausible plant up front
     folder = prepare_out_folder(args.out if args.out is not None
                                 else default_folder(scenario.name), keep=False)
     runs = {mode: with_limit_kpis(run) for mode, run in track_on_plant(scenario).items()}

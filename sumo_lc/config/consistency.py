@@ -11,9 +11,10 @@ the scenario: the loader importing them would close an import cycle.
 from __future__ import annotations
 
 from sumo_lc.config.sections import MonitorConfig, SimulationConfig
-from sumo_lc.errors import ScenarioError
+from sumo_lc.errors import ParameterError, ScenarioError
 from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.units import GRAVITY_MPS2
+from sumo_lc.vehicle.mismatch import PlantConfig, plant_params
 from sumo_lc.vehicle.params import VehicleParams
 
 _TOLERANCE = 1e-12
@@ -21,7 +22,7 @@ _TOLERANCE = 1e-12
 
 def check_across_sections(origin: str, *, monitor: MonitorConfig, vehicle: VehicleParams,
                           planner: PlannerConfig, simulation: SimulationConfig,
-                          **_other_sections: object) -> None:
+                          plant: PlantConfig, **_other_sections: object) -> None:
     """Raise :class:`~sumo_lc.errors.ScenarioError` (one line naming both keys, their values
     and what is allowed, prefixed with ``origin``) on the first of the following; the
     sections come by name (``check_across_sections(origin, **sections)``):
@@ -29,9 +30,16 @@ def check_across_sections(origin: str, *, monitor: MonitorConfig, vehicle: Vehic
     * ``monitor.min_brake`` or ``monitor.max_brake`` above the friction limit
       ``vehicle.friction`` * g while the monitor is on (``planner.replan_period`` > 0): no
       vehicle on that road brakes harder;
+    * a ``[plant]`` that makes an implausible vehicle of ``[vehicle]``
+      (:func:`~sumo_lc.vehicle.mismatch.plant_params`);
     * ``planner.replan_period`` > 0 but shorter than ``simulation.step_length``, the control
       period at which re-plans can happen.
     """
+    try:
+        plant_params(vehicle, plant)
+    except ParameterError as err:
+        raise ScenarioError(
+            f"{origin}: {err.key} = {err.value!r}: expected {err.allowed}") from None
     limit = vehicle.friction * GRAVITY_MPS2
     for key in ("min_brake", "max_brake") if planner.replan_period > 0 else ():
         value = getattr(monitor, key)

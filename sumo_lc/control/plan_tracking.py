@@ -21,6 +21,7 @@ from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import TrackingResult, track
 from sumo_lc.planning.planner import Plan
 from sumo_lc.planning.trajectory import Trajectory
+from sumo_lc.vehicle.mismatch import plant_params
 
 VELOCITY_MODES = ("variable", "constant")
 """The speed modes of the paper's comparison, in the order they are run and tabulated."""
@@ -81,7 +82,8 @@ def build_controller(scenario: Scenario) -> MpcController:
 def track_plan(
     scenario: Scenario, mode: str, mpc: MpcController | None = None, tail_s: float = TAIL_S
 ) -> PlanTracking:
-    """Plan ``scenario`` with speed mode ``mode`` and track it with the MPC on the plant.
+    """Plan ``scenario`` with speed mode ``mode`` and track it with the MPC (built on the
+    nominal ``[vehicle]``) on the plant ``[plant]`` makes of it.
 
     The plan is sampled every ``controller.sample_time`` up to its end plus ``tail_s``
     straight on; the loop starts on the reference and runs to the last sample. ``mpc`` is
@@ -91,7 +93,8 @@ def track_plan(
     moded = with_velocity_mode(scenario, mode)
     plan = sumo_lc.plan(moded)
     reference = plan.sample(moded.controller.sample_time, tail_s=tail_s)
-    result = track(reference, moded.vehicle, moded.controller, mpc=mpc)
+    result = track(reference, moded.vehicle, moded.controller, mpc=mpc,
+                   plant=plant_params(moded.vehicle, moded.plant))
     return PlanTracking(scenario=moded, plan=plan, reference=reference, result=result)
 
 

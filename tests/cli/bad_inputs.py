@@ -163,7 +163,8 @@ CASES: tuple[BadInput, ...] = (
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "plant.friction=0"),
              "plant.friction = 0.0: expected -1 (nominal) or a positive number"),
     BadInput(("track", "--scenario", "case1_72kmh", "--set", "plant.tyre_stiffness_scale=0.1"),
-             "plant.tyre_stiffness_scale = 0.1: scales that leave the plant a plausible vehicle"),
+             "plant.tyre_stiffness_scale = 0.1: expected scales that leave the plant a plausible "
+             "vehicle"),
     # the closed loop: re-planning and the safety monitor
     BadInput(("sweep", "--scenario", "case2_36kmh", "--seeds", "0", "--set",
               "planner.replan_period=0.01"),
@@ -193,6 +194,17 @@ CASES: tuple[BadInput, ...] = (
     BadInput(("plan", "--scenario", "case1_72kmh", "--set", "planner.v_max=0"),
              "planner.v_max = 0.0: expected -1 (the road's speed limit) or a number in "
              "(0, 70] m/s"),
+    # the scripted cut-in
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "cut_in.speed=15"),
+             "cut_in.speed = 15.0: expected its default 12.0 while cut_in.time = -1 (no cut-in "
+             "car)"),
+    BadInput(("run", "--scenario", "cut_in", "--set", "cut_in.time=-0.5"),
+             "cut_in.time = -0.5: expected -1 (no cut-in) or a number in [0, 600] s"),
+    BadInput(("run", "--scenario", "cut_in", "--set", "cut_in.gap=30"),
+             "cut_in.gap = 30.0 m: expected more than leader.gap + leader.length = 34.6 m"),
+    BadInput(("run", "--scenario", "cut_in", "--set", "cut_in.speed=5"),
+             "the leader (leader.speed = 8.333 m/s) reaches the cut-in car (cut_in.speed = 5.0 "
+             "m/s, 5.4 m ahead) at t = 1.62 s, before it has left the ego's lane"),
 )
 
 
