@@ -15,8 +15,6 @@ import dataclasses
 import math
 from typing import ClassVar
 
-import numpy as np
-
 from sumo_lc.controllers.closed_loop import ChangeSupervisor, ClosedLoopStats, Mode
 from sumo_lc.controllers.interface import (
     Action,
@@ -27,6 +25,7 @@ from sumo_lc.controllers.interface import (
     RunSetup,
 )
 from sumo_lc.controllers.lane_change import TriggeredLaneChange
+from sumo_lc.controllers.monitor import AccelerationEstimator
 from sumo_lc.controllers.references import placed_at
 from sumo_lc.planning.lateral_return import LateralReturn, lateral_return
 from sumo_lc.planning.path import Situation
@@ -55,6 +54,7 @@ class BezierController(TriggeredLaneChange):
         self.plan: Plan | None = None
         self.replan_period_s = scenario.planner.replan_period
         self.supervisor: ChangeSupervisor | None = None
+        self.estimator = AccelerationEstimator()
         self._stats: list[ClosedLoopStats] = []
 
     def _situation(self, speed_mps: float, leader: Neighbour, lane_width_m: float) -> Situation:
@@ -90,6 +90,7 @@ class BezierController(TriggeredLaneChange):
     def step(self, observation: Observation) -> Action:
         if self.replan_period_s <= 0:
             return super().step(observation)
+        self.estimator.update(observation.surroundings, observation.time_s)
         sup = self.supervisor
         if sup is None:
             action = super().step(observation)
@@ -100,10 +101,12 @@ class BezierController(TriggeredLaneChange):
                     replan_period_s=self.replan_period_s,
                     tail_s=max(self.setup.end_time_s - observation.time_s, 0.0) + 1.0,
                     config=self.setup.scenario.monitor,
-                    max_brake_mps2=self.setup.scenario.monitor.max_brake,
+                    max_brake_mps2=min(self.setup.scenario.monitor.max_brake,
+                                       -self.setup.scenario.controller.min_accel),
                     collision_avoidance_end_s=observation.time_s
                     + self.plan.collision_avoidance_time_s,
-                    leader_margin_m=self.config.min_reserved_distance)
+                    leader_margin_m=self.config.min_reserved_distance,
+                    estimator=self.estimator)
             return action
         if sup.finished:
             if sup.mode is Mode.CANCEL:  # back in the origin lane: keep it, try again later
@@ -121,16 +124,11 @@ class BezierController(TriggeredLaneChange):
         stats = self._stats + ([self.supervisor.stats()] if self.supervisor else [])
         if not stats:
             return base
-        times = [t for s in stats for t in s.replan_times_s]
-        decisions: dict[str, int] = {}
-        for s in stats:
-            for name, count in s.decisions.items():
-                decisions[name] = decisions.get(name, 0) + count
+        total = ClosedLoopStats.merged(stats)
         return dataclasses.replace(
-            base, replans=sum(s.replans for s in stats),
-            replan_time_median_s=float(np.median(times)) if times else math.nan,
-            replan_time_p99_s=float(np.percentile(times, 99)) if times else math.nan,
-            monitor_decisions=tuple(sorted(decisions.items())))
+            base, replans=total.replans, replan_time_median_s=total.replan_time_median_s,
+            replan_time_p99_s=total.replan_time_p99_s,
+            monitor_decisions=tuple(sorted(total.decisions.items())))
 
     def planned_duration_s(self) -> float:
         return self.plan.manoeuvre_time_s if self.plan is not None else math.nan

@@ -37,6 +37,7 @@ import numpy as np
 from sumo_lc.config.sections import MonitorConfig
 from sumo_lc.controllers import monitor
 from sumo_lc.controllers.interface import Neighbour, Observation, Phase
+from sumo_lc.controllers.lane_change import lateral_move_end_s
 from sumo_lc.controllers.monitor import Decision, MonitorVerdict
 from sumo_lc.controllers.references import placed_at, retimed
 from sumo_lc.errors import InfeasiblePlanError
@@ -48,8 +49,6 @@ DEPARTURE_SPEED_MPS = 1.0
 SPEED_ADAPTATION_DECEL_MPS2 = 3.0
 """Deceleration of a speed re-plan (REPLAN_SPEED, an abort behind a vehicle ahead) [m/s^2]:
 firm but not an emergency (SUMO's default vType decelerates at 4.5)."""
-SETTLED_OFFSET_M = 0.01
-"""A reference within this of its target lane's centre (and straight) has ended its change."""
 
 
 class Mode(enum.Enum):
@@ -59,6 +58,11 @@ class Mode(enum.Enum):
     CANCEL = "cancel"
     ABORT = "abort"
     EMERGENCY = "emergency"
+
+
+_TRACKING = {Mode.CHANGE: "tracking the plan", Mode.CANCEL: "returning to the origin lane",
+             Mode.ABORT: "finishing the change", Mode.EMERGENCY: "braking to a stop"}
+"""The note of a step without a new decision (a decision's note is its own step's)."""
 
 
 _PHASES = {Mode.CHANGE: Phase.LANE_CHANGE, Mode.CANCEL: Phase.CANCEL, Mode.ABORT: Phase.ABORT,
@@ -99,6 +103,15 @@ class ClosedLoopStats:
     decisions: dict[str, int]
     """How often the monitor's verdict switched to each decision (``Decision`` values)."""
 
+    @classmethod
+    def merged(cls, parts: list[ClosedLoopStats]) -> ClosedLoopStats:
+        """Several manoeuvres of one run (a cancel, then another try) as one."""
+        decisions: collections.Counter[str] = collections.Counter()
+        for part in parts:
+            decisions.update(part.decisions)
+        return cls(sum(p.replans for p in parts),
+                   tuple(t for p in parts for t in p.replan_times_s), dict(decisions))
+
     @property
     def replan_time_median_s(self) -> float:
         return float(np.median(self.replan_times_s)) if self.replan_times_s else math.nan
@@ -125,18 +138,6 @@ controller's :func:`~sumo_lc.planning.replan.replan` with its settings; ``leader
 leader to avoid (None after the joint and for a cancel), ``previous`` seeds the GA."""
 
 
-def change_end_s(reference: Trajectory, target_y_m: float) -> float:
-    """When ``reference`` has ended its lateral move: the first time from which it stays
-    within :data:`SETTLED_OFFSET_M` of ``target_y_m`` with zero curvature [s]."""
-    moving = (np.abs(reference.y_m - target_y_m) > SETTLED_OFFSET_M) | (
-        np.abs(reference.curvature_1pm) > 1e-9)
-    index = np.flatnonzero(moving)
-    if index.size == 0:
-        return float(reference.time_s[0])
-    last = int(index[-1]) + 1
-    return float(reference.time_s[min(last, reference.time_s.size - 1)])
-
-
 class ChangeSupervisor:
     """Drives one lane change in the closed loop (see the module docstring).
 
@@ -149,7 +150,7 @@ class ChangeSupervisor:
                  replan: Replanner, *, lane_width_m: float, step_s: float,
                  replan_period_s: float, tail_s: float, config: MonitorConfig,
                  max_brake_mps2: float, collision_avoidance_end_s: float,
-                 leader_margin_m: float) -> None:
+                 leader_margin_m: float, estimator: monitor.AccelerationEstimator) -> None:
         self.reference = reference
         self.plan = plan
         self.origin_x_m = float(reference.x_m[0])
@@ -164,10 +165,9 @@ class ChangeSupervisor:
         self.collision_avoidance_end_s = collision_avoidance_end_s
         self.leader_margin_m = leader_margin_m
         self._replan = replan
-        self.end_s = change_end_s(reference, self.target_y_m)
+        self.end_s = lateral_move_end_s(reference, self.target_y_m)
         self.assumed = Assumptions.of(obs)
-        self.estimator = monitor.AccelerationEstimator()
-        self.estimator.update(obs.surroundings, obs.time_s)
+        self.estimator = estimator
         self._next_replan_s = obs.time_s + replan_period_s
         self._last_decision = Decision.CONTINUE
         self._decisions: collections.Counter[str] = collections.Counter()
@@ -191,9 +191,10 @@ class ChangeSupervisor:
     def step(self, obs: Observation) -> Trajectory:
         """The reference to track from this period on."""
         self._now_s = t = obs.time_s
-        accelerations = self.estimator.update(obs.surroundings, t)
+        accelerations = self.estimator.estimates()
         if self.mode is Mode.EMERGENCY or t >= self.end_s:
             return self.reference
+        self.note = _TRACKING[self.mode]
         verdict = self._check(self.reference, obs, accelerations)
         self._count(verdict.decision)
         if verdict.decision is Decision.EMERGENCY_BRAKE:
@@ -205,7 +206,8 @@ class ChangeSupervisor:
         elif verdict.decision is Decision.ABORT and self.mode is Mode.CHANGE:
             self.mode = Mode.ABORT
             self.note = f"abort: {verdict.reason}"
-        elif verdict.decision in (Decision.REPLAN_SPEED, Decision.ABORT):
+        elif verdict.decision in (Decision.REPLAN_SPEED, Decision.ABORT, Decision.CANCEL):
+            # CANCEL here: already cancelling or aborting; adapt the speed as for an abort
             escaped = (verdict.decision is Decision.REPLAN_SPEED
                        and verdict.conflict.role is monitor.Role.LEADER
                        and self.mode is Mode.CHANGE
@@ -227,7 +229,7 @@ class ChangeSupervisor:
         target = self.target_y_m if target_y_m is None else target_y_m
         return monitor.check(reference, obs.time_s, obs.ego, obs.surroundings, accelerations,
                              self.lane_width_m, self.config,
-                             end_s=change_end_s(reference, target),
+                             end_s=lateral_move_end_s(reference, target),
                              leader_margin_m=self.leader_margin_m)
 
     def _count(self, decision: Decision) -> None:
@@ -264,7 +266,7 @@ class ChangeSupervisor:
         if current > ahead.speed_mps + 1e-6:
             self.reference = retimed(self.reference, obs.time_s, ahead.speed_mps,
                                      SPEED_ADAPTATION_DECEL_MPS2)
-            self.end_s = change_end_s(self.reference, self.target_y_m)
+            self.end_s = lateral_move_end_s(self.reference, self.target_y_m)
             self._next_replan_s = obs.time_s + self.replan_period_s
         self.note = f"speed re-planned: {verdict.reason}"
 
@@ -277,10 +279,12 @@ class ChangeSupervisor:
         candidate = self._planned(obs, self.target_y_m,
                                   obs.surroundings.leader if before_joint else None, self.plan)
         if candidate is None:
+            self.assumed = Assumptions.of(obs)  # no re-plan storm: next try at the period
             return False
         reference, plan = candidate
         if self._check(reference, obs, accelerations).conflict:
             self.note = f"re-plan refused by the monitor ({why})"
+            self.assumed = Assumptions.of(obs)
             return False
         self._adopt(reference, plan, self.target_y_m, obs)
         self._replans += 1
@@ -308,7 +312,7 @@ class ChangeSupervisor:
         self.reference, self.plan = reference, plan
         self.origin_x_m = float(reference.x_m[0])
         self.target_y_m = target_y_m
-        self.end_s = change_end_s(reference, target_y_m)
+        self.end_s = lateral_move_end_s(reference, target_y_m)
         self.collision_avoidance_end_s = obs.time_s + plan.collision_avoidance_time_s
         self.assumed = Assumptions.of(obs)
 

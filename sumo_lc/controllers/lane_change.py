@@ -3,8 +3,9 @@
 :class:`TriggeredLaneChange` keeps the lane (at its speed, or behind the leader with the IDM
 while the target lane is not free) until the gap to the leader falls to the trigger gap, then
 asks :meth:`~TriggeredLaneChange.plan_change` for a manoeuvre once the target lane is
-accepted, tracks it to its end, and then drives on along the target lane's centre behind
-its new leader (the same IDM) until the run ends. A subclass only plans: the Bezier controllers
+accepted, tracks it to the end of its lateral move, and then drives on along the target
+lane's centre behind its new leader (the IDM, its desired speed the plan's final one) until
+the run ends. A subclass only plans: the Bezier controllers
 (the paper's method) and the quintic baseline are both this class with another planner.
 Written against the public controller interface alone (:mod:`sumo_lc.controllers.interface`).
 """
@@ -14,6 +15,8 @@ from __future__ import annotations
 import math
 import time
 from typing import ClassVar
+
+import numpy as np
 
 from sumo_lc.controllers.decision import FollowingModel, GapThresholds, GapVerdict, accept_gap
 from sumo_lc.controllers.interface import (
@@ -41,6 +44,19 @@ EXPECTED_LANE_CHANGE_S = 4.0
 """Duration over which gap acceptance predicts the target-lane gaps [s] (the paper's cases
 plan 3.3 s at 72 km/h and 6.6 s at 36 km/h, of which the ego is beside the target lane for
 the second half)."""
+
+
+def lateral_move_end_s(reference: Trajectory, target_y_m: float,
+                       tolerance_m: float = 0.01) -> float:
+    """When ``reference`` has ended its lateral move: the first time from which it stays
+    within ``tolerance_m`` of ``target_y_m`` with zero curvature [s] (its last sample if it
+    never does)."""
+    moving = (np.abs(reference.y_m - target_y_m) > tolerance_m) | (
+        np.abs(reference.curvature_1pm) > 1e-9)
+    index = np.flatnonzero(moving)
+    if index.size == 0:
+        return float(reference.time_s[0])
+    return float(reference.time_s[min(int(index[-1]) + 1, reference.time_s.size - 1)])
 
 
 def following_decel_mps2(speed_mps: float, leader: Neighbour,
@@ -75,6 +91,7 @@ class TriggeredLaneChange:
         self.thresholds = GapThresholds(sim.min_time_gap_lead, sim.min_time_gap_follow,
                                         sim.min_ttc)
         self.following = FollowingModel(desired_speed_mps=scenario.ego.speed)
+        self._change_end_s = math.inf
         self.reference: Trajectory | None = None
         self.trigger_time_s = math.nan
         self.plan_time_s = math.nan
@@ -101,7 +118,7 @@ class TriggeredLaneChange:
 
     def step(self, observation: Observation) -> Action:
         if self.reference is not None:
-            if observation.time_s < self.trigger_time_s + self.planned_duration_s():
+            if observation.time_s < self._change_end_s:
                 return Action.track(self.reference, Phase.LANE_CHANGE, "tracking the plan")
             return self._follow_in_target_lane(observation)
         obs, ego = observation, observation.ego
@@ -152,6 +169,8 @@ class TriggeredLaneChange:
             self.plan_time_s = time.perf_counter() - start
         self.reference = reference
         self.trigger_time_s = obs.time_s
+        self._change_end_s = lateral_move_end_s(reference, self.setup.lane_width_m)
+        self.following = FollowingModel(desired_speed_mps=float(reference.speed_mps[-1]))
         return Action.track(reference, Phase.LANE_CHANGE, "plan accepted")
 
     def summary(self) -> ControllerSummary:

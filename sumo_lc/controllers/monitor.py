@@ -262,6 +262,7 @@ class AccelerationEstimator:
         """Forget every vehicle (a new run)."""
         self._history: dict[str, collections.deque[tuple[float, float]]] = {}
         self._estimates: dict[str, float] = {}
+        self._seen: dict[str, float] = {}
         self._time_s = -math.inf
 
     def update(self, surroundings: Surroundings, time_s: float) -> dict[str, float]:
@@ -282,12 +283,19 @@ class AccelerationEstimator:
             samples.append((time_s, speed))
             while samples[0][0] < time_s - self.window_s - 1e-9:
                 samples.popleft()
-            self._estimates[veh_id] = _slope(samples)
+            # a slope over a short history is mostly noise: trust it over half a window
+            spanned = samples[-1][0] - samples[0][0] >= 0.5 * self.window_s - 1e-9
+            self._estimates[veh_id] = _slope(samples) if spanned else 0.0
         for veh_id in [v for v, s in self._history.items()
                        if v not in seen and s[-1][0] < time_s - self.memory_s - 1e-9]:
             del self._history[veh_id]
             del self._estimates[veh_id]
-        return {veh_id: self._estimates[veh_id] for veh_id in seen}
+        self._seen = {veh_id: self._estimates[veh_id] for veh_id in seen}
+        return self._seen
+
+    def estimates(self) -> dict[str, float]:
+        """What the last :meth:`update` returned."""
+        return self._seen
 
     def acceleration_mps2(self, veh_id: str) -> float:
         """The latest estimate for ``veh_id`` [m/s^2] (0 for a vehicle not known)."""

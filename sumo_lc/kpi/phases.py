@@ -36,6 +36,9 @@ SETTLE_HEADING_RAD = math.radians(1.0)
 EMERGENCY_DECEL_MPS2 = 5.0
 """Deceleration beyond which braking is an emergency manoeuvre [m/s^2] (UN R157, ALKS, 5.2.5:
 an emergency manoeuvre has a deceleration demand above 5 m/s^2)."""
+CANCEL_REACH = 0.25
+"""A cancelled change went at least this fraction of the lane width towards the target lane
+(a wobble around the lane's centre is no change)."""
 STANDSTILL_MPS = 0.1
 """Below this speed the ego stands still [m/s]."""
 
@@ -109,8 +112,8 @@ def unfinished_outcome(t_s: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
     * ``aborted``: it crossed the lane line and ends settled on the origin lane's centre
       (|y| <= :data:`START_BAND_M` and |heading| <= :data:`SETTLE_HEADING_RAD` held for
       ``hold_s``);
-    * ``cancelled``: it left the start band towards the target lane (y > :data:`START_BAND_M`)
-      without crossing, and ends settled on the origin lane's centre as above.
+    * ``cancelled``: it moved at least :data:`CANCEL_REACH` of the lane width towards the
+      target lane without crossing, and ends settled on the origin lane's centre as above.
     """
     if t_s.size == 0:
         return None
@@ -125,6 +128,6 @@ def unfinished_outcome(t_s: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
         return None  # back, but not settled for long enough
     if np.any(y_m > 0.5 * lane_width_m):
         return Outcome.ABORTED
-    if np.any(y_m > START_BAND_M):
+    if np.any(y_m > CANCEL_REACH * lane_width_m):
         return Outcome.CANCELLED
     return None

@@ -11,7 +11,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.controllers.bezier import BezierVariable
-from sumo_lc.controllers.closed_loop import change_end_s
 from sumo_lc.controllers.interface import (
     EgoBody,
     Neighbour,
@@ -20,7 +19,7 @@ from sumo_lc.controllers.interface import (
     RunSetup,
     Surroundings,
 )
-from sumo_lc.controllers.lane_change import following_decel_mps2
+from sumo_lc.controllers.lane_change import following_decel_mps2, lateral_move_end_s
 from sumo_lc.controllers.references import retimed
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.kpi.outcomes import Outcome
@@ -61,8 +60,8 @@ def test_a_stop_on_the_path_ends_at_rest_where_braking_says():
 
 
 def test_the_change_ends_when_the_reference_settles_on_its_target():
-    assert change_end_s(CHANGE, W) == pytest.approx(4.0, abs=0.021)
-    assert change_end_s(CHANGE, 0.0) == pytest.approx(float(CHANGE.time_s[-1]))
+    assert lateral_move_end_s(CHANGE, W) == pytest.approx(4.0, abs=0.021)
+    assert lateral_move_end_s(CHANGE, 0.0) == pytest.approx(float(CHANGE.time_s[-1]))
 
 
 def _motion(y, speed=None, ax=None):
