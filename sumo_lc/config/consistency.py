@@ -14,7 +14,7 @@ from sumo_lc.config.sections import MonitorConfig, SimulationConfig
 from sumo_lc.errors import ParameterError, ScenarioError
 from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.units import GRAVITY_MPS2
-from sumo_lc.vehicle.mismatch import PlantConfig, plant_params
+from sumo_lc.vehicle.mismatch import NOMINAL, PlantConfig, plant_params
 from sumo_lc.vehicle.params import VehicleParams
 
 _TOLERANCE = 1e-12
@@ -28,7 +28,8 @@ def check_across_sections(origin: str, *, monitor: MonitorConfig, vehicle: Vehic
     sections come by name (``check_across_sections(origin, **sections)``):
 
     * ``monitor.min_brake`` or ``monitor.max_brake`` above the friction limit
-      ``vehicle.friction`` * g while the monitor is on (``planner.replan_period`` > 0): no
+      ``plant.friction`` * g (the road; ``vehicle.friction`` when the plant keeps the
+      nominal) while the monitor is on (``planner.replan_period`` > 0): no
       vehicle on that road brakes harder;
     * a ``[plant]`` that makes an implausible vehicle of ``[vehicle]``
       (:func:`~sumo_lc.vehicle.mismatch.plant_params`);
@@ -40,15 +41,23 @@ def check_across_sections(origin: str, *, monitor: MonitorConfig, vehicle: Vehic
     except ParameterError as err:
         raise ScenarioError(
             f"{origin}: {err.key} = {err.value!r}: expected {err.allowed}") from None
-    limit = vehicle.friction * GRAVITY_MPS2
+    road_key, mu = (("plant.friction", plant.friction) if plant.friction != NOMINAL
+                    else ("vehicle.friction", vehicle.friction))
+    limit = mu * GRAVITY_MPS2
     for key in ("min_brake", "max_brake") if planner.replan_period > 0 else ():
         value = getattr(monitor, key)
         if value > limit + _TOLERANCE:
             raise ScenarioError(
                 f"{origin}: monitor.{key} = {value!r} m/s^2 is above the friction limit "
-                f"vehicle.friction * g = {vehicle.friction!r} * {GRAVITY_MPS2:g} = {limit:.2f} "
-                f"m/s^2: expected at most {limit:.2f} (or a larger vehicle.friction)")
+                f"{road_key} * g = {mu!r} * {GRAVITY_MPS2:g} = {limit:.2f} "
+                f"m/s^2: expected at most {limit:.2f} (or a larger {road_key})")
     period, step = planner.replan_period, simulation.step_length
+    periods = period / step
+    if period >= step and abs(periods - round(periods)) > 1e-6:
+        raise ScenarioError(
+            f"{origin}: planner.replan_period = {period!r} s is not a whole number of control "
+            f"periods simulation.step_length = {step!r} s: expected a multiple of {step!r} s "
+            f"(e.g. {round(periods) * step:g})")
     if 0.0 < period < step - _TOLERANCE:
         raise ScenarioError(
             f"{origin}: planner.replan_period = {period!r} s is shorter than the control "

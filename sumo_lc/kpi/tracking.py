@@ -66,10 +66,8 @@ def compute_kpis(timeseries: pd.DataFrame, config: MpcConfig,
     :meth:`MotionLimits.of_planner`; NaN without).
 
     Accelerations and jerk come from the positions, by the same function and with the same
-    names as the co-simulation's (:func:`sumo_lc.kpi.run.kinematics_from_positions`). The
-    limit violations of the driven motion are those of the plant's own body-frame
-    accelerations and speed (``ego_ax``, ``ego_ay``, ``ego_speed``): there is no SUMO-driven
-    ego to measure the same way here.
+    names as the co-simulation's (:func:`sumo_lc.kpi.run.kinematics_from_positions`), and so
+    do the limit violations of the driven motion: one definition for ``track`` and ``run``.
 
     Command increments are taken against the previous row's command, the first one against
     the initial actual actuator state (clipped to the bounds), as the controller does.
@@ -99,8 +97,7 @@ def compute_kpis(timeseries: pd.DataFrame, config: MpcConfig,
     if limits is None:
         driven = planned = NO_LIMITS
     else:
-        driven = motion_excess(t, ts["ego_ax"].to_numpy(float), ts["ego_ay"].to_numpy(float),
-                               ts["ego_speed"].to_numpy(float), limits)
+        driven = motion_excess(t, motion.ax_mps2, motion.ay_mps2, motion.speed_mps, limits)
         planned = motion_excess(t, ts["ref_ax"].to_numpy(float), ts["ref_ay"].to_numpy(float),
                                 ts["ref_speed"].to_numpy(float), limits)
     return TrackingKpis(

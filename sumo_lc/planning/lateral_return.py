@@ -34,6 +34,7 @@ MIN_DURATION_S = 1.0
 MAX_DURATION_S = 10.0
 _DURATION_STEP_S = 0.1
 _CHECK_SAMPLES = 201
+_MARGIN = 0.99
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,8 +104,9 @@ def lateral_return(start: StartState, target_y_m: float, config: PlannerConfig) 
     for big_t in np.arange(MIN_DURATION_S, MAX_DURATION_S + 1e-9, _DURATION_STEP_S):
         check = _evaluate(start, target_y_m, float(big_t),
                           np.linspace(0.0, float(big_t), _CHECK_SAMPLES))
-        if (np.abs(check.ay_mps2).max() <= ay_max
-                and np.abs(check.ax_mps2).max() <= max(ax_max, abs(start.accel_mps2))
+        # a 1 % margin on the check grid keeps the peaks between its samples within the limits
+        if (np.abs(check.ay_mps2).max() <= _MARGIN * ay_max
+                and np.abs(check.ax_mps2).max() <= max(_MARGIN * ax_max, abs(start.accel_mps2))
                 and check.speed_mps.min() > 0.0):
             return LateralReturn(start, target_y_m, float(big_t))
     raise InfeasiblePlanError(

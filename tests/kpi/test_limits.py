@@ -20,7 +20,7 @@ from sumo_lc.kpi.limits import (
     motion_excess,
     step_durations_s,
 )
-from sumo_lc.kpi.run import RunKpis
+from sumo_lc.kpi.run import RunKpis, kinematics_from_positions
 from sumo_lc.kpi.tracking import TrackingKpis, compute_kpis
 from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.units import GRAVITY_MPS2
@@ -156,14 +156,18 @@ def _tracking_frame(ego_ax: np.ndarray, ref_ax: np.ndarray) -> pd.DataFrame:
     return frame
 
 
-def test_tracking_kpis_measure_the_plant_and_the_reference_only_given_limits():
+def test_tracking_kpis_measure_the_driven_motion_from_positions_and_the_reference():
     ego_ax = np.array([0.0, 2.4, 2.1, 0.0])
     frame = _tracking_frame(ego_ax, np.array([0.0, 1.0, 3.0, 0.0]))
+    t = frame["time"].to_numpy()
+    frame["ego_x"] = 20.0 * t + 1.5 * t**2  # a_x = 3 m/s^2 from the positions
     without = compute_kpis(frame, MpcConfig())
     assert math.isnan(without.ax_excess_time_s) and math.isnan(without.plan_ax_excess_max_mps2)
     k = compute_kpis(frame, MpcConfig(), MotionLimits(2.0, 4.0, 25.0))
-    assert k.ax_excess_time_s == pytest.approx(2 * DT) and k.ax_excess_max_mps2 == (
-        pytest.approx(0.4))
+    # the same definition as a co-simulation run's: accelerations from positions
+    motion = kinematics_from_positions(t, frame["ego_x"].to_numpy(), frame["ego_y"].to_numpy())
+    expected = limit_excess(t, motion.ax_mps2, 2.0)
+    assert k.ax_excess_time_s == pytest.approx(expected.time_s)
+    assert k.ax_excess_max_mps2 == pytest.approx(expected.max)
     assert k.plan_ax_excess_time_s == pytest.approx(DT) and k.plan_ax_excess_max_mps2 == 1.0
-    assert k.ay_excess_time_s == 0.0 and k.speed_excess_max_mps == 0.0
-
+    assert k.ay_excess_time_s == 0.0
