@@ -25,6 +25,7 @@ from sumo_lc.config.fields import spec_of
 from sumo_lc.config.resources import networks_dir, scenarios_dir
 from sumo_lc.config.sections import (
     SECTIONS,
+    CutInConfig,
     EgoConfig,
     LeaderConfig,
     MonitorConfig,
@@ -64,6 +65,7 @@ class Scenario:
     road: RoadConfig
     ego: EgoConfig
     leader: LeaderConfig
+    cut_in: CutInConfig
     planner: PlannerConfig
     vehicle: VehicleParams
     plant: PlantConfig
@@ -334,9 +336,11 @@ the file, the key, the value and what is allowed. `sumo-lc list` shows the scena
 Shipped: the paper's cases (Section 4.2: `case1_72kmh`, `case2_36kmh`, `case3_gap25/30/35`,
 `case3_leader30/40/50kmh`; no traffic) and traffic variants (`traffic_light`,
 `traffic_dense`: target-lane traffic at highway speed; `closing_follower`: a fast car closing
-in the target lane, and `closing_follower_seeded`, its variant with random cars; `leader_brakes`)
-and a highway family on a 5 km two-lane road limited to 130 km/h (`highway_100kmh`,
-`highway_120kmh`: target-lane traffic at 1200-1400 veh/h).
+in the target lane, and `closing_follower_seeded`, its variant with random cars; `leader_brakes`;
+`traffic_lane_changes`: `traffic_dense` with background lane changes on, closed loop), a
+scripted cut-in (`cut_in`: a car ahead of the leader moves into the target lane during the
+ego's change, closed loop) and a highway family on a 5 km two-lane road limited to 130 km/h
+(`highway_100kmh`, `highway_120kmh`: target-lane traffic at 1200-1400 veh/h).
 
 Every run writes its scenario resolved (all defaults filled in) as `scenario.toml`, which
 repeats the run exactly. This page is generated: `sumo-lc keys > scenarios/README.md`.

@@ -73,6 +73,53 @@ class LeaderConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class CutInConfig:
+    """A scripted car that cuts into the target lane ahead of the ego: ``[cut_in]``.
+
+    Default off (``time`` = -1: no such car). Otherwise a car enters with leader and ego in
+    the ego's lane, ahead of the leader, holds its speed along the road as the leader does,
+    and at ``time`` moves one lane width to the left, into the lane the ego changes into,
+    along a minimum-jerk lateral profile (zero lateral speed and acceleration at both ends)
+    lasting ``duration``; it then drives on in the target lane. It reacts to no one
+    (:mod:`sumo_lc.cosim.cut_in`). With ``time`` = -1 the other keys must keep their defaults.
+    """
+
+    time: float = quantity(
+        -1.0, unit="s", ge=-1.0, le=600.0,
+        doc="Simulation time at which the cut-in car starts its lateral move (at least "
+            "simulation.warmup, when it enters); -1: no cut-in car.")
+    gap: float = quantity(
+        40.0, unit="m", gt=0.0, le=500.0,
+        doc="Its rear bumper ahead of the ego's front bumper at insertion, in the ego's lane "
+            "(more than leader.gap + leader.length: it starts ahead of the leader).")
+    speed: float = quantity(
+        12.0, unit="m/s", gt=0.0, le=70.0, doc="Its speed along the road, held throughout.")
+    duration: float = quantity(
+        3.0, unit="s", ge=1.0, le=20.0,
+        doc="Duration of its lateral move from the ego lane's centre to the target lane's.")
+    length: float = quantity(4.6, unit="m", gt=1.0, le=20.0, doc="Body length.")
+    width: float = quantity(1.8, unit="m", gt=0.5, le=3.0, doc="Body width.")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if -1.0 < self.time < 0.0:
+            raise ParameterError("time", self.time, "-1 (no cut-in) or a number in [0, 600] s")
+        if self.enabled:
+            return
+        for f in dataclasses.fields(self):
+            if f.name != "time" and getattr(self, f.name) != f.default:
+                raise ParameterError(
+                    f.name, getattr(self, f.name),
+                    f"its default {f.default!r} while cut_in.time = -1 (no cut-in car): set "
+                    "cut_in.time >= 0 to use it, or drop the key")
+
+    @property
+    def enabled(self) -> bool:
+        """Whether there is a cut-in car."""
+        return self.time >= 0.0
+
+
+@dataclasses.dataclass(frozen=True)
 class SimulationConfig:
     """The SUMO run: ``[simulation]``."""
 
@@ -198,6 +245,7 @@ SECTIONS: dict[str, type] = {
     "road": RoadConfig,
     "ego": EgoConfig,
     "leader": LeaderConfig,
+    "cut_in": CutInConfig,
     "planner": PlannerConfig,
     "vehicle": VehicleParams,
     "plant": PlantConfig,

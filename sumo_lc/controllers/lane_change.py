@@ -92,6 +92,9 @@ class TriggeredLaneChange:
                                         sim.min_ttc)
         self.following = FollowingModel(desired_speed_mps=scenario.ego.speed)
         self._change_end_s = math.inf
+        # the IDM may ask for more than the MPC can brake; asking more only trades the
+        # lateral error for the longitudinal one
+        self.min_accel_mps2 = scenario.controller.min_accel
         self.reference: Trajectory | None = None
         self.trigger_time_s = math.nan
         self.plan_time_s = math.nan
@@ -127,7 +130,7 @@ class TriggeredLaneChange:
                                    or following_decel_mps2(ego.speed_mps, leader)
                                    >= EARLY_DECISION_DECEL_MPS2):
             self._triggered = True
-        accel = self.following.acceleration(ego.speed_mps, leader)
+        accel = max(self.following.acceleration(ego.speed_mps, leader), self.min_accel_mps2)
         keep_lane = keep_lane_reference(obs.time_s, ego.x_m, ego.speed_mps, accel,
                                         self.setup.speed_limit_mps)
         if self._triggered and obs.time_s >= self._next_attempt_s:
@@ -146,7 +149,7 @@ class TriggeredLaneChange:
         """After the manoeuvre: drive on along the target lane's centre behind its leader
         (the IDM of :attr:`following`), until the run ends."""
         ego, leader = obs.ego, obs.surroundings.target_leader
-        accel = self.following.acceleration(ego.speed_mps, leader)
+        accel = max(self.following.acceleration(ego.speed_mps, leader), self.min_accel_mps2)
         reference = keep_lane_reference(obs.time_s, ego.x_m, ego.speed_mps, accel,
                                         self.setup.speed_limit_mps, self.setup.lane_width_m)
         return Action.track(reference, Phase.FOLLOW,

@@ -30,12 +30,13 @@ from sumo_lc.controllers.interface import (
     RunSetup,
     Surroundings,
 )
+from sumo_lc.cosim.cut_in import CutInMotion, cut_in_start
 from sumo_lc.cosim.perception import perceive
 from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
 from sumo_lc.cosim.sensors import Sensors
 from sumo_lc.cosim.sumo.facade import SumoSession, SumoVehicle
 from sumo_lc.cosim.sumo.network import RoadGeometry, ego_frame_at
-from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID
+from sumo_lc.cosim.sumo.routes import CUT_IN_ID, EGO_ID, LEADER_ID
 from sumo_lc.errors import ScenarioError
 from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.kpi.outcomes import Outcome
@@ -233,6 +234,17 @@ def _drive_leader(sumo: SumoSession, scenario: Scenario, time_s: float) -> None:
     sumo.hold_constant_speed(LEADER_ID, speed)
 
 
+def _drive_cut_in(sumo: SumoSession, motion: CutInMotion | None, road: RoadFrame,
+                  time_s: float) -> None:
+    """The cut-in car's pose for the step to ``time_s``: SUMO holds its speed in the ego's
+    lane until ``cut_in.time``, then it follows its scripted move (:mod:`sumo_lc.cosim.
+    cut_in`)."""
+    if motion is None or not motion.moving(time_s):
+        return
+    x, y, yaw = road.pose_to_network(*motion.front_pose_at(time_s))
+    sumo.move_front_to(CUT_IN_ID, x, y, yaw, motion.config.speed)
+
+
 def _unfinished(frame: pd.DataFrame, entered: bool, lane_width_m: float, settle_time_s: float,
                 duration_s: float, action: Action | None) -> tuple[Outcome, str]:
     """The outcome of a run that neither collided nor completed, from its recorded motion
@@ -258,7 +270,8 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     """Drive one run from SUMO's current time to completion or ``simulation.duration``.
 
     ``mpc`` is the (reset) tracking controller for a controller with a PLANT ego model, None
-    when SUMO drives. Ego and leader must be in the simulation (verified insertion).
+    when SUMO drives. Ego, leader and the cut-in car (if any) must be in the simulation
+    (verified insertion).
     """
     sim, ego = scenario.simulation, scenario.ego
     frame_road = ego_frame_at(road, 0.0)
@@ -275,6 +288,11 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     else:
         sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
         actuation = SumoActuation(scenario, frame_road)
+    cut_in = cut_in_start(scenario)
+    motion = None
+    if cut_in is not None:
+        sumo.hold_constant_speed(CUT_IN_ID, cut_in.speed_mps)
+        motion = CutInMotion(scenario.cut_in, lane_width, cut_in.front_pos_m, sumo.time_s)
     t_end = sumo.time_s + sim.duration
     controller.reset(RunSetup(scenario=scenario, step_s=dt, start_time_s=sumo.time_s,
                               end_time_s=t_end, lane_width_m=lane_width,
@@ -304,7 +322,11 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
         sensed = sensors.sense(body, sur, on_plant.plant.state if on_plant else None)
         t1 = clock()
-        action = controller.step(Observation(step, now, sensed.ego, sensed.surroundings))
+        # the observation carries the time its (possibly late) measurement was taken, so a
+        # controller places what it plans from there where the ego was then
+        measured_s = now - min(step, scenario.perception.latency_steps) * dt
+        action = controller.step(Observation(step, measured_s, sensed.ego,
+                                             sensed.surroundings))
         if (sumo.gui and action.phase is Phase.LANE_CHANGE and action.reference is not None
                 and action.reference is not drawn):
             drawn = action.reference
@@ -356,6 +378,7 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         t3 = clock()
         actuation.write_back(sumo)
         _drive_leader(sumo, scenario, now + dt)
+        _drive_cut_in(sumo, motion, frame_road, now + dt)
         sumo.step()
         timings.sumo_s += clock() - t3
         step += 1

@@ -2,11 +2,11 @@
 recorded, and the KPIs are computed from the records.
 
 ``run_scenario(scenario, controller=...)`` is the whole job of ``sumo-lc run``: it starts SUMO
-through the facade, inserts leader and ego exactly, runs :func:`~sumo_lc.cosim.loop.run_loop`,
-computes the KPIs and, when given a folder, writes the run's files (see
-:mod:`sumo_lc.cosim.outputs`). Controllers are named by :class:`~sumo_lc.controllers.registry.
-ControllerRef` (built-ins, ``module:Class``, entry points); SUMO is set up for the
-controller's :class:`~sumo_lc.controllers.interface.EgoModel`.
+through the facade, inserts leader, ego and the cut-in car (if any) exactly, runs
+:func:`~sumo_lc.cosim.loop.run_loop`, computes the KPIs and, when given a folder, writes the
+run's files (see :mod:`sumo_lc.cosim.outputs`). Controllers are named by
+:class:`~sumo_lc.controllers.registry.ControllerRef` (built-ins, ``module:Class``, entry
+points); SUMO is set up for the controller's :class:`~sumo_lc.controllers.interface.EgoModel`.
 """
 
 from __future__ import annotations
@@ -24,12 +24,13 @@ from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import LoopTimings
 from sumo_lc.controllers.interface import Controller, ControllerSummary, EgoModel
 from sumo_lc.controllers.registry import ControllerRef, resolve
+from sumo_lc.cosim.cut_in import check_cut_in, cut_in_start
 from sumo_lc.cosim.loop import SENSOR_RANGE_M, run_loop
 from sumo_lc.cosim.outputs import write_run
 from sumo_lc.cosim.sumo.facade import SumoOptions, SumoSession
 from sumo_lc.cosim.sumo.messages import emergency_brakings, messages_to
 from sumo_lc.cosim.sumo.network import RoadGeometry, check_lane_width, load_road
-from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID, VehicleStart, write_routes
+from sumo_lc.cosim.sumo.routes import CUT_IN_ID, EGO_ID, LEADER_ID, VehicleStart, write_routes
 from sumo_lc.cosim.sumo.ssm import parse_ssm
 from sumo_lc.errors import ParameterError, ScenarioError
 from sumo_lc.kpi.outcomes import World
@@ -115,6 +116,7 @@ def _validate(scenario: Scenario, road: RoadGeometry) -> None:
             f"{scenario.name}: the road ({road.length_m:g} m) is too short for "
             f"simulation.duration = {sim.duration:g} s at {scenario.ego.speed:g} m/s from "
             f"simulation.ego_start = {sim.ego_start:g} m")
+    check_cut_in(scenario, road.length_m)
 
 
 def _starts(scenario: Scenario, ego_model: EgoModel) -> tuple[VehicleStart, VehicleStart]:
@@ -180,19 +182,21 @@ def run_scenario(
         work = Path(tmp) if out_dir is None else Path(out_dir)
         work.mkdir(parents=True, exist_ok=True)
         leader_start, ego_start = _starts(scenario, ego_model)
+        cut_in = cut_in_start(scenario)
+        starts = {LEADER_ID: leader_start, EGO_ID: ego_start,
+                  **({CUT_IN_ID: cut_in} if cut_in else {})}
         write_routes(work / "routes.rou.xml", scenario.traffic, road, leader_start, ego_start,
                      depart_s=scenario.simulation.warmup,
                      ego_lane_change_model=(None if ego_model is EgoModel.PLANT
                                             else ego_model.value),
                      seed=scenario.simulation.seed,
                      prefill_end_m=_relevant_traffic_end_m(scenario, road),
-                     background_lane_change_model=_BACKGROUND_MODEL[world])
+                     background_lane_change_model=_BACKGROUND_MODEL[world], cut_in=cut_in)
         options = _options(scenario, ego_model, road, work, gui, keep_files=out_dir is not None)
         mpc = cache.mpc(scenario) if ego_model is EgoModel.PLANT else None
         log = work / SUMO_LOG
         with messages_to(log), SumoSession.start(options) as sumo:
-            sumo.verify_insertion({LEADER_ID: leader_start, EGO_ID: ego_start},
-                                  depart_s=scenario.simulation.warmup)
+            sumo.verify_insertion(starts, depart_s=scenario.simulation.warmup)
             loop = run_loop(sumo, scenario, road, driver, mpc)
         ssm = parse_ssm(options.ssm_output) if options.ssm_output else None
         frame = loop.timeseries

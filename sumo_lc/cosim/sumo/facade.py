@@ -336,6 +336,24 @@ class SumoSession:
             self._api.vehicle.moveToXY(veh_id, "", -1, fx, fy, navigation_angle_deg(yaw_rad), 2)
             self._api.vehicle.setSpeed(veh_id, max(float(speed_mps), 0.0))
 
+    def move_front_to(self, veh_id: str, front_x_m: float, front_y_m: float, yaw_rad: float,
+                      speed_mps: float) -> None:
+        """Place a scripted vehicle's front bumper at (front_x_m, front_y_m) with heading
+        ``yaw_rad`` at the next :meth:`step`, its speed held at ``speed_mps``: a lateral move
+        along a given path (the cut-in car of ``[cut_in]``).
+
+        Call :meth:`hold_constant_speed` first (SUMO's checks off), then this every step of
+        the move. moveToXY(keepRoute=2, laneIndex=-1) as in :meth:`set_pose`; SUMO puts the
+        vehicle on the lane its front bumper is on. SUMO's own lane changes cannot be timed:
+        changeLane and changeSublane under SL2015 move at the model's lateral speed
+        (maxSpeedLat, 1 m/s, reached at lcAccelLat: about 4 s for a 3.5 m lane whatever
+        duration is asked), LC2013 at ``--lanechange.duration``.
+        """
+        with self._calls(f"move_front_to({veh_id})"):
+            self._api.vehicle.moveToXY(veh_id, "", -1, front_x_m, front_y_m,
+                                       navigation_angle_deg(yaw_rad), 2)
+            self._api.vehicle.setSpeed(veh_id, max(float(speed_mps), 0.0))
+
     def get_pose(self, veh_id: str) -> VehiclePose:
         """SUMO's pose of ``veh_id`` at its CoM (taken over) or footprint centre (others)."""
         with self._calls(f"get_pose({veh_id})"):

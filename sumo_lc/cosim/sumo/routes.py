@@ -24,15 +24,17 @@ from sumo_lc.cosim.sumo.network import EGO_LANE_INDEX, RoadGeometry
 
 EGO_ID = "ego"
 LEADER_ID = "leader"
+CUT_IN_ID = "cutin"
 EGO_TYPE = "ego_type"
 LEADER_TYPE = "leader_type"
+CUT_IN_TYPE = "cutin_type"
 BACKGROUND_TYPE = "background"
 ROUTE_ID = "road_route"
 
 
 @dataclasses.dataclass(frozen=True)
 class VehicleStart:
-    """Where and how a controlled vehicle (leader or ego) enters the simulation.
+    """Where and how a controlled vehicle (leader, ego, cut-in car) enters the simulation.
 
     Attributes:
         front_pos_m: lane position of the front bumper at departure [m] (SUMO's departPos).
@@ -90,11 +92,14 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
                ego: VehicleStart, depart_s: float = 0.0,
                ego_lane_change_model: str | None = None, seed: int = 0,
                prefill_end_m: float | None = None,
-               background_lane_change_model: str = "SL2015") -> str:
-    """The ``.rou.xml`` text: vehicle types, the route, leader, ego and background flows.
+               background_lane_change_model: str = "SL2015",
+               cut_in: VehicleStart | None = None) -> str:
+    """The ``.rou.xml`` text: vehicle types, the route, leader, ego, the cut-in car (if any)
+    and background flows.
 
-    Leader and ego depart at ``depart_s`` [s] exactly where and how fast ``leader`` / ``ego``
-    say, with ``insertionChecks="none"`` (SUMO would otherwise delay an unsafe insertion
+    Leader, ego and the cut-in car (``cut_in``, the scripted car of ``[cut_in]``; None: no
+    such car) depart at ``depart_s`` [s] exactly where and how fast their starts say, with
+    ``insertionChecks="none"`` (SUMO would otherwise delay an unsafe insertion
     silently). Background flows enter lanes 0 and 1 at the road start with their desired
     speed. Elements are written in departure order. ``ego_lane_change_model`` (e.g.
     ``"LC2013"``, ``"SL2015"``) sets the ego type's SUMO lane-change model, for baselines in
@@ -103,7 +108,9 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
     The background type names its lane-change model (``background_lane_change_model``)
     rather than leaving SUMO to pick one by whether the sublane model is on.
     """
-    for name, start in (("leader", leader), ("ego", ego)):
+    for name, start in (("leader", leader), ("ego", ego), ("cut-in car", cut_in)):
+        if start is None:
+            continue
         if start.front_pos_m > road.length_m:
             raise ValueError(f"{name} front at {start.front_pos_m} m beyond the road "
                              f"({road.length_m} m)")
@@ -115,6 +122,7 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
         "<routes>",
         _controlled_vtype(EGO_TYPE, ego, color="1,0,0", lane_change_model=ego_lane_change_model),
         _controlled_vtype(LEADER_TYPE, leader, color="0,0,1"),
+        *([_controlled_vtype(CUT_IN_TYPE, cut_in, color="1,0.5,0")] if cut_in else []),
         "    " + _tag("vType", id=BACKGROUND_TYPE, vClass="passenger", length=traffic.length_m,
              width=traffic.width_m, accel=traffic.accel_mps2, decel=traffic.decel_mps2,
              sigma=traffic.sigma, tau=traffic.tau_s, minGap=traffic.min_gap_m,
@@ -129,8 +137,10 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
         (depart_s, 0, 0.0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s)),
         (depart_s, 1, 0.0, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s)),
     ]
+    if cut_in is not None:
+        items.append((depart_s, 0, -1.0, _vehicle(CUT_IN_ID, CUT_IN_TYPE, cut_in, depart_s)))
     clear = (ego.front_pos_m - ego.length_m - safe_distance_behind_m(traffic, road, ego),
-             leader.front_pos_m + 10.0)
+             max(leader.front_pos_m, cut_in.front_pos_m if cut_in else 0.0) + 10.0)
     for lane, flow in ((0, traffic.flow_lane0_vph), (1, traffic.flow_lane1_vph)):
         if flow <= 0:
             continue
@@ -163,11 +173,12 @@ def write_routes(path: Path | str, traffic: TrafficConfig, road: RoadGeometry,
                  leader: VehicleStart, ego: VehicleStart, depart_s: float = 0.0,
                  ego_lane_change_model: str | None = None, seed: int = 0,
                  background_lane_change_model: str = "SL2015",
-                 prefill_end_m: float | None = None) -> Path:
+                 prefill_end_m: float | None = None,
+                 cut_in: VehicleStart | None = None) -> Path:
     """Write :func:`routes_xml` to ``path`` and return the path."""
     out = Path(path)
     out.write_text(routes_xml(traffic, road, leader, ego, depart_s, ego_lane_change_model,
-                              seed, prefill_end_m, background_lane_change_model),
+                              seed, prefill_end_m, background_lane_change_model, cut_in),
                    encoding="utf-8")
     return out
 
