@@ -60,7 +60,9 @@ def perceive(
 
     The scenario leader counts (as ``leader``) only while its footprint overlaps the ego's
     laterally: once the ego has moved beside it there is no rear-end conflict left.
-    A vehicle is in the target lane when its centre is within half a lane of y = W; it leads
+    A vehicle is in the target lane when any of its footprint is (its centre within half a
+    lane plus its lateral reach of y = W: a car moving in from the ego's lane counts from its
+    first centimetre over the lane line); it leads
     when its rear is ahead of the ego's front, follows when its front is behind the ego's rear
     (a vehicle alongside is neither, and makes the target lane unavailable through a negative
     gap: see :func:`sumo_lc.controllers.decision.accept_gap`). Plain Python: a sensor sees a handful
@@ -80,7 +82,8 @@ def perceive(
         ahead_gap, behind_gap = o.rear_x - ego_front, ego_rear - o.front_x
         if o.veh_id == leader_id and overlap and ahead_gap > -ego.length_m - o.length:
             leader = _neighbour(o, ahead_gap, True)
-        if abs(o.y - lane_width_m) < 0.5 * lane_width_m:
+        reach = 0.5 * (o.length * abs(math.sin(o.yaw)) + o.width * abs(math.cos(o.yaw)))
+        if abs(o.y - lane_width_m) < 0.5 * lane_width_m + reach:  # any of it in the lane
             if ahead_gap <= 0 and behind_gap <= 0:  # alongside: blocks the change
                 ahead_gap = -1.0
             if ahead_gap <= 0 < behind_gap:
