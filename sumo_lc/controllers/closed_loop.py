@@ -240,18 +240,22 @@ class ChangeSupervisor:
     def _cancel_or_abort(self, obs: Observation, accelerations: dict[str, float],
                          verdict: MonitorVerdict) -> None:
         candidate = self._planned(obs, 0.0, None, None)
+        leader = obs.surroundings.leader
         if candidate is not None:
-            reference, plan = candidate
-            leader = obs.surroundings.leader
-            if leader is not None and leader.speed_mps < float(reference.speed_mps[0]):
-                # back behind the slow leader: brake to its speed on the way
-                reference = retimed(reference, obs.time_s, leader.speed_mps,
-                                    SPEED_ADAPTATION_DECEL_MPS2)
-            if not self._check(reference, obs, accelerations, 0.0).conflict:
-                self._adopt(reference, plan, 0.0, obs)
-                self.mode = Mode.CANCEL
-                self.note = f"cancel: {verdict.reason}"
-                return
+            returned, plan = candidate
+            # back behind the slow leader: brake to its speed on the way, firmly, else as
+            # hard as allowed; checked over the whole horizon, as the ego then follows it
+            for decel in (SPEED_ADAPTATION_DECEL_MPS2, self.max_brake_mps2):
+                reference = (retimed(returned, obs.time_s, leader.speed_mps, decel)
+                             if leader is not None
+                             and leader.speed_mps < float(returned.speed_mps[0]) else returned)
+                if not monitor.check(reference, obs.time_s, obs.ego, obs.surroundings,
+                                     accelerations, self.lane_width_m, self.config,
+                                     leader_margin_m=self.leader_margin_m).conflict:
+                    self._adopt(reference, plan, 0.0, obs)
+                    self.mode = Mode.CANCEL
+                    self.note = f"cancel: {verdict.reason}"
+                    return
         self.mode = Mode.ABORT
         self.note = f"abort (no safe return): {verdict.reason}"
 
