@@ -8,7 +8,7 @@ what the sensors report:
 
 * Gaussian noise, zero mean, one sigma per quantity: ``position_noise`` on the road x and y of
   the ego and of each neighbour, ``heading_noise`` on their yaw, ``speed_noise`` on their
-  speed (and on the plant's body-frame vx; a speed, a magnitude, is clipped at 0). A
+  speed (and on the plant's body-frame vx; a speed, a magnitude, is clipped at 0, vx is not). A
   neighbour's gap and front bumper move with its noisy x and the ego's (a heading error moves
   a bumper along x by second order only, which is neglected). The plant's vy, yaw rate,
   steering angle and acceleration stay exact: an IMU and the actuators' encoders measure them

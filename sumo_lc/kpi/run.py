@@ -125,10 +125,10 @@ class RunKpis:
     lane_change_end_s: float
     lane_change_duration_s: float
     planned_manoeuvre_time_s: float
+    """Duration of the planned manoeuvre (P1 + P2 for the Bezier plans) [s]."""
     v_max_mps: float
     """The speed limit the run was measured (and planned) against: ``planner.v_max``
     resolved against the road's limit [m/s]."""
-    """Duration of the planned manoeuvre (P1 + P2 for the Bezier plans) [s]."""
     lane_change_distance_m: float
     max_abs_ay_mps2: float
     max_abs_ax_mps2: float
