@@ -3,8 +3,8 @@
 Every control period while a change is in progress (``planner.replan_period`` > 0), the
 lane-change controller feeds :class:`AccelerationEstimator` with what perception sees and asks
 :func:`check` whether the rest of its reference is still safe against the leader and the
-target-lane leader and follower, and what to do if it is not; :func:`is_safe` asks the same of
-a candidate reference (a re-plan, a cancel curve) before it is adopted. Everything is in the
+target-lane leader and follower, and what to do if it is not; the same check of a candidate
+reference (a re-plan, a cancel curve) decides whether it is adopted. Everything is in the
 road frame (x along the ego lane's centre, y to its left, the target lane's centre at y = W)
 on the simulation clock. Pure functions plus the one small estimator; no SUMO, no solver.
 
@@ -490,20 +490,3 @@ def check(
         f"{'the margin is' if worst.role is Role.LEADER else 'RSS needs'} "
         f"{worst.required_m:.1f} m: {what}")
 
-
-def is_safe(
-    candidate: Trajectory,
-    now_s: float,
-    ego: EgoBody,
-    surroundings: Surroundings,
-    accelerations: Mapping[str, float],
-    lane_width_m: float,
-    config: MonitorConfig,
-    *,
-    end_s: float = math.inf,
-    leader_margin_m: float = 0.0,
-) -> bool:
-    """Whether :func:`check` would let the ego follow ``candidate`` (a re-plan, a cancel
-    curve) from now: no emergency and no conflict until min(now + horizon, ``end_s``)."""
-    return check(candidate, now_s, ego, surroundings, accelerations, lane_width_m, config,
-                 end_s=end_s, leader_margin_m=leader_margin_m).decision is Decision.CONTINUE

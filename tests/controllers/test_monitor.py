@@ -19,7 +19,6 @@ from sumo_lc.controllers.monitor import (
     Role,
     check,
     emergency_distance_m,
-    is_safe,
     predict_front_x,
     predict_speed_mps,
     predict_travel_m,
@@ -203,10 +202,9 @@ def test_a_follower_closing_fast_before_the_crossing_cancels() -> None:
     assert v.conflict.time_s > 10.5
     # a cancel curve that stays in the origin lane is what the controller can choose instead
     stay = keep_lane_reference(10.5, ego.x_m, ego.speed_mps, 0.0, 36.0)
-    assert is_safe(stay, 10.5, ego, Surroundings(None, None, behind(ego, "F", 20.0, 30.0),
-                                                 None), {}, W, CONFIG, end_s=END_S)
-    assert not is_safe(CHANGE, 10.5, ego, Surroundings(
-        None, None, behind(ego, "F", 20.0, 30.0), None), {}, W, CONFIG, end_s=END_S)
+    follower = Surroundings(None, None, behind(ego, "F", 20.0, 30.0), None)
+    assert check(stay, 10.5, ego, follower, {}, W, CONFIG, end_s=END_S).conflict is None
+    assert check(CHANGE, 10.5, ego, follower, {}, W, CONFIG, end_s=END_S).conflict is not None
 
 
 def test_a_follower_closing_fast_after_the_crossing_aborts() -> None:
