@@ -116,12 +116,13 @@ def test_the_cut_in_enters_the_target_lane_ahead_and_the_closed_loop_avoids_it(r
     f, k = result.timeseries, result.kpis
     assert k.outcome == "completed" and k.collision_partner == ""
     cut = load_scenario("cut_in").cut_in
-    # perception counts it in the target lane once its centre is past the lane line
+    # perception counts it in the target lane once its footprint is over the lane line
     motion = CutInMotion(cut, W, 0.0, 0.0)
     times = np.arange(cut.time, cut.time + cut.duration, DT / 4)
-    centre_y = [y - 0.5 * cut.length * math.sin(yaw)
-                for _, y, yaw in (motion.front_pose_at(t) for t in times)]
-    crossing_s = float(times[np.argmax(np.array(centre_y) > 0.5 * W)])
+    left_edge_y = [y - 0.5 * cut.length * math.sin(yaw)
+                   + 0.5 * (cut.length * abs(math.sin(yaw)) + cut.width * abs(math.cos(yaw)))
+                   for _, y, yaw in (motion.front_pose_at(t) for t in times)]
+    crossing_s = float(times[np.argmax(np.array(left_edge_y) > 0.5 * W)])
     seen = f.loc[f["target_leader_id"] == CUT_IN_ID]
     assert not seen.empty
     first = seen.iloc[0]
