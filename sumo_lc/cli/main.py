@@ -9,10 +9,13 @@ the planner, CasADi or SUMO) is imported when that command runs, so that ``sumo-
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
+import signal
 import sys
-from collections.abc import Callable, Sequence
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from sumo_lc.errors import SumoLcError
@@ -178,11 +181,34 @@ def _handler(path: str) -> Handler:
     return getattr(importlib.import_module(module), name)
 
 
+@contextlib.contextmanager
+def _interrupt_after_imports() -> Iterator[None]:
+    """Hold a Ctrl-C back while modules import, then raise it.
+
+    A KeyboardInterrupt raised inside the import machinery can land in one of its weakref
+    callbacks, where Python prints "Exception ignored ... Traceback" itself; deferred to the
+    end of the imports (a second at most), it ends in :func:`main`'s one line and 130.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pressed: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pressed:
+        raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``sumo-lc``; returns the process exit code."""
     try:
-        args = build_parser().parse_args(argv)
-        return _handler(args.handler)(args)
+        with _interrupt_after_imports():
+            args = build_parser().parse_args(argv)
+            handler = _handler(args.handler)
+        return handler(args)
     except SumoLcError as err:
         print(f"sumo-lc: error: {err}", file=sys.stderr)
         return err.exit_code
