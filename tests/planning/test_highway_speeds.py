@@ -8,16 +8,15 @@ solver's message.
 
 import re
 
-import numpy as np
 import pytest
+from _planning import assert_meets_its_constraints
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.errors import InfeasiblePlanError, ParameterError
-from sumo_lc.planning import bezier
 from sumo_lc.planning.config import ROAD_SPEED_LIMIT, PlannerConfig
 from sumo_lc.planning.path import Situation
-from sumo_lc.planning.planner import Plan, plan_manoeuvre
+from sumo_lc.planning.planner import plan_manoeuvre
 
 KMH = 1 / 3.6
 MOTORWAY_LIMIT_MPS = 130 * KMH
@@ -30,20 +29,6 @@ def motorway(v0_mps: float, slower_mps: float, time_gap_s: float) -> Situation:
     return Situation(ego_speed_mps=v0_mps, leader_speed_mps=v0_mps - slower_mps,
                      gap_m=time_gap_s * v0_mps, cg_to_front_m=2.1, vehicle_width_m=1.8,
                      lane_width_m=3.5)
-
-
-def assert_meets_its_constraints(plan: Plan, config: PlannerConfig) -> None:
-    d = plan.dense
-    tol = 1 + 1e-6
-    assert d.speed_mps.max() <= config.v_max * tol
-    assert d.speed_mps.min() >= config.v_min / tol
-    assert np.abs(d.ay_mps2).max() <= config.lateral_accel_limit_mps2 * tol
-    assert np.abs(d.ax_mps2).max() <= config.ax_max * tol
-    assert np.hypot(d.ax_mps2, d.ay_mps2).max() <= config.friction_accel_mps2 * tol
-    k2 = bezier.curvature(plan.lane_change.control_points, np.linspace(0, 1, 401))
-    assert np.abs(k2).max() <= config.curvature_max * tol
-    p1 = plan.collision_avoidance.control_points
-    assert p1[0, 2] == p1[1, 2] == plan.situation.ego_speed_mps  # Eq. 29, never moved
 
 
 @settings(max_examples=60, deadline=None)

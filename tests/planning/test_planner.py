@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from _planning import assert_meets_its_constraints, situations
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -21,19 +22,6 @@ PLANNING = settings(max_examples=40, deadline=None,
 def paper_config(**kwargs) -> PlannerConfig:
     """The planner with the paper's speed limit, v_max = 25 m/s (the scenario files' value)."""
     return PlannerConfig(v_max=PAPER_V_MAX_MPS, **kwargs)
-
-
-@st.composite
-def situations(draw):
-    v0 = draw(st.floats(8.0, 33.0))
-    return Situation(
-        ego_speed_mps=v0,
-        leader_speed_mps=draw(st.floats(0.0, v0 - 1.0)),
-        gap_m=draw(st.floats(15.0, 90.0)),
-        cg_to_front_m=draw(st.floats(1.0, 2.5)),
-        vehicle_width_m=draw(st.floats(1.5, 2.0)),
-        lane_width_m=draw(st.floats(3.0, 4.0)),
-    )
 
 
 @st.composite
@@ -108,15 +96,7 @@ def test_p13_is_the_tangent_point_and_p1_stays_outside_the_circle(situation, con
 @given(situations(), configs())
 def test_every_returned_plan_meets_its_constraints(situation, config):
     plan = plan_or_skip(situation, config)
-    d = plan.dense
-    tol = 1 + 1e-6
-    assert d.speed_mps.max() <= config.v_max * tol
-    assert d.speed_mps.min() >= config.v_min / tol
-    assert np.abs(d.ay_mps2).max() <= config.lateral_accel_limit_mps2 * tol
-    assert np.abs(d.ax_mps2).max() <= config.ax_max * tol
-    assert np.hypot(d.ax_mps2, d.ay_mps2).max() <= config.friction_accel_mps2 * tol
-    k2 = bezier.curvature(plan.lane_change.control_points, np.linspace(0, 1, 401))
-    assert np.abs(k2).max() <= config.curvature_max * tol
+    assert_meets_its_constraints(plan, config)
     choice = plan.lane_change_choice
     x20, y20 = plan.lane_change.control_points[0, :2]
     v0t = situation.ego_speed_mps * choice.time_s  # Eq. 22

@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from _planning import situations
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -27,19 +28,6 @@ REPLANNING = settings(max_examples=30, deadline=None,
                       suppress_health_check=[HealthCheck.filter_too_much])
 SWITCH_TOLERANCE = 1e-9
 STEP_S = 0.02
-
-
-@st.composite
-def situations(draw):
-    v0 = draw(st.floats(8.0, 33.0))
-    return Situation(
-        ego_speed_mps=v0,
-        leader_speed_mps=draw(st.floats(0.0, v0 - 1.0)),
-        gap_m=draw(st.floats(15.0, 90.0)),
-        cg_to_front_m=draw(st.floats(1.0, 2.5)),
-        vehicle_width_m=draw(st.floats(1.5, 2.0)),
-        lane_width_m=draw(st.floats(3.0, 4.0)),
-    )
 
 
 @st.composite
