@@ -33,12 +33,14 @@ from sumo_lc.control.plan_tracking import (
     timeseries_table,
     track_scenario,
 )
-from sumo_lc.controllers.registry import VELOCITY_MODE_KEY
+from sumo_lc.controllers.registry import REPLAN_KEY, VELOCITY_MODE_KEY
 from sumo_lc.errors import ScenarioError
 from sumo_lc.kpi.limits import LimitExcess, MotionLimits
 from sumo_lc.kpi.tracking import compute_kpis
 
 RESULTS_DIR = Path("results")
+TRACK_IGNORES = ("perception", "monitor", "cut_in")
+"""The sections of a scenario that ``sumo-lc track`` (no SUMO, perfect state) cannot use."""
 
 
 def default_folder(scenario_name: str, now: dt.datetime | None = None) -> Path:
@@ -89,6 +91,13 @@ def cmd_track(args: argparse.Namespace) -> int:
         raise ScenarioError(
             f"--set {VELOCITY_MODE_KEY}: 'sumo-lc track' tracks both speed modes and would "
             "ignore it; drop it (or use 'sumo-lc plan' for one mode)")
+    ignored = [*scenario.non_default(TRACK_IGNORES),
+               *(k for k in scenario.non_default(("planner",)) if k == REPLAN_KEY)]
+    if ignored:
+        raise ScenarioError(
+            f"{ignored[0]} has no effect on 'sumo-lc track' (the plan tracked on the plant "
+            "alone: no SUMO traffic, no sensors, no re-planning): drop it, or use 'sumo-lc "
+            "run'")
     folder = prepare_out_folder(args.out if args.out is not None
                                 else default_folder(scenario.name), keep=False)
     runs = {mode: with_limit_kpis(run) for mode, run in track_on_plant(scenario).items()}

@@ -97,6 +97,19 @@ class Scenario:
         path = Path(self.road.network)
         return path if path.is_absolute() else networks_dir() / path
 
+    def non_default(self, sections: Sequence[str]) -> list[str]:
+        """The dotted keys of ``sections`` that the scenario gives (:attr:`given`) a value
+        other than the default: what a command or controller that ignores those sections
+        must refuse."""
+        out = []
+        for section in sections:
+            table = getattr(self, section)
+            default = type(table)()
+            out += [f"{section}.{f.name}" for f in dataclasses.fields(table)
+                    if f"{section}.{f.name}" in self.given
+                    and getattr(table, f.name) != getattr(default, f.name)]
+        return out
+
     def with_overrides(self, overrides: Mapping[str, Any] | Sequence[str]) -> Scenario:
         """A copy with dotted keys replaced (``{"leader.gap": 35}`` or ``["leader.gap=35"]``)."""
         data = self.to_dict()

@@ -172,7 +172,7 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
     overrides: dict[str, str] = {CONTROLLER_KEY: ref.name}
     mode = _VELOCITY_MODE.get(ref.builtin) if ref.builtin else None
     if ref.builtin in _SUMO_DRIVEN:
-        unused = _non_default(scenario, ("plant", "perception"))
+        unused = scenario.non_default(("plant", "perception"))
         if unused:
             raise ControllerError(
                 f"{unused[0]} has no effect on the controller {ref.name} (SUMO's own models "
@@ -195,17 +195,6 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
 
 
 _SUMO_DRIVEN = (BuiltinController.SUMO_LC2013, BuiltinController.SUMO_SL2015)
-
-
-def _non_default(scenario: Scenario, sections: tuple[str, ...]) -> list[str]:
-    """The keys of ``sections`` the scenario gives a value other than the default."""
-    out = []
-    for section in sections:
-        table, default = getattr(scenario, section), type(getattr(scenario, section))()
-        out += [f"{section}.{f.name}" for f in dataclasses.fields(table)
-                if f"{section}.{f.name}" in scenario.given
-                and getattr(table, f.name) != getattr(default, f.name)]
-    return out
 
 
 def _entry_points() -> dict[str, str]:

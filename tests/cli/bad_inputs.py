@@ -187,6 +187,9 @@ CASES: tuple[BadInput, ...] = (
     BadInput(("run", "--scenario", "case1_72kmh", "--controller", "sumo-sl2015", "--set",
               "plant.mass_scale=1.2"),
              "plant.mass_scale has no effect on the controller sumo-sl2015"),
+    BadInput(("track", "--scenario", "case1_72kmh", "--set", "perception.latency_steps=2"),
+             "perception.latency_steps has no effect on 'sumo-lc track'"),
+    BadInput(("track", "--scenario", "cut_in"), "cut_in.time has no effect on 'sumo-lc track'"),
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "monitor.horizon=5"),
              "monitor.horizon is set but the safety monitor is off (planner.replan_period = 0 "
              "plans once)"),
