@@ -36,11 +36,12 @@ class MpcConfig:
     prediction_horizon: int = quantity(
         20, unit="-", ge=MIN_PREDICTION_HORIZON, le=MAX_PREDICTION_HORIZON, integer=True,
         doc="Prediction horizon Np [steps]. Below 4 the tracking oscillates or the ego leaves "
-        "the road; the build time grows with Np x Nc (8 s at 50 x 10).",
+        "the road; the build time grows with Np x Nc (5-8 s at 50 x 10, quiet or loaded "
+        "machine).",
     )
     control_horizon: int = quantity(
         5, unit="-", ge=1, le=MAX_CONTROL_HORIZON, integer=True,
-        doc="Control horizon Nc [steps] (<= Np). The build time grows with Np x Nc (8 s at "
+        doc="Control horizon Nc [steps] (<= Np). The build time grows with Np x Nc (5-8 s at "
         "50 x 10).",
     )
     weight_lateral: float = quantity(
