@@ -62,7 +62,8 @@ def retimed(reference: Trajectory, start_time_s: float, speed_cap_mps: float,
     if decel_mps2 <= 0.0 or speed_cap_mps < 0.0:
         raise ValueError("decel_mps2 must be > 0 and speed_cap_mps >= 0")
     times = reference.time_s
-    keep = times > start_time_s
+    # a sample within round-off of the start would make a step of ~0 s in the new profile
+    keep = times > start_time_s + 1e-9
     head = reference.at(start_time_s)
     t_path = np.concatenate([[start_time_s], times[keep]])
     rows = {name: np.concatenate([getattr(head, name), getattr(reference, name)[keep]])

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.controllers.bezier import BezierVariable
@@ -34,6 +34,7 @@ CHANGE = quintic_lane_change(20.0, 4.0, lateral_m=W, dt_s=0.02, tail_s=6.0)
 
 
 @given(start=st.floats(0.0, 5.0), cap=st.floats(0.0, 25.0), decel=st.floats(0.5, 9.0))
+@example(start=1.5999999999999996, cap=0.0, decel=5.0)  # round-off below a sample time
 @settings(max_examples=60, deadline=None)
 def test_retiming_keeps_the_path_and_is_continuous_at_the_switch(start, cap, decel):
     new = retimed(CHANGE, start, cap, decel)

@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 import pytest
 from _planning import situations
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.errors import InfeasiblePlanError
@@ -175,10 +175,13 @@ def test_a_cancel_returns_to_the_origin_lane_centre_continuously(state, mode):
 
 
 @given(st.floats(0.0, 1.75), st.floats(0.0, 0.15), st.floats(0.0, 0.02), st.floats(8.0, 30.0))
+@example(0.01, 0.0, 0.0, 8.0)
+@example(0.0, 1e-3, 0.0, 8.0)
 def test_a_cancel_cannot_start_while_the_path_still_turns_towards_the_target(y0, h0, k0, v0):
     # cross(t, P22 - P20) < 0 for every curve ending on y = 0 with the heading away from it,
-    # so K(0) < 0: no single curve continues a left turn (all of P1) into a cancel
-    assume(y0 > 0.0 or h0 > 0.0)
+    # so K(0) < 0: no single curve continues a left turn (all of P1) into a cancel; a state
+    # within round-off of the lane centre (1 cm, 1 mrad) is left out: its gap is below tolerance
+    assume(y0 >= 0.01 or h0 >= 1e-3)
     with pytest.raises(InfeasiblePlanError, match="start curvature k0"):
         replan(StartState(0.0, y0, h0, k0, v0, 0.0), 0.0, None, PlannerConfig(v_max=36.0))
 
