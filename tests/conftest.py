@@ -11,6 +11,11 @@ of the pure tests (planning, geometry, report...) never loads them.
 * :func:`run_case`: one co-simulation in real SUMO with that cache;
 * :func:`road`: the committed network's geometry;
 * :func:`sweep_cli`: ``sumo-lc sweep`` through the real entry point, without FCD files.
+
+Hypothesis runs derandomised (profile ``deterministic``): the same examples on every machine,
+so a verdict is reproducible. ``python -m pytest --hypothesis-profile=explore`` draws fresh
+random examples (1000 per test that does not set its own number) to look for counterexamples (pin each one found with
+``@example``).
 """
 
 from __future__ import annotations
@@ -20,11 +25,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 import pytest
+from hypothesis import settings
 
 if TYPE_CHECKING:
     from sumo_lc.config.scenario import Scenario
     from sumo_lc.cosim.run import ControllerCache, RunResult
     from sumo_lc.cosim.sumo.network import RoadGeometry
+
+settings.register_profile("deterministic", derandomize=True, database=None)
+settings.register_profile("explore", max_examples=1000, database=None)
+settings.load_profile("deterministic")
 
 FAST_OVERRIDES = ("simulation.fcd=false",)
 """Overrides of every test sweep and run that replays nothing: no FCD files."""
