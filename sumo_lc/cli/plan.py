@@ -12,7 +12,7 @@ from pathlib import Path
 from sumo_lc.cli.scenario_args import scenario_of
 from sumo_lc.config.scenario import Scenario
 from sumo_lc.cosim.sumo.network import load_road
-from sumo_lc.errors import SumoLcError
+from sumo_lc.errors import ScenarioError, SumoLcError
 from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.planning.planner import plan_manoeuvre
 
@@ -20,6 +20,13 @@ PLAN_FIGURE_NAME = "plan.png"
 """The file ``--plot DIR`` writes into an existing folder ``DIR``."""
 DEFAULT_FIGURE_SUFFIX = ".png"
 """The format of ``--plot NAME`` given without an extension (matplotlib's default too)."""
+
+
+PLAN_READS = frozenset({"road", "planner", "ego.speed", "ego.width", "ego.cg_to_front",
+                        "leader.gap", "leader.speed", "leader.width", "leader.length"})
+"""The sections and keys the one-shot plan at the trigger (and its figures) reads."""
+PLAN_IGNORES = frozenset({"planner.replan_period"})
+"""Keys of those sections it does not read: re-planning happens only in a run."""
 
 
 class PlotPathError(SumoLcError):
@@ -66,6 +73,21 @@ def figure_formats() -> dict[str, str]:
     return formats
 
 
+def planning_scenario(args: argparse.Namespace) -> Scenario:
+    """The scenario of ``--scenario``/``--set``, refusing a ``--set`` the plan does not read
+    (a scenario file's other sections describe its run and are left alone)."""
+    scenario = scenario_of(args)
+    for override in args.overrides:
+        key = override.partition("=")[0].strip()
+        if key in PLAN_IGNORES or (key not in PLAN_READS
+                                   and key.partition(".")[0] not in PLAN_READS):
+            raise ScenarioError(
+                f"--set {key} has no effect on 'sumo-lc {args.command}' (the one-shot plan at "
+                "the trigger reads only [road], [planner], ego.speed/width/cg_to_front and "
+                "leader.gap/speed/width/length): drop it, or use 'sumo-lc run'")
+    return scenario
+
+
 def road_planner(scenario: Scenario) -> PlannerConfig:
     """The scenario's ``[planner]`` resolved against its network's speed limit (``v_max = -1``
     takes the lane speed; an explicit one above it is refused), as the controllers resolve it
@@ -81,7 +103,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         from sumo_lc.plots import planning as figures  # matplotlib only when drawing
 
         plot_path = plot_target(args.plot, figure_formats())  # before planning
-    scenario = scenario_of(args)
+    scenario = planning_scenario(args)
     planner = road_planner(scenario)
     plan = plan_manoeuvre(scenario.situation, planner)
     if args.json:
@@ -118,7 +140,7 @@ def cmd_plot_family(args: argparse.Namespace) -> int:
     """Fig. 5, 8 and 9: families of plans around the scenario."""
     from sumo_lc.plots import planning as figures  # the handler module stays light
 
-    scenario = scenario_of(args)
+    scenario = planning_scenario(args)
     out = figures.plot_family(scenario.situation, road_planner(scenario), args.out)
     print(f"plot written to {out}")
     return 0

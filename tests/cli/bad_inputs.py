@@ -184,6 +184,12 @@ CASES: tuple[BadInput, ...] = (
     BadInput(("plan", "--scenario", "case1_72kmh", "--set", "planner.replan_period=0.2",
               "--set", "plant.friction=0.3"),
              "monitor.min_brake = 6.0 m/s^2 is above the friction limit plant.friction * g"),
+    BadInput(("plan", "--scenario", "case1_72kmh", "--set", "perception.latency_steps=2"),
+             "--set perception.latency_steps has no effect on 'sumo-lc plan' (the one-shot "
+             "plan at the trigger reads only [road], [planner]"),
+    BadInput(("plot-family", "--scenario", "case1_72kmh", "--set", "planner.replan_period=0.2",
+              "--out", "family"),
+             "--set planner.replan_period has no effect on 'sumo-lc plot-family'"),
     BadInput(("run", "--scenario", "case1_72kmh", "--controller", "sumo-sl2015", "--set",
               "plant.mass_scale=1.2"),
              "plant.mass_scale has no effect on the controller sumo-sl2015"),
