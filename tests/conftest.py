@@ -14,8 +14,8 @@ of the pure tests (planning, geometry, report...) never loads them.
 
 Hypothesis runs derandomised (profile ``deterministic``): the same examples on every machine,
 so a verdict is reproducible. ``python -m pytest --hypothesis-profile=explore`` draws fresh
-random examples (1000 per test that does not set its own number) to look for counterexamples (pin each one found with
-``@example``).
+random examples (1000 per test that does not set its own number) to look for
+counterexamples (pin each one found with ``@example``).
 """
 
 from __future__ import annotations
