@@ -320,12 +320,12 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
             break
         body, in_sumo, ego_state = seen
         sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
-        sensed = sensors.sense(body, sur, on_plant.plant.state if on_plant else None)
+        sensed = sensors.sense(body, sur, on_plant.plant.state if on_plant else None,
+                               time_s=now)
         t1 = clock()
         # the observation carries the time its (possibly late) measurement was taken, so a
         # controller places what it plans from there where the ego was then
-        measured_s = now - min(step, scenario.perception.latency_steps) * dt
-        action = controller.step(Observation(step, measured_s, sensed.ego,
+        action = controller.step(Observation(step, sensed.time_s, sensed.ego,
                                              sensed.surroundings))
         if (sumo.gui and action.phase is Phase.LANE_CHANGE and action.reference is not None
                 and action.reference is not drawn):

@@ -48,9 +48,11 @@ generator's ``[seed, lane]``."""
 
 @dataclasses.dataclass(frozen=True)
 class SensorReport:
-    """What the sensors report at one period: the ego (road frame), its surroundings and the
-    plant state the MPC measures (None when SUMO drives the ego)."""
+    """What the sensors report at one period: when it was measured (simulation clock [s]; a
+    late report's own time, exactly as it was given), the ego (road frame), its surroundings
+    and the plant state the MPC measures (None when SUMO drives the ego)."""
 
+    time_s: float
     ego: EgoBody
     surroundings: Surroundings
     plant: VehicleState | None = None
@@ -85,9 +87,11 @@ class Sensors:
         return self.config.latency_steps * self.step_s
 
     def sense(self, ego: EgoBody, surroundings: Surroundings,
-              plant: VehicleState | None = None) -> SensorReport:
-        """The report for this period, given the truth of this period."""
-        report = SensorReport(ego, surroundings, plant)
+              plant: VehicleState | None = None, *, time_s: float) -> SensorReport:
+        """The report for this period, given the truth of this period measured at ``time_s``
+        [s]: a late report carries its own measurement time, never one recomputed from the
+        latency (``now - k dt`` can fall a round-off before the previous report's time)."""
+        report = SensorReport(time_s, ego, surroundings, plant)
         if self._rng is not None:
             report = self._noisy(report)
         if self._fifo is None:
@@ -112,7 +116,7 @@ class Sensors:
         sensed_plant = None if plant is None else dataclasses.replace(
             plant, x_m=plant.x_m + dx, y_m=plant.y_m + dy, yaw_rad=plant.yaw_rad + dyaw,
             vx_mps=plant.vx_mps + dv)
-        return SensorReport(sensed_ego, sensed_sur, sensed_plant)
+        return SensorReport(truth.time_s, sensed_ego, sensed_sur, sensed_plant)
 
 
 def _noisy_neighbour(n: Neighbour | None, noise: list[float], ego_dx_m: float,

@@ -45,8 +45,8 @@ def test_on_the_nominal_plant_the_prediction_is_the_true_state(
                          dt_s=STEP_S)
     sensors = Sensors(PerceptionConfig(latency_steps=latency), 0, STEP_S)
     compensator = DelayCompensator(VEHICLE, STEP_S, latency)
-    for steering, accel in [*applied, (0.0, 0.0)]:
-        measured = sensors.sense(EGO, NOBODY, plant.state).plant
+    for k, (steering, accel) in enumerate([*applied, (0.0, 0.0)]):
+        measured = sensors.sense(EGO, NOBODY, plant.state, time_s=k * STEP_S).plant
         predicted = compensator.predict(measured)
         assert predicted.to_array() == pytest.approx(plant.state.to_array(), abs=1e-9)
         plant.step(steering, accel)

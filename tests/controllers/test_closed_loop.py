@@ -114,6 +114,16 @@ def test_closed_loop_replans_a_paper_case_and_completes(run_case):
     assert k.max_lateral_error_m < 0.05
 
 
+def test_the_closed_loop_runs_on_late_noisy_sensors(run_case):
+    # late reports carry their own measurement time: the monitor's estimator, which refuses
+    # a clock that goes back, sees them in order (now - k dt once fell a round-off behind)
+    result = run_case("case3_gap25", "planner.replan_period=0.2", "perception.latency_steps=2",
+                      "perception.position_noise=0.05", "perception.speed_noise=0.1",
+                      "simulation.duration=8", "simulation.fcd=false")
+    assert result.kpis.outcome == Outcome.COMPLETED.value
+    assert result.kpis.replans >= 1
+
+
 @given(y0=st.floats(0.0, 1.7), heading=st.floats(-0.05, 0.12), curvature=st.floats(-0.01, 0.01),
        speed=st.floats(8.0, 35.0), accel=st.floats(-1.5, 1.5))
 @settings(max_examples=60, deadline=None)

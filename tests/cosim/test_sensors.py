@@ -42,7 +42,7 @@ def sensors(seed: int = 0, **config: float) -> Sensors:
 def errors(config: PerceptionConfig, seed: int, n: int) -> dict[str, np.ndarray]:
     """Sensed minus true of each reported quantity over ``n`` periods."""
     s = Sensors(config, seed, STEP_S)
-    reports = [s.sense(EGO, SURROUNDINGS, PLANT) for _ in range(n)]
+    reports = [s.sense(EGO, SURROUNDINGS, PLANT, time_s=k * STEP_S) for k in range(n)]
     out = {}
     for who, true, pick in (("ego", EGO, lambda r: r.ego),
                             ("leader", LEADER, lambda r: r.surroundings.leader),
@@ -57,10 +57,11 @@ def errors(config: PerceptionConfig, seed: int, n: int) -> dict[str, np.ndarray]
 def test_perfect_sensors_hand_back_the_very_objects():
     s = sensors()
     assert s.perfect
-    for _ in range(3):
-        r = s.sense(EGO, SURROUNDINGS, PLANT)
+    for k in range(3):
+        r = s.sense(EGO, SURROUNDINGS, PLANT, time_s=k * STEP_S)
         assert r.ego is EGO and r.surroundings is SURROUNDINGS and r.plant is PLANT
-    assert s.sense(EGO, SURROUNDINGS).plant is None
+        assert r.time_s == k * STEP_S
+    assert s.sense(EGO, SURROUNDINGS, time_s=0.0).plant is None
 
 
 def test_noise_has_the_configured_mean_and_sigma():
@@ -81,7 +82,7 @@ def test_noise_has_the_configured_mean_and_sigma():
 def test_gaps_and_bumpers_move_with_the_noisy_positions(seed, position, heading):
     s = Sensors(PerceptionConfig(position_noise=position, heading_noise=heading), seed, STEP_S)
     alongside = dataclasses.replace(TARGET_LEADER, gap_m=-1.0)
-    r = s.sense(EGO, Surroundings(LEADER, alongside, TARGET_FOLLOWER, None))
+    r = s.sense(EGO, Surroundings(LEADER, alongside, TARGET_FOLLOWER, None), time_s=0.0)
     ego_dx = r.ego.x_m - EGO.x_m
     lead, follow = r.surroundings.leader, r.surroundings.target_follower
     assert lead.front_x_m - LEADER.front_x_m == pytest.approx(lead.x_m - LEADER.x_m, abs=1e-9)
@@ -94,7 +95,7 @@ def test_gaps_and_bumpers_move_with_the_noisy_positions(seed, position, heading)
 
 
 def test_the_mpc_sees_the_egos_noise_and_exact_imu_and_actuators():
-    r = Sensors(NOISY, 11, STEP_S).sense(EGO, SURROUNDINGS, PLANT)
+    r = Sensors(NOISY, 11, STEP_S).sense(EGO, SURROUNDINGS, PLANT, time_s=0.0)
     p = r.plant
     assert p.x_m - PLANT.x_m == r.ego.x_m - EGO.x_m != 0.0
     assert p.y_m - PLANT.y_m == r.ego.y_m - EGO.y_m != 0.0
@@ -110,11 +111,14 @@ def test_a_report_is_handed_out_exactly_latency_periods_later(latency, periods, 
     noise = {"position_noise": 0.5} if noisy else {}
     late, prompt = sensors(5, latency_steps=latency, **noise), sensors(5, **noise)
     bodies = [dataclasses.replace(EGO, x_m=EGO.x_m + k) for k in range(periods)]
-    got = [late.sense(b, SURROUNDINGS) for b in bodies]
-    now = [prompt.sense(b, SURROUNDINGS) for b in bodies]
+    # the clock as the loop's: accumulated steps, whose k dt differ from now - latency dt
+    clock = np.cumsum([0.0] + [STEP_S] * (periods - 1))
+    got = [late.sense(b, SURROUNDINGS, time_s=t) for b, t in zip(bodies, clock, strict=True)]
+    now = [prompt.sense(b, SURROUNDINGS, time_s=t) for b, t in zip(bodies, clock, strict=True)]
     for k, r in enumerate(got):
         old = max(0, k - latency)  # the oldest there is before latency periods exist
         assert r == now[old]
+        assert r.time_s == clock[old]  # its own measurement time, exactly
         if not noisy:
             assert r.ego is bodies[old]
     assert late.latency_s == pytest.approx(latency * STEP_S)
