@@ -222,7 +222,7 @@ def _travel_m(speed_mps: float, accel_mps2: float, after_s: float) -> float:
 def _lane_span(low_m: float, high_m: float, lane_width_m: float) -> tuple[int, int]:
     """First and last index k of the lanes ((k - 1/2) W, (k + 1/2) W) that the lateral extent
     (low, high) overlaps: k > low / W - 1/2 and k < high / W + 1/2 (as vectorised in
-    :func:`check`)."""
+    :func:`_worst_margins`)."""
     return (math.floor(low_m / lane_width_m - 0.5) + 1,
             math.ceil(high_m / lane_width_m + 0.5) - 1)
 
@@ -320,6 +320,7 @@ def _slope(samples: collections.deque[tuple[float, float]]) -> float:
 
 
 def _neighbours(surroundings: Surroundings) -> list[tuple[Role, Neighbour]]:
+    """The perceived neighbours with their roles; each must carry its footprint."""
     pairs = ((Role.LEADER, surroundings.leader),
              (Role.TARGET_LEADER, surroundings.target_leader),
              (Role.TARGET_FOLLOWER, surroundings.target_follower))
@@ -338,12 +339,197 @@ def _sample_times(now_s: float, end_s: float) -> np.ndarray:
     return now_s + np.arange(n + 1) * (span / n) if n > 0 else np.array([now_s])
 
 
+@dataclasses.dataclass(frozen=True)
+class _NeighbourNow:
+    """What the check needs of one neighbour now.
+
+    Attributes:
+        role: what it is to the ego.
+        neighbour: as perceived.
+        long_len_m: its footprint's length along the road (length times cos(yaw)) [m].
+        accel_mps2: its estimated acceleration (0 if not estimated) [m/s^2].
+        first_lane, last_lane: the lanes its footprint occupies (:func:`_lane_span`).
+        gap_now_m: the bumper gap between it and the ego now [m].
+        in_target_lane: whether it occupies the target lane (k = 1).
+        shares_lane_now: whether it occupies a lane the ego's footprint occupies now.
+    """
+
+    role: Role
+    neighbour: Neighbour
+    long_len_m: float
+    accel_mps2: float
+    first_lane: int
+    last_lane: int
+    gap_now_m: float
+    in_target_lane: bool
+    shares_lane_now: bool
+
+
+def _neighbours_now(others: list[tuple[Role, Neighbour]], ego: EgoBody,
+                    accelerations: Mapping[str, float],
+                    lane_width_m: float) -> list[_NeighbourNow]:
+    """The footprints, lanes and bumper gaps of the neighbours and the ego now."""
+    w = lane_width_m
+    ego_first, ego_last = _lane_span(*_ego_lateral_extent(ego.y_m, ego.yaw_rad, ego), w)
+    out = []
+    for role, n in others:
+        long_len = n.length_m * math.cos(n.yaw_rad)
+        reach = (0.5 * n.length_m * abs(math.sin(n.yaw_rad))
+                 + 0.5 * n.width_m * abs(math.cos(n.yaw_rad)))
+        first, last = _lane_span(n.y_m - reach, n.y_m + reach, w)
+        gap_now = float(n.front_x_m - long_len - ego.front_x_m if role.ahead
+                        else ego.rear_x_m - n.front_x_m)
+        out.append(_NeighbourNow(role, n, long_len, accelerations.get(n.veh_id, 0.0), first,
+                                 last, gap_now, first <= 1 <= last,
+                                 max(first, ego_first) <= min(last, ego_last)))
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class _Emergency:
+    """A vehicle ahead already closer than the ego can stop behind, with its acceleration."""
+
+    front_accel_mps2: float
+    conflict: Conflict
+
+
+def _emergency_candidates(facts: list[_NeighbourNow], ego: EgoBody, now_s: float,
+                          config: MonitorConfig) -> list[_Emergency]:
+    """The vehicles ahead in a lane the ego occupies now whose gap is already below
+    :func:`emergency_distance_m` (whether the plan escapes them is the prediction's to say)."""
+    v_e = ego.speed_mps
+    stopping_m = v_e * config.response_time + v_e * v_e / (2.0 * config.max_brake)
+    out = []
+    for f in facts:
+        if f.role.ahead and f.shares_lane_now and 0.0 < f.gap_now_m < stopping_m:  # else enough
+            needed = emergency_distance_m(ego.speed_mps, f.neighbour.speed_mps, f.accel_mps2,
+                                          config)
+            if f.gap_now_m < needed:
+                out.append(_Emergency(f.accel_mps2, Conflict(
+                    f.neighbour.veh_id, f.role, float(now_s), f.gap_now_m, needed)))
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class _WorstMargin:
+    """A neighbour's smallest predicted margin over the sample times and where it is.
+
+    Attributes:
+        margin_m: min over the samples where it shares a lane with the ego of gap - required
+            (inf if it never does) [m].
+        time_s: when (simulation clock) [s].
+        gap_m: the bumper gap then [m].
+        required_m: the RSS safe distance then (the leader: ``leader_margin_m``) [m].
+    """
+
+    margin_m: float
+    time_s: float
+    gap_m: float
+    required_m: float
+
+
+def _worst_margins(facts: list[_NeighbourNow], reference: Trajectory, ego: EgoBody,
+                   times: np.ndarray, now_s: float, lane_width_m: float, config: MonitorConfig,
+                   leader_margin_m: float) -> list[_WorstMargin]:
+    """Gap minus required distance of every neighbour (predicted at constant acceleration)
+    against the ego on its reference at every sample time, over the samples where they share a
+    lane; each neighbour's worst. Vehicles along axis 0, time samples along axis 1."""
+    w = lane_width_m
+    x, y, heading, speed = reference.columns_at(times, _REFERENCE_COLUMNS)
+    cos = np.cos(heading)
+    front_e = x + ego.cg_to_front_m * cos
+    rear_e = x - (ego.length_m - ego.cg_to_front_m) * cos
+    low, high = _ego_lateral_extent(y, heading, ego)
+    first_e = np.floor(low / w - 0.5) + 1.0
+    last_e = np.ceil(high / w + 0.5) - 1.0
+    rows = [(f.role.ahead, f.neighbour.front_x_m, f.long_len_m, f.neighbour.speed_mps,
+             f.accel_mps2, f.first_lane, f.last_lane) for f in facts]
+    ahead, front0, long_len, speed0, accel, first_o, last_o = np.array(rows, dtype=float).T[
+        :, :, np.newaxis]
+    after = times - now_s
+    travel = predict_travel_m(speed0, accel, after)
+    speed_o = np.maximum(speed0 + accel * after, 0.0)
+    front_o = front0 + travel
+    is_ahead = ahead > 0.5
+    gap = np.where(is_ahead, front_o - long_len - front_e, rear_e - front_o)
+    required = rss_safe_distance_m(np.where(is_ahead, speed, speed_o),
+                                   np.where(is_ahead, speed_o, speed), config)
+    is_leader = np.array([f.role is Role.LEADER for f in facts])[:, np.newaxis]
+    required = np.where(is_leader, leader_margin_m, required)
+    shares = np.maximum(first_o, first_e) <= np.minimum(last_o, last_e)
+    margin = np.where(shares, gap - required, np.inf)
+    at = np.argmin(margin, axis=1)
+    worst = margin[np.arange(len(facts)), at].tolist()
+    return [_WorstMargin(m, float(times[j]), float(gap[i, j]), float(required[i, j]))
+            for i, (m, j) in enumerate(zip(worst, at.tolist(), strict=True))]
+
+
 def _decision_for(role: Role, gap_now_m: float, in_target_lane: bool,
                   crossed: bool) -> Decision:
     """The answer to a predicted RSS conflict (not an emergency)."""
     if role.ahead and gap_now_m > 0.0:
         return Decision.REPLAN_SPEED
     return Decision.CANCEL if in_target_lane and not crossed else Decision.ABORT
+
+
+def _rss_conflicts(facts: list[_NeighbourNow], worst: list[_WorstMargin],
+                   crossed: bool) -> tuple[list[tuple[Decision, Conflict]], Conflict | None]:
+    """The predicted RSS conflicts with the answer to each, and the closest of the neighbours
+    that share a lane with the ego without conflict (None if none does)."""
+    conflicts: list[tuple[Decision, Conflict]] = []
+    closest: Conflict | None = None
+    for f, m in zip(facts, worst, strict=True):
+        if m.margin_m == math.inf:
+            continue  # never in a shared lane
+        found = Conflict(f.neighbour.veh_id, f.role, m.time_s, m.gap_m, m.required_m)
+        if m.margin_m < 0.0:
+            conflicts.append((_decision_for(f.role, f.gap_now_m, f.in_target_lane, crossed),
+                              found))
+        elif closest is None or found.shortfall_m > closest.shortfall_m:
+            closest = found
+    return conflicts, closest
+
+
+def _emergency_verdict(emergencies: list[_Emergency], ego: EgoBody,
+                       config: MonitorConfig) -> MonitorVerdict:
+    """EMERGENCY_BRAKE for the emergency of largest shortfall."""
+    chosen = max(emergencies, key=lambda e: e.conflict.shortfall_m)
+    worst = chosen.conflict
+    return MonitorVerdict(
+        Decision.EMERGENCY_BRAKE, worst,
+        f"{worst.role.value} {worst.veh_id} ({chosen.front_accel_mps2:+.1f} m/s^2): gap "
+        f"{worst.gap_m:.1f} m now, below the {worst.required_m:.1f} m the ego needs to "
+        f"stop behind it from {ego.speed_mps:.1f} m/s ({config.response_time:g} s "
+        f"response, then {config.max_brake:g} m/s^2) and the plan does not escape it: "
+        "emergency brake")
+
+
+def _clear_verdict(facts: list[_NeighbourNow], closest: Conflict | None,
+                   until_s: float) -> MonitorVerdict:
+    """CONTINUE, naming the neighbours and the closest approach to an RSS distance."""
+    names = ", ".join(f"{f.role.value} {f.neighbour.veh_id}" for f in facts)
+    detail = (f"; closest {closest.role.value} {closest.veh_id}, "
+              f"{-closest.shortfall_m:.1f} m above the RSS distance at t = "
+              f"{closest.time_s:.2f} s" if closest is not None else "")
+    return MonitorVerdict(Decision.CONTINUE, None, f"clear until t = {until_s:.2f} s: "
+                          f"{names}{detail}")
+
+
+def _conflict_verdict(conflicts: list[tuple[Decision, Conflict]],
+                      crossed: bool) -> MonitorVerdict:
+    """The answer to the most severe conflict (then the largest shortfall, then the earliest)."""
+    decision, worst = max(conflicts, key=lambda c: (c[0].severity, c[1].shortfall_m,
+                                                    -c[1].time_s))
+    what = {Decision.REPLAN_SPEED: "re-plan the speed",
+            Decision.CANCEL: "before the crossing: cancel",
+            Decision.ABORT: ("after the crossing" if crossed else "braking cannot clear it")
+            + ": finish the change, adapting speed"}[decision]
+    return MonitorVerdict(
+        decision, worst,
+        f"{worst.role.value} {worst.veh_id}: gap {worst.gap_m:.1f} m at t = "
+        f"{worst.time_s:.2f} s, "
+        f"{'the margin is' if worst.role is Role.LEADER else 'RSS needs'} "
+        f"{worst.required_m:.1f} m: {what}")
 
 
 def check(
@@ -388,105 +574,20 @@ def check(
     if not others:
         return MonitorVerdict(Decision.CONTINUE, None,
                               f"clear until t = {max(horizon_end, now_s):.2f} s: no vehicle")
-    w = lane_width_m
-    crossed = ego.y_m >= 0.5 * w
-    cos_e = math.cos(ego.yaw_rad)
-    ego_front_now = ego.x_m + ego.cg_to_front_m * cos_e
-    ego_rear_now = ego.x_m - (ego.length_m - ego.cg_to_front_m) * cos_e
-    ego_lanes_now = _lane_span(*_ego_lateral_extent(ego.y_m, ego.yaw_rad, ego), w)
-    rows, facts = [], []
-    for role, n in others:
-        long_len = n.length_m * math.cos(n.yaw_rad)
-        reach = (0.5 * n.length_m * abs(math.sin(n.yaw_rad))
-                 + 0.5 * n.width_m * abs(math.cos(n.yaw_rad)))
-        first, last = _lane_span(n.y_m - reach, n.y_m + reach, w)
-        gap_now = float(n.front_x_m - long_len - ego_front_now if role.ahead
-                        else ego_rear_now - n.front_x_m)
-        accel = accelerations.get(n.veh_id, 0.0)
-        rows.append((role.ahead, n.front_x_m, long_len, n.speed_mps, accel, first, last))
-        facts.append((gap_now, accel, first <= 1 <= last,
-                      max(first, ego_lanes_now[0]) <= min(last, ego_lanes_now[1])))
-
+    facts = _neighbours_now(others, ego, accelerations, lane_width_m)
     # emergency: a vehicle ahead in a lane the ego occupies now, closer than it can stop
-    # in, that the planned motion does not escape either (checked below)
-    emergencies: list[tuple[float, Conflict]] = []
-    v_e = ego.speed_mps
-    stopping_m = v_e * config.response_time + v_e * v_e / (2.0 * config.max_brake)
-    for (role, n), (gap_now, accel, _, shares_now) in zip(others, facts, strict=True):
-        if role.ahead and shares_now and 0.0 < gap_now < stopping_m:  # else surely enough
-            needed = emergency_distance_m(ego.speed_mps, n.speed_mps, accel, config)
-            if gap_now < needed:
-                emergencies.append(
-                    (accel, Conflict(n.veh_id, role, float(now_s), gap_now, needed)))
-    # the rest of the manoeuvre: vehicles along axis 0, time samples along axis 1
+    # in, that the planned motion does not escape either
+    emergencies = _emergency_candidates(facts, ego, now_s, config)
     times = _sample_times(now_s, horizon_end)
-    x, y, heading, speed = reference.columns_at(times, _REFERENCE_COLUMNS)
-    cos = np.cos(heading)
-    front_e = x + ego.cg_to_front_m * cos
-    rear_e = x - (ego.length_m - ego.cg_to_front_m) * cos
-    low, high = _ego_lateral_extent(y, heading, ego)
-    first_e = np.floor(low / w - 0.5) + 1.0
-    last_e = np.ceil(high / w + 0.5) - 1.0
-    ahead, front0, long_len, speed0, accel, first_o, last_o = np.array(rows, dtype=float).T[
-        :, :, np.newaxis]
-    after = times - now_s
-    travel = predict_travel_m(speed0, accel, after)
-    speed_o = np.maximum(speed0 + accel * after, 0.0)
-    front_o = front0 + travel
-    is_ahead = ahead > 0.5
-    gap = np.where(is_ahead, front_o - long_len - front_e, rear_e - front_o)
-    required = rss_safe_distance_m(np.where(is_ahead, speed, speed_o),
-                                   np.where(is_ahead, speed_o, speed), config)
-    is_leader = np.array([role is Role.LEADER for role, _ in others])[:, np.newaxis]
-    required = np.where(is_leader, leader_margin_m, required)
-    shares = np.maximum(first_o, first_e) <= np.minimum(last_o, last_e)
-    margin = np.where(shares, gap - required, np.inf)
-    at = np.argmin(margin, axis=1)
-
-    rows_k = np.arange(len(others))
-    worst_margin = margin[rows_k, at].tolist()
-    unescaped = {n.veh_id for (_, n), m in zip(others, worst_margin, strict=True) if m < 0.0}
-    emergencies = [e for e in emergencies if e[1].veh_id in unescaped]
+    worst = _worst_margins(facts, reference, ego, times, now_s, lane_width_m, config,
+                           leader_margin_m)
+    unescaped = {f.neighbour.veh_id for f, m in zip(facts, worst, strict=True)
+                 if m.margin_m < 0.0}
+    emergencies = [e for e in emergencies if e.conflict.veh_id in unescaped]
     if emergencies:
-        front_accel, worst = max(emergencies, key=lambda e: e[1].shortfall_m)
-        return MonitorVerdict(
-            Decision.EMERGENCY_BRAKE, worst,
-            f"{worst.role.value} {worst.veh_id} ({front_accel:+.1f} m/s^2): gap "
-            f"{worst.gap_m:.1f} m now, below the {worst.required_m:.1f} m the ego needs to "
-            f"stop behind it from {ego.speed_mps:.1f} m/s ({config.response_time:g} s "
-            f"response, then {config.max_brake:g} m/s^2) and the plan does not escape it: "
-            "emergency brake")
-
-    conflicts: list[tuple[Decision, Conflict]] = []
-    closest: Conflict | None = None
-    for i, (role, n) in enumerate(others):
-        if worst_margin[i] == math.inf:
-            continue  # never in a shared lane
-        j = int(at[i])
-        found = Conflict(n.veh_id, role, float(times[j]), float(gap[i, j]),
-                         float(required[i, j]))
-        if worst_margin[i] < 0.0:
-            gap_now, _, in_target, _ = facts[i]
-            conflicts.append((_decision_for(role, gap_now, in_target, crossed), found))
-        elif closest is None or found.shortfall_m > closest.shortfall_m:
-            closest = found
+        return _emergency_verdict(emergencies, ego, config)
+    crossed = ego.y_m >= 0.5 * lane_width_m
+    conflicts, closest = _rss_conflicts(facts, worst, crossed)
     if not conflicts:
-        names = ", ".join(f"{role.value} {n.veh_id}" for role, n in others)
-        detail = (f"; closest {closest.role.value} {closest.veh_id}, "
-                  f"{-closest.shortfall_m:.1f} m above the RSS distance at t = "
-                  f"{closest.time_s:.2f} s" if closest is not None else "")
-        return MonitorVerdict(Decision.CONTINUE, None,
-                              f"clear until t = {times[-1]:.2f} s: {names}{detail}")
-    decision, worst = max(conflicts, key=lambda c: (c[0].severity, c[1].shortfall_m,
-                                                    -c[1].time_s))
-    what = {Decision.REPLAN_SPEED: "re-plan the speed",
-            Decision.CANCEL: "before the crossing: cancel",
-            Decision.ABORT: ("after the crossing" if crossed else "braking cannot clear it")
-            + ": finish the change, adapting speed"}[decision]
-    return MonitorVerdict(
-        decision, worst,
-        f"{worst.role.value} {worst.veh_id}: gap {worst.gap_m:.1f} m at t = "
-        f"{worst.time_s:.2f} s, "
-        f"{'the margin is' if worst.role is Role.LEADER else 'RSS needs'} "
-        f"{worst.required_m:.1f} m: {what}")
-
+        return _clear_verdict(facts, closest, float(times[-1]))
+    return _conflict_verdict(conflicts, crossed)
