@@ -6,7 +6,8 @@ blindly. Every control period of the manoeuvre the :class:`ChangeSupervisor`
 1. feeds the acceleration estimator and asks the safety monitor
    (:func:`sumo_lc.controllers.monitor.check`, RSS against the predicted leader and
    target-lane vehicles) about the rest of its reference;
-2. acts on the verdict: EMERGENCY_BRAKE brakes on the planned path to a stop;
+2. acts on the verdict: EMERGENCY_BRAKE brakes on the planned path to a stop (the stop
+   re-anchored on the ego every period, :func:`~sumo_lc.controllers.references.stop_on_path`);
    REPLAN_SPEED re-times the path, braking down to the speed of the vehicle ahead that is
    too close; CANCEL plans a return to the origin lane's centre (the quintic of
    :mod:`sumo_lc.planning.lateral_return`, continuous with the reference) and takes it if the
@@ -39,7 +40,7 @@ from sumo_lc.controllers import monitor
 from sumo_lc.controllers.interface import Neighbour, Observation, Phase
 from sumo_lc.controllers.lane_change import lateral_move_end_s
 from sumo_lc.controllers.monitor import Decision, MonitorVerdict
-from sumo_lc.controllers.references import placed_at, retimed
+from sumo_lc.controllers.references import placed_at, retimed, stop_on_path
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.planning.replan import StartState
 from sumo_lc.planning.trajectory import Trajectory
@@ -175,6 +176,7 @@ class ChangeSupervisor:
         self._replans = 0
         self.note = "plan accepted"
         self._now_s = obs.time_s
+        self._braking_path = reference
 
     @property
     def finished(self) -> bool:
@@ -192,13 +194,19 @@ class ChangeSupervisor:
         """The reference to track from this period on."""
         self._now_s = t = obs.time_s
         accelerations = self.estimator.estimates()
-        if self.mode is Mode.EMERGENCY or t >= self.end_s:
+        if self.mode is Mode.EMERGENCY:
+            self.reference = stop_on_path(self._braking_path, t, obs.ego.x_m,
+                                          obs.ego.speed_mps, self.max_brake_mps2)
+            return self.reference
+        if t >= self.end_s:
             return self.reference
         self.note = _TRACKING[self.mode]
         verdict = self._check(self.reference, obs, accelerations)
         self._count(verdict.decision)
         if verdict.decision is Decision.EMERGENCY_BRAKE:
-            self.reference = retimed(self.reference, t, 0.0, self.max_brake_mps2)
+            self._braking_path = self.reference
+            self.reference = stop_on_path(self.reference, t, obs.ego.x_m, obs.ego.speed_mps,
+                                          self.max_brake_mps2)
             self.mode = Mode.EMERGENCY
             self.note = f"emergency brake: {verdict.reason}"
         elif verdict.decision is Decision.CANCEL and self.mode is Mode.CHANGE:

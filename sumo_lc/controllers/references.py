@@ -59,18 +59,43 @@ def retimed(reference: Trajectory, start_time_s: float, speed_cap_mps: float,
     so the geometry of a lane change survives a slow-down. ``speed_cap_mps`` = 0 brings the
     ego to a stop on the path. Past the reference's last sample the path goes straight on.
     """
+    return _driven_along(reference, start_time_s, start_time_s, None, speed_cap_mps,
+                         decel_mps2)
+
+
+def stop_on_path(reference: Trajectory, time_s: float, x_m: float, speed_mps: float,
+                 decel_mps2: float) -> Trajectory:
+    """A stop along ``reference``'s path from where the ego is: from the path's point at road
+    x = ``x_m`` (the path advances in x), at time ``time_s`` [s] and the ego's
+    ``speed_mps``, braking at ``decel_mps2`` [m/s^2] to rest.
+
+    An emergency brake re-anchors its reference on the ego every period with this: braking
+    at the MPC's own limit, the ego lags a reference that starts from the old reference's
+    speed and position (actuator lag), the longitudinal error grows, and a tracking MPC
+    with its braking saturated would steer to lose the distance it cannot brake away.
+    """
+    path_time_s = float(np.interp(x_m, reference.x_m, reference.time_s))
+    return _driven_along(reference, path_time_s, time_s, speed_mps, 0.0, decel_mps2)
+
+
+def _driven_along(reference: Trajectory, path_time_s: float, start_time_s: float,
+                  speed_mps: float | None, speed_cap_mps: float,
+                  decel_mps2: float) -> Trajectory:
+    """``reference``'s path from its point at ``path_time_s``, driven from ``start_time_s``
+    at ``speed_mps`` (None: the reference's speed there), braking at ``decel_mps2`` to
+    ``speed_cap_mps`` (see :func:`retimed`)."""
     if decel_mps2 <= 0.0 or speed_cap_mps < 0.0:
         raise ValueError("decel_mps2 must be > 0 and speed_cap_mps >= 0")
     times = reference.time_s
     # a sample within round-off of the start would make a step of ~0 s in the new profile
-    keep = times > start_time_s + 1e-9
-    head = reference.at(start_time_s)
-    t_path = np.concatenate([[start_time_s], times[keep]])
+    keep = times > path_time_s + 1e-9
+    head = reference.at(path_time_s)
+    t_path = np.concatenate([[start_time_s], times[keep] + (start_time_s - path_time_s)])
     rows = {name: np.concatenate([getattr(head, name), getattr(reference, name)[keep]])
             for name in ("x_m", "y_m", "heading_rad", "curvature_1pm", "speed_mps")}
     ds = np.hypot(np.diff(rows["x_m"]), np.diff(rows["y_m"]))
     s_path = np.concatenate([[0.0], np.cumsum(ds)])
-    v0 = float(rows["speed_mps"][0])
+    v0 = float(rows["speed_mps"][0]) if speed_mps is None else float(speed_mps)
     brake_s = max(v0 - speed_cap_mps, 0.0) / decel_mps2
     tau = t_path - start_time_s
     speed = np.where(tau < brake_s, v0 - decel_mps2 * tau, min(speed_cap_mps, v0))

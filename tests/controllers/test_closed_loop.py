@@ -20,7 +20,7 @@ from sumo_lc.controllers.interface import (
     Surroundings,
 )
 from sumo_lc.controllers.lane_change import following_decel_mps2, lateral_move_end_s
-from sumo_lc.controllers.references import retimed
+from sumo_lc.controllers.references import retimed, stop_on_path
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.kpi.outcomes import Outcome
 from sumo_lc.kpi.phases import EMERGENCY_DECEL_MPS2, unfinished_outcome
@@ -112,6 +112,33 @@ def test_closed_loop_replans_a_paper_case_and_completes(run_case):
     notes = set(result.timeseries["note"])
     assert any(n.startswith("re-planned") for n in notes)
     assert k.max_lateral_error_m < 0.05
+
+
+@given(now=st.floats(0.0, 30.0), x=st.floats(-5.0, 95.0), speed=st.floats(0.0, 30.0),
+       decel=st.floats(1.0, 9.0))
+@settings(max_examples=60, deadline=None)
+def test_an_emergency_stop_starts_where_the_ego_is_and_stays_on_the_path(now, x, speed, decel):
+    stop = stop_on_path(CHANGE, now, x, speed, decel)
+    on_path = float(np.clip(x, CHANGE.x_m[0], CHANGE.x_m[-1]))
+    assert stop.time_s[0] == now and stop.speed_mps[0] == pytest.approx(speed, abs=1e-12)
+    assert stop.x_m[0] == pytest.approx(on_path, abs=1e-9)
+    assert stop.y_m[0] == pytest.approx(np.interp(on_path, CHANGE.x_m, CHANGE.y_m), abs=1e-9)
+    np.testing.assert_allclose(stop.y_m, np.interp(stop.x_m, CHANGE.x_m, CHANGE.y_m), atol=1e-3)
+    assert np.all(np.diff(stop.time_s) > 0.0)
+    assert np.all(-np.diff(stop.speed_mps) / np.diff(stop.time_s) <= decel + 1e-9)
+    stopped_by = now + speed / decel
+    assert np.all(stop.speed_mps[stop.time_s >= stopped_by + 1e-9] == 0.0)
+
+
+def test_an_emergency_stop_keeps_the_ego_on_its_path_on_late_noisy_sensors(run_case):
+    # re-anchored on the ego every period: anchored once on the old reference, the ego (lagging
+    # a stop at its own braking limit) ended 1.4 m off the path and drove off the road
+    result = run_case("leader_brakes", "planner.replan_period=0.2", "simulation.seed=3",
+                      "perception.latency_steps=3", "perception.position_noise=0.05",
+                      "perception.speed_noise=0.1", "plant.tyre_stiffness_scale=0.85",
+                      "simulation.duration=6", "simulation.fcd=false")
+    assert result.kpis.outcome == Outcome.EMERGENCY_STOP.value
+    assert result.kpis.max_lateral_error_m < 0.1
 
 
 def test_the_closed_loop_runs_on_late_noisy_sensors(run_case):
