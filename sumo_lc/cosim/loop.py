@@ -4,8 +4,9 @@ Each SUMO step: read the vehicles around the ego, perceive (leader, target lane,
 ask the controller for an :class:`~sumo_lc.controllers.interface.Action`, move the ego (the MPC
 tracks the action's reference on the plant, whose pose is written into SUMO; or SUMO's own
 models move it), record the step, and stop on a collision, a controller giving up, a failing
-solver, or completion. How the ego moves is an :class:`EgoActuation`: :class:`PlantActuation`
-or :class:`SumoActuation`; the rest of the loop is the same for every controller.
+solver, or completion (:mod:`sumo_lc.cosim.ending`). How the ego moves is an
+:class:`EgoActuation`: :class:`PlantActuation` or :class:`SumoActuation`; the rest of the loop
+is the same for every controller.
 """
 
 from __future__ import annotations
@@ -28,9 +29,9 @@ from sumo_lc.controllers.interface import (
     Observation,
     Phase,
     RunSetup,
-    Surroundings,
 )
 from sumo_lc.cosim.cut_in import CutInMotion, cut_in_start
+from sumo_lc.cosim.ending import RunEnding
 from sumo_lc.cosim.perception import perceive
 from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
 from sumo_lc.cosim.sensors import Sensors
@@ -40,16 +41,13 @@ from sumo_lc.cosim.sumo.routes import CUT_IN_ID, EGO_ID, LEADER_ID
 from sumo_lc.errors import ScenarioError
 from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.kpi.outcomes import Outcome
-from sumo_lc.kpi.phases import crossed, settled, unfinished_outcome
-from sumo_lc.kpi.run import kinematics_from_positions
+from sumo_lc.planning.trajectory import Trajectory
 from sumo_lc.vehicle.mismatch import plant_params
 from sumo_lc.vehicle.params import VehicleState as PlantState
 from sumo_lc.vehicle.plant import VehiclePlant
 
 SENSOR_RANGE_M = 200.0
 """Vehicles farther than this from the ego are not perceived (a long-range radar's reach)."""
-MAX_CONSECUTIVE_FALLBACKS = 25
-"""Half a second of MPC fallbacks in a row ends the run as ``solver_failure``."""
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -68,54 +66,6 @@ class LoopResult:
     summary: ControllerSummary
     timings: LoopTimings
     loop_wall_time_s: float
-
-
-@dataclasses.dataclass
-class SettleWatch:
-    """Completion: the ego has stayed in the settle band around the target lane's centre
-    (:data:`~sumo_lc.kpi.phases.SETTLE_OFFSET_M`, :data:`~sumo_lc.kpi.phases.
-    SETTLE_HEADING_RAD`, :func:`~sumo_lc.kpi.phases.settled`) for ``settle_time_s``."""
-
-    lane_width_m: float
-    settle_time_s: float
-    since_s: float | None = None
-
-    def done(self, time_s: float, body: EgoBody) -> bool:
-        if not settled(body.y_m, body.yaw_rad, self.lane_width_m):
-            self.since_s = None
-            return False
-        self.since_s = time_s if self.since_s is None else self.since_s
-        return time_s - self.since_s >= self.settle_time_s - 1e-9
-
-
-@dataclasses.dataclass
-class PetWatch:
-    """Keeps a completed run recording until the PET against the target-lane follower is
-    known: the follower seen when the ego entered the lane (its centre past the lane line)
-    has brought its front to where the ego's rear was then, or ``horizon_s`` has passed
-    since completion (the KPIs then say the PET was cut off)."""
-
-    horizon_s: float
-    conflict_x_m: float | None = None
-    follower_id: str = ""
-    completed_s: float | None = None
-
-    def entered(self, ego: EgoBody, sur: Surroundings) -> None:
-        if sur.target_follower is not None:
-            self.conflict_x_m = ego.rear_x_m
-            self.follower_id = sur.target_follower.veh_id
-
-    def observe(self, sur: Surroundings) -> None:
-        f = sur.target_follower
-        if (self.conflict_x_m is not None and f is not None and f.veh_id == self.follower_id
-                and f.front_x_m >= self.conflict_x_m):
-            self.conflict_x_m = None  # reached: PET is in the record
-
-    def completed(self, time_s: float) -> None:
-        self.completed_s = time_s
-
-    def done(self, time_s: float) -> bool:
-        return self.conflict_x_m is None or time_s >= self.completed_s + self.horizon_s - 1e-9
 
 
 class EgoActuation(Protocol):
@@ -245,38 +195,54 @@ def _drive_cut_in(sumo: SumoSession, motion: CutInMotion | None, road: RoadFrame
     sumo.move_front_to(CUT_IN_ID, x, y, yaw, motion.config.speed)
 
 
-def _unfinished(frame: pd.DataFrame, entered: bool, lane_width_m: float, settle_time_s: float,
-                duration_s: float, action: Action | None) -> tuple[Outcome, str]:
-    """The outcome of a run that neither collided nor completed, from its recorded motion
-    (:func:`~sumo_lc.kpi.phases.unfinished_outcome`, else ``timeout`` / ``no_gap``)."""
-    t = frame["time"].to_numpy(dtype=float)
-    x, y = frame["road_x"].to_numpy(dtype=float), frame["road_y"].to_numpy(dtype=float)
-    motion = kinematics_from_positions(t, x, y)
-    ending = unfinished_outcome(t, y, frame["road_yaw"].to_numpy(dtype=float),
-                                motion.speed_mps, motion.ax_mps2, lane_width_m, settle_time_s)
-    last = f" (last: {action.note})" if action is not None and action.note else ""
-    if ending is Outcome.EMERGENCY_STOP:
-        return ending, f"braked to a standstill within {duration_s:g} s{last}"
-    if ending is not None:
-        how = "after" if ending is Outcome.ABORTED else "before"
-        return ending, f"back on the origin lane's centre {how} crossing the lane line{last}"
-    if entered:
-        return Outcome.TIMEOUT, f"not settled in the target lane within {duration_s:g} s"
-    return Outcome.NO_GAP, f"never crossed into the target lane in {duration_s:g} s{last}"
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Rig:
+    """What one run's loop works with, set up before its first step: the ego's frame and
+    actuation, the cut-in car's scripted move, the sensors and the step recorder."""
+
+    scenario: Scenario
+    frame_road: RoadFrame
+    lane_width_m: float
+    end_time_s: float
+    actuation: EgoActuation
+    on_plant: PlantActuation | None
+    cut_in: CutInMotion | None
+    sensors: Sensors
+    recorder: StepRecorder
+
+    @property
+    def plant_state(self) -> PlantState | None:
+        """The plant's true state when sumo_lc drives the ego (None when SUMO does)."""
+        return self.on_plant.plant.state if self.on_plant else None
+
+    def move_ego(self, action: Action, time_s: float, timings: LoopTimings,
+                 measured: PlantState | None) -> TrackingSample | None:
+        """Move the ego for one period from ``time_s`` as ``action`` asks (the MPC acting on
+        the sensors' ``measured`` plant state); nothing when the controller gives up without
+        a reference. The tracking sample, if the MPC ran."""
+        if action.outcome is not None and action.reference is None:
+            return None
+        if self.on_plant is not None:
+            return self.on_plant.apply(action, time_s, timings, measured)
+        return self.actuation.apply(action, time_s, timings)
+
+    def step_sumo(self, sumo: SumoSession, next_s: float) -> None:
+        """Hand the step over to SUMO: the ego's new pose, the leader's and the cut-in car's
+        motion up to ``next_s``, then one SUMO step."""
+        self.actuation.write_back(sumo)
+        _drive_leader(sumo, self.scenario, next_s)
+        _drive_cut_in(sumo, self.cut_in, self.frame_road, next_s)
+        sumo.step()
 
 
-def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
-             controller: Controller, mpc: MpcController | None) -> LoopResult:
-    """Drive one run from SUMO's current time to completion or ``simulation.duration``.
-
-    ``mpc`` is the (reset) tracking controller for a controller with a PLANT ego model, None
-    when SUMO drives. Ego, leader and the cut-in car (if any) must be in the simulation
-    (verified insertion).
-    """
+def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controller: Controller,
+            mpc: MpcController | None) -> _Rig:
+    """Prepare a run in SUMO: take the ego over (with ``mpc``) or leave it to SUMO, hold the
+    leader's and the cut-in car's speeds, reset the controller for the run and watch the
+    vehicles around the ego."""
     sim, ego = scenario.simulation, scenario.ego
     frame_road = ego_frame_at(road, 0.0)
     lane_width = road.lane_centre_spacing_m
-    dt = sim.step_length
     actuation: EgoActuation
     on_plant: PlantActuation | None = None
     if mpc is not None:
@@ -294,99 +260,81 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         sumo.hold_constant_speed(CUT_IN_ID, cut_in.speed_mps)
         motion = CutInMotion(scenario.cut_in, lane_width, cut_in.front_pos_m, sumo.time_s)
     t_end = sumo.time_s + sim.duration
-    controller.reset(RunSetup(scenario=scenario, step_s=dt, start_time_s=sumo.time_s,
-                              end_time_s=t_end, lane_width_m=lane_width,
-                              speed_limit_mps=road.speed_limit_mps))
-    sensors = Sensors(scenario.perception, sim.seed, dt)
-    recorder = StepRecorder(frame_road, lane_width)
-    settle = SettleWatch(lane_width, sim.settle_time)
-    outcome, partner, detail, check = Outcome.TIMEOUT, "", "", ""
-    entered = False
-    pet = PetWatch(sim.pet_horizon)
-    fallbacks_in_row = 0
-    step = 0
-    drawn = None
-    action: Action | None = None
+    controller.reset(RunSetup(scenario=scenario, step_s=sim.step_length,
+                              start_time_s=sumo.time_s, end_time_s=t_end,
+                              lane_width_m=lane_width, speed_limit_mps=road.speed_limit_mps))
+    rig = _Rig(scenario, frame_road, lane_width, t_end, actuation, on_plant, motion,
+               Sensors(scenario.perception, sim.seed, sim.step_length),
+               StepRecorder(frame_road, lane_width))
     sumo.watch_around(EGO_ID, SENSOR_RANGE_M)
+    return rig
+
+
+def _draw_plan(sumo: SumoSession, road: RoadFrame, action: Action,
+               drawn: Trajectory | None) -> Trajectory | None:
+    """In the GUI, draw a lane change's reference when it is new; the reference now drawn."""
+    if (sumo.gui and action.phase is Phase.LANE_CHANGE and action.reference is not None
+            and action.reference is not drawn):
+        drawn = action.reference
+        pts = road.to_network(drawn.x_m[::10], drawn.y_m[::10])
+        sumo.draw_polygon("plan", [tuple(p) for p in pts], color=(0, 200, 0, 255))
+    return drawn
+
+
+def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
+             controller: Controller, mpc: MpcController | None) -> LoopResult:
+    """Drive one run from SUMO's current time to completion or ``simulation.duration``.
+
+    ``mpc`` is the (reset) tracking controller for a controller with a PLANT ego model, None
+    when SUMO drives. Ego, leader and the cut-in car (if any) must be in the simulation
+    (verified insertion).
+    """
+    rig = _set_up(sumo, scenario, road, controller, mpc)
+    frame_road, lane_width = rig.frame_road, rig.lane_width_m
+    watch = RunEnding(lane_width, scenario.simulation)
+    step, drawn = 0, None
+    action: Action | None = None
     timings = LoopTimings()
     clock = time.perf_counter
     loop_start = clock()
-    while sumo.time_s < t_end - 1e-9:
+    while sumo.time_s < rig.end_time_s - 1e-9:
         t0 = clock()
         now = sumo.time_s
         states = sumo.states_around(EGO_ID)
-        seen = actuation.ego(states)
+        seen = rig.actuation.ego(states)
         if seen is None:
             break
         body, in_sumo, ego_state = seen
         sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
-        sensed = sensors.sense(body, sur, on_plant.plant.state if on_plant else None,
-                               time_s=now)
+        sensed = rig.sensors.sense(body, sur, rig.plant_state, time_s=now)
         t1 = clock()
         # the observation carries the time its (possibly late) measurement was taken, so a
         # controller places what it plans from there where the ego was then
         action = controller.step(Observation(step, sensed.time_s, sensed.ego,
                                              sensed.surroundings))
-        if (sumo.gui and action.phase is Phase.LANE_CHANGE and action.reference is not None
-                and action.reference is not drawn):
-            drawn = action.reference
-            pts = frame_road.to_network(drawn.x_m[::10], drawn.y_m[::10])
-            sumo.draw_polygon("plan", [tuple(p) for p in pts], color=(0, 200, 0, 255))
+        drawn = _draw_plan(sumo, frame_road, action, drawn)
         timings.perception_s += t1 - t0
         timings.decision_s += clock() - t1
-        giving_up = action.outcome is not None and action.reference is None
-        if giving_up:
-            sample = None
-        elif on_plant is not None:
-            sample = on_plant.apply(action, now, timings, sensed.plant)
-        else:
-            sample = actuation.apply(action, now, timings)
+        sample = rig.move_ego(action, now, timings, sensed.plant)
         t2 = clock()
-        recorder.record(now, action.phase.value, in_sumo, ego_state, sur,
-                        find(states, LEADER_ID),
-                        tracking_columns(sample, frame_road) if sample else None,
-                        body if sample else None,
-                        tuple(s for s in states if s.veh_id not in (EGO_ID, LEADER_ID)),
-                        action.note)
+        rig.recorder.record(now, action.phase.value, in_sumo, ego_state, sur,
+                            find(states, LEADER_ID),
+                            tracking_columns(sample, frame_road) if sample else None,
+                            body if sample else None,
+                            tuple(s for s in states if s.veh_id not in (EGO_ID, LEADER_ID)),
+                            action.note)
         timings.logging_s += clock() - t2
         timings.steps += 1
-        ours, sumos = sur.collision_partner or "", _sumo_collision(sumo)
-        partner = ours or sumos
-        if partner:
-            check = "both" if ours and sumos else ("overlap" if ours else "sumo")
-            outcome = Outcome.COLLISION
-            detail = f"collision with {partner} at t = {now:g} s"
-            break
-        if action.outcome is not None and outcome is not Outcome.COMPLETED:
-            outcome, detail = action.outcome, action.note
-            break
-        fallbacks_in_row = fallbacks_in_row + 1 if sample and sample.command.fallback else 0
-        if fallbacks_in_row >= MAX_CONSECUTIVE_FALLBACKS and outcome is not Outcome.COMPLETED:
-            outcome = Outcome.SOLVER_FAILURE
-            detail = (f"{MAX_CONSECUTIVE_FALLBACKS} MPC fallbacks in a row up to t = {now:g} s "
-                      f"(last status {sample.command.status.value})")
-            break
-        if not entered and crossed(in_sumo.y_m, lane_width):
-            entered = True
-            pet.entered(in_sumo, sur)
-        pet.observe(sur)
-        if outcome is not Outcome.COMPLETED and settle.done(now, body):
-            outcome = Outcome.COMPLETED
-            pet.completed(now)
-        if outcome is Outcome.COMPLETED and pet.done(now):
+        if watch.stops(now, body, in_sumo, sur, _sumo_collision(sumo), action, sample):
             break
         t3 = clock()
-        actuation.write_back(sumo)
-        _drive_leader(sumo, scenario, now + dt)
-        _drive_cut_in(sumo, motion, frame_road, now + dt)
-        sumo.step()
+        rig.step_sumo(sumo, now + scenario.simulation.step_length)
         timings.sumo_s += clock() - t3
         step += 1
-    frame = recorder.frame()
-    if outcome is Outcome.TIMEOUT:
-        outcome, detail = _unfinished(frame, entered, lane_width, sim.settle_time,
-                                      sim.duration, action)
-    return LoopResult(timeseries=frame, outcome=outcome, collision_partner=partner,
-                      collision_check=check, detail=detail,
+    frame = rig.recorder.frame()
+    end = watch.final(frame, action)
+    return LoopResult(timeseries=frame, outcome=end.outcome,
+                      collision_partner=end.collision_partner,
+                      collision_check=end.collision_check, detail=end.detail,
                       summary=controller.summary(), timings=timings,
                       loop_wall_time_s=clock() - loop_start)
