@@ -1,15 +1,17 @@
 """When and how a co-simulation run ends.
 
 After each recorded step the loop asks :class:`RunEnding` whether to stop: on a collision (our
-overlap check or SUMO's), a controller giving up, a failing solver (too many MPC fallbacks in a
-row), or completion (settled in the target lane, then recording on until the PET against the
-target-lane follower is known). A run that stops for none of these is classified from its
-recorded motion (:func:`~sumo_lc.kpi.phases.unfinished_outcome`).
+overlap check or SUMO's), the ego's footprint past the road's edge, a controller giving up, a
+failing solver (too many MPC fallbacks in a row), or completion (settled in the target lane,
+then recording on until the PET against the target-lane follower is known). A run that stops
+for none of these is classified from its recorded motion
+(:func:`~sumo_lc.kpi.phases.unfinished_outcome`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import pandas as pd
 
@@ -17,7 +19,7 @@ from sumo_lc.config.sections import SimulationConfig
 from sumo_lc.control.tracking import TrackingSample
 from sumo_lc.controllers.interface import Action, EgoBody, Surroundings
 from sumo_lc.kpi.outcomes import Outcome
-from sumo_lc.kpi.phases import crossed, settled, unfinished_outcome
+from sumo_lc.kpi.phases import crossed, road_departure_m, settled, unfinished_outcome
 from sumo_lc.kpi.run import kinematics_from_positions
 
 MAX_CONSECUTIVE_FALLBACKS = 25
@@ -91,8 +93,11 @@ class RunEnding:
     run; a controller's give-up and a failing solver only end one not yet completed.
     """
 
-    def __init__(self, lane_width_m: float, simulation: SimulationConfig) -> None:
+    def __init__(self, lane_width_m: float, simulation: SimulationConfig,
+                 edges_y_m: tuple[float, float]) -> None:
+        """``edges_y_m``: road-frame y of the road's right and left edges [m]."""
         self.lane_width_m = lane_width_m
+        self.edges_y_m = edges_y_m
         self.settle_time_s = simulation.settle_time
         self.duration_s = simulation.duration
         self.outcome = Outcome.TIMEOUT
@@ -112,6 +117,7 @@ class RunEnding:
         the ego colliding with (empty if no one), ``sample`` the MPC's step (None if it did
         not run)."""
         return (self._collided(time_s, sur.collision_partner or "", sumo_partner)
+                or self._left_road(time_s, body)
                 or self._gave_up(action)
                 or self._solver_failed(time_s, sample)
                 or self._completed_and_pet_known(time_s, body, in_sumo, sur))
@@ -123,6 +129,17 @@ class RunEnding:
         self.check = "both" if ours and sumos else ("overlap" if ours else "sumo")
         self.outcome = Outcome.COLLISION
         self.detail = f"collision with {self.partner} at t = {time_s:g} s"
+        return True
+
+    def _left_road(self, time_s: float, body: EgoBody) -> bool:
+        beyond_m = road_departure_m(body.y_m, body.yaw_rad, body.length_m, body.width_m,
+                                    body.cg_to_front_m, self.edges_y_m)
+        if beyond_m <= 0.0:
+            return False
+        self.outcome = Outcome.OFF_ROAD
+        self.detail = (f"left the road at t = {time_s:g} s: the footprint {beyond_m:.2f} m past "
+                       f"its edge, at {body.speed_mps:.1f} m/s, heading "
+                       f"{math.degrees(body.yaw_rad):+.0f} deg")
         return True
 
     def _gave_up(self, action: Action) -> bool:

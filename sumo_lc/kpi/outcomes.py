@@ -17,6 +17,10 @@ class Outcome(enum.StrEnum):
     COLLISION = "collision"
     """The ego's footprint overlapped another vehicle's (our oriented-rectangle check or
     SUMO's own)."""
+    OFF_ROAD = "off_road"
+    """A part of the ego's footprint went past the road's outer edge
+    (:func:`~sumo_lc.kpi.phases.road_departure_m` > 0): control was lost, e.g. on a plant
+    far from the MPC's model; the run ends there."""
     NO_GAP = "no_gap"
     """The ego never left its lane before the end of the run."""
     TIMEOUT = "timeout"

@@ -13,7 +13,8 @@ centre, W on the target lane's) and its heading, sampled every step:
 
 A run without a crossing made no lane change: its manoeuvre KPIs are NaN. The outcomes of
 :class:`~sumo_lc.kpi.outcomes.Outcome` that depend on the motion use the same definitions
-(``no_gap``: no crossing; ``timeout``: a crossing but no end), and so do the outcomes of a
+(``no_gap``: no crossing; ``timeout``: a crossing but no end; ``off_road``:
+:func:`road_departure_m`), and so do the outcomes of a
 change that did not complete (:func:`unfinished_outcome`: ``emergency_stop``, ``aborted``,
 ``cancelled``).
 """
@@ -25,6 +26,7 @@ import math
 
 import numpy as np
 
+from sumo_lc.geometry.boxes import OrientedBox
 from sumo_lc.kpi.outcomes import Outcome
 
 START_BAND_M = 0.1
@@ -41,6 +43,22 @@ CANCEL_REACH = 0.25
 (a wobble around the lane's centre is no change)."""
 STANDSTILL_MPS = 0.1
 """Below this speed the ego stands still [m/s]."""
+
+
+def road_departure_m(y_m: float, yaw_rad: float, length_m: float, width_m: float,
+                     cg_to_front_m: float, edges_y_m: tuple[float, float]) -> float:
+    """How far the ego's footprint reaches past the road's outer edges [m]: the larger of its
+    corners' overshoots beyond the right edge and the left edge ``edges_y_m`` (road-frame y
+    of the right and left edge lines); positive once a corner is off the road (``off_road``),
+    else minus the clearance to the nearer edge.
+
+    The footprint is the oriented rectangle of the body with its centre of mass at road y
+    ``y_m`` and heading ``yaw_rad`` (``cg_to_front_m`` behind the front bumper).
+    """
+    box = OrientedBox.from_reference(0.0, y_m, yaw_rad, length_m, width_m, cg_to_front_m)
+    corner_y = box.corners_m()[:, 1]
+    right, left = edges_y_m
+    return float(max(right - corner_y.min(), corner_y.max() - left))
 
 
 def crossed(y_m: float, lane_width_m: float) -> bool:

@@ -146,6 +146,13 @@ class RoadGeometry:
         return self.ego_lane.speed_limit_mps
 
     @property
+    def edges_y_m(self) -> tuple[float, float]:
+        """Road-frame y of the road's right and left outer edge lines [m] (y = 0 on the ego
+        lane's centre; the lanes side by side, rightmost first)."""
+        right = -0.5 * self.ego_lane.width_m
+        return right, right + sum(lane.width_m for lane in self.lanes)
+
+    @property
     def lane_centre_spacing_m(self) -> float:
         """Distance between the ego lane's and the target lane's centre lines [m] (W)."""
         return 0.5 * (self.ego_lane.width_m + self.target_lane.width_m)
