@@ -37,6 +37,7 @@ class SettleWatch:
     since_s: float | None = None
 
     def done(self, time_s: float, body: EgoBody) -> bool:
+        """Whether the ego, in the band or not at ``time_s``, has now held it long enough."""
         if not settled(body.y_m, body.yaw_rad, self.lane_width_m):
             self.since_s = None
             return False
@@ -57,20 +58,24 @@ class PetWatch:
     completed_s: float | None = None
 
     def entered(self, ego: EgoBody, sur: Surroundings) -> None:
+        """The ego has just entered the target lane: watch the follower behind it, if any."""
         if sur.target_follower is not None:
             self.conflict_x_m = ego.rear_x_m
             self.follower_id = sur.target_follower.veh_id
 
     def observe(self, sur: Surroundings) -> None:
+        """One more step: the watched follower may have reached the ego's entry point."""
         f = sur.target_follower
         if (self.conflict_x_m is not None and f is not None and f.veh_id == self.follower_id
                 and f.front_x_m >= self.conflict_x_m):
             self.conflict_x_m = None  # reached: PET is in the record
 
     def completed(self, time_s: float) -> None:
+        """The run completed at ``time_s``: the horizon counts from here."""
         self.completed_s = time_s
 
     def done(self, time_s: float) -> bool:
+        """Whether the PET is known or cut off (only after :meth:`completed`)."""
         return self.conflict_x_m is None or time_s >= self.completed_s + self.horizon_s - 1e-9
 
 
