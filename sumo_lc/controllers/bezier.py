@@ -15,6 +15,7 @@ import dataclasses
 import math
 from typing import ClassVar
 
+from sumo_lc.controllers import monitor
 from sumo_lc.controllers.closed_loop import ChangeSupervisor, ClosedLoopStats, Mode
 from sumo_lc.controllers.interface import (
     Action,
@@ -24,7 +25,7 @@ from sumo_lc.controllers.interface import (
     Phase,
     RunSetup,
 )
-from sumo_lc.controllers.lane_change import TriggeredLaneChange
+from sumo_lc.controllers.lane_change import TriggeredLaneChange, lateral_move_end_s
 from sumo_lc.controllers.monitor import AccelerationEstimator
 from sumo_lc.controllers.references import placed_at
 from sumo_lc.planning.lateral_return import LateralReturn, lateral_return
@@ -74,6 +75,21 @@ class BezierController(TriggeredLaneChange):
         tail_s = max(self.setup.end_time_s - observation.time_s, 0.0) + 1.0
         return placed_at(plan.sample(self.setup.step_s, tail_s=tail_s), observation.time_s,
                          ego.x_m)
+
+    def vet(self, observation: Observation, reference: Trajectory) -> str:
+        """In the closed loop, the safety monitor's refusal of a change it would cancel at
+        once (a target-lane vehicle too close for RSS before the crossing): the ego keeps its
+        lane and plans again, instead of starting and turning back."""
+        if self.replan_period_s <= 0:
+            return ""
+        verdict = monitor.check(reference, observation.time_s, observation.ego,
+                                observation.surroundings, self.estimator.estimates(),
+                                self.setup.lane_width_m, self.setup.scenario.monitor,
+                                end_s=lateral_move_end_s(reference, self.setup.lane_width_m),
+                                leader_margin_m=self.config.min_reserved_distance)
+        if verdict.decision is not monitor.Decision.CANCEL:
+            return ""
+        return f"not started, the monitor would cancel it: {verdict.reason}"
 
     def _replan(self, start: StartState, target_y_m: float, leader: Neighbour | None,
                 previous: CurveSequence | None) -> CurveSequence | LateralReturn:

@@ -36,10 +36,12 @@ from sumo_lc.planning.trajectory import Trajectory
 RETRY_PERIOD_S = 0.5
 """How often a change that could not be planned is tried again while waiting [s]."""
 EARLY_DECISION_DECEL_MPS2 = 2.0
-"""Evaluated every period: once following the leader would need this much constant braking
-(:func:`following_decel_mps2`), the choice between changing lane and following is made now,
-even before the trigger gap, so that following stays comfortable when the change is refused
-(the IDM's comfortable deceleration is 3 m/s^2)."""
+"""Evaluated every period: once the fallback, following the leader, brakes this hard (the
+IDM's demand, or the constant braking of :func:`following_decel_mps2` if larger), the choice
+between changing lane and following is made now, even before the trigger gap, so that
+following stays comfortable when the change is refused (the IDM's comfortable deceleration
+is 3 m/s^2; its braking rises smoothly as the gap closes, so the choice comes before it
+exceeds that)."""
 EXPECTED_LANE_CHANGE_S = 4.0
 """Duration over which gap acceptance predicts the target-lane gaps [s] (the paper's cases
 plan 3.3 s at 72 km/h and 6.6 s at 36 km/h, of which the ego is beside the target lane for
@@ -111,6 +113,12 @@ class TriggeredLaneChange:
         """
         raise NotImplementedError
 
+    def vet(self, observation: Observation, reference: Trajectory) -> str:
+        """Why the change planned as ``reference`` should not start now (empty: start it);
+        a refused change is planned again after :data:`RETRY_PERIOD_S`. Accepts every plan;
+        a closed-loop controller asks its safety monitor."""
+        return ""
+
     def planned_duration_s(self) -> float:
         """Duration of the manoeuvre planned (NaN before there is one)."""
         return math.nan
@@ -126,11 +134,12 @@ class TriggeredLaneChange:
             return self._follow_in_target_lane(observation)
         obs, ego = observation, observation.ego
         leader = obs.surroundings.leader
-        if leader is not None and (leader.gap_m <= self.trigger_gap_m + 1e-9
-                                   or following_decel_mps2(ego.speed_mps, leader)
-                                   >= EARLY_DECISION_DECEL_MPS2):
-            self._triggered = True
         accel = max(self.following.acceleration(ego.speed_mps, leader), self.min_accel_mps2)
+        if leader is not None and (
+                leader.gap_m <= self.trigger_gap_m + 1e-9
+                or max(-accel, following_decel_mps2(ego.speed_mps, leader))
+                >= EARLY_DECISION_DECEL_MPS2):
+            self._triggered = True
         keep_lane = keep_lane_reference(obs.time_s, ego.x_m, ego.speed_mps, accel,
                                         self.setup.speed_limit_mps)
         if self._triggered and obs.time_s >= self._next_attempt_s:
@@ -170,6 +179,11 @@ class TriggeredLaneChange:
             return None
         finally:
             self.plan_time_s = time.perf_counter() - start
+        refusal = self.vet(obs, reference)
+        if refusal:
+            self.last_refusal = refusal
+            self._next_attempt_s = obs.time_s + RETRY_PERIOD_S
+            return None
         self.reference = reference
         self.trigger_time_s = obs.time_s
         self._change_end_s = lateral_move_end_s(reference, self.setup.lane_width_m)

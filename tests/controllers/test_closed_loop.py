@@ -196,4 +196,23 @@ def test_the_change_is_decided_before_the_trigger_gap_once_following_would_brake
     far = Neighbour("leader", 80.0, 8.333, 184.7, True, 180.0, 0.0, 0.0, 4.6, 1.8)
     controller.reset(controller.setup)
     action = controller.step(Observation(0, 0.0, ego, Surroundings(far, None, None, None)))
-    assert action.phase is Phase.KEEP_LANE  # 80 m: following needs 0.9 m/s^2, no decision yet
+    assert action.phase is Phase.KEEP_LANE  # 80 m: the IDM brakes at 1.8 m/s^2: not yet
+    # 65 m: constant braking would need only 1.1 m/s^2, but the fallback, the IDM (desired gap
+    # 2 + 1.5 v + v dv / (2 sqrt(a b)) = 87 m), brakes at 1.5 (87 / 65)^2 = 2.7: decide now
+    nearer = Neighbour("leader", 65.0, 8.333, 169.7, True, 165.0, 0.0, 0.0, 4.6, 1.8)
+    assert following_decel_mps2(20.0, nearer) < 2.0
+    controller.reset(controller.setup)
+    action = controller.step(Observation(0, 0.0, ego, Surroundings(nearer, None, None, None)))
+    assert action.phase is Phase.LANE_CHANGE
+
+
+def test_the_closed_loop_does_not_start_a_change_its_monitor_would_cancel(run_case):
+    # traffic_dense seed 3: gap acceptance takes the target-lane gaps, the monitor's RSS check
+    # of the follower does not; before, the change started and was cancelled twice
+    result = run_case("traffic_dense", "simulation.seed=3", "planner.replan_period=0.2",
+                      "simulation.duration=10", "simulation.fcd=false")
+    phases = set(result.timeseries["phase"])
+    assert Phase.CANCEL.value not in phases and Phase.LANE_CHANGE.value not in phases
+    notes = result.timeseries["note"]
+    assert notes.str.startswith("not started, the monitor would cancel it").any()
+    assert result.kpis.outcome == Outcome.NO_GAP.value
