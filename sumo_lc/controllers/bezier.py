@@ -36,6 +36,10 @@ from sumo_lc.planning.trajectory import Trajectory
 
 RETRY_AFTER_CANCEL_S = 2.0
 """After a cancelled change the ego keeps its lane this long before it tries again [s]."""
+VETO = "veto"
+"""The ``monitor_decisions`` key counting changes planned but not started (:meth:`~
+BezierController.vet`; the monitor's own decisions are :class:`~sumo_lc.controllers.monitor.
+Decision` values)."""
 MIN_CLOSING_SPEED_MPS = 0.5
 """A change behind a leader the ego already matches in speed is planned as if closing this fast:
 the method needs v0 > vf, and the path depends on vf only through kd."""
@@ -53,6 +57,8 @@ class BezierController(TriggeredLaneChange):
         self.config = dataclasses.replace(
             scenario.planner, velocity_mode=self.velocity_mode).resolved(setup.speed_limit_mps)
         self.plan: Plan | None = None
+        self._candidate: Plan | None = None
+        self._vetoes = 0
         self.replan_period_s = scenario.planner.replan_period
         self.supervisor: ChangeSupervisor | None = None
         self.estimator = AccelerationEstimator()
@@ -71,7 +77,7 @@ class BezierController(TriggeredLaneChange):
         ego = observation.ego
         plan = plan_manoeuvre(self._situation(ego.speed_mps, leader, self.setup.lane_width_m),
                               self.config)
-        self.plan = plan
+        self._candidate = plan
         tail_s = max(self.setup.end_time_s - observation.time_s, 0.0) + 1.0
         return placed_at(plan.sample(self.setup.step_s, tail_s=tail_s), observation.time_s,
                          ego.x_m)
@@ -89,7 +95,11 @@ class BezierController(TriggeredLaneChange):
                                 leader_margin_m=self.config.min_reserved_distance)
         if verdict.decision is not monitor.Decision.CANCEL:
             return ""
+        self._vetoes += 1
         return f"not started, the monitor would cancel it: {verdict.reason}"
+
+    def accepted(self) -> None:
+        self.plan = self._candidate
 
     def _replan(self, start: StartState, target_y_m: float, leader: Neighbour | None,
                 previous: CurveSequence | None) -> CurveSequence | LateralReturn:
@@ -138,13 +148,14 @@ class BezierController(TriggeredLaneChange):
     def summary(self) -> ControllerSummary:
         base = super().summary()
         stats = self._stats + ([self.supervisor.stats()] if self.supervisor else [])
-        if not stats:
+        if not stats and not self._vetoes:
             return base
         total = ClosedLoopStats.merged(stats)
+        decisions = total.decisions | ({VETO: self._vetoes} if self._vetoes else {})
         return dataclasses.replace(
             base, replans=total.replans, replan_time_median_s=total.replan_time_median_s,
             replan_time_p99_s=total.replan_time_p99_s,
-            monitor_decisions=tuple(sorted(total.decisions.items())))
+            monitor_decisions=tuple(sorted(decisions.items())))
 
     def planned_duration_s(self) -> float:
         return self.plan.manoeuvre_time_s if self.plan is not None else math.nan

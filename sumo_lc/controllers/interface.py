@@ -225,7 +225,7 @@ class ControllerSummary:
     """Wall time of the re-planning calls, adopted or not [s] (NaN: none)."""
     monitor_decisions: tuple[tuple[str, int], ...] = ()
     """How often a safety monitor switched to each decision other than 'continue'
-    (``(decision, count)`` pairs)."""
+    (``(decision, count)`` pairs; ``"veto"``: changes planned but not started)."""
 
 
 @runtime_checkable

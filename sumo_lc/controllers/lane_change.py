@@ -34,7 +34,8 @@ from sumo_lc.kpi.outcomes import Outcome
 from sumo_lc.planning.trajectory import Trajectory
 
 RETRY_PERIOD_S = 0.5
-"""How often a change that could not be planned is tried again while waiting [s]."""
+"""How often a change that could not be planned, or whose plan was refused
+(:meth:`TriggeredLaneChange.vet`), is tried again while waiting [s]."""
 EARLY_DECISION_DECEL_MPS2 = 2.0
 """Evaluated every period: once the fallback, following the leader, brakes this hard (the
 IDM's demand, or the constant braking of :func:`following_decel_mps2` if larger), the choice
@@ -119,6 +120,11 @@ class TriggeredLaneChange:
         a closed-loop controller asks its safety monitor."""
         return ""
 
+    def accepted(self) -> None:
+        """The change just planned by :meth:`plan_change` starts (it passed :meth:`vet`): a
+        planner that keeps its plan object commits it here, so that a refused plan never
+        becomes the run's plan."""
+
     def planned_duration_s(self) -> float:
         """Duration of the manoeuvre planned (NaN before there is one)."""
         return math.nan
@@ -184,6 +190,7 @@ class TriggeredLaneChange:
             self.last_refusal = refusal
             self._next_attempt_s = obs.time_s + RETRY_PERIOD_S
             return None
+        self.accepted()
         self.reference = reference
         self.trigger_time_s = obs.time_s
         self._change_end_s = lateral_move_end_s(reference, self.setup.lane_width_m)

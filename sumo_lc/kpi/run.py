@@ -210,6 +210,9 @@ class RunKpis:
     monitor_emergency_brakes: int
     """How often its safety monitor switched to each decision (the time series' ``note``
     says when and why)."""
+    monitor_vetoes: int
+    """Changes planned but not started because the monitor would have cancelled them at
+    once (each attempt; attempts are 0.5 s apart)."""
     simulated_time_s: float
     loop_wall_time_s: float
     wall_time_s: float
@@ -439,6 +442,7 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         monitor_cancels=decisions.get("cancel", 0),
         monitor_aborts=decisions.get("abort", 0),
         monitor_emergency_brakes=decisions.get("emergency_brake", 0),
+        monitor_vetoes=decisions.get("veto", 0),
         simulated_time_s=sim_time,
         loop_wall_time_s=facts.loop_wall_time_s,
         wall_time_s=facts.wall_time_s,

@@ -215,4 +215,25 @@ def test_the_closed_loop_does_not_start_a_change_its_monitor_would_cancel(run_ca
     assert Phase.CANCEL.value not in phases and Phase.LANE_CHANGE.value not in phases
     notes = result.timeseries["note"]
     assert notes.str.startswith("not started, the monitor would cancel it").any()
-    assert result.kpis.outcome == Outcome.NO_GAP.value
+    k = result.kpis
+    assert k.outcome == Outcome.NO_GAP.value
+    assert k.monitor_vetoes >= 1 and k.monitor_cancels == 0
+    # a refused plan is never the run's plan: no manoeuvre planned, none drawn
+    assert result.summary.plan is None and math.isnan(k.planned_manoeuvre_time_s)
+
+
+def test_a_change_the_follower_closes_on_is_cancelled_and_tried_again(run_case):
+    # closing_follower_seeded seed 4, gap acceptance off: the change starts, the follower
+    # closes in, the monitor cancels it before the crossing, the ego returns to its lane's
+    # centre and plans again later
+    result = run_case("closing_follower_seeded", "simulation.seed=4",
+                      "simulation.gap_acceptance=false", "planner.replan_period=0.2",
+                      "simulation.duration=20", "simulation.fcd=false")
+    ts, k = result.timeseries, result.kpis
+    assert k.monitor_cancels == 1
+    cancel = ts[ts["phase"] == Phase.CANCEL.value]
+    assert len(cancel) > 0
+    after = ts[ts["time"] > cancel["time"].max()]
+    assert abs(after["road_y"].iloc[0]) < 0.2  # back on the origin lane's centre
+    assert after["note"].str.startswith("not started").any() or (
+        after["phase"] == Phase.LANE_CHANGE.value).any()  # a later attempt
