@@ -325,7 +325,10 @@ class ChangeSupervisor:
         self.origin_x_m = float(reference.x_m[0])
         self.target_y_m = target_y_m
         self.end_s = lateral_move_end_s(reference, target_y_m)
-        self.collision_avoidance_end_s = obs.time_s + plan.collision_avoidance_time_s
+        # the joint never moves later: re-plans that each restart the collision avoidance
+        # from where the ego is would keep it before the joint, and the change would recede
+        self.collision_avoidance_end_s = min(self.collision_avoidance_end_s,
+                                             obs.time_s + plan.collision_avoidance_time_s)
         self.assumed = Assumptions.of(obs)
 
 

@@ -23,6 +23,7 @@ state (:func:`choose_state_lane_change`) and starts it warm from an answer it ha
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -196,10 +197,12 @@ def choose_lane_change(
     config: PlannerConfig,
     previous: LaneChangeChoice | None = None,
     warm: WarmStart | None = None,
+    x23_max_m: float = math.inf,
 ) -> LaneChangeChoice:
     """Run the GA of Eq. 20-23 and return the best feasible (T, x23).
 
-    Genes: x21 + 1 m <= x23 <= x20 + Smax (x23 > x21 keeps P2 monotone in x and regular) and
+    Genes: x21 + 1 m <= x23 <= min(x20 + Smax, ``x23_max_m``) (x23 > x21 keeps P2 monotone in x
+    and regular; a re-plan ends no later than the plan it continues) and
     lam in (0, 1) (see the module docstring); Tmin <= T <= Tmax is a constraint. ``previous``
     (in this plan's frame) seeds the population when re-planning; ``warm`` instead starts a
     short GA near its choice (:class:`WarmStart`).
@@ -209,8 +212,13 @@ def choose_lane_change(
     x20 = float(p1[3, 0])
     x21 = float(second_control_point(p1, situation.lane_width_m)[0])
     lower = np.array([x21 + _MIN_STRAIGHT_M, _LAMBDA_MARGIN])
-    upper = np.array([max(x20 + config.length_max, x21 + 2 * _MIN_STRAIGHT_M),
+    upper = np.array([min(max(x20 + config.length_max, x21 + 2 * _MIN_STRAIGHT_M), x23_max_m),
                       1.0 - _LAMBDA_MARGIN])
+    if upper[0] <= lower[0]:
+        raise InfeasiblePlanError(
+            "end no later than the plan it continues",
+            f"x23 <= {x23_max_m:.2f} m leaves no end point after x21 + {_MIN_STRAIGHT_M:g} = "
+            f"{lower[0]:.2f} m")
     return _run_ga(
         lambda genes: _terms(genes, p1, situation, config),
         lambda genes: lane_change_time(genes, p1, situation),
@@ -286,6 +294,7 @@ def choose_state_lane_change(
     previous: LaneChangeChoice | None = None,
     warm: WarmStart | None = None,
     circle: SafetyCircle | None = None,
+    x23_max_m: float = math.inf,
 ) -> LaneChangeChoice:
     """The GA of Eq. 20-23 for the lane-change curve from a state (``lane_change_from_state``).
 
@@ -297,8 +306,9 @@ def choose_state_lane_change(
     shortfall over Km), ends with |K(1)| <= :data:`END_CURVATURE_MAX_1PM`, and, given a
     ``circle``, stays outside it (Eq. 15's clearance, on the constraint grid).
     Genes: lam, and x23 from x20 + 0.2 m (the shortest L2 plus the shortest x23 - x21) to
-    x20 + Smax, narrowed before the GA to where end points meet the three path constraints,
-    screened at 151 distances 5 % apart, at the seeds' and at the one whose curve ends straight
+    min(x20 + Smax, ``x23_max_m``) (a re-plan ends no later than the plan it continues),
+    narrowed before the GA to where end points meet the three path constraints, screened at
+    151 distances 5 % apart, at the seeds' and at the one whose curve ends straight
     (:func:`~sumo_lc.planning.path.straight_end_x23`: often a narrow window the grid misses).
     The GA then starts warm from the feasible individual of least J1 among up to 20 of the
     screened end points, the seeds among them, each with lam = 0.001, 0.1, 0.5, 0.9, and
@@ -311,7 +321,12 @@ def choose_state_lane_change(
     """
     x20 = float(p20[0])
     lower = np.array([x20 + 2.0 * MIN_STATE_STEP_M, _LAMBDA_MARGIN])
-    upper = np.array([x20 + config.length_max, 1.0 - _LAMBDA_MARGIN])
+    upper = np.array([min(x20 + config.length_max, x23_max_m), 1.0 - _LAMBDA_MARGIN])
+    if upper[0] <= lower[0]:
+        raise InfeasiblePlanError(
+            "end no later than the plan it continues",
+            f"x23 <= {x23_max_m:.2f} m leaves no end point after x20 + "
+            f"{2.0 * MIN_STATE_STEP_M:g} = {lower[0]:.2f} m")
 
     def curves(x23: FloatArray) -> StateCurves:
         return lane_change_from_state(p20, heading_rad, curvature_1pm, target_y_m, x23)

@@ -209,7 +209,8 @@ def _avoidance_and_lane_change(
     """P1 from the start, P2 by the GA, speed by Eq. 35, 39 and 41."""
     v0 = start.speed_mps
     p1 = collision_avoidance_points_from(start, situation, circle)
-    choice = choose_lane_change(p1, situation, config, *warm.seeding(2, config))
+    choice = choose_lane_change(p1, situation, config, *warm.seeding(2, config),
+                                x23_max_m=warm.x23_max_m)
     z11 = v0 + start.accel_mps2 * (v0 / 3.0) / v0  # |P11 - P10| = v0/3
     z1, z2, costs = speed_profiles(p1, choice.control_points, v0, z11, config,
                                    velocity.SpeedLimits.from_config(config), warm.speeds)
@@ -229,7 +230,7 @@ def _lane_change_only(
     v0 = start.speed_mps
     choice = choose_state_lane_change(
         np.array([0.0, start.y_m]), start.heading_rad, start.curvature_1pm, target_y_m, v0,
-        config, *warm.seeding(1, config), circle=circle)
+        config, *warm.seeding(1, config), circle=circle, x23_max_m=warm.x23_max_m)
     p2 = choice.control_points
     if circle is not None:
         _check_clearance(p2, circle)
@@ -276,6 +277,13 @@ class _Warm:
                   else None)
         ahead = 1 if start.x_m >= previous.curves[-1].control_points[0, 0] else 2
         return cls(choice, min(ahead, len(previous.curves)), speeds)
+
+    @property
+    def x23_max_m(self) -> float:
+        """The latest end a re-plan may have: the previous plan's (inf without one). A chain
+        of re-plans each free to choose the smoothest, longest, curve from where the ego is
+        would push the end ahead of the ego for ever."""
+        return self.choice.x23_m if self.choice is not None else math.inf
 
     def seeding(self, curves: int, config: PlannerConfig
                 ) -> tuple[LaneChangeChoice | None, WarmStart | None]:

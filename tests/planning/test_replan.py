@@ -111,28 +111,40 @@ def test_a_replan_continues_the_old_reference_and_meets_the_constraints(
 
 
 def test_replans_every_period_along_a_paper_case_continue_each_other_deterministically():
+    # as the closed loop does: every 0.2 s re-plan from the current plan's state; a re-plan
+    # that cannot end by the current plan's end is refused and the current plan kept
     situation, config = Situation(20.0, 8.333, 30.0, 2.1, 1.8, 3.5), PlannerConfig(v_max=36.0)
-    previous = plan_manoeuvre(situation, config)
-    leader_x, elapsed, kinds = situation.gap_m + 2.1, 0.0, []
-    while elapsed < 3.0:
+    plan, origin_m, since_s, clock_s = plan_manoeuvre(situation, config), 0.0, 0.0, 0.0
+    end_m = plan.lane_change_choice.x23_m
+    kinds, refused = [], 0
+    while clock_s < 3.0:
         period = 0.2
-        reference = previous.sample(STEP_S)
-        state = StartState.on(reference, period)
-        elapsed += period
-        leader_x -= state.x_m - situation.leader_speed_mps * period  # in the new frame
+        clock_s += period
+        state = StartState.on(plan.sample(STEP_S), since_s + period)
+        leader_rear_m = situation.gap_m + 2.1 + situation.leader_speed_mps * clock_s
         seen = None
-        if period <= previous.collision_avoidance_time_s:
+        if since_s + period <= plan.collision_avoidance_time_s:
             seen = dataclasses.replace(situation, ego_speed_mps=state.speed_mps,
-                                       gap_m=leader_x - 2.1)
-        new = replan(state, situation.lane_width_m, seen, config, previous)
+                                       gap_m=leader_rear_m - (origin_m + state.x_m) - 2.1)
+        try:
+            new = replan(state, situation.lane_width_m, seen, config, plan)
+        except InfeasiblePlanError:
+            refused += 1
+            since_s += period
+            continue
         assert_continues(new, state)
         assert_meets_the_constraints(new, config)
-        again = replan(state, situation.lane_width_m, seen, config, previous)  # deterministic
-        for ours, theirs in zip(new.curves, again.curves, strict=True):
+        again = replan(state, situation.lane_width_m, seen, config, plan)
+        for ours, theirs in zip(new.curves, again.curves, strict=True):  # deterministic
             np.testing.assert_array_equal(ours.control_points, theirs.control_points)
+        origin_m += state.x_m
+        # never later than the plan it continues: the end does not recede with the ego
+        assert origin_m + new.lane_change_choice.x23_m <= end_m + 1e-6
+        end_m = origin_m + new.lane_change_choice.x23_m
+        plan, since_s = new, 0.0
         kinds.append(len(new.curves))
-        previous = new
-    assert kinds[0] == 2 and kinds[-1] == 1, kinds  # P1 + P2 from P1, one curve after
+    assert kinds and kinds[-1] == 1, kinds  # one curve after the joint
+    assert refused < 15
 
 
 @settings(max_examples=15, deadline=None)
