@@ -9,8 +9,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from sumo_lc.cli.scenario_args import scenario_of
-from sumo_lc.config.scenario import Scenario
+from sumo_lc.config.scenario import TOP_LEVEL_KEYS, Scenario, load_scenario
 from sumo_lc.cosim.sumo.network import load_road
 from sumo_lc.errors import ScenarioError, SumoLcError
 from sumo_lc.planning.config import PlannerConfig
@@ -22,11 +21,16 @@ DEFAULT_FIGURE_SUFFIX = ".png"
 """The format of ``--plot NAME`` given without an extension (matplotlib's default too)."""
 
 
-PLAN_READS = frozenset({"road", "planner", "ego.speed", "ego.width", "ego.cg_to_front",
-                        "leader.gap", "leader.speed", "leader.width", "leader.length"})
-"""The sections and keys the one-shot plan at the trigger (and its figures) reads."""
-PLAN_IGNORES = frozenset({"planner.replan_period"})
-"""Keys of those sections it does not read: re-planning happens only in a run."""
+_SITUATION_READS = frozenset({"road", "planner", "ego.speed", "ego.width", "ego.cg_to_front",
+                              "leader.speed", "leader.width"})
+PLAN_READS = _SITUATION_READS | {"name", "leader.gap"}
+"""What ``sumo-lc plan`` reads: sections and keys (the name is printed)."""
+PLAN_PLOT_READS = PLAN_READS | {"description", "leader.length"}
+"""What ``sumo-lc plan --plot`` reads: the figure's title and the leader's box too."""
+FAMILY_READS = _SITUATION_READS
+"""What ``sumo-lc plot-family`` reads (its figures vary the gap D themselves)."""
+NEVER_READ = frozenset({"planner.replan_period"})
+"""Keys of those sections that neither reads: re-planning happens only in a run."""
 
 
 class PlotPathError(SumoLcError):
@@ -73,19 +77,29 @@ def figure_formats() -> dict[str, str]:
     return formats
 
 
-def planning_scenario(args: argparse.Namespace) -> Scenario:
-    """The scenario of ``--scenario``/``--set``, refusing a ``--set`` the plan does not read
-    (a scenario file's other sections describe its run and are left alone)."""
-    scenario = scenario_of(args)
+def planning_scenario(args: argparse.Namespace, reads: frozenset[str]) -> Scenario:
+    """The scenario of ``--scenario``/``--set``, refusing a ``--set`` of a known key outside
+    ``reads`` (its sections and dotted keys) before any value is checked: a key the command
+    ignores is the one error to fix. A scenario file's other sections describe its run and
+    are left alone; unknown keys and bad values get :func:`load_scenario`'s own errors."""
+    base = load_scenario(args.scenario)
+    known = set(TOP_LEVEL_KEYS) | {f"{section}.{key}" for section, table in base.to_dict().items()
+                                   if isinstance(table, dict) for key in table}
     for override in args.overrides:
         key = override.partition("=")[0].strip()
-        if key in PLAN_IGNORES or (key not in PLAN_READS
-                                   and key.partition(".")[0] not in PLAN_READS):
+        if key in known and (key in NEVER_READ or (key not in reads
+                                                  and key.partition(".")[0] not in reads)):
             raise ScenarioError(
-                f"--set {key} has no effect on 'sumo-lc {args.command}' (the one-shot plan at "
-                "the trigger reads only [road], [planner], ego.speed/width/cg_to_front and "
-                "leader.gap/speed/width/length): drop it, or use 'sumo-lc run'")
-    return scenario
+                f"--set {key} has no effect on 'sumo-lc {args.command}', which reads only "
+                f"{_described(reads)}: drop it, or use 'sumo-lc run'")
+    return base.with_overrides(args.overrides) if args.overrides else base
+
+
+def _described(reads: frozenset[str]) -> str:
+    sections = sorted(f"[{r}]" for r in reads if "." not in r and r not in TOP_LEVEL_KEYS)
+    keys = sorted(r for r in reads if "." in r or r in TOP_LEVEL_KEYS)
+    return ", ".join([*sections, *keys]) + (" (not planner.replan_period)"
+                                            if "planner" in reads else "")
 
 
 def road_planner(scenario: Scenario) -> PlannerConfig:
@@ -103,7 +117,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         from sumo_lc.plots import planning as figures  # matplotlib only when drawing
 
         plot_path = plot_target(args.plot, figure_formats())  # before planning
-    scenario = planning_scenario(args)
+    scenario = planning_scenario(args, PLAN_PLOT_READS if args.plot else PLAN_READS)
     planner = road_planner(scenario)
     plan = plan_manoeuvre(scenario.situation, planner)
     if args.json:
@@ -140,7 +154,7 @@ def cmd_plot_family(args: argparse.Namespace) -> int:
     """Fig. 5, 8 and 9: families of plans around the scenario."""
     from sumo_lc.plots import planning as figures  # the handler module stays light
 
-    scenario = planning_scenario(args)
+    scenario = planning_scenario(args, FAMILY_READS)
     out = figures.plot_family(scenario.situation, road_planner(scenario), args.out)
     print(f"plot written to {out}")
     return 0
