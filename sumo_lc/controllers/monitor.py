@@ -4,7 +4,8 @@ Every control period while a change is in progress (``planner.replan_period`` > 
 lane-change controller feeds :class:`AccelerationEstimator` with what perception sees and asks
 :func:`check` whether the rest of its reference is still safe against the leader and the
 target-lane leader and follower, and what to do if it is not; the same check of a candidate
-reference (a re-plan, a cancel curve) decides whether it is adopted. Everything is in the
+reference (a new change before it starts, a re-plan, a cancel curve) decides whether it is
+adopted. Everything is in the
 road frame (x along the ego lane's centre, y to its left, the target lane's centre at y = W)
 on the simulation clock. Pure functions plus the one small estimator; no SUMO, no solver.
 

@@ -73,7 +73,11 @@ def stop_on_path(reference: Trajectory, time_s: float, x_m: float, speed_mps: fl
     at the MPC's own limit, the ego lags a reference that starts from the old reference's
     speed and position (actuator lag), the longitudinal error grows, and a tracking MPC
     with its braking saturated would steer to lose the distance it cannot brake away.
+    An ``x_m`` outside the path is taken at its nearer end (beyond the last sample the path
+    goes straight on, as in :func:`retimed`).
     """
+    if speed_mps < 0.0:
+        raise ValueError(f"speed_mps must be >= 0, got {speed_mps}")
     path_time_s = float(np.interp(x_m, reference.x_m, reference.time_s))
     return _driven_along(reference, path_time_s, time_s, speed_mps, 0.0, decel_mps2)
 

@@ -94,8 +94,9 @@ class RunEnding:
     """Watches a run step by step for the reason it ends.
 
     Until the run stops, :attr:`outcome` is ``TIMEOUT`` (nothing decided yet) or
-    ``COMPLETED`` (settled; still recording for the PET). A collision ends even a completed
-    run; a controller's give-up and a failing solver only end one not yet completed.
+    ``COMPLETED`` (settled; still recording for the PET). A collision, then leaving the road,
+    end even a completed run; a controller's give-up and a failing solver only end one not
+    yet completed.
     """
 
     def __init__(self, lane_width_m: float, simulation: SimulationConfig,
@@ -117,8 +118,9 @@ class RunEnding:
 
     def stops(self, time_s: float, body: EgoBody, in_sumo: EgoBody, sur: Surroundings,
               sumo_partner: str, action: Action, sample: TrackingSample | None) -> bool:
-        """Whether the run ends after the step at ``time_s``: ``body`` is the ego as the
-        controller sees it, ``in_sumo`` where SUMO has it, ``sumo_partner`` whom SUMO reports
+        """Whether the run ends after the step at ``time_s``: ``body`` is the ego's true pose
+        (the plant's, or SUMO's when SUMO drives; never what the sensors report), ``in_sumo``
+        where SUMO has it, ``sumo_partner`` whom SUMO reports
         the ego colliding with (empty if no one), ``sample`` the MPC's step (None if it did
         not run)."""
         return (self._collided(time_s, sur.collision_partner or "", sumo_partner)

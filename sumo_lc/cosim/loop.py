@@ -3,8 +3,8 @@
 Each SUMO step: read the vehicles around the ego, perceive (leader, target lane, overlaps),
 ask the controller for an :class:`~sumo_lc.controllers.interface.Action`, move the ego (the MPC
 tracks the action's reference on the plant, whose pose is written into SUMO; or SUMO's own
-models move it), record the step, and stop on a collision, a controller giving up, a failing
-solver, or completion (:mod:`sumo_lc.cosim.ending`). How the ego moves is an
+models move it), record the step, and stop on a collision, the ego off the road, a controller
+giving up, a failing solver, or completion (:mod:`sumo_lc.cosim.ending`). How the ego moves is an
 :class:`EgoActuation`: :class:`PlantActuation` or :class:`SumoActuation`; the rest of the loop
 is the same for every controller.
 """
@@ -72,8 +72,8 @@ class EgoActuation(Protocol):
     """How the ego moves: sees the ego, applies the controller's action, writes it back."""
 
     def ego(self, states: tuple[SumoVehicle, ...]) -> tuple[EgoBody, EgoBody, SumoVehicle] | None:
-        """(the ego as the controller sees it, where SUMO has it, SUMO's record); None when
-        the ego has left the simulation."""
+        """(the ego's true pose before the sensors: the plant's, or SUMO's when SUMO drives;
+        where SUMO has it; SUMO's record); None when the ego has left the simulation."""
         ...
 
     def apply(self, action: Action, time_s: float, timings: LoopTimings) -> TrackingSample | None:

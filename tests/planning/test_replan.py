@@ -189,11 +189,13 @@ def test_a_cancel_returns_to_the_origin_lane_centre_continuously(state, mode):
 @given(st.floats(0.0, 1.75), st.floats(0.0, 0.15), st.floats(0.0, 0.02), st.floats(8.0, 30.0))
 @example(0.01, 0.0, 0.0, 8.0)
 @example(0.0, 1e-3, 0.0, 8.0)
+@example(1e-8, 0.0, 0.0, 8.0)  # just after a change starts
+@example(0.0, 1e-8, 0.0, 30.0)
 def test_a_cancel_cannot_start_while_the_path_still_turns_towards_the_target(y0, h0, k0, v0):
     # cross(t, P22 - P20) < 0 for every curve ending on y = 0 with the heading away from it,
     # so K(0) < 0: no single curve continues a left turn (all of P1) into a cancel; a state
-    # within round-off of the lane centre (1 cm, 1 mrad) is left out: its gap is below tolerance
-    assume(y0 >= 0.01 or h0 >= 1e-3)
+    # within 1e-9 of the lane centre is left out (5e-324 rad: the gap is below round-off)
+    assume(y0 > 1e-9 or h0 > 1e-9)
     with pytest.raises(InfeasiblePlanError, match="start curvature k0"):
         replan(StartState(0.0, y0, h0, k0, v0, 0.0), 0.0, None, PlannerConfig(v_max=36.0))
 
