@@ -473,10 +473,18 @@ def _decision_for(role: Role, gap_now_m: float, in_target_lane: bool,
     return Decision.CANCEL if in_target_lane and not crossed else Decision.ABORT
 
 
-def _rss_conflicts(facts: list[_NeighbourNow], worst: list[_WorstMargin],
-                   crossed: bool) -> tuple[list[tuple[Decision, Conflict]], Conflict | None]:
-    """The predicted RSS conflicts with the answer to each, and the closest of the neighbours
+@dataclasses.dataclass(frozen=True)
+class _Conflicts:
+    """The predicted RSS conflicts, each with its answer, and the closest of the neighbours
     that share a lane with the ego without conflict (None if none does)."""
+
+    found: list[tuple[Decision, Conflict]]
+    closest: Conflict | None
+
+
+def _rss_conflicts(facts: list[_NeighbourNow], worst: list[_WorstMargin],
+                   crossed: bool) -> _Conflicts:
+    """The predicted RSS conflicts and the closest approach without one (:class:`_Conflicts`)."""
     conflicts: list[tuple[Decision, Conflict]] = []
     closest: Conflict | None = None
     for f, m in zip(facts, worst, strict=True):
@@ -488,7 +496,7 @@ def _rss_conflicts(facts: list[_NeighbourNow], worst: list[_WorstMargin],
                               found))
         elif closest is None or found.shortfall_m > closest.shortfall_m:
             closest = found
-    return conflicts, closest
+    return _Conflicts(conflicts, closest)
 
 
 def _emergency_verdict(emergencies: list[_Emergency], ego: EgoBody,
@@ -588,7 +596,7 @@ def check(
     if emergencies:
         return _emergency_verdict(emergencies, ego, config)
     crossed = ego.y_m >= 0.5 * lane_width_m
-    conflicts, closest = _rss_conflicts(facts, worst, crossed)
-    if not conflicts:
-        return _clear_verdict(facts, closest, float(times[-1]))
-    return _conflict_verdict(conflicts, crossed)
+    conflicts = _rss_conflicts(facts, worst, crossed)
+    if not conflicts.found:
+        return _clear_verdict(facts, conflicts.closest, float(times[-1]))
+    return _conflict_verdict(conflicts.found, crossed)

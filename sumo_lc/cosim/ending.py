@@ -18,7 +18,7 @@ import pandas as pd
 from sumo_lc.config.sections import SimulationConfig
 from sumo_lc.control.tracking import TrackingSample
 from sumo_lc.controllers.interface import Action, EgoBody, Surroundings
-from sumo_lc.kpi.outcomes import Outcome
+from sumo_lc.kpi.outcomes import CollisionCheck, Outcome
 from sumo_lc.kpi.phases import crossed, road_departure_m, settled, unfinished_outcome
 from sumo_lc.kpi.run import kinematics_from_positions
 
@@ -86,7 +86,7 @@ class Ending:
 
     outcome: Outcome
     collision_partner: str
-    collision_check: str
+    collision_check: CollisionCheck
     detail: str
 
 
@@ -108,7 +108,7 @@ class RunEnding:
         self.duration_s = simulation.duration
         self.outcome = Outcome.TIMEOUT
         self.partner = ""
-        self.check = ""
+        self.check = CollisionCheck.NONE
         self.detail = ""
         self.entered = False
         """Whether the ego's centre (as SUMO has it) has crossed into the target lane."""
@@ -133,7 +133,8 @@ class RunEnding:
         self.partner = ours or sumos
         if not self.partner:
             return False
-        self.check = "both" if ours and sumos else ("overlap" if ours else "sumo")
+        self.check = (CollisionCheck.BOTH if ours and sumos
+                      else CollisionCheck.OVERLAP if ours else CollisionCheck.SUMO)
         self.outcome = Outcome.COLLISION
         self.detail = f"collision with {self.partner} at t = {time_s:g} s"
         return True

@@ -40,7 +40,7 @@ from sumo_lc.cosim.sumo.network import RoadGeometry, ego_frame_at
 from sumo_lc.cosim.sumo.routes import CUT_IN_ID, EGO_ID, LEADER_ID
 from sumo_lc.errors import ScenarioError
 from sumo_lc.geometry.frames import RoadFrame
-from sumo_lc.kpi.outcomes import Outcome
+from sumo_lc.kpi.outcomes import CollisionCheck, Outcome
 from sumo_lc.planning.trajectory import Trajectory
 from sumo_lc.vehicle.mismatch import plant_params
 from sumo_lc.vehicle.params import VehicleState as PlantState
@@ -58,7 +58,7 @@ class LoopResult:
     timeseries: pd.DataFrame
     outcome: Outcome
     collision_partner: str
-    collision_check: str
+    collision_check: CollisionCheck
     """Which check found the collision: ``overlap`` (our oriented rectangles, the stricter),
     ``sumo`` (SUMO's own), ``both``; empty without a collision."""
     detail: str

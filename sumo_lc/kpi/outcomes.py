@@ -41,6 +41,16 @@ class Outcome(enum.StrEnum):
     """Half a second of MPC fallbacks in a row."""
 
 
+class CollisionCheck(enum.StrEnum):
+    """Which check found a run's collision: sumo_lc's oriented rectangles (the stricter),
+    SUMO's own collision detection, or both; empty without a collision."""
+
+    NONE = ""
+    OVERLAP = "overlap"
+    SUMO = "sumo"
+    BOTH = "both"
+
+
 class RowStatus(enum.StrEnum):
     """Whether a sweep job produced a run (``ok``, whatever its outcome) or raised."""
 
