@@ -18,6 +18,7 @@ import pandas as pd
 from sumo_lc.config.sections import SimulationConfig
 from sumo_lc.control.tracking import TrackingSample
 from sumo_lc.controllers.interface import Action, EgoBody, Surroundings
+from sumo_lc.geometry.frames import RoadEdges
 from sumo_lc.kpi.outcomes import CollisionCheck, Outcome
 from sumo_lc.kpi.phases import crossed, road_departure_m, settled, unfinished_outcome
 from sumo_lc.kpi.run import kinematics_from_positions
@@ -100,10 +101,10 @@ class RunEnding:
     """
 
     def __init__(self, lane_width_m: float, simulation: SimulationConfig,
-                 edges_y_m: tuple[float, float]) -> None:
-        """``edges_y_m``: road-frame y of the road's right and left edges [m]."""
+                 edges: RoadEdges) -> None:
+        """``edges``: the road's outer edge lines, road frame."""
         self.lane_width_m = lane_width_m
-        self.edges_y_m = edges_y_m
+        self.edges = edges
         self.settle_time_s = simulation.settle_time
         self.duration_s = simulation.duration
         self.outcome = Outcome.TIMEOUT
@@ -141,7 +142,7 @@ class RunEnding:
 
     def _left_road(self, time_s: float, body: EgoBody) -> bool:
         beyond_m = road_departure_m(body.y_m, body.yaw_rad, body.length_m, body.width_m,
-                                    body.cg_to_front_m, self.edges_y_m)
+                                    body.cg_to_front_m, self.edges)
         if beyond_m <= 0.0:
             return False
         self.outcome = Outcome.OFF_ROAD

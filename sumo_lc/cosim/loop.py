@@ -291,7 +291,7 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     """
     rig = _set_up(sumo, scenario, road, controller, mpc)
     frame_road, lane_width = rig.frame_road, rig.lane_width_m
-    watch = RunEnding(lane_width, scenario.simulation, road.edges_y_m)
+    watch = RunEnding(lane_width, scenario.simulation, road.edges)
     step, drawn = 0, None
     action: Action | None = None
     timings = LoopTimings()

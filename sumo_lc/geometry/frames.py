@@ -15,6 +15,15 @@ import numpy as np
 
 
 @dataclasses.dataclass(frozen=True)
+class RoadEdges:
+    """A road's outer edge lines in the road frame: the y of the right edge (below the ego
+    lane) and of the left edge (beyond the leftmost lane) [m]."""
+
+    right_y_m: float
+    left_y_m: float
+
+
+@dataclasses.dataclass(frozen=True)
 class RoadFrame:
     """The road frame (x along the ego lane's centre line, y to its left) in network coordinates.
 

@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from sumo_lc.geometry.boxes import OrientedBox
+from sumo_lc.geometry.frames import RoadEdges
 from sumo_lc.kpi.outcomes import Outcome
 
 START_BAND_M = 0.1
@@ -46,19 +47,17 @@ STANDSTILL_MPS = 0.1
 
 
 def road_departure_m(y_m: float, yaw_rad: float, length_m: float, width_m: float,
-                     cg_to_front_m: float, edges_y_m: tuple[float, float]) -> float:
+                     cg_to_front_m: float, edges: RoadEdges) -> float:
     """How far the ego's footprint reaches past the road's outer edges [m]: the larger of its
-    corners' overshoots beyond the right edge and the left edge ``edges_y_m`` (road-frame y
-    of the right and left edge lines); positive once a corner is off the road (``off_road``),
-    else minus the clearance to the nearer edge.
+    corners' overshoots beyond the right and the left edge line of ``edges``; positive once
+    a corner is off the road (``off_road``), else minus the clearance to the nearer edge.
 
     The footprint is the oriented rectangle of the body with its centre of mass at road y
     ``y_m`` and heading ``yaw_rad`` (``cg_to_front_m`` behind the front bumper).
     """
     box = OrientedBox.from_reference(0.0, y_m, yaw_rad, length_m, width_m, cg_to_front_m)
     corner_y = box.corners_m()[:, 1]
-    right, left = edges_y_m
-    return float(max(right - corner_y.min(), corner_y.max() - left))
+    return float(max(edges.right_y_m - corner_y.min(), corner_y.max() - edges.left_y_m))
 
 
 def crossed(y_m: float, lane_width_m: float) -> bool:

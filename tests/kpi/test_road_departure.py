@@ -9,11 +9,12 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from sumo_lc.geometry.frames import RoadEdges
 from sumo_lc.kpi.outcomes import Outcome
 from sumo_lc.kpi.phases import road_departure_m
 
 W = 3.5
-EDGES = (-0.5 * W, 1.5 * W)  # the two-lane road in the ego frame
+EDGES = RoadEdges(-0.5 * W, 1.5 * W)  # the two-lane road in the ego frame
 
 
 @given(y=st.floats(-3.0, 7.0), yaw=st.floats(-1.5, 1.5), length=st.floats(2.0, 12.0),
@@ -24,7 +25,7 @@ def test_the_departure_is_the_farthest_corner_past_an_edge(y, yaw, length, width
     s, c = math.sin(yaw), math.cos(yaw)
     corners = [y + a * s + 0.5 * width * c, y + a * s - 0.5 * width * c,
                y - b * s + 0.5 * width * c, y - b * s - 0.5 * width * c]
-    expected = max(EDGES[0] - min(corners), max(corners) - EDGES[1])
+    expected = max(EDGES.right_y_m - min(corners), max(corners) - EDGES.left_y_m)
     assert road_departure_m(y, yaw, length, width, a, EDGES) == pytest.approx(expected,
                                                                              abs=1e-9)
 

@@ -341,3 +341,17 @@ def test_controllers_of_different_traffic_worlds_are_not_paired() -> None:
     paired = build_report(pd.DataFrame(rows), seed=1, n_resamples=50).paired
     pairs = set(zip(paired["controller_a"], paired["controller_b"], strict=True))
     assert pairs == {("bezier-variable", "quintic")}
+
+
+def test_off_road_runs_are_counted_with_a_wilson_interval(report: Report) -> None:
+    offroad = Outcome.OFF_ROAD
+    runs = pd.DataFrame([row(0, BV, 0, outcome=offroad), row(0, BV, 1, outcome=offroad),
+                         row(0, BV, 2), row(0, BV, 3, outcome=X), row(0, BV, 4, FAILED)])
+    s = summarize(runs).iloc[0]
+    assert (s["n_ok"], s["n_off_road"], s["n_collision"], s["n_completion"]) == (4, 2, 1, 1)
+    assert s["off_road_rate"] == pytest.approx(0.5)
+    assert (s["off_road_rate_low"], s["off_road_rate_high"]) == pytest.approx(
+        _wilson(2, 4), abs=1e-12)
+    bv = _summary_row(report, 0, BV)  # no off-road run: none counted, the interval from 0
+    assert (bv["n_off_road"], bv["off_road_rate"], bv["off_road_rate_low"]) == (0, 0.0, 0.0)
+    assert bv["off_road_rate_high"] == pytest.approx(_wilson(0, 5)[1], abs=1e-12)

@@ -29,7 +29,7 @@ import numpy as np
 
 from sumo_lc.config.resources import installed_data_dir, networks_dir
 from sumo_lc.errors import ScenarioError, SumoStartError
-from sumo_lc.geometry.frames import RoadFrame
+from sumo_lc.geometry.frames import RoadEdges, RoadFrame
 
 NETWORK_NAME = "two_lane"
 """Stem of the project's network files: ``two_lane.nod.xml``, ``.edg.xml``, ``.net.xml``."""
@@ -146,11 +146,11 @@ class RoadGeometry:
         return self.ego_lane.speed_limit_mps
 
     @property
-    def edges_y_m(self) -> tuple[float, float]:
-        """Road-frame y of the road's right and left outer edge lines [m] (y = 0 on the ego
-        lane's centre; the lanes side by side, rightmost first)."""
+    def edges(self) -> RoadEdges:
+        """The road's outer edge lines in the road frame (y = 0 on the ego lane's centre; the
+        lanes side by side, rightmost first)."""
         right = -0.5 * self.ego_lane.width_m
-        return right, right + sum(lane.width_m for lane in self.lanes)
+        return RoadEdges(right, right + sum(lane.width_m for lane in self.lanes))
 
     @property
     def lane_centre_spacing_m(self) -> float:
