@@ -26,7 +26,6 @@ import math
 
 import numpy as np
 
-from sumo_lc.geometry.boxes import OrientedBox
 from sumo_lc.geometry.frames import RoadEdges
 from sumo_lc.kpi.outcomes import Outcome
 
@@ -55,9 +54,12 @@ def road_departure_m(y_m: float, yaw_rad: float, length_m: float, width_m: float
     The footprint is the oriented rectangle of the body with its centre of mass at road y
     ``y_m`` and heading ``yaw_rad`` (``cg_to_front_m`` behind the front bumper).
     """
-    box = OrientedBox.from_reference(0.0, y_m, yaw_rad, length_m, width_m, cg_to_front_m)
-    corner_y = box.corners_m()[:, 1]
-    return float(max(edges.right_y_m - corner_y.min(), corner_y.max() - edges.left_y_m))
+    # checked every step of every run: the corners' y in plain floats, not an OrientedBox
+    sin, cos = math.sin(yaw_rad), math.cos(yaw_rad)
+    front, rear = cg_to_front_m * sin, (cg_to_front_m - length_m) * sin
+    half = 0.5 * width_m * abs(cos)
+    low, high = y_m + min(front, rear) - half, y_m + max(front, rear) + half
+    return max(edges.right_y_m - low, high - edges.left_y_m)
 
 
 def crossed(y_m: float, lane_width_m: float) -> bool:
