@@ -2,7 +2,7 @@
 many instants of the paper's cases, against the full plan measured in the same run. Goal:
 median < 5 ms and p99 < 15 ms over all re-plans.
 
-Run: ``python benchmarks/bench_replan.py`` (about 90 s; ``--period`` sets the re-plan period,
+Run: ``python benchmarks/bench_replan.py`` (about 40 s; ``--period`` sets the re-plan period,
 ``--repeats`` how often each case's chain is timed). For each case of ``bench_plan.CASES``:
 
 * chained re-plans, the closed loop's use: from the paper's plan at the trigger, a re-plan
