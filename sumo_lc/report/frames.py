@@ -24,8 +24,10 @@ CASE_KEYS = ("scenario", "grid_id")
 GROUP_KEYS = (*CASE_KEYS, "controller")
 """The summary's groups: scenario x grid point x controller."""
 NON_KPI_COLUMNS = ("job_id", "seed", "status", "outcome", "error", "job_wall_time_s", "worker",
-                   "finished_at_utc")
-"""Numeric or text columns that are keys or bookkeeping, never summarised as KPIs."""
+                   "finished_at_utc", "world", "collision_partner", "collision_check",
+                   "outcome_detail")
+"""Numeric or text columns that are keys or bookkeeping, never summarised as KPIs (a text
+column empty in every row reads back as all-NaN floats: it is still no KPI)."""
 MAIN_KPIS = ("min_ttc_leader_s", "max_abs_ay_mps2", "lane_change_duration_s",
              "max_abs_lateral_jerk_mps3", "min_ttc_target_lane_s")
 """``RunKpis`` fields that tables and plots show first, in this order."""

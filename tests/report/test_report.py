@@ -115,6 +115,10 @@ def test_columns_kpis_and_grid_keys(runs: pd.DataFrame, report: Report) -> None:
     assert report.kpis == KPIS
     # booleans, grid values and text are not KPIs
     assert kpi_columns(runs.assign(flag=True, note="x", **{"leader.gap": 30})) == KPIS
+    # nor the run's text columns when every row leaves them empty (read back as NaN floats)
+    empty = {c: np.nan for c in ("world", "collision_partner", "collision_check",
+                                 "outcome_detail")}
+    assert kpi_columns(runs.assign(**empty)) == KPIS
     assert report.grid_keys == (FLOW,)
     assert main_kpis(report) == MAIN_KPIS[:3]
     assert main_kpis(report, limit=10) == (*MAIN_KPIS[:3], "mpc_fallbacks")
