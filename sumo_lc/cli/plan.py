@@ -24,11 +24,12 @@ DEFAULT_FIGURE_SUFFIX = ".png"
 _SITUATION_READS = frozenset({"road", "planner", "ego.speed", "ego.width", "ego.cg_to_front",
                               "leader.speed", "leader.width"})
 PLAN_READS = _SITUATION_READS | {"name", "leader.gap"}
-"""What ``sumo-lc plan`` reads: sections and keys (the name is printed)."""
+"""What ``sumo-lc plan`` reads: sections and keys (the name is printed, not in ``--json``)."""
 PLAN_PLOT_READS = PLAN_READS | {"description", "leader.length"}
 """What ``sumo-lc plan --plot`` reads: the figure's title and the leader's box too."""
-FAMILY_READS = _SITUATION_READS
-"""What ``sumo-lc plot-family`` reads (its figures vary the gap D themselves)."""
+FAMILY_READS = _SITUATION_READS | {"leader.gap"}
+"""What ``sumo-lc plot-family`` reads (Fig. 5 varies the gap D itself; Fig. 8 and 9 plan at
+the scenario's)."""
 NEVER_READ = frozenset({"planner.replan_period"})
 """Keys of those sections that neither reads: re-planning happens only in a run."""
 
@@ -117,7 +118,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         from sumo_lc.plots import planning as figures  # matplotlib only when drawing
 
         plot_path = plot_target(args.plot, figure_formats())  # before planning
-    scenario = planning_scenario(args, PLAN_PLOT_READS if args.plot else PLAN_READS)
+    reads = PLAN_PLOT_READS if args.plot else PLAN_READS
+    scenario = planning_scenario(args, reads - {"name"} if args.json else reads)
     planner = road_planner(scenario)
     plan = plan_manoeuvre(scenario.situation, planner)
     if args.json:

@@ -207,7 +207,8 @@ class ControllerSummary:
         trigger_time_s: when the controller committed to the lane change (NaN: never or
             unknown).
         planned_duration_s: duration of the planned manoeuvre [s] (NaN: no plan).
-        plan_time_s: wall time of the (last) planning call [s] (NaN: none).
+        plan_time_s: wall time of the planning call whose plan started (or, for a run that
+            ends infeasible_plan, of the one that failed) [s] (NaN: none).
         plan: the planner's own plan object, if it has one (the Bezier controllers'
             :class:`~sumo_lc.planning.planner.Plan`, drawn as ``plan.png``).
         replans, replan_time_median_s, replan_time_p99_s, monitor_decisions: what a

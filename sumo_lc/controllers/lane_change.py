@@ -177,20 +177,21 @@ class TriggeredLaneChange:
         try:
             reference = self.plan_change(obs, leader)
         except InfeasiblePlanError as err:
-            if self._attempts == 1:
+            if self._attempts == 1:  # the run ends here: its planning time is this call's
+                self.plan_time_s = time.perf_counter() - start
                 self._failure = err
                 return Action.give_up(Outcome.INFEASIBLE_PLAN, str(err), keep_lane)
             self.last_refusal = str(err)
             self._next_attempt_s = obs.time_s + RETRY_PERIOD_S
             return None
-        finally:
-            self.plan_time_s = time.perf_counter() - start
+        elapsed_s = time.perf_counter() - start
         refusal = self.vet(obs, reference)
         if refusal:
             self.last_refusal = refusal
             self._next_attempt_s = obs.time_s + RETRY_PERIOD_S
             return None
         self.accepted()
+        self.plan_time_s = elapsed_s  # the plan that started, not a refused attempt
         self.reference = reference
         self.trigger_time_s = obs.time_s
         self._change_end_s = lateral_move_end_s(reference, self.setup.lane_width_m)

@@ -235,5 +235,8 @@ def test_a_change_the_follower_closes_on_is_cancelled_and_tried_again(run_case):
     assert len(cancel) > 0
     after = ts[ts["time"] > cancel["time"].max()]
     assert abs(after["road_y"].iloc[0]) < 0.2  # back on the origin lane's centre
-    assert after["note"].str.startswith("not started").any() or (
-        after["phase"] == Phase.LANE_CHANGE.value).any()  # a later attempt
+    assert after["note"].str.startswith("not started").any()  # refused while followers pass
+    assert (after["phase"] == Phase.LANE_CHANGE.value).any()  # then a later attempt
+    # which completes without receding: re-plans end no later than the plan they continue
+    # (before that guard this change took 11 s)
+    assert k.outcome == Outcome.COMPLETED.value and k.lane_change_duration_s < 6.0

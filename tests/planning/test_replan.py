@@ -143,8 +143,30 @@ def test_replans_every_period_along_a_paper_case_continue_each_other_determinist
         end_m = origin_m + new.lane_change_choice.x23_m
         plan, since_s = new, 0.0
         kinds.append(len(new.curves))
-    assert kinds and kinds[-1] == 1, kinds  # one curve after the joint
-    assert refused < 15
+    assert kinds[0] == 2 and kinds[-1] == 1, kinds  # P1 + P2 from P1, one curve after
+    assert len(kinds) >= 8, (kinds, refused)  # on P2 every period re-plans
+
+
+@settings(max_examples=40, deadline=None)
+@given(situations(), st.floats(0.05, 0.95))
+def test_a_replan_never_ends_later_than_the_plan_it_continues(situation, fraction):
+    config = PlannerConfig(v_max=36.0)
+    try:
+        plan = plan_manoeuvre(situation, config)
+    except InfeasiblePlanError:
+        assume(False)
+    t = fraction * plan.manoeuvre_time_s
+    state = StartState.on(plan.sample(STEP_S), t)
+    seen = None
+    if t <= plan.collision_avoidance_time_s:
+        leader_rear_m = situation.gap_m + situation.cg_to_front_m + situation.leader_speed_mps * t
+        seen = dataclasses.replace(situation, ego_speed_mps=state.speed_mps,
+                                   gap_m=leader_rear_m - state.x_m - situation.cg_to_front_m)
+    try:
+        new = replan(state, situation.lane_width_m, seen, config, plan)
+    except InfeasiblePlanError:
+        return  # refused: the plan stays in force
+    assert state.x_m + new.lane_change_choice.x23_m <= plan.lane_change_choice.x23_m + 1e-6
 
 
 @settings(max_examples=15, deadline=None)
