@@ -19,15 +19,18 @@ Run: ``python benchmarks/bench_replan.py`` (about 40 s; ``--period`` sets the re
 
 Prints one markdown table, one row per case and one for all cases together: the number of
 re-plans, how many were one curve / P1 + P2 / infeasible, median, p95, p99 and max [ms] of
-the chained re-plans, the median of the first re-plans and of the full plan, and the ratio of
-the medians (full plan / chained re-plan). The GA is seeded: every repeat computes the same
-plans, and the spread is timing noise.
+the chained re-plans adopted (feasible), median and max of the infeasible ones (a
+constraint or the guard that a re-plan ends no later than the plan it continues refused
+them), the median of the first re-plans and of the full plan, and the ratio of the medians
+(full plan / adopted re-plan). The goal holds for the adopted re-plans and for every call.
+The GA is seeded: every repeat computes the same plans, and the spread is timing noise.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import platform
 import time
@@ -54,6 +57,8 @@ class CaseTimes:
     """Wall times of one case [s] and what the re-plans built."""
 
     chained_s: list[float] = dataclasses.field(default_factory=list)
+    adopted_s: list[float] = dataclasses.field(default_factory=list)
+    refused_s: list[float] = dataclasses.field(default_factory=list)
     first_s: list[float] = dataclasses.field(default_factory=list)
     plan_s: list[float] = dataclasses.field(default_factory=list)
     one_curve: int = 0
@@ -100,6 +105,7 @@ def time_case(scenario: Scenario, period_s: float, repeats: int) -> CaseTimes:
                                              config)
             _timed_plan(situation, config, times)
             times.chained_s.append(elapsed)
+            (times.adopted_s if new is not None else times.refused_s).append(elapsed)
             if repeat == 0:
                 times.one_curve += new is not None and len(new.curves) == 1
                 times.two_curves += new is not None and len(new.curves) == 2
@@ -122,11 +128,13 @@ def _stats_ms(samples: list[float]) -> tuple[float, float, float, float]:
 
 
 def _row(label: str, t: CaseTimes) -> str:
-    median, p95, p99, worst = _stats_ms(t.chained_s)
+    median, p95, p99, worst = _stats_ms(t.adopted_s)
+    refused = _stats_ms(t.refused_s) if t.refused_s else (math.nan,) * 4
     first, full = 1e3 * np.median(t.first_s), 1e3 * np.median(t.plan_s)
     return (f"| {label} | {t.one_curve + t.two_curves + t.infeasible} | {t.one_curve} | "
             f"{t.two_curves} | {t.infeasible} | {median:.2f} | {p95:.2f} | {p99:.2f} | "
-            f"{worst:.2f} | {first:.2f} | {full:.2f} | {full / median:.1f} |")
+            f"{worst:.2f} | {refused[0]:.2f} / {refused[3]:.2f} | {first:.2f} | {full:.2f} | "
+            f"{full / median:.1f} |")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -141,8 +149,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{os.cpu_count()} cores; times in ms; goal median < {GOAL_MEDIAN_MS:g} ms, p99 < "
           f"{GOAL_P99_MS:g} ms\n")
     print("| case | re-plans | one curve | P1 + P2 | infeasible | median | p95 | p99 | max "
-          "| first re-plans median | full plan median | full / re-plan |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| infeasible: median / max | first re-plans median | full plan median "
+          "| full / re-plan |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     pooled = CaseTimes()
     for label, name, overrides in CASES:
         times = time_case(sumo_lc.load_scenario(name, overrides), args.period, args.repeats)
@@ -150,9 +159,11 @@ def main(argv: list[str] | None = None) -> int:
         for field in dataclasses.fields(CaseTimes):
             setattr(pooled, field.name, getattr(pooled, field.name) + getattr(times, field.name))
     print(_row("all cases", pooled))
-    median, _, p99, _ = _stats_ms(pooled.chained_s)
-    met = median < GOAL_MEDIAN_MS and p99 < GOAL_P99_MS
-    print(f"\nall chained re-plans: median {median:.2f} ms, p99 {p99:.2f} ms: goal "
+    median, _, p99, _ = _stats_ms(pooled.adopted_s)
+    every = _stats_ms(pooled.chained_s)
+    met = median < GOAL_MEDIAN_MS and max(p99, every[2]) < GOAL_P99_MS
+    print(f"\nadopted re-plans: median {median:.2f} ms, p99 {p99:.2f} ms; every call, the "
+          f"infeasible included: median {every[0]:.2f} ms, p99 {every[2]:.2f} ms: goal "
           f"{'met' if met else 'NOT met'}")
     return 0 if met else 1
 
