@@ -10,7 +10,9 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from sumo_lc.config.sections import MonitorConfig
 from sumo_lc.controllers.bezier import BezierVariable
+from sumo_lc.controllers.closed_loop import ChangeSupervisor
 from sumo_lc.controllers.interface import (
     EgoBody,
     Neighbour,
@@ -20,6 +22,7 @@ from sumo_lc.controllers.interface import (
     Surroundings,
 )
 from sumo_lc.controllers.lane_change import following_decel_mps2, lateral_move_end_s
+from sumo_lc.controllers.monitor import AccelerationEstimator
 from sumo_lc.controllers.references import retimed, stop_on_path
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.kpi.outcomes import Outcome
@@ -240,3 +243,38 @@ def test_a_change_the_follower_closes_on_is_cancelled_and_tried_again(run_case):
     # which completes without receding: re-plans end no later than the plan they continue
     # (before that guard this change took 11 s)
     assert k.outcome == Outcome.COMPLETED.value and k.lane_change_duration_s < 6.0
+
+
+class _Manoeuvre:
+    """A re-plan of the supervisor's test: the quintic change, with a chosen joint time."""
+
+    def __init__(self, collision_avoidance_time_s: float) -> None:
+        self.collision_avoidance_time_s = collision_avoidance_time_s
+
+    def sample(self, dt_s: float, tail_s: float = 0.0):
+        return quintic_lane_change(20.0, 4.0, lateral_m=W, dt_s=dt_s, tail_s=tail_s)
+
+
+def test_the_joint_never_moves_later_when_a_replan_is_adopted():
+    # re-plans that each restart the collision avoidance would keep the ego before the joint
+    # for ever (and hand it the leader to avoid again): the joint only ever moves earlier
+    joints = iter([5.0, 0.0])
+    nobody = Surroundings(None, None, None, None)
+
+    def observe(step: int) -> Observation:
+        t = 0.02 * step
+        x, y, yaw, v = (float(getattr(CHANGE.at(t), c)[0])
+                        for c in ("x_m", "y_m", "heading_rad", "speed_mps"))
+        return Observation(step, t, EgoBody(x, y, yaw, v, 4.6, 1.8, 2.1), nobody)
+
+    supervisor = ChangeSupervisor(
+        CHANGE, _Manoeuvre(1.0), observe(0), lambda *_: _Manoeuvre(next(joints)),
+        lane_width_m=W, step_s=0.02, replan_period_s=0.2, tail_s=6.0, config=MonitorConfig(),
+        max_brake_mps2=6.0, collision_avoidance_end_s=1.0, leader_margin_m=5.0,
+        estimator=AccelerationEstimator())
+    supervisor.step(observe(10))  # a periodic re-plan whose joint would be at 0.2 + 5 s
+    assert supervisor.stats().replans == 1
+    assert supervisor.collision_avoidance_end_s == pytest.approx(1.0)
+    supervisor.step(observe(20))  # one without collision avoidance: the joint is now
+    assert supervisor.stats().replans == 2
+    assert supervisor.collision_avoidance_end_s == pytest.approx(0.4)
