@@ -4,8 +4,8 @@ import dataclasses
 
 import numpy as np
 import pytest
-from _planning import assert_meets_its_constraints, situations
-from hypothesis import HealthCheck, assume, given, settings
+from _planning import assert_meets_its_constraints, plan_or_skip, planner_configs, situations
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.errors import InfeasiblePlanError
@@ -24,21 +24,8 @@ def paper_config(**kwargs) -> PlannerConfig:
     return PlannerConfig(v_max=PAPER_V_MAX_MPS, **kwargs)
 
 
-@st.composite
-def configs(draw):
-    return paper_config(
-        safety_radius=draw(st.floats(0.3, 1.0)),
-        velocity_mode=draw(st.sampled_from(["variable", "constant"])),
-        ay_max=draw(st.floats(2.5, 6.0)),
-        friction=draw(st.floats(0.4, 1.0)),
-    )
-
-
-def plan_or_skip(situation, config):
-    try:
-        return plan_manoeuvre(situation, config)
-    except InfeasiblePlanError:
-        assume(False)
+def configs():
+    return planner_configs(PAPER_V_MAX_MPS)
 
 
 @PLANNING

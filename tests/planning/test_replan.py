@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from _planning import situations
+from _planning import assert_within_limits, plan_or_skip, planner_configs, situations
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
@@ -30,22 +30,8 @@ SWITCH_TOLERANCE = 1e-9
 STEP_S = 0.02
 
 
-@st.composite
-def configs(draw):
-    return PlannerConfig(
-        v_max=36.0,
-        safety_radius=draw(st.floats(0.3, 1.0)),
-        velocity_mode=draw(st.sampled_from(["variable", "constant"])),
-        ay_max=draw(st.floats(2.5, 6.0)),
-        friction=draw(st.floats(0.4, 1.0)),
-    )
-
-
-def plan_or_skip(situation, config):
-    try:
-        return plan_manoeuvre(situation, config)
-    except InfeasiblePlanError:
-        assume(False)
+def configs():
+    return planner_configs(36.0)
 
 
 def situation_at(situation, plan, time_s, state):
@@ -71,13 +57,8 @@ def assert_continues(new: Replan, state: StartState):
 
 
 def assert_meets_the_constraints(new: Replan, config: PlannerConfig):
-    d = new.dense
+    assert_within_limits(new.dense, config)
     tol = 1 + 1e-6
-    assert d.speed_mps.max() <= config.v_max * tol
-    assert d.speed_mps.min() >= config.v_min / tol
-    assert np.abs(d.ay_mps2).max() <= config.lateral_accel_limit_mps2 * tol
-    assert np.abs(d.ax_mps2).max() <= config.ax_max * tol
-    assert np.hypot(d.ax_mps2, d.ay_mps2).max() <= config.friction_accel_mps2 * tol
     last = new.curves[-1].control_points
     t = np.linspace(0.0, 1.0, 2001)
     assert np.abs(bezier.curvature(last, t)).max() <= config.curvature_max * 1.01
