@@ -17,6 +17,7 @@ import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 from sumo_lc.errors import SumoLcError
 
@@ -34,7 +35,7 @@ def _positive_int(text: str) -> int:
 
 
 def _command(sub: argparse._SubParsersAction, name: str, handler: str,
-             **kwargs: object) -> argparse.ArgumentParser:
+             **kwargs: Any) -> argparse.ArgumentParser:
     """A subcommand whose handler is ``module:function``, imported when the command runs."""
     p = sub.add_parser(name, **kwargs)
     p.set_defaults(handler=handler)

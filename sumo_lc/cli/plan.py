@@ -112,12 +112,7 @@ def road_planner(scenario: Scenario) -> PlannerConfig:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """Plan the scenario's manoeuvre; print JSON or a summary; optionally plot Fig. 1-3."""
-    figures = None
-    plot_path = None
-    if args.plot:
-        from sumo_lc.plots import planning as figures  # matplotlib only when drawing
-
-        plot_path = plot_target(args.plot, figure_formats())  # before planning
+    plot_path = plot_target(args.plot, figure_formats()) if args.plot else None  # before planning
     reads = PLAN_PLOT_READS if args.plot else PLAN_READS
     scenario = planning_scenario(args, reads - {"name"} if args.json else reads)
     planner = road_planner(scenario)
@@ -140,7 +135,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(f"  max |a_y| = {d['max_lateral_accel']:.2f} m/s^2, max |a_x| = "
               f"{d['max_longitudinal_accel']:.2f} m/s^2, max curvature = "
               f"{d['max_curvature']:.4f} 1/m")
-    if figures is not None and plot_path is not None:
+    if plot_path is not None:
+        from sumo_lc.plots import planning as figures  # matplotlib only when drawing
+
         try:
             out = figures.plot_plan(plan, plot_path, leader_length_m=scenario.leader.length,
                                     leader_width_m=scenario.leader.width,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Mapping
 from datetime import datetime
 from pathlib import Path
 
@@ -43,7 +44,7 @@ def _default_run_dir(scenario: Scenario, controller: ControllerRef) -> Path:
     return Path("results") / scenario.name / name
 
 
-def _print_kpi_summary(row: dict[str, object]) -> None:
+def _print_kpi_summary(row: Mapping[str, object]) -> None:
     shown = (
         ("outcome", "outcome", ""), ("outcome_detail", "why", ""),
         ("collision_partner", "collision partner", ""),

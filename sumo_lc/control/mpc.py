@@ -68,6 +68,7 @@ import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any, TypeAlias
 
 import casadi as ca
 import numpy as np
@@ -97,7 +98,8 @@ _WINDOW_COLUMNS = ("x_m", "y_m", "heading_rad", "speed_mps")
 """The reference rows the QP tracks, in the order of its ``ref`` parameter."""
 _N_KKT = 3
 """Entries of the step function's second output (:func:`kkt_residuals`)."""
-_Matrix = ca.MX | ca.SX | ca.DM
+_Matrix: TypeAlias = Any
+"""A CasADi matrix: MX, SX or DM (the KKT residuals work on all three)."""
 
 
 PRIMAL_TOLERANCE = 1e-6
@@ -630,9 +632,9 @@ class MpcController:
         self._kkt = np.zeros(_N_KKT)
         self._buffer, self._evaluate = qp.buffer()
         for k, arg in enumerate((self._x0, self._u_arg, self._du_guess, self._ref, self._z0)):
-            self._buffer.set_arg(k, memoryview(arg))
-        self._buffer.set_res(0, memoryview(self._z))
-        self._buffer.set_res(1, memoryview(self._kkt))
+            self._buffer.set_arg(k, arg.data)
+        self._buffer.set_res(0, self._z.data)
+        self._buffer.set_res(1, self._kkt.data)
         self._warm_up()
         self.reset()
 

@@ -77,7 +77,10 @@ class PetWatch:
 
     def done(self, time_s: float) -> bool:
         """Whether the PET is known or cut off (only after :meth:`completed`)."""
-        return self.conflict_x_m is None or time_s >= self.completed_s + self.horizon_s - 1e-9
+        if self.conflict_x_m is None:
+            return True
+        return (self.completed_s is not None
+                and time_s >= self.completed_s + self.horizon_s - 1e-9)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,8 +167,9 @@ class RunEnding:
                 or self.outcome is Outcome.COMPLETED):
             return False
         self.outcome = Outcome.SOLVER_FAILURE
+        status = "none" if sample is None else sample.command.status.value
         self.detail = (f"{MAX_CONSECUTIVE_FALLBACKS} MPC fallbacks in a row up to "
-                       f"t = {time_s:g} s (last status {sample.command.status.value})")
+                       f"t = {time_s:g} s (last status {status})")
         return True
 
     def _completed_and_pet_known(self, time_s: float, body: EgoBody, in_sumo: EgoBody,

@@ -134,6 +134,8 @@ class PlantActuation:
         return self._sample
 
     def write_back(self, sumo: SumoSession) -> None:
+        if self._sample is None:
+            raise RuntimeError("write_back before the first actuation step")
         nxt = self._sample.next_state
         x, y, yaw = self.road.pose_to_network(nxt.x_m, nxt.y_m, nxt.yaw_rad)
         sumo.set_pose(EGO_ID, x, y, yaw, nxt.speed_mps)
@@ -248,8 +250,10 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
     if mpc is not None:
         sumo.take_over(EGO_ID, cg_to_front_m=ego.cg_to_front)
         sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
-        start = ego_body_from_sumo(find(sumo.vehicle_states(), EGO_ID), frame_road,
-                                   ego.cg_to_front)
+        ego_now = find(sumo.vehicle_states(), EGO_ID)
+        if ego_now is None:
+            raise RuntimeError("the ego is not in the simulation at the takeover")
+        start = ego_body_from_sumo(ego_now, frame_road, ego.cg_to_front)
         actuation = on_plant = PlantActuation(scenario, frame_road, mpc, start)
     else:
         sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)

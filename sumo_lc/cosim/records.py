@@ -120,10 +120,12 @@ def plant_body(state: PlantState, ego: EgoConfig) -> EgoBody:
 
 def tracking_columns(sample: TrackingSample, road: RoadFrame) -> dict[str, object]:
     """The tracking row (tracking.TIMESERIES_COLUMNS) with positions in network coordinates."""
-    row = sample.to_row()
+    sampled = sample.to_row()
+    row: dict[str, object] = dict(sampled)
     for prefix in ("ego", "ref"):
-        x, y, yaw = road.pose_to_network(row[f"{prefix}_x"], row[f"{prefix}_y"],
-                                         row[f"{prefix}_heading"])
+        x, y, yaw = road.pose_to_network(float(sampled[f"{prefix}_x"]),
+                                         float(sampled[f"{prefix}_y"]),
+                                         float(sampled[f"{prefix}_heading"]))
         row[f"{prefix}_x"], row[f"{prefix}_y"], row[f"{prefix}_heading"] = x, y, yaw
     row.pop("time")
     return row

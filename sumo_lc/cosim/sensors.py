@@ -100,6 +100,7 @@ class Sensors:
         return self._fifo[0]
 
     def _noisy(self, truth: SensorReport) -> SensorReport:
+        assert self._rng is not None  # only a noisy sensor adds noise
         (dx, dy, dyaw, dv), *slots = (self._rng.standard_normal((4, 4)) * self._sigma).tolist()
         ego, sur, plant = truth.ego, truth.surroundings, truth.plant
         target_leader = sur.target_leader

@@ -309,8 +309,11 @@ def _ttc_2d(ts: pd.DataFrame, facts: RunFacts, prefix: str) -> np.ndarray:
 class EmergencyBrakingEvent(Protocol):
     """An emergency braking SUMO reported (``veh_id``, ``time_s``)."""
 
-    veh_id: str
-    time_s: float
+    @property
+    def veh_id(self) -> str: ...
+
+    @property
+    def time_s(self) -> float: ...
 
 
 def _involving_ego(ts: pd.DataFrame, events: Sequence[EmergencyBrakingEvent]) -> int:
@@ -338,6 +341,7 @@ def _pet(ts: pd.DataFrame, phases: LaneChangePhases) -> tuple[float, bool]:
         return math.nan, False
     follower = _col(ts, "target_follower_front_road_x")
     entry = phases.crossing_index
+    assert entry is not None  # phases.made
     if np.isnan(follower[entry]):
         return math.inf, False  # no follower: nobody to encroach on
     ids = ts["target_follower_id"].astype(str).to_numpy()

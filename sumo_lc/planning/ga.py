@@ -34,7 +34,7 @@ class GaResult:
         return self.violation == 0.0
 
 
-def _rank(cost: FloatArray, violation: FloatArray) -> FloatArray:
+def _rank(cost: FloatArray, violation: FloatArray) -> np.ndarray:
     """Sort order under Deb's rules (best first)."""
     return np.lexsort((cost, violation))
 

@@ -156,7 +156,7 @@ def _curve_terms(
     ]
     if not lower_bounds:
         worst = [item for item in worst if item[0] not in _LOWER_BOUNDS]
-    violation = sum(v for _, v in worst)
+    violation = np.sum([v for _, v in worst], axis=0)
     return _Terms(cost=cost, violation=violation, length_m=length, worst=worst)
 
 
@@ -346,14 +346,13 @@ def choose_state_lane_change(
         return out
 
     grid = x20 + np.geomspace(lower[0] - x20, upper[0] - x20, _REACH_SAMPLES)
-    seeds = [x for x in (None if previous is None else previous.x23_m,
-                         None if warm is None else float(warm.genes[0]),
-                         straight_end_x23(p20, heading_rad, curvature_1pm, target_y_m))
-             if x is not None]
-    seeds = np.clip(seeds, lower[0], upper[0])
+    seeds = np.clip([x for x in (None if previous is None else previous.x23_m,
+                                 None if warm is None else float(warm.genes[0]),
+                                 straight_end_x23(p20, heading_rad, curvature_1pm, target_y_m))
+                     if x is not None], lower[0], upper[0])
     grid = np.unique(np.concatenate([grid, seeds]))
     screened = path_violations(curves(grid))
-    total = sum(v for _, v in screened)
+    total = np.sum([v for _, v in screened], axis=0)
     meets = np.nonzero(total == 0.0)[0]
     if meets.size == 0:
         # the start curvature first: without it no other condition matters
@@ -393,14 +392,14 @@ def choose_state_lane_change(
     feasible = terms.violation == 0.0
     if feasible.any():
         best = int(np.argmin(np.where(feasible, terms.cost, np.inf)))
-        warm = WarmStart.near(*(float(g) for g in genes[best]), config)
+        warm = WarmStart.near(float(genes[best, 0]), float(genes[best, 1]), config)
     elif warm is None:
         best = int(np.argmin(terms.violation))
-        name, amount = max(terms.worst, key=lambda item: float(item[1][best]))
+        name, amounts = max(terms.worst, key=lambda item: float(item[1][best]))
         raise InfeasiblePlanError(
             name, f"no lane-change end point meets it; the best of {genes.shape[0]} "
                   f"screened, x23 = {genes[best, 0]:.2f} m with lam = {genes[best, 1]:.1f}, "
-                  f"violates it by {float(amount[best]):.1%}")
+                  f"violates it by {float(amounts[best]):.1%}")
 
     return _run_ga(
         terms_of, lambda genes: state_lane_change_time(genes, p20, target_y_m, speed_mps),

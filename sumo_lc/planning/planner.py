@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.integrate import cumulative_simpson
@@ -72,7 +72,9 @@ class CurveSequence:
     and ends on a straight line along x (the samples go on straight past the end).
     """
 
-    curves: tuple[CubicBezier, ...]
+    if TYPE_CHECKING:  # a subclass's field or property (no class attribute: dataclasses)
+        @property
+        def curves(self) -> tuple[CubicBezier, ...]: ...
 
     @cached_property
     def dense(self) -> DenseProfile:
@@ -90,8 +92,10 @@ class CurveSequence:
             start = float(tau[-1])
             parts.append((tau, xy[:, 0], xy[:, 1], np.arctan2(d1[:, 1], d1[:, 0]),
                           bezier.curvature(pts[:, :2], t), speed, ax, ay))
-        cols = [np.concatenate(c) for c in zip(*parts, strict=True)]
-        return DenseProfile(*cols, joint_index=_DENSE_SAMPLES)
+        time_s, x_m, y_m, heading, curvature, speed, ax, ay = (
+            np.concatenate(c) for c in zip(*parts, strict=True))
+        return DenseProfile(time_s, x_m, y_m, heading, curvature, speed, ax, ay,
+                            joint_index=_DENSE_SAMPLES)
 
     @property
     def manoeuvre_time_s(self) -> float:

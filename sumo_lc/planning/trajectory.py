@@ -51,7 +51,7 @@ class Trajectory:
     ay_mps2: np.ndarray
 
     def __post_init__(self) -> None:
-        n = None
+        n: int | None = None
         for name in COLUMNS:
             arr = np.asarray(getattr(self, name), dtype=float)
             arr.setflags(write=False)
@@ -62,7 +62,7 @@ class Trajectory:
                 n = arr.size
             elif arr.size != n:
                 raise ValueError(f"Trajectory.{name} has {arr.size} samples, expected {n}")
-        if n == 0:
+        if not n:
             raise ValueError("Trajectory needs at least one sample")
         if n > 1 and not np.all(np.diff(self.time_s) > 0):
             raise ValueError("Trajectory.time_s must be strictly increasing")

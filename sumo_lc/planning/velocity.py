@@ -277,7 +277,8 @@ def optimise(
             d_later / vmin,
         ])
 
-    result = minimize(
+    # scipy-stubs' overloads do not cover SLSQP's options (ftol) with a (cost, gradient) pair
+    result = minimize(  # type: ignore[call-overload]
         cost, np.asarray(guess, dtype=float), jac=True, method="SLSQP",
         constraints=[{"type": "ineq", "fun": constraints, "jac": constraints_jac}],
         options={"maxiter": 100, "ftol": 1e-9})

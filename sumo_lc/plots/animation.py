@@ -50,6 +50,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.animation import AbstractMovieWriter
 from matplotlib.artist import Artist
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection, PathCollection, PolyCollection
 from matplotlib.font_manager import FontProperties
 from matplotlib.patches import Circle, Patch, Rectangle
@@ -222,7 +223,7 @@ def _read_kpis(folder: Path) -> dict[str, Any]:
     if not path.is_file():
         return {}
     frame = pd.read_csv(path)
-    return frame.iloc[0].to_dict() if len(frame) else {}
+    return {str(k): v for k, v in frame.iloc[0].items()} if len(frame) else {}
 
 
 def _need(folder: Path, name: str, why: str) -> Path:
@@ -629,10 +630,10 @@ def _update_view(view: _View, verts: np.ndarray, colours: np.ndarray, ids: Seque
                  dashes: list[np.ndarray]) -> None:
     inside = (cx_rel >= view.x_min - 5.0) & (cx_rel <= view.x_max + 5.0)
     view.boxes.set_verts(list(verts[inside]))
-    view.boxes.set_facecolor(colours[inside])
+    view.boxes.set_facecolor(colours[inside].tolist())
     view.dashes.set_segments(dashes)
     shown = np.flatnonzero(inside & (cx_rel >= view.x_min) & (cx_rel <= view.x_max))
-    view.labels.show([ids[k] for k in shown],
+    view.labels.show([ids[int(k)] for k in shown],
                      np.column_stack([cx_rel[shown], cy_rel[shown] + half_w[shown]]))
 
 
@@ -695,14 +696,16 @@ class _FrameWriter(AbstractMovieWriter):
     drawn the frame, blitted or not); :meth:`grab_frame` never redraws the figure."""
 
     def __init__(self, fps: float) -> None:
-        super().__init__(fps=fps)
+        super().__init__(fps=fps)  # type: ignore[arg-type]  # any positive rate works
 
     def setup(self, fig: plt.Figure, outfile: str | Path, dpi: float | None = None) -> None:
         super().setup(fig, outfile, dpi)
-        self.size = tuple(int(v) for v in fig.canvas.get_width_height())
+        width, height = fig.canvas.get_width_height()
+        self.size = (int(width), int(height))
 
     def pixels(self) -> memoryview:
-        return self.fig.canvas.buffer_rgba()
+        canvas: FigureCanvasAgg = self.fig.canvas  # type: ignore[assignment]  # Agg backend
+        return canvas.buffer_rgba()
 
 
 class Mp4Writer(_FrameWriter):
@@ -802,7 +805,7 @@ def render(data: RunData, *, mp4: Path | None = None, gif: Path | None = None,
     rows = frame_rows(data.ts, fps, speed)[:max_frames]
     t = data.ts["time"].to_numpy(float)
     fig = build_figure(data, blit=blit)
-    canvas = fig.fig.canvas
+    canvas: FigureCanvasAgg = fig.fig.canvas  # type: ignore[assignment]  # Agg backend
     gif_every = max(1, math.ceil(fps / GIF_FPS - 1e-9))
     still_frame = (None if still is None or still_at_s is None
                    else int(np.argmin(np.abs(t[rows] - still_at_s))))

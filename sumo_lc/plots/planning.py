@@ -136,8 +136,8 @@ def plan_figure(plan: Plan, *, leader_length_m: float = 4.6, leader_width_m: flo
     _draw_leader(zoom, plan, leader_length_m, leader_width_m)
     _draw_circle(zoom, plan)
     _draw_path(zoom, plan, xyz, annotate=True)
-    zoom.annotate("P1 ends on the tangent to the circle (P13)", p1[3, :2], xytext=(-150, 25),
-                  textcoords="offset points", fontsize=8,
+    zoom.annotate("P1 ends on the tangent to the circle (P13)", (p1[3, 0], p1[3, 1]),
+                  xytext=(-150, 25), textcoords="offset points", fontsize=8,
                   arrowprops={"arrowstyle": "->", "lw": 0.6})
     zoom.set_xlim(x_lo, x_hi)
     zoom.set_ylim(-w / 2 - 0.2, w + 0.3)

@@ -16,6 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.artist import Artist
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
@@ -222,8 +223,9 @@ def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5) 
     for ax in (ax_a, *time_axes):
         ax.grid(alpha=0.3)
     phases = set(ts["phase"].astype(str))
-    handles = [Patch(color=colour, alpha=0.25, label=f"phase: {shaded.value.replace('_', ' ')}")
-               for shaded, colour in _SHADED_PHASES.items() if shaded.value in phases]
+    handles: list[Artist] = [
+        Patch(color=colour, alpha=0.25, label=f"phase: {shaded.value.replace('_', ' ')}")
+        for shaded, colour in _SHADED_PHASES.items() if shaded.value in phases]
     if replanned:
         handles.append(Line2D([], [], color="tab:green", lw=0.8, label="re-plan adopted (b)"))
     if handles:

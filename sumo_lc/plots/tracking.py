@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -35,7 +36,7 @@ _TIME_LABEL = "time since the trigger [s]"
 _MPS_TO_KMH = 3.6
 
 
-def _marker_style(k: int, colour: str) -> dict[str, object]:
+def _marker_style(k: int, colour: str) -> dict[str, Any]:
     """The path markers of result ``k``: the first hollow and large, later ones filled and
     smaller, so that markers on top of each other show both."""
     return {"marker": _MARKERS[k % len(_MARKERS)], "ms": 8 - 1.5 * k,

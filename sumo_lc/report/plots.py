@@ -15,7 +15,7 @@ order (grid values numerically: 0, 600, 1200).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -25,6 +25,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from matplotlib.artist import Artist
+from matplotlib.container import Container
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
@@ -53,7 +54,7 @@ def _colours() -> list[str]:
     return plt.rcParams["axes.prop_cycle"].by_key()["color"]
 
 
-def _figure_legend(fig: plt.Figure, handles: Sequence[Artist], title: str | None = None,
+def _figure_legend(fig: plt.Figure, handles: Sequence[Artist | Container], title: str | None = None,
                    below: bool = False) -> None:
     """The figure's one legend, outside every panel: to their right, or ``below`` them."""
     fig.legend(handles=list(handles), loc="outside lower center" if below else
@@ -115,7 +116,8 @@ def kpi_boxplots_figure(report: Report, kpis: Sequence[str]) -> plt.Figure:
         ax.set_xlim(-0.5, len(cases) - 0.5)
         ax.set_ylabel(axis_label(kpi), fontsize=9)
         ax.grid(axis="y", alpha=0.3)
-    handles = [Patch(facecolor=colors[j % len(colors)], alpha=0.45, edgecolor="k", label=c)
+    handles: list[Artist] = [
+        Patch(facecolor=colors[j % len(colors)], alpha=0.45, edgecolor="k", label=c)
                for j, c in enumerate(controllers)]
     handles += [Line2D([], [], color="k", lw=1.8, label="median"),
                 Line2D([], [], ls="none", marker="o", ms=3, color="0.5", mec="k", mew=0.4,
@@ -136,8 +138,8 @@ def ttc_cdf_figure(report: Report, kpi: str = TTC_KPI) -> plt.Figure:
     ok = _ok_runs(report)
     fig, ax = plt.subplots(figsize=(7.5, 5.0), layout="constrained")
     groups = {key: g for key, g in ok.groupby(list(GROUP_KEYS), sort=False)}
-    order = list(zip(report.summary["scenario"], report.summary["grid_id"],
-                     report.summary["controller"], strict=True))
+    order: list[Hashable] = list(zip(report.summary["scenario"], report.summary["grid_id"],
+                                     report.summary["controller"], strict=True))
     order += [k for k in groups if k not in order]
     x_max = CRITICAL_TTC_S
     handles = []
@@ -161,7 +163,7 @@ def ttc_cdf_figure(report: Report, kpi: str = TTC_KPI) -> plt.Figure:
         handles.append(line)
     x_right = 1.08 * x_max
     for line in handles:  # hold each curve's last level to the right edge
-        xs, ys = line.get_data()
+        xs, ys = (np.asarray(v) for v in line.get_data())
         line.set_data(np.r_[xs, x_right], np.r_[ys, ys[-1]])
     handles.append(ax.axvline(CRITICAL_TTC_S, color="red", ls="--", lw=1,
                               label=f"{CRITICAL_TTC_S:g} s (critical TTC)"))
@@ -226,7 +228,7 @@ def kpi_vs_grid_figure(report: Report, key: str, kpis: Sequence[str]) -> plt.Fig
     for (controller, *rest), group in s.groupby(["controller", *others], sort=False):
         group = group.sort_values(key)
         x = pd.to_numeric(group[key], errors="coerce").to_numpy(dtype=float)
-        name = controller + "".join(f", {k}={v}" for k, v in zip(others, rest, strict=True))
+        name = str(controller) + "".join(f", {k}={v}" for k, v in zip(others, rest, strict=True))
         for k, (ax, panel) in enumerate(zip(axes[:, 0], panels, strict=True)):
             if panel == "collision_rate":
                 mid, low, high = (group[f"collision_rate{sfx}"].to_numpy(dtype=float)

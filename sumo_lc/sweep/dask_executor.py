@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import itertools
 import uuid
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable
 from typing import Any
 
 from sumo_lc.cosim.run import ControllerCache
@@ -80,7 +80,7 @@ class DaskExecutor:
         self.scheduler = scheduler
         self.n_workers = n_workers
 
-    def run(self, jobs: Iterable[Job]) -> Iterator[JobResult]:
+    def run(self, jobs: Iterable[Job]) -> Generator[JobResult, None, None]:
         """Results of ``jobs`` in completion order; closing the iterator cancels the rest.
 
         Jobs are submitted :data:`IN_FLIGHT_PER_WORKER` per worker thread ahead, the next one

@@ -29,7 +29,7 @@ import dataclasses
 import multiprocessing as mp
 import signal
 import traceback
-from collections.abc import Iterable, Iterator, Sized
+from collections.abc import Generator, Iterable, Iterator, Sized
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
@@ -134,7 +134,7 @@ class LocalExecutor:
             raise SweepError(f"--jobs {n_workers}: expected at least 1")
         self.n_workers = n_workers
 
-    def run(self, jobs: Iterable[Job]) -> Iterator[JobResult]:
+    def run(self, jobs: Iterable[Job]) -> Generator[JobResult, None, None]:
         """Results of ``jobs`` in completion order; closing the iterator stops the workers.
 
         ``jobs`` is pulled one job at a time, as workers become free; with ``len()`` (a

@@ -21,7 +21,7 @@ import socket
 import sys
 import time
 import traceback
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Generator, Iterable, Iterator, Sequence
 from typing import Any, Protocol
 
 from tqdm import tqdm
@@ -105,7 +105,7 @@ class Executor(Protocol):
     yet finished.
     """
 
-    def run(self, jobs: Iterable[Job]) -> Iterator[JobResult]:
+    def run(self, jobs: Iterable[Job]) -> Generator[JobResult, None, None]:
         """Results of ``jobs``, in completion order."""
         ...
 
