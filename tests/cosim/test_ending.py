@@ -39,7 +39,13 @@ from sumo_lc.controllers.interface import (
     Phase,
     Surroundings,
 )
-from sumo_lc.cosim.ending import MAX_CONSECUTIVE_FALLBACKS, Ending, RunEnding, SettleWatch
+from sumo_lc.cosim.ending import (
+    MAX_CONSECUTIVE_FALLBACKS,
+    Ending,
+    PetWatch,
+    RunEnding,
+    SettleWatch,
+)
 from sumo_lc.geometry.frames import RoadEdges
 from sumo_lc.kpi.outcomes import CollisionCheck, Outcome
 from sumo_lc.planning.trajectory import Trajectory
@@ -325,3 +331,13 @@ def test_the_settle_watch_is_done_once_the_ego_has_held_the_band_since_it_last_e
         entered_at = (i if entered_at is None else entered_at) if inside else None
         expected = entered_at is not None and i - entered_at >= hold_steps
         assert watch.done(i * STEP_S, body) == expected, i
+
+
+def test_the_pet_watch_is_not_done_while_the_run_has_not_completed():
+    """A follower is watched since the entry; before completion the horizon has no start, so
+    the watch keeps recording (it used to add the horizon to a missing completion time)."""
+    watch = PetWatch(horizon_s=2.0, conflict_x_m=10.0, follower_id="f")
+    assert not watch.done(5.0)
+    watch.completed(5.0)
+    assert not watch.done(6.0)
+    assert watch.done(7.0)
