@@ -91,8 +91,10 @@ def plan_figure(plan: Plan, *, leader_length_m: float = 4.6, leader_width_m: flo
     xyz = _curve_xyz(plan)
     s = plan.situation
     w = s.lane_width_m
-    fig = plt.figure(figsize=(13, 11), layout="constrained")
-    grid = fig.add_gridspec(3, 2, height_ratios=(3.4, 1.5, 2.6))
+    # fixed margins: a constrained layout measures every tick label twice (~40 % of the time)
+    fig = plt.figure(figsize=(13, 11))
+    grid = fig.add_gridspec(3, 2, height_ratios=(3.4, 1.5, 2.6), left=0.06, right=0.83,
+                            bottom=0.05, top=0.92, hspace=0.3, wspace=0.15)
     ax3 = fig.add_subplot(grid[0, 0], projection="3d")
     for k, (pts, curve) in enumerate(zip(xyz, plan.curves, strict=True)):
         cp = curve.control_points
