@@ -16,7 +16,8 @@ Makes one run folder (``traffic_dense`` seed 3, dense target-lane traffic, recor
 
 The two baselines take a quarter of a second per frame, so they draw only the first
 ``--baseline-frames`` frames; their total for the whole run is projected from that rate
-(marked). Prints a markdown table (median over the repeats). Total time includes reading the
+(marked). Writes a markdown table (median over the repeats) to ``docs/results/animate.md``
+(:func:`doc_table.write_table`). Total time includes reading the
 run folder (FCD trace, timeseries, scenario) and building the figure.
 """
 
@@ -31,6 +32,7 @@ from pathlib import Path
 import imageio_ffmpeg
 import matplotlib
 import matplotlib.pyplot as plt
+from doc_table import options_note, write_table
 from matplotlib.animation import FFMpegWriter, FuncAnimation
 
 import sumo_lc
@@ -98,19 +100,21 @@ def main() -> None:
         base = results["blitted (sumo-lc animate)"][1]
         projected = {name: (frames, seconds * all_frames / frames, frames < all_frames)
                      for name, (frames, seconds) in results.items()}
-        print(f"run: {scenario.name} seed 3, {simulated:.2f} s simulated, "
-              f"{len(run.timeseries)} steps, {animation.FRAME_SIZE_PX[0]}x"
-              f"{animation.FRAME_SIZE_PX[1]} at {animation.DEFAULT_FPS:g} fps, x264 "
-              f"{animation.X264_PRESET} crf {animation.X264_CRF}; median of {args.repeats}")
-        print(f"| method | frames drawn | frames/s | total for {all_frames} frames [s] | "
-              "x blitted time |")
-        print("|---|---|---|---|---|")
+        rows = []
         for name, (frames, total, partial) in projected.items():
             mark = " (projected)" if partial else ""
-            print(f"| {name} | {frames} | {all_frames / total:.1f} | {total:.2f}{mark} | "
-                  f"{total / base:.1f} |")
+            rows.append([name, frames, f"{all_frames / total:.1f}", f"{total:.2f}{mark}",
+                         f"{total / base:.1f}"])
         sizes = {p.name: p.stat().st_size for p in folder.glob("[abcd].*")}
-        print("files: " + ", ".join(f"{k} {v / 1e6:.2f} MB" for k, v in sorted(sizes.items())))
+        notes = (f"Run: {scenario.name} seed 3, {simulated:.2f} s simulated, "
+                 f"{len(run.timeseries)} steps, {animation.FRAME_SIZE_PX[0]}x"
+                 f"{animation.FRAME_SIZE_PX[1]} at {animation.DEFAULT_FPS:g} fps, x264 "
+                 f"{animation.X264_PRESET} crf {animation.X264_CRF}; median of {args.repeats}. "
+                 "Files: " + ", ".join(f"{k} {v / 1e6:.2f} MB" for k, v in sorted(sizes.items()))
+                 + f". {options_note(parser, args)}")
+        write_table("animate", ("method", "frames drawn", "frames/s",
+                                f"total for {all_frames} frames [s]", "x blitted time"),
+                    rows, notes=notes)
 
 
 if __name__ == "__main__":

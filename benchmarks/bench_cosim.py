@@ -9,9 +9,10 @@ QP data are compiled first (``SUMO_LC_MPC_COMPILE=now``), as every run after the
 
     python benchmarks/bench_cosim.py [--repeats 3] [--duration 20]
 
-Prints a markdown table: the loop's real-time factor (simulated s per wall s; median over the
-repeats), its per-step cost split into SUMO's step, perception, decision (incl. planning),
-MPC, plant and logging, and the start-up (SUMO start, routes, KPIs, outside the loop).
+Writes a markdown table to ``docs/results/cosim.md`` (:func:`doc_table.write_table`): the
+loop's real-time factor (simulated s per wall s; median over the repeats), its per-step cost
+split into SUMO's step, perception, decision (incl. planning), MPC, plant and logging, and the
+start-up (SUMO start, routes, KPIs, outside the loop).
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+
+from doc_table import options_note, write_table
 
 import sumo_lc
 from sumo_lc.cosim.run import ControllerCache, run_scenario
@@ -38,9 +41,9 @@ def main() -> None:
     cache = ControllerCache()
     overrides = [f"simulation.duration={args.duration}",
                  f"simulation.settle_time={min(args.duration, 30.0)}"]
-    print("| scenario | ego driven by | real-time factor (median) | min | vs floor | ms/step | "
-          "beyond SUMO's step | " + " | ".join(PARTS) + " | start-up [s] |")
-    print("|---|---|---|---|---|---|---|" + "---|" * len(PARTS) + "---|")
+    header = ("scenario", "ego driven by", "real-time factor (median)", "min", "vs floor",
+              "ms/step", "beyond SUMO's step", *PARTS, "start-up [s]")
+    table = []
     for name, label in CASES:
         scenario = sumo_lc.load_scenario(name, overrides)
         rows = {}
@@ -56,10 +59,15 @@ def main() -> None:
             per_step = 1e3 * best.kpis.loop_wall_time_s / max(best.timings.steps, 1)
             startup = statistics.median(r.kpis.wall_time_s - r.kpis.loop_wall_time_s
                                         for r in results)
-            print(f"| {name} ({label}) | {controller} | {statistics.median(rtf):.1f}x | "
-                  f"{min(rtf):.1f}x | {statistics.median(rtf) / floor:.2f} | {per_step:.3f} | "
-                  f"{per_step - parts['sumo']:.3f} | "
-                  + " | ".join(f"{parts[p]:.3f}" for p in PARTS) + f" | {startup:.2f} |")
+            table.append([f"{name} ({label})", controller, f"{statistics.median(rtf):.1f}x",
+                          f"{min(rtf):.1f}x", f"{statistics.median(rtf) / floor:.2f}",
+                          f"{per_step:.3f}", f"{per_step - parts['sumo']:.3f}",
+                          *(f"{parts[p]:.3f}" for p in PARTS), f"{startup:.2f}"])
+            print(f"{name} {controller}: done", flush=True)
+    write_table("cosim", header, table,
+                notes=f"{args.duration:g} simulated s per run, median of {args.repeats} "
+                f"repeats; per-part columns in ms per step of the fastest repeat. "
+                f"{options_note(parser, args)}")
 
 
 if __name__ == "__main__":

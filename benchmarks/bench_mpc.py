@@ -1,7 +1,8 @@
 """Benchmark: MPC construction and solve time per step in closed loop, the plant step, baselines.
 
 Run: ``python benchmarks/bench_mpc.py`` (about 60 s, a quarter of it compiling the QP data to
-C once in a temporary cache folder, so that the cold rows are cold). Prints a markdown table:
+C once in a temporary cache folder, so that the cold rows are cold). Writes a markdown table to
+``docs/results/mpc.md`` (:func:`doc_table.write_table`):
 
 * controller construction: built in the process (``cache=False``, today's path), and from a
   cold and a warm disk cache (:mod:`sumo_lc.control.solver_cache`) for the serialized CasADi
@@ -36,6 +37,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from doc_table import options_note, write_table
 
 from sumo_lc.control.config import MpcConfig
 from sumo_lc.control.mpc import (
@@ -65,12 +67,10 @@ class Row:
     case: str
     times_s: np.ndarray
 
-    def cells(self) -> str:
+    def cells(self) -> list[str]:
         ms = 1e3 * self.times_s
-        return (
-            f"| {self.method} | {self.case} | {np.median(ms):.3f} | "
-            f"{np.percentile(ms, 99):.3f} | {ms.max():.3f} | {ms.size} |"
-        )
+        return [self.method, self.case, f"{np.median(ms):.3f}", f"{np.percentile(ms, 99):.3f}",
+                f"{ms.max():.3f}", str(ms.size)]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -449,10 +449,8 @@ def main(argv: list[str] | None = None) -> int:
             rebuild_baseline(cfg, veh, ref, log, args.rebuild_steps),
         )
     )
-    print("| method | case | median [ms] | p99 [ms] | max [ms] | steps |")
-    print("|---|---|---|---|---|---|")
-    for row in rows:
-        print(row.cells())
+    write_table("mpc", ("method", "case", "median [ms]", "p99 [ms]", "max [ms]", "steps"),
+                [row.cells() for row in rows], notes=options_note(parser, args))
     return 0
 
 

@@ -4,6 +4,8 @@
     python benchmarks/bench_mpc_build.py --np 20,40 --nc 5,10
     python benchmarks/bench_mpc_build.py --timeout 60 --max-memory-gb 4
 
+Writes its table to ``docs/results/mpc_build.md`` (:func:`doc_table.write_table`).
+
 Each point builds ``MpcController(MpcConfig(prediction_horizon=Np, control_horizon=Nc),
 VehicleParams(), cache=False)`` in a fresh Python process (no on-disk solver cache, no C code
 generation: the CasADi SX build a cold process pays), and reports:
@@ -22,11 +24,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import resource
 import subprocess
 import sys
 import time
+
+from doc_table import load_average, options_note, write_table
 
 DEFAULT_NP = (4, 10, 20, 30, 40, 50)
 DEFAULT_NC = (1, 5, 10)
@@ -87,20 +90,20 @@ def main(argv: list[str] | None = None) -> int:
     if args.one:
         print(json.dumps(build_once(*args.one)))
         return 0
-    print(f"load average before: {os.getloadavg()[0]:.2f}", file=sys.stderr)
-    print("| Np | Nc | build [s] | peak RSS of the build [MB] |")
-    print("|---|---|---|---|")
+    load_before = load_average()
+    rows = []
     for np_ in args.np:
         for nc in args.nc:
             if nc > np_:
                 continue
             r = measure(np_, nc, args.timeout, args.max_memory_gb)
             if r["status"] == "ok":
-                print(f"| {np_} | {nc} | {r['build_s']:.2f} | {r['peak_rss_mb']:.0f} |",
-                      flush=True)
+                rows.append([np_, nc, f"{r['build_s']:.2f}", f"{r['peak_rss_mb']:.0f}"])
             else:
-                print(f"| {np_} | {nc} | {r['status']} | - |", flush=True)
-    print(f"load average after: {os.getloadavg()[0]:.2f}", file=sys.stderr)
+                rows.append([np_, nc, r["status"], "-"])
+            print(f"Np {np_}, Nc {nc}: {r['status']}", file=sys.stderr, flush=True)
+    write_table("mpc_build", ("Np", "Nc", "build [s]", "peak RSS of the build [MB]"), rows,
+                notes=f"Load average before: {load_before}. {options_note(parser, args)}")
     return 0
 
 

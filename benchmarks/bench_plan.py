@@ -3,7 +3,8 @@
 
 Run: ``python benchmarks/bench_plan.py`` (about 40 s; ``--runs`` sets the runs per case).
 Ours and the baseline alternate run by run, so that load elsewhere on the machine hits both.
-Prints one markdown table, one row per case:
+Writes one markdown table, one row per case, to ``docs/results/plan.md``
+(:func:`doc_table.write_table`):
 
 * ours: ``sumo_lc.plan(scenario)`` as shipped, timed ``--runs`` times after 3 warm-ups;
   median, p95, p99 and max [ms], the median time inside the GA and inside the two SQPs
@@ -35,6 +36,7 @@ from unittest import mock
 
 import numpy as np
 import scipy
+from doc_table import options_note, write_table
 from scipy.optimize import differential_evolution
 
 import sumo_lc
@@ -206,9 +208,10 @@ def main(argv: list[str] | None = None) -> int:
           f"Python {platform.python_version()}, NumPy {np.__version__}, SciPy "
           f"{scipy.__version__}, {os.cpu_count()} cores; times in ms; goal median "
           f"< {GOAL_MS:g} ms\n")
-    print("| case | ours median | p95 | p99 | max | GA median | SQPs median | J1 "
-          "| J1 evals | DE baseline median | p95 | p99 | max | J1 | J1 evals | median DE / ours |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    header = ("case", "ours median", "p95", "p99", "max", "GA median", "SQPs median", "J1",
+              "J1 evals", "DE baseline median", "p95", "p99", "max", "J1", "J1 evals",
+              "median DE / ours")
+    rows = []
     medians = []
     for label, name, overrides in CASES:
         scenario = sumo_lc.load_scenario(name, overrides)
@@ -217,12 +220,16 @@ def main(argv: list[str] | None = None) -> int:
         ratio = (base.stats_ms()[0] / ours.stats_ms()[0]
                  if not (ours.infeasible or base.infeasible) else float("nan"))
         medians.append(ours.stats_ms()[0])
-        print(f"| {label} | {_cells(ours)} | {1e3 * np.median(ours.ga_s):.2f} | "
-              f"{1e3 * np.median(ours.sqp_s):.2f} | {ours.j1:.4f} | {ours.evaluations} | "
-              f"{_cells(base)} | {base.j1:.4f} | {base.evaluations} | {ratio:.2f} |", flush=True)
+        rows.append([label, _cells(ours), f"{1e3 * np.median(ours.ga_s):.2f}",
+                     f"{1e3 * np.median(ours.sqp_s):.2f}", f"{ours.j1:.4f}", ours.evaluations,
+                     _cells(base), f"{base.j1:.4f}", base.evaluations, f"{ratio:.2f}"])
+        print(f"{label}: done", flush=True)
     worst = max(medians)
     verdict = "met" if worst < GOAL_MS else "NOT met"
-    print(f"\nlargest median of ours: {worst:.2f} ms: goal < {GOAL_MS:g} ms {verdict}")
+    summary = f"Largest median of ours: {worst:.2f} ms: goal < {GOAL_MS:g} ms {verdict}."
+    write_table("plan", header, rows, notes=f"Times in ms, {args.runs} runs per case and "
+                f"method, alternating. {summary} {options_note(parser, args)}")
+    print(f"\n{summary}")
     return 0 if worst < GOAL_MS else 1
 
 

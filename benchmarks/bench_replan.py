@@ -17,7 +17,8 @@ Run: ``python benchmarks/bench_replan.py`` (about 40 s; ``--period`` sets the re
 * baseline: the full plan of the case (``plan_manoeuvre`` at the trigger, as shipped), timed
   after every re-plan, so that load elsewhere on the machine hits both alike.
 
-Prints one markdown table, one row per case and one for all cases together: the number of
+Writes one markdown table to ``docs/results/replan.md`` (:func:`doc_table.write_table`), one
+row per case and one for all cases together: the number of
 re-plans, how many were one curve / P1 + P2 / infeasible, median, p95, p99 and max [ms] of
 the chained re-plans adopted (feasible), median and max of the infeasible ones (a
 constraint or the guard that a re-plan ends no later than the plan it continues refused
@@ -38,6 +39,7 @@ import time
 import numpy as np
 import scipy
 from bench_plan import CASES
+from doc_table import options_note, write_table
 
 import sumo_lc
 from sumo_lc.config.scenario import Scenario
@@ -127,14 +129,19 @@ def _stats_ms(samples: list[float]) -> tuple[float, float, float, float]:
             float(ms.max()))
 
 
-def _row(label: str, t: CaseTimes) -> str:
+HEADER = ("case", "re-plans", "one curve", "P1 + P2", "infeasible", "median", "p95", "p99",
+          "max", "infeasible: median / max", "first re-plans median", "full plan median",
+          "full / re-plan")
+
+
+def _row(label: str, t: CaseTimes) -> list[object]:
     median, p95, p99, worst = _stats_ms(t.adopted_s)
     refused = _stats_ms(t.refused_s) if t.refused_s else (math.nan,) * 4
     first, full = 1e3 * np.median(t.first_s), 1e3 * np.median(t.plan_s)
-    return (f"| {label} | {t.one_curve + t.two_curves + t.infeasible} | {t.one_curve} | "
-            f"{t.two_curves} | {t.infeasible} | {median:.2f} | {p95:.2f} | {p99:.2f} | "
-            f"{worst:.2f} | {refused[0]:.2f} / {refused[3]:.2f} | {first:.2f} | {full:.2f} | "
-            f"{full / median:.1f} |")
+    return [label, t.one_curve + t.two_curves + t.infeasible, t.one_curve, t.two_curves,
+            t.infeasible, f"{median:.2f}", f"{p95:.2f}", f"{p99:.2f}", f"{worst:.2f}",
+            f"{refused[0]:.2f} / {refused[3]:.2f}", f"{first:.2f}", f"{full:.2f}",
+            f"{full / median:.1f}"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -148,23 +155,25 @@ def main(argv: list[str] | None = None) -> int:
           f"{platform.python_version()}, NumPy {np.__version__}, SciPy {scipy.__version__}, "
           f"{os.cpu_count()} cores; times in ms; goal median < {GOAL_MEDIAN_MS:g} ms, p99 < "
           f"{GOAL_P99_MS:g} ms\n")
-    print("| case | re-plans | one curve | P1 + P2 | infeasible | median | p95 | p99 | max "
-          "| infeasible: median / max | first re-plans median | full plan median "
-          "| full / re-plan |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    rows = []
     pooled = CaseTimes()
     for label, name, overrides in CASES:
         times = time_case(sumo_lc.load_scenario(name, overrides), args.period, args.repeats)
-        print(_row(label, times), flush=True)
+        rows.append(_row(label, times))
+        print(f"{label}: done", flush=True)
         for field in dataclasses.fields(CaseTimes):
             setattr(pooled, field.name, getattr(pooled, field.name) + getattr(times, field.name))
-    print(_row("all cases", pooled))
+    rows.append(_row("all cases", pooled))
     median, _, p99, _ = _stats_ms(pooled.adopted_s)
     every = _stats_ms(pooled.chained_s)
     met = median < GOAL_MEDIAN_MS and max(p99, every[2]) < GOAL_P99_MS
-    print(f"\nadopted re-plans: median {median:.2f} ms, p99 {p99:.2f} ms; every call, the "
-          f"infeasible included: median {every[0]:.2f} ms, p99 {every[2]:.2f} ms: goal "
-          f"{'met' if met else 'NOT met'}")
+    summary = (f"Adopted re-plans: median {median:.2f} ms, p99 {p99:.2f} ms; every call, the "
+               f"infeasible included: median {every[0]:.2f} ms, p99 {every[2]:.2f} ms: goal "
+               f"(median < {GOAL_MEDIAN_MS:g} ms, p99 < {GOAL_P99_MS:g} ms) "
+               f"{'met' if met else 'NOT met'}.")
+    write_table("replan", HEADER, rows,
+                notes=f"Times in ms; a re-plan every {args.period:g} s along each case, "
+                f"{args.repeats} repeats. {summary} {options_note(parser, args)}")
     return 0 if met else 1
 
 

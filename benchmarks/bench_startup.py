@@ -4,8 +4,9 @@ Run: ``python benchmarks/bench_startup.py`` (about a minute; ``--repeats`` sets 
 of the quick commands, ``--run-repeats`` those of the whole ``sumo-lc run``). Every command is
 started once untimed (warm caches: the OS page cache, ``__pycache__``), then timed
 ``--repeats`` times, the commands taking turns repeat by repeat so that load elsewhere on the
-machine hits all of them alike. Prints one markdown table: median, p90 and min [s] per command,
-against the goals (``--help``/``list`` < 0.4 s, a whole run < 1.5 s).
+machine hits all of them alike. Writes one markdown table to ``docs/results/startup.md``
+(:func:`doc_table.write_table`): median, p90 and min [s] per command, against the goals
+(``--help``/``list`` < 0.4 s, a whole run < 1.5 s).
 
 Timed, each in a new process started with :func:`subprocess.run`:
 
@@ -38,6 +39,8 @@ import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
+
+from doc_table import options_note, write_table
 
 SCENARIO = "case1_72kmh"
 GOALS_S = {"sumo-lc --help": 0.4, "sumo-lc list": 0.4, "sumo-lc run": 1.5,
@@ -152,10 +155,12 @@ def measure(cmds: Sequence[Command], repeats: int, run_repeats: int,
             for c in cmds]
 
 
-def table(timings: Sequence[Timing]) -> str:
-    """The markdown table of the timings."""
-    rows = ["| command | median [s] | p90 [s] | min [s] | n | goal [s] | status |",
-            "|---|---:|---:|---:|---:|---:|---|"]
+TABLE_HEADER = ("command", "median [s]", "p90 [s]", "min [s]", "n", "goal [s]", "status")
+
+
+def table_rows(timings: Sequence[Timing]) -> list[list[str]]:
+    """The rows of the table of the timings (:data:`TABLE_HEADER`)."""
+    rows = []
     for t in timings:
         goal = GOALS_S.get(t.command.label)
         if t.error:
@@ -167,9 +172,10 @@ def table(timings: Sequence[Timing]) -> str:
         else:
             status = "ok" if t.median < goal else "over goal"
         n = 0 if t.error else len(t.seconds)
-        rows.append(f"| `{t.command.label}` | {t.median:.3f} | {t.p90:.3f} | "
-                    f"{min(t.seconds):.3f} | {n} | {'' if goal is None else goal} | {status} |")
-    return "\n".join(rows)
+        rows.append([f"`{t.command.label}`", f"{t.median:.3f}", f"{t.p90:.3f}",
+                     f"{min(t.seconds):.3f}", str(n), "" if goal is None else str(goal),
+                     status])
+    return rows
 
 
 @dataclasses.dataclass(frozen=True)
@@ -243,7 +249,8 @@ def main(argv: list[str] | None = None) -> int:
           f"1 untimed warm-up each\n")
     with tempfile.TemporaryDirectory(prefix="bench_startup_") as tmp:
         timings = measure(cmds, args.repeats, args.run_repeats, Path(tmp))
-    print(table(timings))
+    write_table("startup", TABLE_HEADER, table_rows(timings),
+                notes=options_note(parser, args))
     if args.importtime:
         print()
         print(import_report(import_costs(args.python, sumo_lc, ["--help"]), args.top))

@@ -19,8 +19,9 @@ temporary folder. Reported:
   of the scenario on this machine, from the mean job time per controller measured on
   ``--estimate-sample`` seeds, and its disk footprint.
 
-The machine's load average is printed before and after: other processes on the cores
-distort every number.
+Writes the table of the timed sweeps, with the start-up and the estimate as notes, to
+``docs/results/sweep.md`` (:func:`doc_table.write_table`). The machine's load average is
+given before and after: other processes on the cores distort every number.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+from doc_table import load_average, options_note, write_table
 
 from sumo_lc.sweep.local_executor import LocalExecutor, start_workers
 from sumo_lc.sweep.runner import run_sweep
@@ -128,6 +130,11 @@ def main(argv: list[str] | None = None) -> int:
           "worker")
     seeds = range(max(1, args.n // len(controllers)))
     results: dict[int, Measured] = {}
+    rows: list[list[object]] = []
+    notes = [f"Scenario {args.scenario}, controllers {', '.join(controllers)}, "
+             f"`--set {' --set '.join(overrides)}`; load average before: {load_average()}.",
+             f"Worker start-up (spawn, imports, ControllerCache): {startup:.2f} s, once per "
+             "worker."]
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
         for w in workers:
             m, _ = timed_sweep(args.scenario, seeds, controllers, w, overrides, Path(tmp))
@@ -140,6 +147,10 @@ def main(argv: list[str] | None = None) -> int:
                   f"start, insertion, KPIs) {m.run_rest_s:.3f} s, worker overhead "
                   f"{m.worker_rest_s * 1e3:.1f} ms, sweep machinery {m.machinery_s * 1e3:.1f} "
                   f"ms (worker-seconds per job outside jobs), row file {m.bytes_per_row:.0f} B")
+            rows.append([w, m.n_jobs, f"{m.elapsed_s:.1f} s", f"{m.runs_per_min:.0f}",
+                         f"{eff:.0%}", f"{m.loop_s:.3f}", f"{m.run_rest_s:.3f}",
+                         f"{m.worker_rest_s * 1e3:.1f}", f"{m.machinery_s * 1e3:.1f}",
+                         m.failed])
             out[f"W{w}"] = {**dataclasses.asdict(m), "runs_per_min": m.runs_per_min,
                             "efficiency": eff, "machinery_s": m.machinery_s}
         if args.estimate_sample > 0:
@@ -160,8 +171,22 @@ def main(argv: list[str] | None = None) -> int:
             out["estimate"] = {"seeds": args.estimate_seeds, "controllers": list(chosen),
                                "per_controller_s": per_controller.to_dict(),
                                "workers": w, "total_min": total / 60}
+            notes.append(
+                f"Mean job time per controller ({args.estimate_sample} seeds): "
+                + ", ".join(f"{c} {t:.2f} s" for c, t in per_controller.items())
+                + f"; so {args.estimate_seeds} seeds x {len(chosen)} controllers "
+                f"({args.estimate_seeds * len(chosen)} jobs) of {args.scenario} on {w} workers "
+                f"would take about {total / 60:.0f} min ({work / 60:.0f} worker-min, "
+                f"{args.estimate_seeds * len(chosen) * m.bytes_per_row / 1e6:.1f} MB of rows; "
+                "estimated from the measured job times).")
     out["load_after"] = os.getloadavg()
     print(f"load average after: {os.getloadavg()}")
+    notes.append(f"Load average after: {load_average()}. {options_note(parser, args)}")
+    write_table("sweep", ("workers", "jobs", "wall time", "runs per minute",
+                          "parallel efficiency", "control loop per job [s]",
+                          "rest of the run per job [s]", "worker overhead per job [ms]",
+                          "sweep machinery per job [ms]", "failed"), rows,
+                notes="\n\n".join(notes))
     if args.json:
         args.json.write_text(json.dumps(out, indent=2, default=float) + "\n")
     return 0

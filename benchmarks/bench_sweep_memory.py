@@ -12,12 +12,12 @@ libraries and the controller build are not counted), and the wall time, of:
 * ``pending``: the same, then the sweep folder prepared, the pending jobs computed
   (:func:`~sumo_lc.sweep.runner.pending_jobs`, empty folder) and every pending job pulled
   and hashed (``job_id``) as an executor pulls them;
-* ``eager``: the old way, for comparison: every :class:`Job` in a tuple plus a
-  ``job_id -> Job`` table (what ``run_sweep`` held before issue 13);
+* ``eager``: for comparison, every :class:`Job` in a tuple plus a ``job_id -> Job`` table;
 * ``run``: a whole :func:`~sumo_lc.sweep.runner.run_sweep` with a canned executor (no SUMO:
   each job answers at once), durable row files, merge into ``runs.csv``; only up to
   ``--run-up-to`` jobs (each row is an fsync'ed file).
 
+Writes its table to ``docs/results/sweep_memory.md`` (:func:`doc_table.write_table`).
 The row files and the merged table (``runs.csv``, the report) do grow with the number of
 finished jobs: they hold the results. ``MAX_JOBS`` (a million) bounds them.
 """
@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import resource
 import subprocess
 import sys
@@ -34,6 +33,8 @@ import tempfile
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
+
+from doc_table import load_average, options_note, write_table
 
 DEFAULT_SIZES = (100, 1_000, 10_000, 100_000, 1_000_000)
 MODES = ("plan", "pending", "eager", "run")
@@ -119,15 +120,18 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(measure_here(int(args.one[0]), args.one[1])))
         return 0
     sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
-    print(f"load average before: {os.getloadavg()[0]:.2f}", file=sys.stderr)
-    print("| jobs | plan | plan + pending + pull every job | eager (before) | "
-          "whole run, canned executor |")
-    print("|---|---|---|---|---|")
+    load_before = load_average()
+    rows = []
     for n in sizes:
         cells = [_cell(measure(n, mode, args.timeout))
                  if mode != "run" or n <= args.run_up_to else "-" for mode in MODES]
-        print(f"| {n:,} | " + " | ".join(cells) + " |", flush=True)
-    print(f"load average after: {os.getloadavg()[0]:.2f}", file=sys.stderr)
+        rows.append([f"{n:,}", *cells])
+        print(f"{n:,} jobs: done", file=sys.stderr, flush=True)
+    write_table("sweep_memory", ("jobs", "plan", "plan + pending + pull every job",
+                                 "eager: every Job and a job_id table",
+                                 "whole run, canned executor"), rows,
+                notes=f"Growth of peak RSS and wall time, a fresh process per point. Load "
+                f"average before: {load_before}. {options_note(parser, args)}")
     return 0
 
 

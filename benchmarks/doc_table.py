@@ -8,6 +8,7 @@ away from fixed. Nothing in ``docs/results/`` is typed by hand.
 
 from __future__ import annotations
 
+import argparse
 import datetime as _dt
 import os
 import platform
@@ -26,12 +27,48 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> s
     return "\n".join(lines) + "\n"
 
 
+def load_average() -> str:
+    """The machine's load averages over 1, 5 and 15 min, as text ('' where unknown)."""
+    try:
+        one, five, fifteen = os.getloadavg()
+    except OSError:
+        return ""
+    return f"{one:.1f} / {five:.1f} / {fifteen:.1f}"
+
+
+def options_note(parser: argparse.ArgumentParser, args: argparse.Namespace) -> str:
+    """One sentence naming the options given other than their defaults ('' when none).
+
+    A table measured with a benchmark's smaller options says so in its notes.
+    """
+    changed = []
+    for action in parser._actions:
+        if (action.dest == "help" or not action.option_strings
+                or action.help is argparse.SUPPRESS):
+            continue
+        value = getattr(args, action.dest, action.default)
+        if value != action.default:
+            changed.append(f"`{action.option_strings[0]} {_plain(value)}` "
+                           f"(default {_plain(action.default)})")
+    if not changed:
+        return ""
+    return "Measured with options other than the defaults: " + ", ".join(changed) + "."
+
+
+def _plain(value: object) -> str:
+    if isinstance(value, list | tuple):
+        return ",".join(str(v) for v in value)
+    return str(value)
+
+
 def write_table(name: str, header: Sequence[str], rows: Sequence[Sequence[object]],
                 *, notes: str = "", argv: Sequence[str] | None = None) -> Path:
     """Write ``docs/results/<name>.md``: the command that made it, the date, the table, notes.
 
     ``argv`` defaults to this process's command line (the script as run from the repository's
-    root). Returns the file written; the table is printed too.
+    root). The header also gives the machine's load averages when the table was written (the
+    machine may be shared: a loaded machine measures slower). Returns the file written; the
+    table is printed too.
     """
     argv = list(sys.argv if argv is None else argv)
     script = Path(argv[0])
@@ -43,9 +80,11 @@ def write_table(name: str, header: Sequence[str], rows: Sequence[Sequence[object
     command = shlex.join(["python", str(script), *argv[1:]])
     table = markdown_table(header, rows)
     stamp = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d")
+    load = load_average()
+    load_text = f", load average {load} (1 / 5 / 15 min) when written" if load else ""
     text = (f"<!-- Written by {command}; do not edit by hand. -->\n"
             f"Measured by `{command}` on {stamp} ({os.cpu_count()} cores, "
-            f"Python {platform.python_version()}).\n\n{table}")
+            f"Python {platform.python_version()}{load_text}).\n\n{table}")
     if notes:
         text += f"\n{notes.strip()}\n"
     DOCS_RESULTS.mkdir(parents=True, exist_ok=True)
