@@ -53,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     from sumo_lc.controllers.registry import BUILTIN_NAMES, DEFAULT_CONTROLLER
 
     controller_help = (f"who drives the ego: {', '.join(BUILTIN_NAMES)}, or your own as "
-                        "package.module:ClassName (see README, 'Your own controller')")
+                        "package.module:ClassName (see docs/controllers.md)")
     parser = argparse.ArgumentParser(
         prog="sumo-lc",
         description="Lane-change collision avoidance (cubic 3-D Bezier, Chen et al. 2019): "
@@ -61,8 +61,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     _command(sub, "list", "sumo_lc.cli.scenarios:cmd_list", help="list the available scenarios")
-    _command(sub, "keys", "sumo_lc.cli.scenarios:cmd_keys",
-             help="document every scenario key (default, unit, range)")
+    p = _command(sub, "keys", "sumo_lc.cli.scenarios:cmd_keys",
+                 help="document every scenario key (default, unit, range)")
+    p.add_argument("--page", action="store_true",
+                   help="the documentation's page: shipped scenarios and keys (docs/scenarios.md)")
 
     p = _command(sub, "plan", "sumo_lc.cli.plan:cmd_plan",
                  help="plan a scenario's manoeuvre (no simulation)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import tomllib
 
-from sumo_lc.config.scenario import available_scenarios, scenarios_readme
+from sumo_lc.config.scenario import available_scenarios, scenarios_page, scenarios_readme
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -22,6 +22,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_keys(args: argparse.Namespace) -> int:
-    """Every scenario key with its default, unit and range (scenarios/README.md)."""
-    print(scenarios_readme(), end="")
+    """Every scenario key with its default, unit and range (scenarios/README.md); with
+    ``--page`` the documentation's page of the shipped scenarios and keys (docs/scenarios.md)."""
+    print(scenarios_page() if args.page else scenarios_readme(), end="")
     return 0

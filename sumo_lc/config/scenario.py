@@ -343,7 +343,7 @@ _README_HEAD = """# Scenarios
 A scenario is a TOML file here, loaded by name (`sumo-lc run --scenario case1_72kmh`) or by
 path. SI units throughout (m, m/s, m/s^2, s, rad). Every key may be left out (it takes the
 default below) and overridden on the command line: `--set leader.gap=35 --set
-planner.velocity_mode=constant`. A wrong key, type or value is refused with one line naming
+traffic.flow_lane1_vph=600`. A wrong key, type or value is refused with one line naming
 the file, the key, the value and what is allowed. `sumo-lc list` shows the scenarios.
 
 Shipped: the paper's cases (Section 4.2: `case1_72kmh`, `case2_36kmh`, `case3_gap25/30/35`,
@@ -365,4 +365,48 @@ repeats the run exactly. This page is generated: `sumo-lc keys > scenarios/READM
 def scenarios_readme() -> str:
     """The text of ``scenarios/README.md``."""
     return _README_HEAD + "\n" + keys_reference()
+
+
+_PAGE_HEAD = """# Scenarios and every key
+
+A scenario is a TOML file, loaded by name from the shipped folder, `$SUMO_LC_SCENARIOS` or
+`./scenarios/` (`sumo-lc run --scenario case1_72kmh`), or by path (`--scenario my.toml`). SI
+units throughout (m, m/s, m/s^2, s, rad). Every key may be left out (it takes the default
+below) and set for one command with `--set SECTION.KEY=VALUE` (the value is read as TOML; a
+bare word is a string). A wrong key, type or value is refused with one line naming the file,
+the key, the value and what is allowed ([every refused input](bad-input.md)); a key that
+another key or the controller overrides is refused naming both.
+
+```bash
+sumo-lc list                                             # the scenarios, one line each
+sumo-lc keys                                             # this page's keys, in the terminal
+sumo-lc plan --scenario case1_72kmh --set leader.gap=35  # one key changed for one command
+sumo-lc plan --scenario case1_72kmh --set planner.velocity_mode=constant
+```
+
+Who drives is the key `simulation.controller` (`--controller` sets it, see
+[controllers](controllers.md)); the speed mode of the paper's planner comes with the
+controller (`bezier-variable`, `bezier-constant`), so `sumo-lc run` refuses
+`planner.velocity_mode` beside them: `sumo-lc run --scenario case1_72kmh --controller
+bezier-constant` runs the constant-speed variant. `sumo-lc plan` and `plot-family` (no
+controller) take it.
+
+Every run writes its scenario resolved (all defaults filled in) as `scenario.toml`, which
+repeats the run exactly. This page is generated from the field declarations
+(`sumo_lc/config/sections.py`) and the shipped scenario files:
+`sumo-lc keys --page > docs/scenarios.md` (a test fails when it differs).
+
+## Shipped scenarios
+
+"""
+
+
+def scenarios_page() -> str:
+    """The text of ``docs/scenarios.md``: the shipped scenarios and every key."""
+    rows = ["| scenario | description |", "|---|---|"]
+    for path in sorted(scenarios_dir().glob("*.toml")):
+        description = tomllib.loads(path.read_text(encoding="utf-8")).get("description", "")
+        rows.append(f"| `{path.stem}` | {' '.join(str(description).split())} |")
+    return (_PAGE_HEAD + "\n".join(rows) + "\n\n## Keys\n\n"
+            + keys_reference())
 

@@ -135,3 +135,15 @@ def test_scenarios_readme_documents_every_key():
     for cls in SECTIONS.values():
         for f in dataclasses.fields(cls):
             assert f"`{f.name}`" in text
+
+
+def test_docs_scenarios_page_is_the_generated_page():
+    from sumo_lc.config.scenario import REPO_ROOT, scenarios_page
+
+    text = (REPO_ROOT / "docs" / "scenarios.md").read_text()
+    assert text == scenarios_page(), "regenerate: sumo-lc keys --page > docs/scenarios.md"
+    for path in (REPO_ROOT / "scenarios").glob("*.toml"):
+        assert f"| `{path.stem}` |" in text
+    for cls in SECTIONS.values():
+        for f in dataclasses.fields(cls):
+            assert f"`{f.name}`" in text
