@@ -274,3 +274,19 @@ def axis_label(name: str, prefix: str = "") -> str:
     """``"<prefix><label> [<unit>]"``, the text of an axis (no brackets for text values)."""
     q = quantity(name)
     return f"{prefix}{q.label} [{q.unit}]" if q.unit else f"{prefix}{q.label}"
+
+
+def columns_page() -> str:
+    """Markdown tables of every ``kpis.csv`` and ``timeseries.csv`` column: name, label, unit
+    and explanation (``docs/generated/columns.md``, included by ``docs/kpis.md``; a test keeps
+    the file equal to this text)."""
+    out = []
+    for title, table in (("`kpis.csv` (and a sweep's `runs.csv`)", KPIS),
+                         ("`timeseries.csv`", TIMESERIES)):
+        out += [f"### Columns of {title}", "", "| column | label | unit | meaning |",
+                "|---|---|---|---|"]
+        for name, q in table.items():
+            cells = [f"`{name}`", q.label, q.unit, q.doc]
+            out.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+        out.append("")
+    return "\n".join(out)

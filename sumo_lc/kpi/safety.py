@@ -8,7 +8,7 @@ Pure numpy functions, vectorised (scalars or arrays broadcast). Conventions:
 - "Not closing" gives TTC = inf and DRAC = 0. Contact (gap <= 0) gives TTC = 0 and DRAC = inf
   when closing.
 
-Definitions (thresholds: README, 'One definition per KPI'):
+Definitions (thresholds: docs/kpis.md):
 
 - TTC = gap / closing speed (constant speeds extrapolated).
 - Time headway = gap / follower speed (inf when the follower stands).

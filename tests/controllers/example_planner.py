@@ -1,12 +1,12 @@
 """A planner written against the public controller interface only, as a user would (the
-README's example): change lane at once with a quintic move, then drive on."""
+example that docs/controllers.md includes): change lane at once with a quintic move, then drive
+on. The other classes are the tests' bad controllers."""
 
+# --8<-- [start:change_at_once]
 from sumo_lc.controllers import Action, ControllerSummary, EgoModel, Phase
 from sumo_lc.controllers.references import placed_at
 from sumo_lc.kpi.outcomes import Outcome
 from sumo_lc.planning.quintic import quintic_lane_change
-
-NOT_A_CLASS = 42
 
 
 class ChangeAtOnce:
@@ -26,6 +26,10 @@ class ChangeAtOnce:
 
     def summary(self):
         return ControllerSummary(trigger_time_s=self.setup.start_time_s, planned_duration_s=3.0)
+# --8<-- [end:change_at_once]
+
+
+NOT_A_CLASS = 42
 
 
 class NoEgoModel:

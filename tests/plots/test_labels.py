@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -62,3 +63,13 @@ def test_axis_labels():
     # a column the table does not know: itself, with the unit its suffix says
     assert not labels.is_known("some_new_thing_s")
     assert labels.axis_label("some_new_thing_s") == "some_new_thing_s [s]"
+
+
+def test_docs_columns_page_is_the_generated_table():
+    """Regenerate with ``python -c "from sumo_lc.kpi.labels import columns_page;
+    print(columns_page(), end='')" > docs/generated/columns.md``."""
+    page = Path(__file__).resolve().parents[2] / "docs" / "generated" / "columns.md"
+    text = page.read_text(encoding="utf-8")
+    assert text == labels.columns_page()
+    for name in [*labels.KPIS, *labels.TIMESERIES]:
+        assert f"| `{name}` |" in text
