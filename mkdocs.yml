@@ -41,6 +41,8 @@ nav:
   - Performance: performance.md
   - Every refused input: bad-input.md
   - Development: development.md
-# Tables written by the benchmarks: included into pages, not pages of their own.
+# Included into pages, not pages of their own: the tables the benchmarks wrote
+# (docs/results/) and the ones generated from the code (docs/generated/).
 exclude_docs: |
   results/
+  generated/

@@ -346,25 +346,26 @@ default below) and overridden on the command line: `--set leader.gap=35 --set
 traffic.flow_lane1_vph=600`. A wrong key, type or value is refused with one line naming
 the file, the key, the value and what is allowed. `sumo-lc list` shows the scenarios.
 
-Shipped: the paper's cases (Section 4.2: `case1_72kmh`, `case2_36kmh`, `case3_gap25/30/35`,
-`case3_leader30/40/50kmh`; no traffic) and traffic variants (`traffic_light`,
-`traffic_dense`: target-lane traffic at highway speed; `closing_follower`: a fast car closing
-in the target lane, and `closing_follower_seeded`, its variant with random cars; `leader_brakes`;
-`traffic_lane_changes`: `traffic_dense` with background lane changes on, closed loop), a
-scripted cut-in (`cut_in`: a car ahead of the leader moves into the target lane during the
-ego's change, closed loop) and a highway family on a 5 km two-lane road limited to 130 km/h
-(`highway_100kmh`, `highway_120kmh`: target-lane traffic at 1200-1400 veh/h).
-
 Every run writes its scenario resolved (all defaults filled in) as `scenario.toml`, which
 repeats the run exactly. This page is generated: `sumo-lc keys > scenarios/README.md`.
 
-## Keys
+## Shipped scenarios
+
 """
+
+
+def shipped_scenarios_table() -> str:
+    """A Markdown table of the shipped scenarios: name and the file's ``description``."""
+    rows = ["| scenario | description |", "|---|---|"]
+    for path in sorted(scenarios_dir().glob("*.toml")):
+        description = tomllib.loads(path.read_text(encoding="utf-8")).get("description", "")
+        rows.append(f"| `{path.stem}` | {' '.join(str(description).split())} |")
+    return "\n".join(rows) + "\n"
 
 
 def scenarios_readme() -> str:
     """The text of ``scenarios/README.md``."""
-    return _README_HEAD + "\n" + keys_reference()
+    return _README_HEAD + shipped_scenarios_table() + "\n## Keys\n\n" + keys_reference()
 
 
 _PAGE_HEAD = """# Scenarios and every key
@@ -403,10 +404,5 @@ repeats the run exactly. This page is generated from the field declarations
 
 def scenarios_page() -> str:
     """The text of ``docs/scenarios.md``: the shipped scenarios and every key."""
-    rows = ["| scenario | description |", "|---|---|"]
-    for path in sorted(scenarios_dir().glob("*.toml")):
-        description = tomllib.loads(path.read_text(encoding="utf-8")).get("description", "")
-        rows.append(f"| `{path.stem}` | {' '.join(str(description).split())} |")
-    return (_PAGE_HEAD + "\n".join(rows) + "\n\n## Keys\n\n"
-            + keys_reference())
+    return _PAGE_HEAD + shipped_scenarios_table() + "\n## Keys\n\n" + keys_reference()
 
