@@ -9,7 +9,7 @@ C once in a temporary cache folder, so that the cold rows are cold). Writes a ma
   function and for the QP data compiled to C; warm loads are timed in fresh processes;
 * the levers of the step, cumulatively, on closed-loop lane changes at 20 and 10 m/s
   (quintic 3.5 m lane changes, variable speed), QP function call (``solve_time_s``) and the
-  whole step: the step as it was (CasADi call with argument conversion, ``Trajectory.at``
+  whole step: a plain step (CasADi call with argument conversion, ``Trajectory.at``
   window, numpy checks, SX virtual machine), then + QP data compiled to C, + FunctionBuffer
   call, + ``Trajectory.columns_at`` window into preallocated buffers, + scalar checks, and the
   shipped ``MpcController.step``; all of them give the same commands (checked); and the
@@ -183,7 +183,7 @@ def rebuild_baseline(
 
 
 def _old_window(ref: Trajectory, t: np.ndarray) -> Trajectory:
-    """``Trajectory.at`` as it was before ``columns_at`` (np.clip, all eight rows)."""
+    """The plain window: ``Trajectory.at`` (np.clip, all eight rows), against ``columns_at``."""
     times = ref.time_s
     table = ref._table
     hi = np.searchsorted(times, t, side="right")
@@ -205,7 +205,7 @@ def _old_window(ref: Trajectory, t: np.ndarray) -> Trajectory:
 
 
 class LeverStep:
-    """``MpcController.step`` as it was, with the step's levers switchable one by one:
+    """A plain ``MpcController.step``, with the step's levers switchable one by one:
 
     * ``buffer``: call the QP function through a FunctionBuffer (else ``f(*args)``);
     * ``window``: ``Trajectory.columns_at`` into preallocated arrays (else ``at`` + vstack);
@@ -399,7 +399,7 @@ def main(argv: list[str] | None = None) -> int:
         others = {s: MpcController(dataclasses.replace(cfg, qp_solver=s), veh, cache=serialized)
                   for s in ("qpoases", "qrqp", "osqp")}
     levers: list[tuple[str, Callable[[], MpcController | Stepper]]] = [
-        ("step as it was (baseline)",
+        ("plain step (baseline)",
          lambda: LeverStep(cfg, veh, sx.qp_function, buffer=False, window=False, scalar=False)),
         ("+ QP data compiled to C",
          lambda: LeverStep(cfg, veh, cc.qp_function, buffer=False, window=False, scalar=False)),
