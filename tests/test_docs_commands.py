@@ -147,3 +147,14 @@ def test_documented_commands_run(block: Block, tmp_path: Path,
             except SystemExit as stop:  # argparse's --help
                 code = stop.code or 0
             assert code == 0, f"{command.page}:{command.line}: {command.text} exited {code}"
+
+
+def test_every_written_table_is_included_by_a_page() -> None:
+    """Each table a script wrote (docs/results/) or the code generated (docs/generated/) is on
+    a page, through a ``--8<--`` include (``mkdocs build --strict`` fails on a missing one)."""
+    pages = "\n".join(p.read_text(encoding="utf-8") for p in PAGES)
+    tables = [table for folder in ("results", "generated")
+              for table in (REPO / "docs" / folder).glob("*.md")]
+    orphans = [t.relative_to(REPO).as_posix() for t in tables
+               if f'--8<-- "{t.relative_to(REPO).as_posix()}"' not in pages]
+    assert not orphans, f"include these in a page: {orphans}"
