@@ -18,18 +18,22 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import math
 import os
 import shutil
 import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from sumo_lc.config.resources import installed_data_dir, networks_dir
 from sumo_lc.errors import ScenarioError, SumoStartError
 from sumo_lc.geometry.frames import RoadEdges, RoadFrame
+from sumo_lc.geometry.lanes import SMOOTHING_M, PolylineLane, StraightLane
 
 NETWORK_NAME = "two_lane"
 """Stem of the project's network files: ``two_lane.nod.xml``, ``.edg.xml``, ``.net.xml``."""
@@ -183,14 +187,7 @@ def load_road(net_path: Path | str | None = None, edge_id: str | None = None) ->
     the edge has fewer than two lanes.
     """
     path = default_network() if net_path is None else Path(net_path)
-    if not path.is_file():
-        raise SumoStartError(f"network file not found: {path}")
-    import sumolib  # local: sumolib's import is slow and only needed here
-
-    try:
-        net = sumolib.net.readNet(str(path))
-    except Exception as err:  # sumolib raises sax / value errors of several kinds
-        raise SumoStartError(f"cannot read network {path}: {_one_line(err)}") from None
+    net = _read_net(path)
     edges = [e for e in net.getEdges() if e.getFunction() != "internal"]
     if edge_id is None:
         if len(edges) != 1:
@@ -219,6 +216,87 @@ def load_road(net_path: Path | str | None = None, edge_id: str | None = None) ->
     return RoadGeometry(
         net_path=path, edge_id=edge.getID(), length_m=float(edge.getLength()), lanes=lanes
     )
+
+
+def _read_net(path: Path) -> Any:
+    """The sumolib network of ``path``; :class:`SumoStartError` naming it when missing or
+    unreadable."""
+    if not path.is_file():
+        raise SumoStartError(f"network file not found: {path}")
+    import sumolib  # local: sumolib's import is slow and only needed here
+
+    try:
+        return sumolib.net.readNet(str(path))
+    except Exception as err:  # sumolib raises sax / value errors of several kinds
+        raise SumoStartError(f"cannot read network {path}: {_one_line(err)}") from None
+
+
+def lane_from_shape(shape_m: np.ndarray, width_m: float, lane_id: str = "",
+                    smoothing_m: float = SMOOTHING_M) -> StraightLane | PolylineLane:
+    """One SUMO lane as a :class:`~sumo_lc.geometry.lanes.Lane`: a straight lane (s = 0 at
+    its first point) when its shape is one segment, else a smoothed polyline lane."""
+    shape = np.asarray(shape_m, dtype=float).reshape(-1, 2)
+    if len(shape) == 2:
+        return StraightLane.from_points(shape[0], shape[1], width_m)
+    return PolylineLane.from_shape(shape, width_m, lane_id, smoothing_m)
+
+
+def load_lane(net_path: Path | str, lane_id: str,
+              smoothing_m: float = SMOOTHING_M) -> StraightLane | PolylineLane:
+    """Lane ``lane_id`` of a ``.net.xml`` (read with sumolib) as a lane of
+    :mod:`sumo_lc.geometry.lanes`. :class:`SumoStartError` names a missing lane."""
+    path = Path(net_path)
+    net = _read_net(path)
+    lane = _sumo_lane(net, path, lane_id)
+    return lane_from_shape(np.array(lane.getShape(), dtype=float), float(lane.getWidth()),
+                           lane_id, smoothing_m)
+
+
+def load_lane_sequence(net_path: Path | str, lane_ids: Sequence[str],
+                       smoothing_m: float = SMOOTHING_M) -> PolylineLane:
+    """Lanes ``lane_ids`` of a ``.net.xml``, each connected to the next, joined into one
+    :class:`~sumo_lc.geometry.lanes.PolylineLane` (s from the first lane's start; the gaps
+    SUMO leaves at junctions bridged by the smoothing). :class:`SumoStartError` names a
+    missing lane or two consecutive lanes without a connection."""
+    path = Path(net_path)
+    if not lane_ids:
+        raise SumoStartError(f"network {path}: an empty lane sequence")
+    net = _read_net(path)
+    lanes = [_sumo_lane(net, path, lane_id) for lane_id in lane_ids]
+    for a, b in itertools.pairwise(lanes):
+        if b.getID() not in {c.getToLane().getID() for c in a.getOutgoing()}:
+            raise SumoStartError(f"network {path}: lane {a.getID()!r} does not connect to "
+                                 f"lane {b.getID()!r}")
+    return PolylineLane.from_shapes([np.array(ln.getShape(), dtype=float) for ln in lanes],
+                                    [float(ln.getWidth()) for ln in lanes], tuple(lane_ids),
+                                    smoothing_m)
+
+
+def route_lane_ids(net_path: Path | str, edge_ids: Sequence[str], lane_index: int) -> tuple[
+        str, ...]:
+    """The ids of lane ``lane_index`` of each edge of a route (``<edge>_<index>``, checked
+    against the network): the argument :func:`load_lane_sequence` takes."""
+    path = Path(net_path)
+    net = _read_net(path)
+    ids = []
+    for edge_id in edge_ids:
+        if not net.hasEdge(edge_id):
+            raise SumoStartError(f"network {path} has no edge {edge_id!r}")
+        lanes = net.getEdge(edge_id).getLanes()
+        if not 0 <= lane_index < len(lanes):
+            raise SumoStartError(f"network {path}: edge {edge_id!r} has {len(lanes)} lane(s), "
+                                 f"no lane index {lane_index}")
+        ids.append(lanes[lane_index].getID())
+    return tuple(ids)
+
+
+def _sumo_lane(net: Any, path: Path, lane_id: str) -> Any:
+    edge_id, _, index = lane_id.rpartition("_")
+    if net.hasEdge(edge_id) and index.isdigit():
+        lanes = net.getEdge(edge_id).getLanes()
+        if int(index) < len(lanes):
+            return lanes[int(index)]
+    raise SumoStartError(f"network {path} has no lane {lane_id!r}")
 
 
 def check_lane_width(road: RoadGeometry, lane_width_m: float, tol_m: float = 1e-6) -> None:
@@ -250,7 +328,8 @@ def netconvert_binary() -> Path:
 
 def build_network(sources_dir: Path | str | None = None, output_dir: Path | str | None = None,
                   name: str = NETWORK_NAME) -> Path:
-    """Run netconvert on ``<name>.nod.xml`` and ``<name>.edg.xml`` in ``sources_dir``.
+    """Run netconvert on ``<name>.nod.xml`` and ``<name>.edg.xml`` in ``sources_dir``
+    (and on ``<name>.con.xml``, the lane-to-lane connections, where there is one).
 
     ``sources_dir`` defaults to the shipped ``networks/`` folder: the repository's in a
     checkout or editable install. Writes ``<name>.net.xml`` into ``output_dir`` (default:
@@ -261,7 +340,7 @@ def build_network(sources_dir: Path | str | None = None, output_dir: Path | str 
     """
     src = (networks_dir() if sources_dir is None else Path(sources_dir)).resolve()
     out_dir = src if output_dir is None else Path(output_dir).resolve()
-    nod, edg = src / f"{name}.nod.xml", src / f"{name}.edg.xml"
+    nod, edg, con = (src / f"{name}.{kind}.xml" for kind in ("nod", "edg", "con"))
     for f in (nod, edg):
         if not f.is_file():
             raise SumoStartError(f"network source not found: {f}")
@@ -275,6 +354,7 @@ def build_network(sources_dir: Path | str | None = None, output_dir: Path | str 
     out = out_dir / f"{name}.net.xml"
     out_arg = out.name if out_dir == src else str(out)
     cmd = [str(netconvert_binary()), "--node-files", nod.name, "--edge-files", edg.name,
+           *(("--connection-files", con.name) if con.is_file() else ()),
            "--output-file", out_arg, *NETCONVERT_OPTIONS]
     proc = subprocess.run(cmd, cwd=src, capture_output=True, text=True, check=False)
     if proc.returncode != 0:

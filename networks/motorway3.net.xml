@@ -1,0 +1,40 @@
+<?xml version="1.0" encoding="UTF-8"?>
+
+<!-- generated on 2026-12-21T13:07:56.886643+00:00 by Eclipse SUMO netconvert 1.28.0
+<netconvertConfiguration xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/netconvertConfiguration.xsd">
+
+    <input>
+        <node-files value="motorway3.nod.xml"/>
+        <edge-files value="motorway3.edg.xml"/>
+    </input>
+
+    <output>
+        <output-file value="motorway3.net.xml"/>
+    </output>
+
+    <processing>
+        <offset.disable-normalization value="true"/>
+    </processing>
+
+    <junctions>
+        <no-internal-links value="true"/>
+        <no-turnarounds value="true"/>
+    </junctions>
+
+</netconvertConfiguration>
+-->
+
+<net version="1.20" junctionCornerDetail="5" limitTurnSpeed="5.50" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/net_file.xsd">
+
+    <location netOffset="0.00,0.00" convBoundary="0.00,0.00,5000.00,0.00" origBoundary="0.00,0.00,5000.00,0.00" projParameter="!"/>
+
+    <edge id="road" from="start" to="end" priority="1">
+        <lane id="road_0" index="0" speed="36.11" length="5000.00" width="3.50" shape="0.00,-8.75 5000.00,-8.75"/>
+        <lane id="road_1" index="1" speed="36.11" length="5000.00" width="3.50" shape="0.00,-5.25 5000.00,-5.25"/>
+        <lane id="road_2" index="2" speed="36.11" length="5000.00" width="3.50" shape="0.00,-1.75 5000.00,-1.75"/>
+    </edge>
+
+    <junction id="end" type="dead_end" x="5000.00" y="0.00" incLanes="road_0 road_1 road_2" intLanes="" shape="5000.00,-10.50 5000.00,0.00"/>
+    <junction id="start" type="dead_end" x="0.00" y="0.00" incLanes="" intLanes="" shape="0.00,0.00 0.00,-10.50"/>
+
+</net>

@@ -1,0 +1,528 @@
+"""Lanes as curves: the one mapping between network coordinates and a lane's (s, d) frame.
+
+A lane is a centre line with arc length ``s`` along it and signed offset ``d`` to its left
+(the lane's own Frenet frame); every lane type implements :class:`Lane`:
+
+* ``position(s, d)``: the network point at (s, d) [m];
+* ``local_coordinates(xy)``: (s, d) of network points, by projection onto the centre line;
+* ``covers(xy)``: whether points are inside that projection's domain;
+* ``heading_at(s)``, ``curvature_at(s)`` (positive turning left), ``curvature_rate_at(s)``
+  (dkappa/ds), ``width_at(s)``; ``start_s_m``, ``end_s_m``, ``length_m``.
+
+All methods are vectorised (arrays of any shape broadcast; points are ``(..., 2)``). A point
+outside a lane's domain (its foot beyond either end, or beyond the centre of curvature, where
+the projection is not unique) raises :class:`LaneDomainError`: no method returns None or a
+clipped value silently.
+
+Three lane types: :class:`StraightLane`, the road frame of :mod:`sumo_lc.geometry.frames`
+(bit-identical to :class:`~sumo_lc.geometry.frames.RoadFrame`'s conversions);
+:class:`CircularLane`, an exact arc (the closed-form reference of the tests); and
+:class:`PolylineLane`, a SUMO lane shape (or several lanes' shapes along a route) as a cubic
+spline, smoothed, with arc length and curvature tabulated once at construction.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from functools import cached_property
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from scipy.interpolate import CubicSpline, make_smoothing_spline
+
+from sumo_lc.geometry.frames import RoadFrame, wrap_angle
+
+ArrayLike = np.ndarray | float
+
+DOMAIN_TOL_M = 1e-6
+"""How far past a lane's end a projection's foot may lie and still count as on it [m]."""
+
+_GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(6)
+
+
+class LaneDomainError(ValueError):
+    """A point or an arc length outside a lane's (s, d) domain."""
+
+
+@runtime_checkable
+class Lane(Protocol):
+    """A lane's centre line and its (s, d) frame (see the module docstring)."""
+
+    @property
+    def start_s_m(self) -> float: ...
+
+    @property
+    def end_s_m(self) -> float: ...
+
+    @property
+    def length_m(self) -> float: ...
+
+    def position(self, s_m: ArrayLike, d_m: ArrayLike) -> np.ndarray: ...
+
+    def local_coordinates(self, xy_m: np.ndarray) -> np.ndarray: ...
+
+    def covers(self, xy_m: np.ndarray) -> np.ndarray: ...
+
+    def heading_at(self, s_m: ArrayLike) -> np.ndarray: ...
+
+    def curvature_at(self, s_m: ArrayLike) -> np.ndarray: ...
+
+    def curvature_rate_at(self, s_m: ArrayLike) -> np.ndarray: ...
+
+    def width_at(self, s_m: ArrayLike) -> np.ndarray: ...
+
+
+def _check_s(lane: Lane, s_m: ArrayLike) -> np.ndarray:
+    s = np.asarray(s_m, dtype=float)
+    bad = ~((s >= lane.start_s_m - DOMAIN_TOL_M) & (s <= lane.end_s_m + DOMAIN_TOL_M))
+    if np.any(bad):
+        first = float(s[bad].flat[0])
+        raise LaneDomainError(f"s = {first:.6g} m is outside the lane's "
+                              f"[{lane.start_s_m:.6g}, {lane.end_s_m:.6g}] m")
+    return s
+
+
+def _points(xy_m: np.ndarray) -> np.ndarray:
+    p = np.asarray(xy_m, dtype=float)
+    if p.shape[-1:] != (2,):
+        raise ValueError(f"points must have shape (..., 2), got {p.shape}")
+    return p
+
+
+def _raise_outside(xy: np.ndarray, inside: np.ndarray, why: str) -> None:
+    if not np.all(inside):
+        first = xy[~inside][0]
+        raise LaneDomainError(f"point ({first[0]:.6g}, {first[1]:.6g}) m is {why}")
+
+
+# ----------------------------------------------------------------------------- straight
+
+
+@dataclasses.dataclass(frozen=True)
+class StraightLane:
+    """A straight lane: the road frame ``frame`` with s = its x and d = its y.
+
+    ``position`` and ``local_coordinates`` are :meth:`RoadFrame.to_network` and
+    :meth:`RoadFrame.to_road` (the same floating-point operations, so the same bits); the
+    domain is ``start_s_m <= s <= end_s_m`` (unbounded by default).
+
+    Attributes:
+        frame: the road frame (origin on the centre line, x along it).
+        width_m: lane width [m].
+        start_s_m, end_s_m: the lane's ends in frame x [m].
+    """
+
+    frame: RoadFrame
+    width_m: float
+    start_s_m: float = -math.inf
+    end_s_m: float = math.inf
+
+    def __post_init__(self) -> None:
+        if not self.end_s_m > self.start_s_m:
+            raise ValueError(f"end_s_m {self.end_s_m} must exceed start_s_m {self.start_s_m}")
+        if not self.width_m > 0.0:
+            raise ValueError(f"width_m must be positive, got {self.width_m}")
+
+    @classmethod
+    def from_points(cls, start_m: Sequence[float], end_m: Sequence[float],
+                    width_m: float) -> StraightLane:
+        """The lane from ``start_m`` to ``end_m`` (network points), s = 0 at the start."""
+        dx, dy = end_m[0] - start_m[0], end_m[1] - start_m[1]
+        frame = RoadFrame(float(start_m[0]), float(start_m[1]), math.atan2(dy, dx))
+        return cls(frame, width_m, 0.0, math.hypot(dx, dy))
+
+    @property
+    def length_m(self) -> float:
+        """End minus start [m] (inf when unbounded)."""
+        return self.end_s_m - self.start_s_m
+
+    def position(self, s_m: ArrayLike, d_m: ArrayLike) -> np.ndarray:
+        """Network points at (s, d), shape (..., 2) [m]."""
+        _check_s(self, s_m)
+        return self.frame.to_network(s_m, d_m)
+
+    def local_coordinates(self, xy_m: np.ndarray) -> np.ndarray:
+        """(s, d) of network points, shape (..., 2) [m]."""
+        xy = _points(xy_m)
+        out = self.frame.to_road(xy[..., 0], xy[..., 1])
+        _check_s(self, out[..., 0])
+        return out
+
+    def covers(self, xy_m: np.ndarray) -> np.ndarray:
+        """Whether each point's foot is on the lane (between its ends)."""
+        xy = _points(xy_m)
+        s = self.frame.to_road(xy[..., 0], xy[..., 1])[..., 0]
+        return (s >= self.start_s_m - DOMAIN_TOL_M) & (s <= self.end_s_m + DOMAIN_TOL_M)
+
+    def heading_at(self, s_m: ArrayLike) -> np.ndarray:
+        """The frame's heading [rad]."""
+        return np.full(np.shape(_check_s(self, s_m)), self.frame.heading_rad)
+
+    def curvature_at(self, s_m: ArrayLike) -> np.ndarray:
+        """0 [1/m]."""
+        return np.zeros(np.shape(_check_s(self, s_m)))
+
+    def curvature_rate_at(self, s_m: ArrayLike) -> np.ndarray:
+        """0 [1/m^2]."""
+        return np.zeros(np.shape(_check_s(self, s_m)))
+
+    def width_at(self, s_m: ArrayLike) -> np.ndarray:
+        """``width_m`` [m]."""
+        return np.full(np.shape(_check_s(self, s_m)), self.width_m)
+
+
+# ----------------------------------------------------------------------------- circular
+
+
+@dataclasses.dataclass(frozen=True)
+class CircularLane:
+    """A lane whose centre line is an arc of a circle (exact; the tests' closed form).
+
+    s runs from 0 at polar angle ``start_angle_rad`` (seen from ``centre``), counter-clockwise
+    when ``radius_m`` > 0 (a left bend, curvature +1/R, d > 0 towards the centre) and clockwise
+    when ``radius_m`` < 0 (a right bend, curvature -1/|R|).
+
+    Attributes:
+        centre_x_m, centre_y_m: centre of the circle [m].
+        radius_m: signed radius of the centre line [m] (positive: left bend).
+        start_angle_rad: polar angle of the lane's start [rad].
+        end_s_m: the arc's length [m] (less than the full circle).
+        width_m: lane width [m].
+    """
+
+    centre_x_m: float
+    centre_y_m: float
+    radius_m: float
+    start_angle_rad: float
+    end_s_m: float
+    width_m: float
+
+    start_s_m = 0.0
+
+    def __post_init__(self) -> None:
+        if self.radius_m == 0.0 or not 0.0 < self.end_s_m < 2.0 * math.pi * abs(self.radius_m):
+            raise ValueError(f"need radius != 0 and 0 < length < 2 pi |R|, got R = "
+                             f"{self.radius_m}, length {self.end_s_m}")
+
+    @property
+    def length_m(self) -> float:
+        """Arc length [m]."""
+        return self.end_s_m
+
+    def _angle(self, s: np.ndarray) -> np.ndarray:
+        return self.start_angle_rad + s / self.radius_m
+
+    def position(self, s_m: ArrayLike, d_m: ArrayLike) -> np.ndarray:
+        """Network points at (s, d), shape (..., 2) [m]."""
+        s, d = np.broadcast_arrays(_check_s(self, s_m), np.asarray(d_m, dtype=float))
+        phi, rho = self._angle(s), abs(self.radius_m) - math.copysign(1.0, self.radius_m) * d
+        return np.stack((self.centre_x_m + rho * np.cos(phi),
+                         self.centre_y_m + rho * np.sin(phi)), -1)
+
+    def _project(self, xy_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        xy = _points(xy_m)
+        dx, dy = xy[..., 0] - self.centre_x_m, xy[..., 1] - self.centre_y_m
+        rho = np.hypot(dx, dy)
+        mid = self.start_angle_rad + 0.5 * self.end_s_m / self.radius_m
+        s = (wrap_angle(np.arctan2(dy, dx) - mid) * self.radius_m + 0.5 * self.end_s_m)
+        d = math.copysign(1.0, self.radius_m) * (abs(self.radius_m) - rho)
+        return s, d, rho
+
+    def local_coordinates(self, xy_m: np.ndarray) -> np.ndarray:
+        """(s, d) of network points, shape (..., 2) [m]."""
+        s, d, rho = self._project(xy_m)
+        xy = _points(xy_m)
+        _raise_outside(xy, rho > 0.0, "at the lane's centre of curvature")
+        _raise_outside(xy, (s >= -DOMAIN_TOL_M) & (s <= self.end_s_m + DOMAIN_TOL_M),
+                       "beyond the lane's ends")
+        return np.stack((s, d), -1)
+
+    def covers(self, xy_m: np.ndarray) -> np.ndarray:
+        """Whether each point's foot is on the arc (and the point is not its centre)."""
+        s, _, rho = self._project(xy_m)
+        return (rho > 0.0) & (s >= -DOMAIN_TOL_M) & (s <= self.end_s_m + DOMAIN_TOL_M)
+
+    def heading_at(self, s_m: ArrayLike) -> np.ndarray:
+        """Tangent direction [rad], wrapped to (-pi, pi]."""
+        return wrap_angle(self._angle(_check_s(self, s_m))
+                          + math.copysign(0.5 * math.pi, self.radius_m))
+
+    def curvature_at(self, s_m: ArrayLike) -> np.ndarray:
+        """1 / radius_m [1/m]."""
+        return np.full(np.shape(_check_s(self, s_m)), 1.0 / self.radius_m)
+
+    def curvature_rate_at(self, s_m: ArrayLike) -> np.ndarray:
+        """0 [1/m^2]."""
+        return np.zeros(np.shape(_check_s(self, s_m)))
+
+    def width_at(self, s_m: ArrayLike) -> np.ndarray:
+        """``width_m`` [m]."""
+        return np.full(np.shape(_check_s(self, s_m)), self.width_m)
+
+
+# ----------------------------------------------------------------------------- polyline
+
+SMOOTHING_M = 10.0
+"""Default smoothing of :class:`PolylineLane` built from SUMO shapes [m]: the bandwidth of the
+kernel smoother that the smoothing spline is equivalent to. SUMO writes coordinates to 0.01 m,
+which at a few metres between shape points makes the curvature of an interpolating spline
+wrong by tens of per cent; 10 m brings it within a few per cent and keeps the centre line
+within centimetres of the shape (docs/roads.md)."""
+
+MAX_SPACING_M = 40.0
+"""Longer polyline segments get points inserted (a long straight segment must stay straight
+under smoothing) [m]."""
+
+TABLE_STEP_M = 1.0
+"""Spacing of the precomputed arc-length / curvature table and of the projection's
+nearest-segment search [m]."""
+
+_PROJECTION_CHUNK = 1 << 20
+"""Points x table segments per block of the vectorised nearest-segment search."""
+
+
+def _dedupe(points: np.ndarray, min_step_m: float = 1e-3) -> np.ndarray:
+    keep = np.concatenate(([True], np.hypot(*np.diff(points, axis=0).T) > min_step_m))
+    return points[keep]
+
+
+def _densify(points: np.ndarray, max_spacing_m: float) -> np.ndarray:
+    seg = np.hypot(*np.diff(points, axis=0).T)
+    pieces = np.maximum(1, np.ceil(seg / max_spacing_m).astype(int))
+    if np.all(pieces == 1):
+        return points
+    starts = np.repeat(points[:-1], pieces, axis=0)
+    steps = np.repeat(np.diff(points, axis=0) / pieces[:, None], pieces, axis=0)
+    frac = np.concatenate([np.arange(n) for n in pieces])[:, None]
+    return np.concatenate((starts + frac * steps, points[-1:]))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class PolylineLane:
+    """A lane along a polyline (a SUMO lane shape, or a route's lanes joined end to end).
+
+    The centre line is a parametric cubic spline ``C(u)`` through the shape (``u`` the chord
+    length along it): interpolating when ``smoothing_m`` is 0, else a smoothing spline (the
+    penalised least-squares fit of ``scipy.interpolate.make_smoothing_spline``, each
+    coordinate, with penalty ``smoothing_m**4`` per metre of mean point spacing: it acts like a
+    kernel smoother of bandwidth ``smoothing_m``), which rounds the shape's kinks (between
+    edges, from coarse geometry) and its coordinate rounding. Segments longer than
+    :data:`MAX_SPACING_M` get points inserted first. Arc length ``s`` (Gauss-Legendre
+    quadrature of ``|C'(u)|``) and curvature are tabulated every :data:`TABLE_STEP_M` at
+    construction; evaluation between table points uses the spline itself (a few Newton steps),
+    so s and d are exact for the spline, not only at the table points.
+
+    ``local_coordinates`` searches the nearest table segment of every point at once (numpy,
+    no loop over segments), then refines the foot point by Newton's method on the spline.
+
+    ``pieces`` names the lanes it was joined from, each with its start s and width;
+    ``width_at(s)`` is the width of the piece at s.
+    """
+
+    points_m: np.ndarray
+    widths_m: tuple[float, ...]
+    piece_starts_m: tuple[float, ...]
+    lane_ids: tuple[str, ...]
+    smoothing_m: float
+    _u: np.ndarray = dataclasses.field(repr=False)
+    _s: np.ndarray = dataclasses.field(repr=False)
+    _xy: np.ndarray = dataclasses.field(repr=False)
+    _curve: object = dataclasses.field(repr=False)
+
+    start_s_m = 0.0
+
+    @classmethod
+    def from_shape(cls, shape_m: np.ndarray, width_m: float, lane_id: str = "",
+                   smoothing_m: float = SMOOTHING_M) -> PolylineLane:
+        """One lane from its centre-line shape (n >= 2 points, network coordinates [m])."""
+        return cls.from_shapes([shape_m], [width_m], [lane_id], smoothing_m)
+
+    @classmethod
+    def from_shapes(cls, shapes_m: Sequence[np.ndarray], widths_m: Sequence[float],
+                    lane_ids: Sequence[str] = (), smoothing_m: float = SMOOTHING_M
+                    ) -> PolylineLane:
+        """A lane sequence (e.g. a route's lanes): the shapes joined end to end in order.
+
+        The gap or kink where two shapes meet (SUMO cuts lanes back at a junction) is bridged
+        by the spline. Raises ValueError for fewer than two distinct points, mismatched
+        lengths, a non-positive width or negative smoothing.
+        """
+        ids = tuple(lane_ids) or tuple("" for _ in shapes_m)
+        if not (len(shapes_m) == len(widths_m) == len(ids)) or not shapes_m:
+            raise ValueError(f"{len(shapes_m)} shapes, {len(widths_m)} widths, {len(ids)} ids")
+        if any(not w > 0.0 for w in widths_m):
+            raise ValueError(f"lane widths must be positive, got {list(widths_m)}")
+        if not smoothing_m >= 0.0:
+            raise ValueError(f"smoothing_m must be >= 0, got {smoothing_m}")
+        parts = [np.asarray(p, dtype=float).reshape(-1, 2) for p in shapes_m]
+        raw = _dedupe(np.concatenate(parts))
+        if len(raw) < 2:
+            raise ValueError("a lane shape needs two distinct points")
+        pts = _densify(raw, MAX_SPACING_M)
+        u = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
+        if smoothing_m > 0.0 and len(pts) >= 5:
+            lam = smoothing_m**4 / (u[-1] / (len(pts) - 1))
+            curve: object = _SmoothCurve(make_smoothing_spline(u, pts[:, 0], lam=lam),
+                                         make_smoothing_spline(u, pts[:, 1], lam=lam))
+        else:
+            curve = CubicSpline(u, pts, bc_type="not-a-knot")
+        n = max(1, math.ceil(u[-1] / TABLE_STEP_M))
+        table_u = np.linspace(0.0, u[-1], n + 1)
+        speed = _speed(curve, table_u[:-1], table_u[1:])
+        table_s = np.concatenate(([0.0], np.cumsum(speed)))
+        lane = cls(raw, tuple(float(w) for w in widths_m), (0.0,), ids, float(smoothing_m),
+                   table_u, table_s, np.asarray(curve(table_u)), curve)
+        starts = [0.0]
+        for part in parts[1:]:  # where each later lane begins: its first point's foot
+            starts.append(float(lane.local_coordinates(part[0])[0]))
+        object.__setattr__(lane, "piece_starts_m", tuple(starts))
+        for arr in (lane.points_m, table_u, table_s, lane._xy):
+            arr.setflags(write=False)
+        return lane
+
+    @property
+    def end_s_m(self) -> float:
+        """Arc length of the centre line [m]."""
+        return float(self._s[-1])
+
+    @property
+    def length_m(self) -> float:
+        """Arc length of the centre line [m]."""
+        return self.end_s_m
+
+    # -------------------------------------------------------------- s <-> u on the spline
+
+    def _s_of_u(self, u: np.ndarray) -> np.ndarray:
+        k = np.clip(np.searchsorted(self._u, u, side="right") - 1, 0, len(self._u) - 2)
+        return self._s[k] + _speed(self._curve, self._u[k], u)
+
+    def _u_of_s(self, s: np.ndarray) -> np.ndarray:
+        u = np.interp(s, self._s, self._u)
+        for _ in range(3):
+            d1 = self._curve(u, 1)
+            u = u - (self._s_of_u(u) - s) / np.hypot(d1[..., 0], d1[..., 1])
+        return np.clip(u, self._u[0], self._u[-1])
+
+    def _frame_at_u(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Point, unit tangent and unit left normal of the centre line at u."""
+        p, d1 = self._curve(u), self._curve(u, 1)
+        t = d1 / np.hypot(d1[..., 0], d1[..., 1])[..., None]
+        return p, t, np.stack((-t[..., 1], t[..., 0]), -1)
+
+    # -------------------------------------------------------------- the protocol
+
+    def position(self, s_m: ArrayLike, d_m: ArrayLike) -> np.ndarray:
+        """Network points at (s, d), shape (..., 2) [m]."""
+        s, d = np.broadcast_arrays(_check_s(self, s_m), np.asarray(d_m, dtype=float))
+        p, _, n = self._frame_at_u(self._u_of_s(s))
+        return p + d[..., None] * n
+
+    def _project(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(u of the foot, s, d, whether inside the domain) of points ``xy`` (M, 2)."""
+        a, b = self._xy[:-1], self._xy[1:]
+        ab = b - a
+        ab2 = np.einsum("ij,ij->i", ab, ab)
+        best = np.empty(len(xy), dtype=int)
+        frac = np.empty(len(xy))
+        rows = max(1, _PROJECTION_CHUNK // len(ab))
+        for lo in range(0, len(xy), rows):  # blocks of points, every segment at once
+            p = xy[lo:lo + rows, None, :]
+            t = np.clip(np.einsum("mij,ij->mi", p - a, ab) / ab2, 0.0, 1.0)
+            dist2 = np.sum((a + t[..., None] * ab - p) ** 2, axis=-1)
+            k = np.argmin(dist2, axis=1)
+            best[lo:lo + rows] = k
+            frac[lo:lo + rows] = t[np.arange(len(k)), k]
+        u = self._u[best] + frac * (self._u[best + 1] - self._u[best])
+        for _ in range(4):  # Newton on (C(u) - p) . C'(u) = 0
+            c, d1, d2 = self._curve(u), self._curve(u, 1), self._curve(u, 2)
+            r = c - xy
+            g = np.sum(r * d1, -1)
+            h = np.sum(d1 * d1, -1) + np.sum(r * d2, -1)
+            step = np.where(h > 0.0, g / np.where(h > 0.0, h, 1.0), 0.0)
+            u = np.clip(u - step, self._u[0], self._u[-1])
+        p, t, n = self._frame_at_u(u)
+        r = xy - p
+        along, d = np.sum(r * t, -1), np.sum(r * n, -1)
+        kappa = _curvature(self._curve, u)
+        inside = (np.abs(along) <= DOMAIN_TOL_M * (1.0 + np.abs(d))) & (1.0 - kappa * d > 0.0)
+        return u, d, inside
+
+    def local_coordinates(self, xy_m: np.ndarray) -> np.ndarray:
+        """(s, d) of network points, shape (..., 2) [m]. Raises :class:`LaneDomainError`
+        when a point's foot would lie beyond an end or past the centre of curvature."""
+        xy = _points(xy_m)
+        flat = xy.reshape(-1, 2)
+        u, d, inside = self._project(flat)
+        _raise_outside(flat, inside, "outside the lane's projection domain (beyond an end "
+                                     "or past the centre of curvature)")
+        return np.stack((self._s_of_u(u), d), -1).reshape(xy.shape)
+
+    def covers(self, xy_m: np.ndarray) -> np.ndarray:
+        """Whether each point projects onto the lane (foot between the ends, the point on
+        the near side of the centre of curvature)."""
+        xy = _points(xy_m)
+        return self._project(xy.reshape(-1, 2))[2].reshape(xy.shape[:-1])
+
+    def heading_at(self, s_m: ArrayLike) -> np.ndarray:
+        """Tangent direction [rad], in (-pi, pi]."""
+        d1 = self._curve(self._u_of_s(_check_s(self, s_m)), 1)
+        return np.arctan2(d1[..., 1], d1[..., 0])
+
+    def curvature_at(self, s_m: ArrayLike) -> np.ndarray:
+        """Signed curvature of the centre line (positive turning left) [1/m]."""
+        return _curvature(self._curve, self._u_of_s(_check_s(self, s_m)))
+
+    def curvature_rate_at(self, s_m: ArrayLike) -> np.ndarray:
+        """dkappa/ds of the centre line [1/m^2]."""
+        u = self._u_of_s(_check_s(self, s_m))
+        d1, d2, d3 = self._curve(u, 1), self._curve(u, 2), self._curve(u, 3)
+        v2 = np.sum(d1 * d1, -1)
+        cross = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+        cross3 = d1[..., 0] * d3[..., 1] - d1[..., 1] * d3[..., 0]
+        dk_du = (cross3 * v2 - 3.0 * cross * np.sum(d1 * d2, -1)) / v2**2.5
+        return dk_du / np.sqrt(v2)
+
+    def width_at(self, s_m: ArrayLike) -> np.ndarray:
+        """Width of the lane piece at s [m]."""
+        s = _check_s(self, s_m)
+        k = np.clip(np.searchsorted(self.piece_starts_m, s, side="right") - 1, 0, None)
+        return np.asarray(self.widths_m)[k]
+
+    def lane_id_at(self, s_m: ArrayLike) -> np.ndarray:
+        """Id of the lane piece at s (SUMO lane id of a route's lane)."""
+        s = _check_s(self, s_m)
+        k = np.clip(np.searchsorted(self.piece_starts_m, s, side="right") - 1, 0, None)
+        return np.asarray(self.lane_ids)[k]
+
+    @cached_property
+    def max_abs_curvature_1pm(self) -> float:
+        """Largest |curvature| at the table points [1/m]."""
+        return float(np.max(np.abs(_curvature(self._curve, self._u))))
+
+
+@dataclasses.dataclass(frozen=True)
+class _SmoothCurve:
+    """Two smoothing splines x(u), y(u) called like a 2-D ``CubicSpline``: ``curve(u, nu)``."""
+
+    x: object
+    y: object
+
+    def __call__(self, u: np.ndarray, nu: int = 0) -> np.ndarray:
+        return np.stack((self.x(u, nu), self.y(u, nu)), -1)  # type: ignore[operator]
+
+
+def _speed(curve: object, u0: np.ndarray, u1: np.ndarray) -> np.ndarray:
+    """Arc length of ``curve`` from u0 to u1 (Gauss-Legendre, 6 nodes) [m]."""
+    u0, u1 = np.asarray(u0, dtype=float), np.asarray(u1, dtype=float)
+    half, mid = 0.5 * (u1 - u0), 0.5 * (u1 + u0)
+    nodes = mid[..., None] + half[..., None] * _GAUSS_NODES
+    d1 = curve(nodes, 1)  # type: ignore[operator]
+    return half * np.sum(_GAUSS_WEIGHTS * np.hypot(d1[..., 0], d1[..., 1]), -1)
+
+
+def _curvature(curve: object, u: np.ndarray) -> np.ndarray:
+    d1, d2 = curve(u, 1), curve(u, 2)  # type: ignore[operator]
+    cross = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+    return cross / np.hypot(d1[..., 0], d1[..., 1]) ** 3
