@@ -264,20 +264,24 @@ class CircularLane:
 
 # ----------------------------------------------------------------------------- polyline
 
-SMOOTHING_M = 10.0
+SMOOTHING_M = 7.0
 """Default smoothing of :class:`PolylineLane` built from SUMO shapes [m]: the bandwidth of the
 kernel smoother that the smoothing spline is equivalent to. SUMO writes coordinates to 0.01 m,
 which at a few metres between shape points makes the curvature of an interpolating spline
-wrong by tens of per cent; 10 m brings it within a few per cent and keeps the centre line
-within centimetres of the shape (docs/roads.md)."""
+wrong by tens of per cent; 7 m brings it within several per cent (its mean over a bend
+exact) while the centre line stays within a few centimetres of the shape where a bend's
+curvature steps (docs/roads.md; tests/cosim/sumo/test_shipped_networks.py)."""
 
-MAX_SPACING_M = 40.0
+MAX_SPACING_M = 15.0
 """Longer polyline segments get points inserted (a long straight segment must stay straight
 under smoothing) [m]."""
 
 TABLE_STEP_M = 1.0
 """Spacing of the precomputed arc-length / curvature table and of the projection's
 nearest-segment search [m]."""
+
+_END_WEIGHT = 1e8
+"""Weight of a shape's first and last point in the smoothing fit (pins the lane's ends)."""
 
 _PROJECTION_CHUNK = 1 << 20
 """Points x table segments per block of the vectorised nearest-segment search."""
@@ -364,8 +368,11 @@ class PolylineLane:
         u = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
         if smoothing_m > 0.0 and len(pts) >= 5:
             lam = smoothing_m**4 / (u[-1] / (len(pts) - 1))
-            curve: object = _SmoothCurve(make_smoothing_spline(u, pts[:, 0], lam=lam),
-                                         make_smoothing_spline(u, pts[:, 1], lam=lam))
+            weights = np.ones(len(pts))
+            weights[[0, -1]] = _END_WEIGHT  # the lane starts and ends where SUMO's does
+            curve: object = _SmoothCurve(
+                make_smoothing_spline(u, pts[:, 0], w=weights, lam=lam),
+                make_smoothing_spline(u, pts[:, 1], w=weights, lam=lam))
         else:
             curve = CubicSpline(u, pts, bc_type="not-a-knot")
         n = max(1, math.ceil(u[-1] / TABLE_STEP_M))

@@ -1,0 +1,149 @@
+"""Full-state Frenet conversion: round trips both ways, closed forms on a circle, and the
+straight lane giving today's road-frame numbers."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from sumo_lc.geometry.frames import RoadFrame
+from sumo_lc.geometry.frenet import (
+    CartesianState,
+    FrenetState,
+    map_between,
+    to_cartesian,
+    to_frenet,
+)
+from sumo_lc.geometry.lanes import CircularLane, LaneDomainError, PolylineLane, StraightLane
+
+R_M = 400.0
+LEFT = CircularLane(0.0, 0.0, R_M, -math.pi / 2, 900.0, 3.5)
+RIGHT = CircularLane(0.0, 0.0, -R_M, math.pi / 2, 900.0, 3.5)
+WIGGLY = PolylineLane.from_shape(  # a lane whose curvature changes sign and rate
+    np.stack((np.linspace(0.0, 800.0, 161), 30.0 * np.sin(np.linspace(0.0, 800.0, 161) / 90.0)),
+             -1), 3.5, smoothing_m=0.0)
+LANES = {"left": LEFT, "right": RIGHT, "wiggly": WIGGLY}
+
+FIELDS = ("s_m", "s_dot_mps", "s_ddot_mps2", "d_m", "d_prime", "d_pprime_1pm")
+
+
+def _close(a: object, b: object, fields: tuple[str, ...], atol: float) -> None:
+    for name in fields:
+        np.testing.assert_allclose(np.asarray(getattr(a, name)), np.asarray(getattr(b, name)),
+                                   atol=atol, rtol=1e-9, err_msg=name)
+
+
+frenet_states = st.builds(
+    FrenetState, s_m=st.floats(50.0, 750.0), s_dot_mps=st.floats(0.5, 40.0),
+    s_ddot_mps2=st.floats(-8.0, 4.0), d_m=st.floats(-6.0, 6.0),
+    d_prime=st.floats(-0.3, 0.3), d_pprime_1pm=st.floats(-0.02, 0.02))
+
+
+@given(state=frenet_states, name=st.sampled_from(sorted(LANES)))
+def test_frenet_to_cartesian_and_back(state: FrenetState, name: str) -> None:
+    lane = LANES[name]
+    back = to_frenet(lane, to_cartesian(lane, state))
+    _close(back, state, FIELDS, atol=1e-6)
+
+
+@given(s=st.floats(50.0, 750.0), d=st.floats(-6.0, 6.0), dyaw=st.floats(-1.2, 1.2),
+       v=st.floats(0.5, 40.0), a=st.floats(-8.0, 4.0), kappa=st.floats(-0.05, 0.05),
+       name=st.sampled_from(sorted(LANES)))
+def test_cartesian_to_frenet_and_back(s: float, d: float, dyaw: float, v: float, a: float,
+                                      kappa: float, name: str) -> None:
+    lane = LANES[name]
+    xy = lane.position(s, d)
+    state = CartesianState(xy[0], xy[1], float(lane.heading_at(s)) + dyaw, v, a, kappa)
+    back = to_cartesian(lane, to_frenet(lane, state))
+    _close(back, state, ("x_m", "y_m", "speed_mps", "accel_mps2", "curvature_1pm"), 1e-6)
+    assert math.remainder(float(back.yaw_rad) - state.yaw_rad, 2 * math.pi) == pytest.approx(
+        0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("lane", [LEFT, RIGHT], ids=["left", "right"])
+@pytest.mark.parametrize("speed", [10.0, 25.0, 36.0])
+def test_lane_keeping_on_a_circle_reads_v2_over_r(lane: CircularLane, speed: float) -> None:
+    """Constant speed on the centre line of a circle of radius R: a_y = v^2 / R (towards the
+    centre: to the left in a left bend), no tangential acceleration."""
+    s = np.linspace(0.0, 900.0, 46)
+    car = to_cartesian(lane, FrenetState(s, speed, 0.0, 0.0, 0.0, 0.0))
+    np.testing.assert_allclose(car.lateral_accel_mps2, speed**2 / lane.radius_m, rtol=1e-12)
+    np.testing.assert_allclose(car.speed_mps, speed, rtol=1e-12)
+    np.testing.assert_allclose(car.accel_mps2, 0.0, atol=1e-12)
+    # one lane to the left (d = 3.5 m) is a circle of radius R - 3.5 in a left bend
+    off = to_cartesian(lane, FrenetState(s, speed, 0.0, 3.5, 0.0, 0.0))
+    r_off = lane.radius_m - 3.5
+    np.testing.assert_allclose(off.curvature_1pm, 1.0 / r_off, rtol=1e-12)
+    np.testing.assert_allclose(off.speed_mps, speed * r_off / lane.radius_m, rtol=1e-12)
+
+
+def test_a_plan_in_s_d_mapped_to_a_circle_and_back_is_the_identity() -> None:
+    """A lane change of 3.5 m over 120 m (a quintic in s) at a speed rising 20 -> 24 m/s,
+    laid on the circle and read back: every Frenet quantity returns."""
+    t = np.linspace(0.0, 5.5, 276)
+    s = 100.0 + 20.0 * t + 0.5 * (4.0 / 5.5) * t**2
+    s_dot, s_ddot = 20.0 + (4.0 / 5.5) * t, np.full_like(t, 4.0 / 5.5)
+    x = (s - 100.0) / (s[-1] - 100.0)
+    d = 3.5 * (10 * x**3 - 15 * x**4 + 6 * x**5)
+    span = s[-1] - 100.0
+    d_prime = 3.5 * (30 * x**2 - 60 * x**3 + 30 * x**4) / span
+    d_pprime = 3.5 * (60 * x - 180 * x**2 + 120 * x**3) / span**2
+    plan = FrenetState(s, s_dot, s_ddot, d, d_prime, d_pprime)
+    for lane in (LEFT, RIGHT, WIGGLY):
+        _close(to_frenet(lane, to_cartesian(lane, plan)), plan, FIELDS, atol=1e-8)
+
+
+def test_straight_lane_gives_the_road_frames_numbers() -> None:
+    """On a straight lane the Frenet state is today's road-frame state: s, d = the frame's
+    x, y bit for bit, s_dot = v cos(yaw), d' = tan(yaw), d'' = kappa / cos^3(yaw)."""
+    frame = RoadFrame(120.0, -5.25, 0.4)
+    lane = StraightLane(frame, 3.5)
+    x, y, yaw = np.array([0.0, 12.5, 40.0]), np.array([0.0, 0.7, 3.5]), np.array([0, .05, -.02])
+    net = frame.to_network(x, y)
+    v, a, kappa = np.array([20.0, 21.0, 22.0]), np.array([0.0, 0.5, -1.0]), np.array(
+        [0.0, 0.002, -0.001])
+    f = to_frenet(lane, CartesianState(net[:, 0], net[:, 1], frame.yaw_to_network(yaw), v, a,
+                                       kappa))
+    road = frame.to_road(net[:, 0], net[:, 1])
+    np.testing.assert_array_equal(f.s_m, road[:, 0])
+    np.testing.assert_array_equal(f.d_m, road[:, 1])
+    dyaw = frame.yaw_to_road(frame.yaw_to_network(yaw))
+    np.testing.assert_allclose(f.s_dot_mps, v * np.cos(dyaw), rtol=1e-15)
+    np.testing.assert_allclose(f.d_prime, np.tan(dyaw), rtol=1e-15)
+    np.testing.assert_allclose(f.d_pprime_1pm, kappa / np.cos(dyaw) ** 3, rtol=1e-15,
+                               atol=1e-18)
+
+
+def test_map_between_lays_a_straight_plan_on_a_bend() -> None:
+    """A straight-frame state (x along the origin lane, y across) carried to the bend keeps
+    its offset and its slope dd/ds and, for lane keeping, takes the bend's curvature."""
+    plan_frame = StraightLane(RoadFrame(0.0, 0.0, 0.0), 3.5)
+    state = CartesianState(np.array([0.0, 50.0]), np.array([0.0, 1.0]), np.array([0.0, 0.03]),
+                           np.array([20.0, 20.0]), np.array([0.0, 0.0]), np.array([0.0, 0.0]))
+    mapped = map_between(plan_frame, LEFT, state, s_shift_m=200.0)
+    back = to_frenet(LEFT, mapped)
+    np.testing.assert_allclose(back.s_m, [200.0, 250.0], atol=1e-9)
+    np.testing.assert_allclose(back.d_m, [0.0, 1.0], atol=1e-9)
+    np.testing.assert_allclose(mapped.curvature_1pm[0], 1.0 / R_M, rtol=1e-12)
+    # d' = dd/ds is kept: tan(yaw - lane heading) = d' / (1 - kappa d) on the bend
+    expected = np.arctan(np.tan([0.0, 0.03]) / (1.0 - np.array([0.0, 1.0]) / R_M))
+    np.testing.assert_allclose(mapped.yaw_rad - LEFT.heading_at(back.s_m), expected,
+                               atol=1e-12)
+
+
+def test_outside_the_domain_is_an_error() -> None:
+    xy = LEFT.position(100.0, 0.0)
+    backwards = CartesianState(xy[0], xy[1], float(LEFT.heading_at(100.0)) + 2.0, 10.0, 0.0,
+                               0.0)
+    with pytest.raises(LaneDomainError, match="backwards"):
+        to_frenet(LEFT, backwards)
+    with pytest.raises(LaneDomainError, match="centre of curvature"):
+        to_cartesian(LEFT, FrenetState(100.0, 10.0, 0.0, R_M + 1.0, 0.0, 0.0))
+    with pytest.raises(LaneDomainError):
+        to_cartesian(LEFT, dataclasses.replace(FrenetState(100.0, 10.0, 0.0, 0.0, 0.0, 0.0),
+                                               s_m=1000.0))
