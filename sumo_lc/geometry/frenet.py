@@ -27,8 +27,8 @@ import dataclasses
 
 import numpy as np
 
-from sumo_lc.geometry.frames import wrap_angle
-from sumo_lc.geometry.lanes import ArrayLike, Lane, LaneDomainError
+from sumo_lc.geometry.frames import RoadFrame, wrap_angle
+from sumo_lc.geometry.lanes import ArrayLike, Lane, LaneDomainError, StraightLane
 
 
 @dataclasses.dataclass(frozen=True)
@@ -137,11 +137,28 @@ def to_cartesian(lane: Lane, state: FrenetState) -> CartesianState:
 
 
 def map_between(source: Lane, target: Lane, state: CartesianState,
-                s_shift_m: float = 0.0) -> CartesianState:
+                s_shift_m: float = 0.0, d_shift_m: float = 0.0) -> CartesianState:
     """``state``, given relative to lane ``source``, carried to the same Frenet state on
-    ``target`` with s shifted by ``s_shift_m``: a plan made in a straight frame (``source`` a
-    :class:`~sumo_lc.geometry.lanes.StraightLane`, x along the origin lane and y across it)
-    laid along a curved lane with its speed, acceleration and curvature converted."""
+    ``target`` with s shifted by ``s_shift_m`` and d by ``d_shift_m`` (s_dot, s_ddot, d' and
+    d'' kept)."""
     f = to_frenet(source, state)
-    shifted = dataclasses.replace(f, s_m=np.asarray(f.s_m, dtype=float) + s_shift_m)
+    shifted = dataclasses.replace(f, s_m=np.asarray(f.s_m, dtype=float) + s_shift_m,
+                                  d_m=np.asarray(f.d_m, dtype=float) + d_shift_m)
     return to_cartesian(target, shifted)
+
+
+PLANNING_FRAME = StraightLane(RoadFrame(0.0, 0.0, 0.0), width_m=1.0)
+"""The straight frame plans are made in, as a lane: s = x, d = y (no ends)."""
+
+
+def lay_along(lane: Lane, plan: CartesianState, origin_s_m: float,
+              origin_d_m: float = 0.0) -> CartesianState:
+    """A plan made in a straight frame (x along the origin lane, y to its left, as
+    docs/METHOD.md's ego frame) laid along ``lane`` with its origin at (``origin_s_m``,
+    ``origin_d_m``): plan point (x, y) goes to (s, d) = (origin_s + x, origin_d + y), and its
+    heading, speed, acceleration and curvature are those of the same Frenet state on the lane
+    (:func:`to_cartesian`). So the plan's x-speed is the speed of its foot point along the
+    lane's centre line, and its curvature adds to the lane's: lane keeping in the plan
+    (y, heading and curvature 0) is lane keeping on the lane, with a_y = v^2 kappa_lane. On a
+    straight lane whose frame is the planning frame's image this is a rigid transform."""
+    return map_between(PLANNING_FRAME, lane, plan, origin_s_m, origin_d_m)
