@@ -369,7 +369,8 @@ def _one_line(err: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sumo_lc.cosim.sumo.network build [--sources DIR] [--output DIR]``."""
+    """``python -m sumo_lc.cosim.sumo.network build [--name NAME] [--sources DIR]
+    [--output DIR]``."""
     parser = argparse.ArgumentParser(prog="python -m sumo_lc.cosim.sumo.network",
                                      description="Rebuild the SUMO network from its sources.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -377,12 +378,14 @@ def main(argv: list[str] | None = None) -> int:
     build.add_argument("--sources", type=Path, default=None,
                        help="folder of the .nod.xml/.edg.xml sources (default: the shipped "
                             "networks/, the repository's in a checkout or editable install)")
+    build.add_argument("--name", default=NETWORK_NAME,
+                       help=f"stem of the sources, <name>.nod.xml etc. (default: {NETWORK_NAME})")
     build.add_argument("--output", type=Path, default=None,
                        help="folder to write the .net.xml into (default: the sources' folder; "
                             "required when sumo-lc is installed non-editable)")
     args = parser.parse_args(argv)
     try:
-        out = build_network(args.sources, args.output)
+        out = build_network(args.sources, args.output, args.name)
     except SumoStartError as err:
         print(f"error: {err}", file=sys.stderr)
         return err.exit_code

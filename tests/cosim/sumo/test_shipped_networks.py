@@ -18,6 +18,7 @@ from sumo_lc.cosim.sumo.network import (
     lane_from_shape,
     load_lane,
     load_lane_sequence,
+    main,
     route_lane_ids,
 )
 from sumo_lc.errors import SumoStartError
@@ -44,6 +45,12 @@ def _elements(net_path: Path) -> list[tuple[str, dict[str, str]]]:
 def test_committed_network_matches_its_sources(name: str, tmp_path: Path) -> None:
     rebuilt = build_network(NETWORKS_DIR, tmp_path, name=name)
     assert _elements(rebuilt) == _elements(_net(name))
+
+
+def test_cli_builds_a_named_network(tmp_path: Path) -> None:
+    assert main(["build", "--name", "on_ramp", "--output", str(tmp_path)]) == 0
+    assert _elements(tmp_path / "on_ramp.net.xml") == _elements(_net("on_ramp"))
+    assert main(["build", "--name", "nothing", "--output", str(tmp_path)]) != 0
 
 
 def test_sumolib_reads_the_three_roads() -> None:
