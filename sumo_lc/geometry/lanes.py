@@ -30,7 +30,7 @@ from functools import cached_property
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from scipy.interpolate import CubicSpline, make_smoothing_spline
+from scipy.interpolate import CubicSpline, PPoly, make_smoothing_spline
 
 from sumo_lc.geometry.frames import RoadFrame, wrap_angle
 
@@ -333,7 +333,7 @@ class PolylineLane:
     _u: np.ndarray = dataclasses.field(repr=False)
     _s: np.ndarray = dataclasses.field(repr=False)
     _xy: np.ndarray = dataclasses.field(repr=False)
-    _curve: object = dataclasses.field(repr=False)
+    _curve: _PiecewiseCubic = dataclasses.field(repr=False)
 
     start_s_m = 0.0
 
@@ -370,11 +370,12 @@ class PolylineLane:
             lam = smoothing_m**4 / (u[-1] / (len(pts) - 1))
             weights = np.ones(len(pts))
             weights[[0, -1]] = _END_WEIGHT  # the lane starts and ends where SUMO's does
-            curve: object = _SmoothCurve(
-                make_smoothing_spline(u, pts[:, 0], w=weights, lam=lam),
-                make_smoothing_spline(u, pts[:, 1], w=weights, lam=lam))
+            curve = _PiecewiseCubic.from_ppolys(*(
+                PPoly.from_spline(make_smoothing_spline(u, pts[:, i], w=weights, lam=lam))
+                for i in (0, 1)))
         else:
-            curve = CubicSpline(u, pts, bc_type="not-a-knot")
+            spline = CubicSpline(u, pts, bc_type="not-a-knot")
+            curve = _PiecewiseCubic(spline.x, spline.c)
         n = max(1, math.ceil(u[-1] / TABLE_STEP_M))
         table_u = np.linspace(0.0, u[-1], n + 1)
         speed = _speed(curve, table_u[:-1], table_u[1:])
@@ -443,7 +444,7 @@ class PolylineLane:
             frac[lo:lo + rows] = t[np.arange(len(k)), k]
         u = self._u[best] + frac * (self._u[best + 1] - self._u[best])
         for _ in range(4):  # Newton on (C(u) - p) . C'(u) = 0
-            c, d1, d2 = self._curve(u), self._curve(u, 1), self._curve(u, 2)
+            c, d1, d2 = self._curve.jet(u)
             r = c - xy
             g = np.sum(r * d1, -1)
             h = np.sum(d1 * d1, -1) + np.sum(r * d2, -1)
@@ -509,27 +510,63 @@ class PolylineLane:
         return float(np.max(np.abs(_curvature(self._curve, self._u))))
 
 
-@dataclasses.dataclass(frozen=True)
-class _SmoothCurve:
-    """Two smoothing splines x(u), y(u) called like a 2-D ``CubicSpline``: ``curve(u, nu)``."""
+@dataclasses.dataclass(frozen=True, eq=False)
+class _PiecewiseCubic:
+    """A planar piecewise cubic C(u), evaluated with its derivatives in plain numpy (one
+    index search and Horner's rule, instead of one scipy call per coordinate and order).
 
-    x: object
-    y: object
+    Attributes:
+        breaks: increasing breakpoints, shape (m + 1,).
+        coef: ``coef[j, k]`` multiplies ``(u - breaks[k])**(3 - j)`` on piece k, shape
+            (4, m, 2) (scipy's ``PPoly`` convention).
+    """
+
+    breaks: np.ndarray
+    coef: np.ndarray
+
+    @classmethod
+    def from_ppolys(cls, x: PPoly, y: PPoly) -> _PiecewiseCubic:
+        """From one cubic ``PPoly`` per coordinate on the same breakpoints (zero-length
+        pieces, from repeated knots, dropped)."""
+        if not np.array_equal(x.x, y.x) or x.c.shape[0] != 4:
+            raise ValueError("x(u) and y(u) must be cubics on the same breakpoints")
+        keep = np.diff(x.x) > 0.0
+        breaks = np.concatenate((x.x[:-1][keep], x.x[-1:]))
+        return cls(breaks, np.stack((x.c[:, keep], y.c[:, keep]), -1))
+
+    def _piece(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        u = np.asarray(u, dtype=float)
+        k = np.clip(np.searchsorted(self.breaks, u, side="right") - 1, 0, len(self.breaks) - 2)
+        return self.coef[:, k], (u - self.breaks[k])[..., None]
 
     def __call__(self, u: np.ndarray, nu: int = 0) -> np.ndarray:
-        return np.stack((self.x(u, nu), self.y(u, nu)), -1)  # type: ignore[operator]
+        """C(u) or its ``nu``-th derivative (0-3), shape (..., 2)."""
+        (a, b, c, d), t = self._piece(u)
+        if nu == 0:
+            return ((a * t + b) * t + c) * t + d
+        if nu == 1:
+            return (3.0 * a * t + 2.0 * b) * t + c
+        if nu == 2:
+            return 6.0 * a * t + 2.0 * b
+        return 6.0 * a
+
+    def jet(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """C(u), C'(u) and C''(u) at once."""
+        (a, b, c, d), t = self._piece(u)
+        return (((a * t + b) * t + c) * t + d, (3.0 * a * t + 2.0 * b) * t + c,
+                6.0 * a * t + 2.0 * b)
 
 
-def _speed(curve: object, u0: np.ndarray, u1: np.ndarray) -> np.ndarray:
+def _speed(curve: _PiecewiseCubic, u0: np.ndarray, u1: np.ndarray) -> np.ndarray:
     """Arc length of ``curve`` from u0 to u1 (Gauss-Legendre, 6 nodes) [m]."""
     u0, u1 = np.asarray(u0, dtype=float), np.asarray(u1, dtype=float)
     half, mid = 0.5 * (u1 - u0), 0.5 * (u1 + u0)
     nodes = mid[..., None] + half[..., None] * _GAUSS_NODES
-    d1 = curve(nodes, 1)  # type: ignore[operator]
+    d1 = curve(nodes, 1)
     return half * np.sum(_GAUSS_WEIGHTS * np.hypot(d1[..., 0], d1[..., 1]), -1)
 
 
-def _curvature(curve: object, u: np.ndarray) -> np.ndarray:
-    d1, d2 = curve(u, 1), curve(u, 2)  # type: ignore[operator]
+def _curvature(curve: _PiecewiseCubic, u: np.ndarray) -> np.ndarray:
+    _, d1, d2 = curve.jet(u)
     cross = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
     return cross / np.hypot(d1[..., 0], d1[..., 1]) ** 3
