@@ -283,9 +283,6 @@ nearest-segment search [m]."""
 _END_WEIGHT = 1e8
 """Weight of a shape's first and last point in the smoothing fit (pins the lane's ends)."""
 
-_PROJECTION_CHUNK = 1 << 20
-"""Points x table segments per block of the vectorised nearest-segment search."""
-
 
 def _dedupe(points: np.ndarray, min_step_m: float = 1e-3) -> np.ndarray:
     keep = np.concatenate(([True], np.hypot(*np.diff(points, axis=0).T) > min_step_m))
@@ -318,8 +315,9 @@ class PolylineLane:
     construction; evaluation between table points uses the spline itself (a few Newton steps),
     so s and d are exact for the spline, not only at the table points.
 
-    ``local_coordinates`` searches the nearest table segment of every point at once (numpy,
-    no loop over segments), then refines the foot point by Newton's method on the spline.
+    ``local_coordinates`` finds the nearest table segment of every point at once (numpy, no
+    loop over segments: :class:`_SegmentIndex`), then refines the foot point by Newton's
+    method on the spline.
 
     ``pieces`` names the lanes it was joined from, each with its start s and width;
     ``width_at(s)`` is the width of the piece at s.
@@ -407,8 +405,8 @@ class PolylineLane:
         return self._s[k] + _speed(self._curve, self._u[k], u)
 
     def _u_of_s(self, s: np.ndarray) -> np.ndarray:
-        u = np.interp(s, self._s, self._u)
-        for _ in range(3):
+        u = np.interp(s, self._s, self._u)  # u is the chord length: off by ~1e-7 m per metre
+        for _ in range(2):
             d1 = self._curve(u, 1)
             u = u - (self._s_of_u(u) - s) / np.hypot(d1[..., 0], d1[..., 1])
         return np.clip(u, self._u[0], self._u[-1])
@@ -429,21 +427,9 @@ class PolylineLane:
 
     def _project(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(u of the foot, s, d, whether inside the domain) of points ``xy`` (M, 2)."""
-        a, b = self._xy[:-1], self._xy[1:]
-        ab = b - a
-        ab2 = np.einsum("ij,ij->i", ab, ab)
-        best = np.empty(len(xy), dtype=int)
-        frac = np.empty(len(xy))
-        rows = max(1, _PROJECTION_CHUNK // len(ab))
-        for lo in range(0, len(xy), rows):  # blocks of points, every segment at once
-            p = xy[lo:lo + rows, None, :]
-            t = np.clip(np.einsum("mij,ij->mi", p - a, ab) / ab2, 0.0, 1.0)
-            dist2 = np.sum((a + t[..., None] * ab - p) ** 2, axis=-1)
-            k = np.argmin(dist2, axis=1)
-            best[lo:lo + rows] = k
-            frac[lo:lo + rows] = t[np.arange(len(k)), k]
+        best, frac = self._segments.nearest(xy)
         u = self._u[best] + frac * (self._u[best + 1] - self._u[best])
-        for _ in range(4):  # Newton on (C(u) - p) . C'(u) = 0
+        for _ in range(3):  # Newton on (C(u) - p) . C'(u) = 0
             c, d1, d2 = self._curve.jet(u)
             r = c - xy
             g = np.sum(r * d1, -1)
@@ -505,9 +491,81 @@ class PolylineLane:
         return np.asarray(self.lane_ids)[k]
 
     @cached_property
+    def _segments(self) -> _SegmentIndex:
+        return _SegmentIndex.of(self._xy)
+
+    @cached_property
     def max_abs_curvature_1pm(self) -> float:
         """Largest |curvature| at the table points [1/m]."""
         return float(np.max(np.abs(_curvature(self._curve, self._u))))
+
+
+def _point_segment(p: np.ndarray, a: np.ndarray, ab: np.ndarray, ab2: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Squared distance of points ``p`` (..., 2) to segments a -> a + ab (broadcast), and
+    the foot's fraction along each segment."""
+    t = np.clip(np.sum((p - a) * ab, -1) / ab2, 0.0, 1.0)
+    return np.sum((a + t[..., None] * ab - p) ** 2, -1), t
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _SegmentIndex:
+    """The nearest segment of a long polyline for many points at once, exactly, without a
+    loop over segments: every point against coarse chords over groups of :data:`GROUP`
+    segments (each with the largest distance of its group's vertices from the chord, so
+    that the chord's distance bounds the group's from below and above), then against the
+    segments of the :data:`CANDIDATES` groups with the lowest bounds. A point for which
+    more groups cannot be ruled out (as beside the middle of a hairpin) is compared with
+    every segment."""
+
+    GROUP = 32
+    CANDIDATES = 3
+
+    a: np.ndarray
+    ab: np.ndarray
+    ab2: np.ndarray
+    coarse_a: np.ndarray
+    coarse_ab: np.ndarray
+    coarse_ab2: np.ndarray
+    deviation: np.ndarray
+
+    @classmethod
+    def of(cls, vertices: np.ndarray) -> _SegmentIndex:
+        a, ab = vertices[:-1], np.diff(vertices, axis=0)
+        ends = np.append(np.arange(0, len(a), cls.GROUP), len(a))
+        coarse_a, coarse_ab = vertices[ends[:-1]], vertices[ends[1:]] - vertices[ends[:-1]]
+        group = np.minimum(np.arange(len(vertices)) // cls.GROUP, len(ends) - 2)
+        dist2, _ = _point_segment(vertices, coarse_a[group], coarse_ab[group],
+                                  np.maximum(np.sum(coarse_ab[group] ** 2, -1), 1e-300))
+        deviation = np.zeros(len(ends) - 1)
+        np.maximum.at(deviation, group, np.sqrt(dist2))
+        # the last vertex of a group is the first of the next: it counts for both
+        np.maximum.at(deviation, np.maximum(group[ends[1:-1]] - 1, 0), np.sqrt(dist2[ends[1:-1]]))
+        return cls(a, ab, np.maximum(np.sum(ab * ab, -1), 1e-300), coarse_a, coarse_ab,
+                   np.maximum(np.sum(coarse_ab**2, -1), 1e-300), deviation)
+
+    def nearest(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Index of each point's nearest segment and the foot's fraction along it."""
+        dist2, _ = _point_segment(xy[:, None, :], self.coarse_a, self.coarse_ab,
+                                  self.coarse_ab2)
+        dist = np.sqrt(dist2)
+        low, high = dist - self.deviation, dist + self.deviation
+        bound = high.min(axis=1, keepdims=True)
+        n_groups = len(self.deviation)
+        k = min(self.CANDIDATES, n_groups)
+        groups = np.argsort(low, axis=1, kind="stable")[:, :k]
+        ambiguous = np.sum(low <= bound, axis=1) > k
+        idx = (groups[:, :, None] * self.GROUP + np.arange(self.GROUP)).reshape(len(xy), -1)
+        idx = np.minimum(idx, len(self.a) - 1)
+        seg2, frac = _point_segment(xy[:, None, :], self.a[idx], self.ab[idx], self.ab2[idx])
+        pick = np.argmin(seg2, axis=1)
+        rows = np.arange(len(xy))
+        best, t = idx[rows, pick], frac[rows, pick]
+        for i in np.flatnonzero(ambiguous):  # rare: compare with every segment
+            seg2_all, frac_all = _point_segment(xy[i], self.a, self.ab, self.ab2)
+            j = int(np.argmin(seg2_all))
+            best[i], t[i] = j, frac_all[j]
+        return best, t
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -207,3 +207,22 @@ def test_lane_sequence_pieces() -> None:
     assert lane.lane_id_at(np.array([50.0, 150.0])).tolist() == ["a_0", "b_0"]
     assert lane.width_at(np.array([50.0, 150.0])).tolist() == [3.5, 3.25]
     np.testing.assert_allclose(lane.curvature_at(np.linspace(0, 300, 31)), 0.0, atol=1e-9)
+
+
+def test_the_two_level_segment_search_finds_the_nearest_segment() -> None:
+    """Against every segment, for points near and far from a lane that winds back on
+    itself (an S and a hairpin), including ones that need the fallback."""
+    u = np.linspace(0.0, 3 * math.pi, 400)
+    shape = np.stack((60.0 * np.sin(u), 25.0 * u), -1)  # swings of +-60 m, 235 m long
+    lane = PolylineLane.from_shape(shape, 3.5, smoothing_m=0.0)
+    index = lane._segments
+    rng = np.random.default_rng(7)
+    xy = np.concatenate((rng.uniform([-90.0, -30.0], [90.0, 270.0], (500, 2)),
+                         rng.uniform([-1e3, -1e3], [1e3, 1e3], (50, 2))))
+    best, frac = index.nearest(xy)
+    d_all = np.stack([np.sum((index.a + np.clip(np.sum((p - index.a) * index.ab, -1)
+                                                 / index.ab2, 0, 1)[:, None] * index.ab - p)
+                              ** 2, -1) for p in xy])
+    got = d_all[np.arange(len(xy)), best]
+    np.testing.assert_allclose(got, d_all.min(axis=1), rtol=1e-12, atol=1e-12)
+    assert np.all((frac >= 0.0) & (frac <= 1.0))
