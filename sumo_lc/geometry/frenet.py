@@ -162,3 +162,32 @@ def lay_along(lane: Lane, plan: CartesianState, origin_s_m: float,
     (y, heading and curvature 0) is lane keeping on the lane, with a_y = v^2 kappa_lane. On a
     straight lane whose frame is the planning frame's image this is a rigid transform."""
     return map_between(PLANNING_FRAME, lane, plan, origin_s_m, origin_d_m)
+
+
+@dataclasses.dataclass(frozen=True)
+class LateralAccel:
+    """A state's lateral acceleration, split into the road's part and the manoeuvre's.
+
+    Attributes:
+        total_mps2: v^2 kappa of the vehicle's path (positive to the left) [m/s^2].
+        road_mps2: what keeping the same offset d at the same speed would take: v^2 times
+            the curvature of the lane's parallel at d, kappa_r / (1 - kappa_r d) [m/s^2].
+        manoeuvre_mps2: the difference, the manoeuvre's own part [m/s^2].
+    """
+
+    total_mps2: np.ndarray
+    road_mps2: np.ndarray
+    manoeuvre_mps2: np.ndarray
+
+
+def lateral_accel_parts(lane: Lane, state: CartesianState) -> LateralAccel:
+    """The lateral acceleration of ``state`` and its road and manoeuvre parts on ``lane``
+    (on a straight lane the manoeuvre's part is all of it; lane keeping on a bend has none)."""
+    xy = np.stack(np.broadcast_arrays(np.asarray(state.x_m, dtype=float),
+                                      np.asarray(state.y_m, dtype=float)), -1)
+    sd = lane.local_coordinates(xy)
+    kr = lane.curvature_at(sd[..., 0])
+    v2 = np.asarray(state.speed_mps, dtype=float) ** 2
+    total = v2 * np.asarray(state.curvature_1pm, dtype=float)
+    road = v2 * kr / (1.0 - kr * sd[..., 1])
+    return LateralAccel(total, road, total - road)

@@ -15,6 +15,7 @@ from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.geometry.frenet import (
     CartesianState,
     FrenetState,
+    lateral_accel_parts,
     map_between,
     to_cartesian,
     to_frenet,
@@ -147,3 +148,29 @@ def test_outside_the_domain_is_an_error() -> None:
     with pytest.raises(LaneDomainError):
         to_cartesian(LEFT, dataclasses.replace(FrenetState(100.0, 10.0, 0.0, 0.0, 0.0, 0.0),
                                                s_m=1000.0))
+
+
+def test_lateral_acceleration_splits_into_road_and_manoeuvre() -> None:
+    """Lane keeping at any offset on a circle: all of a_y is the road's, v^2 / (R - d); on a
+    straight lane all is the manoeuvre's; a lane change laid on the bend: its own part is the
+    straight plan's a_y to second order in kappa d."""
+    s = np.linspace(0.0, 900.0, 19)
+    for d in (0.0, 3.5, -3.5):
+        car = to_cartesian(LEFT, FrenetState(s, 25.0, 0.0, d, 0.0, 0.0))
+        parts = lateral_accel_parts(LEFT, car)
+        np.testing.assert_allclose(parts.road_mps2,
+                                   np.asarray(car.speed_mps) ** 2 / (R_M - d), rtol=1e-12)
+        np.testing.assert_allclose(parts.manoeuvre_mps2, 0.0, atol=1e-12)
+    plan_frame = StraightLane(RoadFrame(0.0, 0.0, 0.0), 3.5)
+    x = np.linspace(0.0, 100.0, 101)
+    y = 3.5 * (10 * (x / 100) ** 3 - 15 * (x / 100) ** 4 + 6 * (x / 100) ** 5)
+    slope = np.gradient(y, x)
+    yaw = np.arctan(slope)
+    kappa = np.gradient(slope, x) / (1 + slope**2) ** 1.5
+    plan = CartesianState(x, y, yaw, np.full_like(x, 20.0), np.zeros_like(x), kappa)
+    straight = lateral_accel_parts(plan_frame, plan)
+    np.testing.assert_allclose(straight.manoeuvre_mps2, plan.lateral_accel_mps2, rtol=1e-12)
+    for lane in (LEFT, RIGHT):  # kappa d <= 3.5 / 400: within 0.5 % of the peak
+        on_bend = lateral_accel_parts(lane, map_between(plan_frame, lane, plan, 300.0))
+        np.testing.assert_allclose(on_bend.manoeuvre_mps2, plan.lateral_accel_mps2,
+                                   atol=0.005 * np.abs(plan.lateral_accel_mps2).max())
