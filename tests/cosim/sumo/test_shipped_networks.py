@@ -22,7 +22,9 @@ from sumo_lc.cosim.sumo.network import (
     route_lane_ids,
 )
 from sumo_lc.errors import SumoStartError
+from sumo_lc.geometry.boxes import OrientedBox
 from sumo_lc.geometry.lanes import PolylineLane, StraightLane
+from sumo_lc.geometry.occupancy import LaneOccupancy, lane_of
 
 SHIPPED = ("curve", "motorway3", "on_ramp")
 CURVE_EDGES = ("approach", "left_bend", "right_bend", "exit")
@@ -132,7 +134,8 @@ def _routes(path: Path, routes: dict[str, tuple[str, ...]],
 
 def _drive(net: Path, routes: Path, max_s: float = 400.0) -> Iterator[dict[str, tuple]]:
     """Run SUMO (libsumo) until every vehicle has arrived; yields, each 0.1 s step, every
-    vehicle's (x, y, lane id) of its front bumper. Fails on a teleport or a collision."""
+    vehicle's (x, y) of its front bumper, lane id and yaw [rad, CCW from +x]. Fails on a
+    teleport or a collision."""
     import libsumo
 
     libsumo.start(["sumo", "--net-file", str(net), "--route-files", str(routes),
@@ -144,7 +147,8 @@ def _drive(net: Path, routes: Path, max_s: float = 400.0) -> Iterator[dict[str, 
             libsumo.simulationStep()
             assert libsumo.simulation.getCollidingVehiclesNumber() == 0
             assert libsumo.simulation.getStartingTeleportNumber() == 0
-            yield {v: (*libsumo.vehicle.getPosition(v), libsumo.vehicle.getLaneID(v))
+            yield {v: (*libsumo.vehicle.getPosition(v), libsumo.vehicle.getLaneID(v),
+                       math.radians(90.0 - libsumo.vehicle.getAngle(v)))
                    for v in libsumo.vehicle.getIDList()}
     finally:
         libsumo.close()
@@ -154,7 +158,8 @@ def test_sumo_drives_the_curve_on_its_lanes(tmp_path: Path) -> None:
     """Cars in both lanes along all four edges: every step every car's front bumper is
     within 4 cm of its lane's centre line as read into a lane sequence (SUMO places it on
     the raw shape; the default smoothing rounds the curvature steps where the bends begin
-    and end, which moves the line by a few centimetres there), and s only grows."""
+    and end, which moves the line by a few centimetres there), s only grows, and
+    :func:`lane_of` puts its footprint in SUMO's lane and in no other."""
     net = _net("curve")
     seqs = {k: load_lane_sequence(net, route_lane_ids(net, CURVE_EDGES, k)) for k in (0, 1)}
     routes = _routes(tmp_path / "curve.rou.xml", {"r": CURVE_EDGES},
@@ -163,13 +168,20 @@ def test_sumo_drives_the_curve_on_its_lanes(tmp_path: Path) -> None:
     steps = seen = 0
     for cars in _drive(net, routes):
         steps += 1
-        for vid, (x, y, lane_id) in cars.items():
-            lane = seqs[int(lane_id.rpartition("_")[2])]
-            s, d = lane.local_coordinates(np.array([x, y]))
-            assert abs(d) < 0.04, (vid, lane_id, s, d)
-            assert s >= last_s.get(vid, -1.0) - 1e-6
-            last_s[vid] = s
-            seen += 1
+        for k, lane in seqs.items():  # the cars in lane k, all at once
+            mine = [(vid, car) for vid, car in cars.items() if car[2].endswith(f"_{k}")]
+            if not mine:
+                continue
+            sd = lane.local_coordinates(np.array([(car[0], car[1]) for _, car in mine]))
+            assert np.abs(sd[:, 1]).max() < 0.04, (mine, sd)
+            for (vid, (x, y, _, yaw)), (s, _) in zip(mine, sd, strict=True):
+                assert s >= last_s.get(vid, -1.0) - 1e-6
+                last_s[vid] = s
+                seen += 1
+                box = OrientedBox.from_front(x, y, yaw, 4.8, 1.9)
+                if steps % 10 == 0 and box.corners_m()[:, 0].min() > 1.0:  # once a second,
+                    # with the whole car past the road's start
+                    assert lane_of(box, (seqs[0], seqs[1])) == LaneOccupancy((k,), k)
     assert len(last_s) == 6 and steps > 500 and seen > 3000
     assert min(last_s.values()) > seqs[0].length_m - 40.0  # all reached the exit's end
 
@@ -181,10 +193,13 @@ def test_sumo_drives_the_three_lane_motorway(tmp_path: Path) -> None:
                      [(f"c{k}", "r", 0.0, k) for k in range(3)])
     arrived_near_end = set()
     for cars in _drive(net, routes):
-        for vid, (x, y, lane_id) in cars.items():
+        for vid, (x, y, lane_id, yaw) in cars.items():
             k = int(lane_id.rpartition("_")[2])
             s, d = lanes[k].local_coordinates(np.array([x, y]))
             assert abs(d) < 1e-6
+            box = OrientedBox.from_front(x, y, yaw, 4.8, 1.9)
+            if box.corners_m()[:, 0].min() > 0.0 and int(s) % 10 == 0:
+                assert lane_of(box, lanes) == LaneOccupancy((k,), k)
             if s > 4900.0:
                 arrived_near_end.add(vid)
     assert arrived_near_end == {"c0", "c1", "c2"}
@@ -202,7 +217,7 @@ def test_sumo_merges_from_the_on_ramp_before_the_acceleration_lane_ends(tmp_path
                       ("r1", "ramp", 11.0, 0)])
     lanes_of: dict[str, list[str]] = {}
     for cars in _drive(net, routes):
-        for vid, (x, y, lane_id) in cars.items():
+        for vid, (x, y, lane_id, _yaw) in cars.items():
             if lanes_of.setdefault(vid, [""])[-1] != lane_id:
                 lanes_of[vid].append(lane_id)
             if lane_id in ("ramp_0", "merge_lane_0"):
