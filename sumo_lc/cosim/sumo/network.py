@@ -290,6 +290,86 @@ def route_lane_ids(net_path: Path | str, edge_ids: Sequence[str], lane_index: in
     return tuple(ids)
 
 
+@dataclasses.dataclass(frozen=True)
+class LaneChain:
+    """Lanes of consecutive edges of a route, each connected to the next, as one lane.
+
+    Attributes:
+        lane_ids: the SUMO lanes, in driving order.
+        first_edge: index (in the route) of the edge of the first lane.
+        ends: whether the chain stops before the route's last edge: its last lane has no
+            connection onto the route's next edge (an acceleration lane, a lane drop).
+        lane: the chain as a lane of :mod:`sumo_lc.geometry.lanes` (a
+            :class:`~sumo_lc.geometry.lanes.StraightLane` for one one-segment lane).
+    """
+
+    lane_ids: tuple[str, ...]
+    first_edge: int
+    ends: bool
+    lane: StraightLane | PolylineLane
+
+
+def route_lane_chains(net_path: Path | str, edge_ids: Sequence[str],
+                      smoothing_m: float = SMOOTHING_M) -> tuple[LaneChain, ...]:
+    """Every lane along a route, followed through the network's connections into chains.
+
+    Edge by edge, each lane of the next edge continues the chain of a lane that connects
+    to it (a straight-on connection first; each chain continues into one lane), else it
+    starts a chain; a chain whose last lane has no connection onto the next edge ends
+    there. Chains are ordered by their first edge, then by lane index. Raises
+    :class:`SumoStartError` naming a missing edge or two consecutive edges without a
+    connection.
+    """
+    path = Path(net_path)
+    if not edge_ids:
+        raise SumoStartError(f"network {path}: an empty route")
+    net = _read_net(path)
+    for edge_id in edge_ids:
+        if not net.hasEdge(edge_id):
+            raise SumoStartError(f"network {path} has no edge {edge_id!r}")
+    edges = [net.getEdge(e) for e in edge_ids]
+    chains: list[list[Any]] = [[lane] for lane in edges[0].getLanes()]
+    firsts = [0] * len(chains)
+    open_chains = list(range(len(chains)))
+    for i, (edge, following) in enumerate(itertools.pairwise(edges), start=1):
+        links = [(c.getDirection() != "s", k, c.getToLane().getID())
+                 for k in open_chains for c in chains[k][-1].getOutgoing()
+                 if c.getToLane().getEdge().getID() == following.getID()]
+        if not links:
+            raise SumoStartError(f"network {path}: edge {edge.getID()!r} does not lead to "
+                                 f"edge {following.getID()!r}")
+        continued: dict[str, int] = {}
+        for _, k, to_id in sorted(links):
+            if to_id not in continued and k not in continued.values():
+                continued[to_id] = k
+        open_chains = []
+        for lane in following.getLanes():
+            k = continued.get(lane.getID())
+            if k is None:
+                chains.append([lane])
+                firsts.append(i)
+                k = len(chains) - 1
+            else:
+                chains[k].append(lane)
+            open_chains.append(k)
+    last = len(edges) - 1
+    out = []
+    for k, lanes in enumerate(chains):
+        ids = tuple(lane.getID() for lane in lanes)
+        shapes = [np.array(lane.getShape(), dtype=float) for lane in lanes]
+        widths = [float(lane.getWidth()) for lane in lanes]
+        if len(lanes) == 1:
+            lane = lane_from_shape(shapes[0], widths[0], ids[0], smoothing_m)
+        else:
+            lane = PolylineLane.from_shapes(shapes, widths, ids, smoothing_m)
+        out.append(LaneChain(ids, firsts[k], firsts[k] + len(lanes) - 1 < last, lane))
+    return tuple(sorted(out, key=lambda c: (c.first_edge, _lane_index(c.lane_ids[0]))))
+
+
+def _lane_index(lane_id: str) -> int:
+    return int(lane_id.rpartition("_")[2])
+
+
 def _sumo_lane(net: Any, path: Path, lane_id: str) -> Any:
     edge_id, _, index = lane_id.rpartition("_")
     if net.hasEdge(edge_id) and index.isdigit():

@@ -19,6 +19,7 @@ from sumo_lc.cosim.sumo.network import (
     load_lane,
     load_lane_sequence,
     main,
+    route_lane_chains,
     route_lane_ids,
 )
 from sumo_lc.errors import SumoStartError
@@ -112,6 +113,41 @@ def test_loading_lanes_and_refusing_bad_ones() -> None:
     with pytest.raises(SumoStartError, match="no edge 'nowhere'"):
         route_lane_ids(_net("curve"), ["approach", "nowhere"], 0)
     assert isinstance(lane_from_shape(np.array([[0.0, 0.0], [5.0, 0.0]]), W), StraightLane)
+
+
+def test_lane_chains_along_routes() -> None:
+    """Every lane along a route, followed through the connections: on the on-ramp the
+    acceleration lane is a chain of its own that ends, the main lanes run through; on the
+    curve the chains are the lane sequences by index; on the straight road, straight lanes."""
+    ramp_net = _net("on_ramp")
+    main = route_lane_chains(ramp_net, ["main_in", "merge_lane", "main_out"])
+    assert [(c.lane_ids, c.first_edge, c.ends) for c in main] == [
+        (("main_in_0", "merge_lane_1", "main_out_0"), 0, False),
+        (("main_in_1", "merge_lane_2", "main_out_1"), 0, False),
+        (("merge_lane_0",), 1, True)]
+    from_ramp = route_lane_chains(ramp_net, ["ramp", "merge_lane", "main_out"])
+    assert [(c.lane_ids, c.ends) for c in from_ramp] == [
+        (("ramp_0", "merge_lane_0"), True), (("merge_lane_1", "main_out_0"), False),
+        (("merge_lane_2", "main_out_1"), False)]
+    # where the acceleration lane ends, in its chain's s: its lane's end
+    acceleration = from_ramp[0].lane
+    end = sumolib.net.readNet(str(ramp_net)).getLane("merge_lane_0").getShape()[-1]
+    assert acceleration.local_coordinates(np.array(end))[0] == pytest.approx(
+        acceleration.length_m, abs=1e-3)
+    # a car on the acceleration lane moving over its left line is in both lanes
+    s = acceleration.piece_starts_m[1] + 100.0
+    p = acceleration.position(s, 1.2)
+    car = OrientedBox(p[0], p[1], float(acceleration.heading_at(s)), 4.8, 1.9)
+    assert lane_of(car, [c.lane for c in from_ramp]) == LaneOccupancy((0, 1), 0)
+    curve = route_lane_chains(_net("curve"), CURVE_EDGES)
+    assert [c.lane_ids for c in curve] == [route_lane_ids(_net("curve"), CURVE_EDGES, k)
+                                           for k in (0, 1)]
+    straight = route_lane_chains(NETWORKS_DIR / "two_lane.net.xml", ["road"])
+    assert all(isinstance(c.lane, StraightLane) and not c.ends for c in straight)
+    with pytest.raises(SumoStartError, match="'main_in' does not lead to edge 'main_out'"):
+        route_lane_chains(ramp_net, ["main_in", "main_out"])
+    with pytest.raises(SumoStartError, match="no edge 'x'"):
+        route_lane_chains(ramp_net, ["main_in", "x"])
 
 
 # ------------------------------------------------------------------------- real SUMO
