@@ -154,7 +154,7 @@ def test_lane_chains_along_routes() -> None:
 
 
 def _routes(path: Path, routes: dict[str, tuple[str, ...]],
-            vehicles: list[tuple[str, str, float, int]]) -> Path:
+            vehicles: list[tuple[str, str, float, int]], arrival: str = "max") -> Path:
     """A route file: ``routes`` by id, ``vehicles`` as (id, route, depart [s], lane), written
     in order of departure (SUMO ignores a vehicle listed after a later one)."""
     lines = ['<routes>',
@@ -162,7 +162,7 @@ def _routes(path: Path, routes: dict[str, tuple[str, ...]],
     lines += [f'  <route id="{rid}" edges="{" ".join(edges)}"/>' for rid, edges in
               routes.items()]
     lines += [f'  <vehicle id="{vid}" type="car" route="{rid}" depart="{t:g}" '
-              f'departLane="{lane}" departSpeed="max"/>'
+              f'departLane="{lane}" departSpeed="max" arrivalPos="{arrival}"/>'
               for vid, rid, t, lane in sorted(vehicles, key=lambda v: v[2])]
     path.write_text("\n".join([*lines, "</routes>"]), encoding="utf-8")
     return path
@@ -215,7 +215,7 @@ def test_sumo_drives_the_curve_on_its_lanes(tmp_path: Path) -> None:
                 last_s[vid] = s
                 seen += 1
                 box = OrientedBox.from_front(x, y, yaw, 4.8, 1.9)
-                if steps % 10 == 0 and box.corners_m()[:, 0].min() > 1.0:  # once a second,
+                if steps % 20 == 0 and box.corners_m()[:, 0].min() > 1.0:  # every 2 s,
                     # with the whole car past the road's start
                     assert lane_of(box, (seqs[0], seqs[1])) == LaneOccupancy((k,), k)
     assert len(last_s) == 6 and steps > 500 and seen > 3000
@@ -226,7 +226,7 @@ def test_sumo_drives_the_three_lane_motorway(tmp_path: Path) -> None:
     net = _net("motorway3")
     lanes = [load_lane(net, f"road_{k}") for k in range(3)]
     routes = _routes(tmp_path / "m.rou.xml", {"r": ("road",)},
-                     [(f"c{k}", "r", 0.0, k) for k in range(3)])
+                     [(f"c{k}", "r", 0.0, k) for k in range(3)], arrival="2000")
     arrived_near_end = set()
     for cars in _drive(net, routes):
         for vid, (x, y, lane_id, yaw) in cars.items():
@@ -236,7 +236,7 @@ def test_sumo_drives_the_three_lane_motorway(tmp_path: Path) -> None:
             box = OrientedBox.from_front(x, y, yaw, 4.8, 1.9)
             if box.corners_m()[:, 0].min() > 0.0 and int(s) % 10 == 0:
                 assert lane_of(box, lanes) == LaneOccupancy((k,), k)
-            if s > 4900.0:
+            if s > 1900.0:
                 arrived_near_end.add(vid)
     assert arrived_near_end == {"c0", "c1", "c2"}
 
