@@ -93,8 +93,9 @@ def to_frenet(lane: Lane, state: CartesianState) -> FrenetState:
                                       np.asarray(state.y_m, dtype=float)), -1)
     sd = lane.local_coordinates(xy)
     s, d = sd[..., 0], sd[..., 1]
-    kr, dkr = lane.curvature_at(s), lane.curvature_rate_at(s)
-    dtheta = wrap_angle(np.asarray(state.yaw_rad, dtype=float) - lane.heading_at(s))
+    ref = lane.centre_line_at(s)
+    kr, dkr = ref.curvature_1pm, ref.curvature_rate_1pm2
+    dtheta = wrap_angle(np.asarray(state.yaw_rad, dtype=float) - ref.heading_rad)
     cos_dt = np.cos(dtheta)
     if np.any(cos_dt <= 0.0):
         raise LaneDomainError("a state moves backwards or across the lane (|yaw - lane "
@@ -117,11 +118,13 @@ def to_cartesian(lane: Lane, state: FrenetState) -> CartesianState:
     """The network state of a Frenet state on ``lane`` (inverse of :func:`to_frenet`)."""
     s = np.asarray(state.s_m, dtype=float)
     d = np.asarray(state.d_m, dtype=float)
-    kr, dkr, theta_r = lane.curvature_at(s), lane.curvature_rate_at(s), lane.heading_at(s)
+    ref = lane.centre_line_at(s)
+    kr, dkr, theta_r = ref.curvature_1pm, ref.curvature_rate_1pm2, ref.heading_rad
     one_m = 1.0 - kr * d
     if np.any(one_m <= 0.0):
         raise LaneDomainError("an offset d reaches past the lane's centre of curvature")
-    xy = lane.position(s, d)
+    x = ref.x_m - np.sin(theta_r) * d
+    y = ref.y_m + np.cos(theta_r) * d
     d_prime = np.asarray(state.d_prime, dtype=float)
     d_pprime = np.asarray(state.d_pprime_1pm, dtype=float)
     s_dot = np.asarray(state.s_dot_mps, dtype=float)
@@ -133,7 +136,7 @@ def to_cartesian(lane: Lane, state: FrenetState) -> CartesianState:
     v = np.hypot(one_m * s_dot, d_prime * s_dot)
     dtheta_prime = one_m / cos_dt * kappa - kr
     a = s_ddot * one_m / cos_dt + s_dot**2 / cos_dt * (d_prime * dtheta_prime - krd_prime)
-    return CartesianState(xy[..., 0], xy[..., 1], wrap_angle(theta_r + dtheta), v, a, kappa)
+    return CartesianState(x, y, wrap_angle(theta_r + dtheta), v, a, kappa)
 
 
 def map_between(source: Lane, target: Lane, state: CartesianState,

@@ -7,7 +7,9 @@ A lane is a centre line with arc length ``s`` along it and signed offset ``d`` t
 * ``local_coordinates(xy)``: (s, d) of network points, by projection onto the centre line;
 * ``covers(xy)``: whether points are inside that projection's domain;
 * ``heading_at(s)``, ``curvature_at(s)`` (positive turning left), ``curvature_rate_at(s)``
-  (dkappa/ds), ``width_at(s)``; ``start_s_m``, ``end_s_m``, ``length_m``.
+  (dkappa/ds), ``width_at(s)``; ``start_s_m``, ``end_s_m``, ``length_m``;
+* ``centre_line_at(s)``: point, heading, curvature and its rate at once
+  (:class:`CentreLinePoint`).
 
 All methods are vectorised (arrays of any shape broadcast; points are ``(..., 2)``). A point
 outside a lane's domain (its foot beyond either end, or beyond the centre of curvature, where
@@ -46,6 +48,25 @@ class LaneDomainError(ValueError):
     """A point or an arc length outside a lane's (s, d) domain."""
 
 
+@dataclasses.dataclass(frozen=True)
+class CentreLinePoint:
+    """A lane's centre line at arc lengths s (arrays of s's shape): what the Frenet
+    conversion needs from it, from one evaluation.
+
+    Attributes:
+        x_m, y_m: the point [m].
+        heading_rad: its direction, CCW from network +x [rad].
+        curvature_1pm: signed curvature, positive turning left [1/m].
+        curvature_rate_1pm2: dkappa/ds [1/m^2].
+    """
+
+    x_m: np.ndarray
+    y_m: np.ndarray
+    heading_rad: np.ndarray
+    curvature_1pm: np.ndarray
+    curvature_rate_1pm2: np.ndarray
+
+
 @runtime_checkable
 class Lane(Protocol):
     """A lane's centre line and its (s, d) frame (see the module docstring)."""
@@ -72,6 +93,8 @@ class Lane(Protocol):
     def curvature_rate_at(self, s_m: ArrayLike) -> np.ndarray: ...
 
     def width_at(self, s_m: ArrayLike) -> np.ndarray: ...
+
+    def centre_line_at(self, s_m: ArrayLike) -> CentreLinePoint: ...
 
 
 def _check_s(lane: Lane, s_m: ArrayLike) -> np.ndarray:
@@ -172,6 +195,14 @@ class StraightLane:
         """``width_m`` [m]."""
         return np.full(np.shape(_check_s(self, s_m)), self.width_m)
 
+    def centre_line_at(self, s_m: ArrayLike) -> CentreLinePoint:
+        """Point, heading, curvature (0) and its rate (0) at s."""
+        s = _check_s(self, s_m)
+        p = self.frame.to_network(s, np.zeros_like(s))
+        zero = np.zeros(s.shape)
+        return CentreLinePoint(p[..., 0], p[..., 1], np.full(s.shape, self.frame.heading_rad),
+                               zero, zero)
+
 
 # ----------------------------------------------------------------------------- circular
 
@@ -260,6 +291,13 @@ class CircularLane:
     def width_at(self, s_m: ArrayLike) -> np.ndarray:
         """``width_m`` [m]."""
         return np.full(np.shape(_check_s(self, s_m)), self.width_m)
+
+    def centre_line_at(self, s_m: ArrayLike) -> CentreLinePoint:
+        """Point, heading, curvature (1 / radius_m) and its rate (0) at s."""
+        s = _check_s(self, s_m)
+        p = self.position(s, 0.0)
+        return CentreLinePoint(p[..., 0], p[..., 1], self.heading_at(s),
+                               np.full(s.shape, 1.0 / self.radius_m), np.zeros(s.shape))
 
 
 # ----------------------------------------------------------------------------- polyline
@@ -404,11 +442,23 @@ class PolylineLane:
         k = np.clip(np.searchsorted(self._u, u, side="right") - 1, 0, len(self._u) - 2)
         return self._s[k] + _speed(self._curve, self._u[k], u)
 
+    @cached_property
+    def _du_ds(self) -> np.ndarray:
+        """du/ds = 1 / |C'(u)| at the table points."""
+        d1 = self._curve(self._u, 1)
+        return 1.0 / np.hypot(d1[:, 0], d1[:, 1])
+
     def _u_of_s(self, s: np.ndarray) -> np.ndarray:
-        u = np.interp(s, self._s, self._u)  # u is the chord length: off by ~1e-7 m per metre
-        for _ in range(2):
-            d1 = self._curve(u, 1)
-            u = u - (self._s_of_u(u) - s) / np.hypot(d1[..., 0], d1[..., 1])
+        """u at arc lengths s: cubic Hermite interpolation of the table (u and du/ds at its
+        points), then one Newton step on s(u) = s."""
+        k = np.clip(np.searchsorted(self._s, s, side="right") - 1, 0, len(self._s) - 2)
+        h = self._s[k + 1] - self._s[k]
+        x = np.clip((s - self._s[k]) / h, 0.0, 1.0)
+        x2, x3 = x * x, x * x * x
+        u = ((2 * x3 - 3 * x2 + 1) * self._u[k] + (x3 - 2 * x2 + x) * h * self._du_ds[k]
+             + (-2 * x3 + 3 * x2) * self._u[k + 1] + (x3 - x2) * h * self._du_ds[k + 1])
+        d1 = self._curve(u, 1)
+        u = u - (self._s_of_u(u) - s) / np.hypot(d1[..., 0], d1[..., 1])
         return np.clip(u, self._u[0], self._u[-1])
 
     def _frame_at_u(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -470,13 +520,19 @@ class PolylineLane:
 
     def curvature_rate_at(self, s_m: ArrayLike) -> np.ndarray:
         """dkappa/ds of the centre line [1/m^2]."""
+        return self.centre_line_at(s_m).curvature_rate_1pm2
+
+    def centre_line_at(self, s_m: ArrayLike) -> CentreLinePoint:
+        """Point, heading, curvature and dkappa/ds at s, from one inversion s -> u."""
         u = self._u_of_s(_check_s(self, s_m))
-        d1, d2, d3 = self._curve(u, 1), self._curve(u, 2), self._curve(u, 3)
+        p, d1, d2 = self._curve.jet(u)
+        d3 = self._curve(u, 3)
         v2 = np.sum(d1 * d1, -1)
         cross = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
         cross3 = d1[..., 0] * d3[..., 1] - d1[..., 1] * d3[..., 0]
         dk_du = (cross3 * v2 - 3.0 * cross * np.sum(d1 * d2, -1)) / v2**2.5
-        return dk_du / np.sqrt(v2)
+        return CentreLinePoint(p[..., 0], p[..., 1], np.arctan2(d1[..., 1], d1[..., 0]),
+                               cross / v2**1.5, dk_du / np.sqrt(v2))
 
     def width_at(self, s_m: ArrayLike) -> np.ndarray:
         """Width of the lane piece at s [m]."""

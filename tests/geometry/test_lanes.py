@@ -226,3 +226,16 @@ def test_the_two_level_segment_search_finds_the_nearest_segment() -> None:
     got = d_all[np.arange(len(xy)), best]
     np.testing.assert_allclose(got, d_all.min(axis=1), rtol=1e-12, atol=1e-12)
     assert np.all((frac >= 0.0) & (frac <= 1.0))
+
+
+@pytest.mark.parametrize("lane", [StraightLane(RoadFrame(5.0, -2.0, 0.7), 3.5, 0.0, 600.0),
+                                  _arc(), _arc(-R_M), _SMOOTHED], ids=["straight", "left",
+                                                                      "right", "polyline"])
+def test_centre_line_at_is_the_single_queries_at_once(lane: Lane) -> None:
+    s = np.linspace(0.0, 599.0, 37)
+    ref = lane.centre_line_at(s)
+    np.testing.assert_allclose(np.stack((ref.x_m, ref.y_m), -1), lane.position(s, 0.0),
+                               atol=1e-9)
+    np.testing.assert_allclose(ref.heading_rad, lane.heading_at(s), atol=1e-12)
+    np.testing.assert_allclose(ref.curvature_1pm, lane.curvature_at(s), atol=1e-15)
+    np.testing.assert_allclose(ref.curvature_rate_1pm2, lane.curvature_rate_at(s), atol=1e-15)
