@@ -6,6 +6,7 @@ A lane is a centre line with arc length ``s`` along it and signed offset ``d`` t
 * ``position(s, d)``: the network point at (s, d) [m];
 * ``local_coordinates(xy)``: (s, d) of network points, by projection onto the centre line;
 * ``covers(xy)``: whether points are inside that projection's domain;
+* ``project(xy)``: both at once, without raising (:class:`Projection`);
 * ``heading_at(s)``, ``curvature_at(s)`` (positive turning left), ``curvature_rate_at(s)``
   (dkappa/ds), ``width_at(s)``; ``start_s_m``, ``end_s_m``, ``length_m``;
 * ``centre_line_at(s)``: point, heading, curvature and its rate at once
@@ -67,6 +68,21 @@ class CentreLinePoint:
     curvature_rate_1pm2: np.ndarray
 
 
+@dataclasses.dataclass(frozen=True)
+class Projection:
+    """Points projected onto a lane, inside its domain or not (arrays of the points' shape).
+
+    Attributes:
+        s_m, d_m: arc length of each point's foot and its offset to the left [m]; where
+            ``inside`` is False they are the nearest foot's (a lane end's), not coordinates.
+        inside: whether the point is in the lane's projection domain.
+    """
+
+    s_m: np.ndarray
+    d_m: np.ndarray
+    inside: np.ndarray
+
+
 @runtime_checkable
 class Lane(Protocol):
     """A lane's centre line and its (s, d) frame (see the module docstring)."""
@@ -85,6 +101,8 @@ class Lane(Protocol):
     def local_coordinates(self, xy_m: np.ndarray) -> np.ndarray: ...
 
     def covers(self, xy_m: np.ndarray) -> np.ndarray: ...
+
+    def project(self, xy_m: np.ndarray) -> Projection: ...
 
     def heading_at(self, s_m: ArrayLike) -> np.ndarray: ...
 
@@ -175,9 +193,15 @@ class StraightLane:
 
     def covers(self, xy_m: np.ndarray) -> np.ndarray:
         """Whether each point's foot is on the lane (between its ends)."""
+        return self.project(xy_m).inside
+
+    def project(self, xy_m: np.ndarray) -> Projection:
+        """(s, d) of every point and whether its foot is between the lane's ends."""
         xy = _points(xy_m)
-        s = self.frame.to_road(xy[..., 0], xy[..., 1])[..., 0]
-        return (s >= self.start_s_m - DOMAIN_TOL_M) & (s <= self.end_s_m + DOMAIN_TOL_M)
+        sd = self.frame.to_road(xy[..., 0], xy[..., 1])
+        s = sd[..., 0]
+        inside = (s >= self.start_s_m - DOMAIN_TOL_M) & (s <= self.end_s_m + DOMAIN_TOL_M)
+        return Projection(s, sd[..., 1], inside)
 
     def heading_at(self, s_m: ArrayLike) -> np.ndarray:
         """The frame's heading [rad]."""
@@ -272,8 +296,13 @@ class CircularLane:
 
     def covers(self, xy_m: np.ndarray) -> np.ndarray:
         """Whether each point's foot is on the arc (and the point is not its centre)."""
-        s, _, rho = self._project(xy_m)
-        return (rho > 0.0) & (s >= -DOMAIN_TOL_M) & (s <= self.end_s_m + DOMAIN_TOL_M)
+        return self.project(xy_m).inside
+
+    def project(self, xy_m: np.ndarray) -> Projection:
+        """(s, d) of every point and whether it is in the arc's domain."""
+        s, d, rho = self._project(xy_m)
+        return Projection(s, d, (rho > 0.0) & (s >= -DOMAIN_TOL_M)
+                          & (s <= self.end_s_m + DOMAIN_TOL_M))
 
     def heading_at(self, s_m: ArrayLike) -> np.ndarray:
         """Tangent direction [rad], wrapped to (-pi, pi]."""
@@ -506,8 +535,15 @@ class PolylineLane:
     def covers(self, xy_m: np.ndarray) -> np.ndarray:
         """Whether each point projects onto the lane (foot between the ends, the point on
         the near side of the centre of curvature)."""
+        return self.project(xy_m).inside
+
+    def project(self, xy_m: np.ndarray) -> Projection:
+        """(s, d) of every point's nearest foot and whether it is in the lane's domain."""
         xy = _points(xy_m)
-        return self._project(xy.reshape(-1, 2))[2].reshape(xy.shape[:-1])
+        u, d, inside = self._project(xy.reshape(-1, 2))
+        shape = xy.shape[:-1]
+        return Projection(self._s_of_u(u).reshape(shape), d.reshape(shape),
+                          inside.reshape(shape))
 
     def heading_at(self, s_m: ArrayLike) -> np.ndarray:
         """Tangent direction [rad], in (-pi, pi]."""

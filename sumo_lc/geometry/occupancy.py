@@ -43,24 +43,35 @@ class LaneOccupancy:
 def lane_of(footprint: OrientedBox, lanes: Sequence[Lane]) -> LaneOccupancy:
     """The lanes (e.g. an edge's, rightmost first) that one footprint is in (module
     docstring). ``footprint``'s fields must be scalars."""
-    corners = footprint.corners_m()
-    if corners.shape != (4, 2):
-        raise ValueError(f"lane_of takes one footprint, got corners of shape {corners.shape}")
-    centre = np.array((float(footprint.centre_x_m), float(footprint.centre_y_m)))
-    points = np.concatenate((corners, centre[None]))
-    occupied: list[int] = []
-    centre_lane = -1
+    if np.shape(footprint.corners_m()) != (4, 2):
+        raise ValueError(f"lane_of takes one footprint, got corners of shape "
+                         f"{np.shape(footprint.corners_m())}: use lanes_of")
+    return lanes_of(footprint, lanes)[0]
+
+
+def lanes_of(footprints: OrientedBox, lanes: Sequence[Lane]) -> tuple[LaneOccupancy, ...]:
+    """:func:`lane_of` for many footprints at once (an :class:`OrientedBox` of 1-D arrays):
+    one projection per lane of every corner and centre."""
+    corners = footprints.corners_m().reshape(-1, 4, 2)
+    n = len(corners)
+    centres = np.stack(np.broadcast_arrays(np.asarray(footprints.centre_x_m, dtype=float),
+                                           np.asarray(footprints.centre_y_m, dtype=float)),
+                       -1).reshape(n, 2)
+    points = np.concatenate((corners, centres[:, None, :]), axis=1)  # (n, 5, 2)
+    occupied = np.zeros((len(lanes), n), dtype=bool)
+    centre_in = np.zeros((len(lanes), n), dtype=bool)
     for index, lane in enumerate(lanes):
-        inside = lane.covers(points)
-        if not inside.any():
-            continue
-        sd = lane.local_coordinates(points[inside])
-        half = 0.5 * lane.width_at(sd[:, 0])
-        d, is_corner = sd[:, 1], np.flatnonzero(inside) < 4
-        if is_corner.any():
-            low, high = d[is_corner].min(), d[is_corner].max()
-            if low < half[is_corner].max() and high > -half[is_corner].max():
-                occupied.append(index)
-        if inside[4] and centre_lane < 0 and -half[-1] < d[-1] <= half[-1]:
-            centre_lane = index
-    return LaneOccupancy(tuple(occupied), centre_lane)
+        proj = lane.project(points)
+        s = np.clip(proj.s_m, lane.start_s_m, lane.end_s_m)
+        half = 0.5 * lane.width_at(s)
+        corner_in = proj.inside[:, :4]
+        d = proj.d_m[:, :4]
+        low = np.where(corner_in, d, np.inf).min(axis=1)
+        high = np.where(corner_in, d, -np.inf).max(axis=1)
+        reach = np.where(corner_in, half[:, :4], 0.0).max(axis=1)
+        occupied[index] = corner_in.any(axis=1) & (low < reach) & (high > -reach)
+        centre_in[index] = (proj.inside[:, 4] & (-half[:, 4] < proj.d_m[:, 4])
+                            & (proj.d_m[:, 4] <= half[:, 4]))
+    first = np.where(centre_in.any(axis=0), np.argmax(centre_in, axis=0), -1)
+    return tuple(LaneOccupancy(tuple(int(k) for k in np.flatnonzero(occupied[:, i])),
+                               int(first[i])) for i in range(n))

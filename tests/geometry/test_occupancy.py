@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from sumo_lc.geometry.boxes import OrientedBox
 from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.geometry.lanes import CircularLane, StraightLane
-from sumo_lc.geometry.occupancy import lane_of
+from sumo_lc.geometry.occupancy import lane_of, lanes_of
 
 W = 3.5
 CAR_L, CAR_W = 4.8, 1.9
@@ -67,3 +67,21 @@ def test_off_the_road_and_past_the_end() -> None:
     assert end.lanes == (0,) and end.centre_lane == -1
     with pytest.raises(ValueError, match="one footprint"):
         lane_of(OrientedBox(np.zeros(2), np.zeros(2), 0.0, CAR_L, CAR_W), STRAIGHT)
+
+
+def test_many_footprints_at_once_are_each_one_alone() -> None:
+    """Cars scattered over the road, across its lines, off it and past its ends."""
+    rng = np.random.default_rng(3)
+    s, d, dyaw = (rng.uniform(-5.0, 505.0, 60), rng.uniform(-8.0, 8.0, 60),
+                  rng.uniform(-0.3, 0.3, 60))
+    for lanes in (STRAIGHT, BEND):
+        on = np.clip(s, 0.0, 500.0)
+        heading = lanes[1].heading_at(on)
+        xy = lanes[1].position(on, d) + (s - on)[:, None] * np.stack(
+            (np.cos(heading), np.sin(heading)), -1)
+        yaw = heading + dyaw
+        many = lanes_of(OrientedBox(xy[:, 0], xy[:, 1], yaw, CAR_L, CAR_W), lanes)
+        one = tuple(lane_of(_car_at(x, y, w), lanes)
+                    for (x, y), w in zip(xy, yaw, strict=True))
+        assert many == one
+        assert {o.lanes for o in many} > {(), (0,), (1,), (0, 1), (1, 2)}  # the draw's cases
