@@ -56,6 +56,10 @@ def test_straight_lane_is_the_road_frame_bit_for_bit(ox: float, oy: float, headi
     np.testing.assert_array_equal(lane.local_coordinates(net), frame.to_road(net[:, 0],
                                                                              net[:, 1]))
     assert np.all(lane.heading_at(s) == heading) and np.all(lane.curvature_at(s) == 0.0)
+    # one point as plain floats (the per-step case) too
+    np.testing.assert_array_equal(lane.position(xs[0], y), frame.to_network(xs[0], y))
+    one = frame.to_network(xs[0], y)
+    np.testing.assert_array_equal(lane.local_coordinates(one), frame.to_road(one[0], one[1]))
 
 
 def test_straight_lane_from_a_sumo_segment_and_its_ends() -> None:
