@@ -20,7 +20,8 @@ from sumo_lc.geometry.frenet import (
     to_cartesian,
     to_frenet,
 )
-from sumo_lc.geometry.lanes import CircularLane, LaneDomainError, PolylineLane, StraightLane
+from sumo_lc.geometry.lanes import CircularLane, LaneDomainError, StraightLane
+from sumo_lc.geometry.polyline import PolylineLane
 
 R_M = 400.0
 LEFT = CircularLane(0.0, 0.0, R_M, -math.pi / 2, 900.0, 3.5)

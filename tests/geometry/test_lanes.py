@@ -11,13 +11,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from sumo_lc.geometry.frames import RoadFrame
-from sumo_lc.geometry.lanes import (
-    CircularLane,
-    Lane,
-    LaneDomainError,
-    PolylineLane,
-    StraightLane,
-)
+from sumo_lc.geometry.lanes import CircularLane, Lane, LaneDomainError, StraightLane
+from sumo_lc.geometry.polyline import PolylineLane
 
 R_M = 400.0
 

@@ -33,7 +33,8 @@ import numpy as np
 from sumo_lc.config.resources import installed_data_dir, networks_dir
 from sumo_lc.errors import ScenarioError, SumoStartError
 from sumo_lc.geometry.frames import RoadEdges, RoadFrame
-from sumo_lc.geometry.lanes import SMOOTHING_M, PolylineLane, StraightLane
+from sumo_lc.geometry.lanes import StraightLane
+from sumo_lc.geometry.polyline import SMOOTHING_M, PolylineLane
 
 NETWORK_NAME = "two_lane"
 """Stem of the project's network files: ``two_lane.nod.xml``, ``.edg.xml``, ``.net.xml``."""

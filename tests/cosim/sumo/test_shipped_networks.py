@@ -24,8 +24,9 @@ from sumo_lc.cosim.sumo.network import (
 )
 from sumo_lc.errors import SumoStartError
 from sumo_lc.geometry.boxes import OrientedBox
-from sumo_lc.geometry.lanes import PolylineLane, StraightLane
+from sumo_lc.geometry.lanes import StraightLane
 from sumo_lc.geometry.occupancy import LaneOccupancy, lane_of
+from sumo_lc.geometry.polyline import PolylineLane
 
 SHIPPED = ("curve", "motorway3", "on_ramp")
 CURVE_EDGES = ("approach", "left_bend", "right_bend", "exit")
