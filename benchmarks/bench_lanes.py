@@ -15,6 +15,7 @@ read as a lane sequence (2385 m, a table segment every metre), after 5 warm-up c
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from collections.abc import Callable
 
@@ -79,13 +80,16 @@ def main() -> None:
         (f"lay_along, case-1 plan ({len(dense.time_s)} samples)",
          lambda: lay_along(lane, plan, 900.0), max(5, args.runs // 10)),
     ]
+    load = os.getloadavg()[0]  # other processes on the machine inflate every row
     rows = []
     for name, call, runs in rows_in:
         median, p95 = _times_ms(call, runs)
         rows.append((name, runs, f"{median:.3f}", f"{p95:.3f}"))
     write_table("lanes", ("operation", "calls", "median [ms]", "p95 [ms]"), rows,
                 notes=f"Lane 0 of `networks/curve.net.xml` as one lane sequence "
-                      f"({lane.length_m:.0f} m); wall time per call, one process.")
+                      f"({lane.length_m:.0f} m); wall time per call, one process; the "
+                      f"machine's 1-minute load average was {load:.1f} when it started "
+                      f"({os.cpu_count()} cores).")
 
 
 if __name__ == "__main__":
