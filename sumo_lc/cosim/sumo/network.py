@@ -18,18 +18,23 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import math
 import os
 import shutil
 import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from sumo_lc.config.resources import installed_data_dir, networks_dir
 from sumo_lc.errors import ScenarioError, SumoStartError
 from sumo_lc.geometry.frames import RoadEdges, RoadFrame
+from sumo_lc.geometry.lanes import StraightLane
+from sumo_lc.geometry.polyline import SMOOTHING_M, PolylineLane
 
 NETWORK_NAME = "two_lane"
 """Stem of the project's network files: ``two_lane.nod.xml``, ``.edg.xml``, ``.net.xml``."""
@@ -183,14 +188,7 @@ def load_road(net_path: Path | str | None = None, edge_id: str | None = None) ->
     the edge has fewer than two lanes.
     """
     path = default_network() if net_path is None else Path(net_path)
-    if not path.is_file():
-        raise SumoStartError(f"network file not found: {path}")
-    import sumolib  # local: sumolib's import is slow and only needed here
-
-    try:
-        net = sumolib.net.readNet(str(path))
-    except Exception as err:  # sumolib raises sax / value errors of several kinds
-        raise SumoStartError(f"cannot read network {path}: {_one_line(err)}") from None
+    net = _read_net(path)
     edges = [e for e in net.getEdges() if e.getFunction() != "internal"]
     if edge_id is None:
         if len(edges) != 1:
@@ -219,6 +217,167 @@ def load_road(net_path: Path | str | None = None, edge_id: str | None = None) ->
     return RoadGeometry(
         net_path=path, edge_id=edge.getID(), length_m=float(edge.getLength()), lanes=lanes
     )
+
+
+def _read_net(path: Path) -> Any:
+    """The sumolib network of ``path``; :class:`SumoStartError` naming it when missing or
+    unreadable."""
+    if not path.is_file():
+        raise SumoStartError(f"network file not found: {path}")
+    import sumolib  # local: sumolib's import is slow and only needed here
+
+    try:
+        return sumolib.net.readNet(str(path))
+    except Exception as err:  # sumolib raises sax / value errors of several kinds
+        raise SumoStartError(f"cannot read network {path}: {_one_line(err)}") from None
+
+
+def lane_from_shape(shape_m: np.ndarray, width_m: float, lane_id: str = "",
+                    smoothing_m: float = SMOOTHING_M) -> StraightLane | PolylineLane:
+    """One SUMO lane as a :class:`~sumo_lc.geometry.lanes.Lane`: a straight lane (s = 0 at
+    its first point) when its shape is one segment, else a smoothed polyline lane."""
+    shape = np.asarray(shape_m, dtype=float).reshape(-1, 2)
+    if len(shape) == 2:
+        return StraightLane.from_points(shape[0], shape[1], width_m)
+    return PolylineLane.from_shape(shape, width_m, lane_id, smoothing_m)
+
+
+def load_lane(net_path: Path | str, lane_id: str,
+              smoothing_m: float = SMOOTHING_M) -> StraightLane | PolylineLane:
+    """Lane ``lane_id`` of a ``.net.xml`` (read with sumolib) as a lane of
+    :mod:`sumo_lc.geometry.lanes`. :class:`SumoStartError` names a missing lane."""
+    path = Path(net_path)
+    net = _read_net(path)
+    lane = _sumo_lane(net, path, lane_id)
+    return lane_from_shape(np.array(lane.getShape(), dtype=float), float(lane.getWidth()),
+                           lane_id, smoothing_m)
+
+
+def load_lane_sequence(net_path: Path | str, lane_ids: Sequence[str],
+                       smoothing_m: float = SMOOTHING_M) -> PolylineLane:
+    """Lanes ``lane_ids`` of a ``.net.xml``, each connected to the next, joined into one
+    :class:`~sumo_lc.geometry.lanes.PolylineLane` (s from the first lane's start; the gaps
+    SUMO leaves at junctions bridged by the smoothing). :class:`SumoStartError` names a
+    missing lane or two consecutive lanes without a connection."""
+    path = Path(net_path)
+    if not lane_ids:
+        raise SumoStartError(f"network {path}: an empty lane sequence")
+    net = _read_net(path)
+    lanes = [_sumo_lane(net, path, lane_id) for lane_id in lane_ids]
+    for a, b in itertools.pairwise(lanes):
+        if b.getID() not in {c.getToLane().getID() for c in a.getOutgoing()}:
+            raise SumoStartError(f"network {path}: lane {a.getID()!r} does not connect to "
+                                 f"lane {b.getID()!r}")
+    return PolylineLane.from_shapes([np.array(ln.getShape(), dtype=float) for ln in lanes],
+                                    [float(ln.getWidth()) for ln in lanes], tuple(lane_ids),
+                                    smoothing_m)
+
+
+def route_lane_ids(net_path: Path | str, edge_ids: Sequence[str], lane_index: int) -> tuple[
+        str, ...]:
+    """The ids of lane ``lane_index`` of each edge of a route (``<edge>_<index>``, checked
+    against the network): the argument :func:`load_lane_sequence` takes."""
+    path = Path(net_path)
+    net = _read_net(path)
+    ids = []
+    for edge_id in edge_ids:
+        if not net.hasEdge(edge_id):
+            raise SumoStartError(f"network {path} has no edge {edge_id!r}")
+        lanes = net.getEdge(edge_id).getLanes()
+        if not 0 <= lane_index < len(lanes):
+            raise SumoStartError(f"network {path}: edge {edge_id!r} has {len(lanes)} lane(s), "
+                                 f"no lane index {lane_index}")
+        ids.append(lanes[lane_index].getID())
+    return tuple(ids)
+
+
+@dataclasses.dataclass(frozen=True)
+class LaneChain:
+    """Lanes of consecutive edges of a route, each connected to the next, as one lane.
+
+    Attributes:
+        lane_ids: the SUMO lanes, in driving order.
+        first_edge: index (in the route) of the edge of the first lane.
+        ends: whether the chain stops before the route's last edge: its last lane has no
+            connection onto the route's next edge (an acceleration lane, a lane drop).
+        lane: the chain as a lane of :mod:`sumo_lc.geometry.lanes` (a
+            :class:`~sumo_lc.geometry.lanes.StraightLane` for one one-segment lane).
+    """
+
+    lane_ids: tuple[str, ...]
+    first_edge: int
+    ends: bool
+    lane: StraightLane | PolylineLane
+
+
+def route_lane_chains(net_path: Path | str, edge_ids: Sequence[str],
+                      smoothing_m: float = SMOOTHING_M) -> tuple[LaneChain, ...]:
+    """Every lane along a route, followed through the network's connections into chains.
+
+    Edge by edge, each lane of the next edge continues the chain of a lane that connects
+    to it (a straight-on connection first; each chain continues into one lane), else it
+    starts a chain; a chain whose last lane has no connection onto the next edge ends
+    there. Chains are ordered by their first edge, then by lane index. Raises
+    :class:`SumoStartError` naming a missing edge or two consecutive edges without a
+    connection.
+    """
+    path = Path(net_path)
+    if not edge_ids:
+        raise SumoStartError(f"network {path}: an empty route")
+    net = _read_net(path)
+    for edge_id in edge_ids:
+        if not net.hasEdge(edge_id):
+            raise SumoStartError(f"network {path} has no edge {edge_id!r}")
+    edges = [net.getEdge(e) for e in edge_ids]
+    chains: list[list[Any]] = [[lane] for lane in edges[0].getLanes()]
+    firsts = [0] * len(chains)
+    open_chains = list(range(len(chains)))
+    for i, (edge, following) in enumerate(itertools.pairwise(edges), start=1):
+        links = [(c.getDirection() != "s", k, c.getToLane().getID())
+                 for k in open_chains for c in chains[k][-1].getOutgoing()
+                 if c.getToLane().getEdge().getID() == following.getID()]
+        if not links:
+            raise SumoStartError(f"network {path}: edge {edge.getID()!r} does not lead to "
+                                 f"edge {following.getID()!r}")
+        continued: dict[str, int] = {}
+        for _, k, to_id in sorted(links):
+            if to_id not in continued and k not in continued.values():
+                continued[to_id] = k
+        open_chains = []
+        for lane in following.getLanes():
+            k = continued.get(lane.getID())
+            if k is None:
+                chains.append([lane])
+                firsts.append(i)
+                k = len(chains) - 1
+            else:
+                chains[k].append(lane)
+            open_chains.append(k)
+    last = len(edges) - 1
+    out = []
+    for k, lanes in enumerate(chains):
+        ids = tuple(lane.getID() for lane in lanes)
+        shapes = [np.array(lane.getShape(), dtype=float) for lane in lanes]
+        widths = [float(lane.getWidth()) for lane in lanes]
+        if len(lanes) == 1:
+            lane = lane_from_shape(shapes[0], widths[0], ids[0], smoothing_m)
+        else:
+            lane = PolylineLane.from_shapes(shapes, widths, ids, smoothing_m)
+        out.append(LaneChain(ids, firsts[k], firsts[k] + len(lanes) - 1 < last, lane))
+    return tuple(sorted(out, key=lambda c: (c.first_edge, _lane_index(c.lane_ids[0]))))
+
+
+def _lane_index(lane_id: str) -> int:
+    return int(lane_id.rpartition("_")[2])
+
+
+def _sumo_lane(net: Any, path: Path, lane_id: str) -> Any:
+    edge_id, _, index = lane_id.rpartition("_")
+    if net.hasEdge(edge_id) and index.isdigit():
+        lanes = net.getEdge(edge_id).getLanes()
+        if int(index) < len(lanes):
+            return lanes[int(index)]
+    raise SumoStartError(f"network {path} has no lane {lane_id!r}")
 
 
 def check_lane_width(road: RoadGeometry, lane_width_m: float, tol_m: float = 1e-6) -> None:
@@ -250,7 +409,8 @@ def netconvert_binary() -> Path:
 
 def build_network(sources_dir: Path | str | None = None, output_dir: Path | str | None = None,
                   name: str = NETWORK_NAME) -> Path:
-    """Run netconvert on ``<name>.nod.xml`` and ``<name>.edg.xml`` in ``sources_dir``.
+    """Run netconvert on ``<name>.nod.xml`` and ``<name>.edg.xml`` in ``sources_dir``
+    (and on ``<name>.con.xml``, the lane-to-lane connections, where there is one).
 
     ``sources_dir`` defaults to the shipped ``networks/`` folder: the repository's in a
     checkout or editable install. Writes ``<name>.net.xml`` into ``output_dir`` (default:
@@ -261,7 +421,7 @@ def build_network(sources_dir: Path | str | None = None, output_dir: Path | str 
     """
     src = (networks_dir() if sources_dir is None else Path(sources_dir)).resolve()
     out_dir = src if output_dir is None else Path(output_dir).resolve()
-    nod, edg = src / f"{name}.nod.xml", src / f"{name}.edg.xml"
+    nod, edg, con = (src / f"{name}.{kind}.xml" for kind in ("nod", "edg", "con"))
     for f in (nod, edg):
         if not f.is_file():
             raise SumoStartError(f"network source not found: {f}")
@@ -275,6 +435,7 @@ def build_network(sources_dir: Path | str | None = None, output_dir: Path | str 
     out = out_dir / f"{name}.net.xml"
     out_arg = out.name if out_dir == src else str(out)
     cmd = [str(netconvert_binary()), "--node-files", nod.name, "--edge-files", edg.name,
+           *(("--connection-files", con.name) if con.is_file() else ()),
            "--output-file", out_arg, *NETCONVERT_OPTIONS]
     proc = subprocess.run(cmd, cwd=src, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
@@ -289,7 +450,8 @@ def _one_line(err: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sumo_lc.cosim.sumo.network build [--sources DIR] [--output DIR]``."""
+    """``python -m sumo_lc.cosim.sumo.network build [--name NAME] [--sources DIR]
+    [--output DIR]``."""
     parser = argparse.ArgumentParser(prog="python -m sumo_lc.cosim.sumo.network",
                                      description="Rebuild the SUMO network from its sources.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -297,12 +459,14 @@ def main(argv: list[str] | None = None) -> int:
     build.add_argument("--sources", type=Path, default=None,
                        help="folder of the .nod.xml/.edg.xml sources (default: the shipped "
                             "networks/, the repository's in a checkout or editable install)")
+    build.add_argument("--name", default=NETWORK_NAME,
+                       help=f"stem of the sources, <name>.nod.xml etc. (default: {NETWORK_NAME})")
     build.add_argument("--output", type=Path, default=None,
                        help="folder to write the .net.xml into (default: the sources' folder; "
                             "required when sumo-lc is installed non-editable)")
     args = parser.parse_args(argv)
     try:
-        out = build_network(args.sources, args.output)
+        out = build_network(args.sources, args.output, args.name)
     except SumoStartError as err:
         print(f"error: {err}", file=sys.stderr)
         return err.exit_code
