@@ -36,6 +36,7 @@ nav:
   - KPIs and their definitions: kpis.md
   - The closed loop: closed-loop.md
   - Robustness studies: robustness.md
+  - Roads, lanes and the Frenet frame: roads.md
   - Sweeps, reports and Dask: sweeps.md
   - The method: METHOD.md
   - Performance: performance.md

@@ -130,7 +130,8 @@ class PolylineLane:
             weights = np.ones(len(pts))
             weights[[0, -1]] = _END_WEIGHT  # the lane starts and ends where SUMO's does
             curve = PiecewiseCubic.from_ppolys(*(
-                PPoly.from_spline(make_smoothing_spline(u, pts[:, i], w=weights, lam=lam))
+                PPoly.from_spline(make_smoothing_spline(  # type: ignore[arg-type]  # stubs: tck only
+                    u, pts[:, i], w=weights, lam=lam))
                 for i in (0, 1)))
         else:
             spline = CubicSpline(u, pts, bc_type="not-a-knot")

@@ -345,12 +345,13 @@ def route_lane_chains(net_path: Path | str, edge_ids: Sequence[str],
                 continued[to_id] = k
         open_chains = []
         for lane in following.getLanes():
-            k = continued.get(lane.getID())
-            if k is None:
+            found = continued.get(lane.getID())
+            if found is None:
                 chains.append([lane])
                 firsts.append(i)
                 k = len(chains) - 1
             else:
+                k = found
                 chains[k].append(lane)
             open_chains.append(k)
     last = len(edges) - 1
