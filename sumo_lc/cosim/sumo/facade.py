@@ -252,9 +252,15 @@ class SumoSession:
 
     @property
     def time_s(self) -> float:
-        """Current simulation time [s]."""
+        """The time of the state SUMO holds now [s], on the clock of SUMO's outputs.
+
+        After a step SUMO's ``getTime()`` is one step past the state it has just computed:
+        its ``fcd.xml`` (and its SSM, collision and warning outputs) stamp that state
+        ``getTime() - step_length``, and so does this. Every time sumo_lc records
+        (``timeseries.csv``, the KPIs) is on this one clock.
+        """
         with self._calls("getTime"):
-            return float(self._api.simulation.getTime())
+            return round(float(self._api.simulation.getTime()) - self.options.step_length_s, 9)
 
     def verify_insertion(self, starts: Mapping[str, VehicleStart], depart_s: float = 0.0,
                          tol_m: float = 1e-6, tol_mps: float = 1e-6) -> None:
@@ -263,7 +269,7 @@ class SumoSession:
         Raises :class:`SumoStartError` naming the vehicle and where it is (or that it is
         missing): SUMO delays unsafe insertions silently.
         """
-        while self.time_s <= depart_s + 1e-9:
+        while self.time_s < depart_s - 1e-9:
             self.step()
         present = set(self._api.vehicle.getIDList())
         for veh_id, want in starts.items():

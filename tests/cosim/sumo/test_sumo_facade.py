@@ -57,7 +57,7 @@ def test_start_close_twice_and_exact_unsafe_insertion(tmp_path: Path, road: Road
             with pytest.raises(SumoStartError, match="already open"):
                 SumoSession.start(_options(tmp_path, road))
             sim.verify_insertion(STARTS)  # raises unless exact
-            assert sim.time_s == pytest.approx(DT)
+            assert sim.time_s == pytest.approx(0.0)  # the state at departure, as fcd.xml stamps it
             lead = sim.leader(EGO_ID)
             assert lead is not None and lead.veh_id == LEADER_ID
             assert lead.gap_m == pytest.approx(30.0, abs=1e-9)
@@ -194,7 +194,7 @@ def test_forced_rear_end_collision_and_ssm(tmp_path: Path, road: RoadGeometry) -
         states = {s.veh_id: s for s in sim.vehicle_states()}
         assert bool(boxes_overlap(states[EGO_ID].box, states[LEADER_ID].box))
         # 30 m closed at 11.67 m/s: contact after ~2.57 s
-        assert sim.time_s == pytest.approx(DT + 30.0 / (20.0 - 8.33), abs=2 * DT)
+        assert sim.time_s == pytest.approx(30.0 / (20.0 - 8.33), abs=2 * DT)
     result = parse_ssm(ssm)
     (conflict,) = result.conflicts
     assert (conflict.ego, conflict.foe) == (EGO_ID, LEADER_ID)
