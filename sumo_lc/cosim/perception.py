@@ -17,6 +17,7 @@ from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
 from sumo_lc.cosim.sumo.facade import SumoVehicle
 from sumo_lc.geometry import boxes as geometry
 from sumo_lc.geometry.frames import RoadFrame
+from sumo_lc.kpi import safety
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,7 +60,11 @@ def perceive(
     """The leader, the target-lane leader and follower, and any overlap with the ego.
 
     The scenario leader counts (as ``leader``) only while its footprint overlaps the ego's
-    laterally: once the ego has moved beside it there is no rear-end conflict left.
+    across the road: once the ego has moved beside it there is no rear-end conflict left.
+    Overlap across the road and the gap of a vehicle so overlapping come from the oriented
+    footprints (:func:`sumo_lc.kpi.safety.footprint_shifts_m`: how far the ego's footprint
+    must move along the road to touch the other's), so a gap <= 0 is exactly the collision
+    check's overlap; other vehicles' gaps are bumper to bumper along the road.
     A vehicle is in the target lane when any of its footprint is (its centre within half a
     lane plus its lateral reach of y = W: a car moving in from the ego's lane counts from its
     first centimetre over the lane line); it leads
@@ -69,6 +74,9 @@ def perceive(
     of vehicles, for which numpy's per-call overhead would dominate.
     """
     ego_front, ego_rear = ego.front_x_m, ego.rear_x_m
+    to_centre = ego.cg_to_front_m - 0.5 * ego.length_m  # CoM to the footprint's centre
+    ego_cx = ego.x_m + to_centre * math.cos(ego.yaw_rad)
+    ego_cy = ego.y_m + to_centre * math.sin(ego.yaw_rad)
     ego_reach = 0.5 * math.hypot(ego.length_m, ego.width_m) + ego.length_m
     leader = target_leader = target_follower = None
     touching: list[_Other] = []
@@ -78,9 +86,13 @@ def perceive(
         o = _in_road_frame(state, road)
         if abs(o.front_x - ego.x_m) >= sensor_range_m:
             continue
-        overlap = abs(o.y - ego.y_m) < 0.5 * (o.width + ego.width_m)
-        ahead_gap, behind_gap = o.rear_x - ego_front, ego_rear - o.front_x
-        if o.veh_id == leader_id and overlap and ahead_gap > -ego.length_m - o.length:
+        lo, hi = safety.footprint_shifts_m(ego_cx, ego_cy, ego.yaw_rad, ego.length_m,
+                                           ego.width_m, o.centre_x, o.y, o.yaw, o.length,
+                                           o.width)
+        overlap = lo <= hi  # the footprints overlap across the road
+        ahead_gap, behind_gap = ((lo, -hi) if overlap
+                                 else (o.rear_x - ego_front, ego_rear - o.front_x))
+        if o.veh_id == leader_id and overlap and hi > 0:  # not wholly behind the ego
             leader = _neighbour(o, ahead_gap, True)
         reach = 0.5 * (o.length * abs(math.sin(o.yaw)) + o.width * abs(math.cos(o.yaw)))
         if abs(o.y - lane_width_m) < 0.5 * lane_width_m + reach:  # any of it in the lane

@@ -14,6 +14,10 @@ Definitions (thresholds: README, 'One definition per KPI'):
 - Time headway = gap / follower speed (inf when the follower stands).
 - DRAC = closing_speed^2 / (2 gap): the constant deceleration the follower needs to match the
   leader's speed before contact.
+- Footprint gap (:func:`footprint_shifts_m`): how far along the road one oriented footprint
+  must move to touch another; the two overlap across the road exactly when some shift makes
+  them touch, and they are in contact exactly when no shift is needed (the collision check's
+  oriented-rectangle test, :func:`sumo_lc.geometry.boxes.boxes_overlap`).
 - PET (post-encroachment time) = time from the first road user leaving a conflict area to
   the second one entering it; see :func:`pet_from_occupancy_s` and
   :func:`lane_change_pet_s`.
@@ -194,3 +198,36 @@ def ttc_2d_s(a_x_m: ArrayLike, a_y_m: ArrayLike, a_yaw_rad: ArrayLike, a_length_
     ttc = np.where(lo <= hi, lo, np.inf)
     nan = np.isnan(dx) | np.isnan(dy) | np.isnan(qx) | np.isnan(qy)
     return np.where(nan, np.nan, ttc)
+
+
+def footprint_shifts_m(a_x_m: float, a_y_m: float, a_yaw_rad: float, a_length_m: float,
+                       a_width_m: float, b_x_m: float, b_y_m: float, b_yaw_rad: float,
+                       b_length_m: float, b_width_m: float) -> tuple[float, float]:
+    """The shifts s along the road's x axis [m] for which rectangle a moved by s touches
+    rectangle b: the interval ``(lo, hi)``, ``(inf, -inf)`` when none does (the footprints do
+    not overlap across the road, whatever their headings).
+
+    Rectangles by centre (x, y) [m], heading [rad], length and width [m], in the road frame.
+    Exact by the separating-axis theorem, as :func:`ttc_2d_s` (a moved at unit speed along
+    x): on each of the four edge normals n the projected centre distance is d.n - s n_x, so a
+    and b overlap on that axis for s in one interval; they touch on the intersection. ``lo``
+    is the gap of b ahead of a (a's footprint must travel ``lo`` to reach it; <= 0: contact
+    or b behind), ``-hi`` the gap of a ahead of b; ``lo <= 0 <= hi`` exactly when the two
+    overlap now. Plain Python: perception calls it for every vehicle every step.
+    """
+    dx, dy = b_x_m - a_x_m, b_y_m - a_y_m
+    ca, sa, cb, sb = math.cos(a_yaw_rad), math.sin(a_yaw_rad), math.cos(b_yaw_rad), \
+        math.sin(b_yaw_rad)
+    ahl, ahw, bhl, bhw = 0.5 * a_length_m, 0.5 * a_width_m, 0.5 * b_length_m, 0.5 * b_width_m
+    lo, hi = -math.inf, math.inf
+    for nx, ny in ((ca, sa), (-sa, ca), (cb, sb), (-sb, cb)):
+        reach = (ahl * abs(ca * nx + sa * ny) + ahw * abs(-sa * nx + ca * ny)
+                 + bhl * abs(cb * nx + sb * ny) + bhw * abs(-sb * nx + cb * ny))
+        p = dx * nx + dy * ny
+        if abs(nx) < 1e-12:  # an axis across the road: no shift along x changes it
+            if abs(p) > reach:
+                return math.inf, -math.inf
+            continue
+        s1, s2 = (p - reach) / nx, (p + reach) / nx
+        lo, hi = max(lo, min(s1, s2)), min(hi, max(s1, s2))
+    return (lo, hi) if lo <= hi else (math.inf, -math.inf)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from sumo_lc.controllers.interface import EgoBody
@@ -27,3 +29,37 @@ def test_a_car_is_in_the_target_lane_from_the_first_centimetre_of_its_footprint(
     assert (sur.target_leader is not None) is in_target
     if in_target:
         assert sur.target_leader.gap_m == pytest.approx(150.0 - 4.6 - EGO.front_x_m)
+
+
+def test_an_ego_at_an_angle_beside_the_leader_has_no_negative_gap_without_contact():
+    """The ego turned 0.2 rad towards the target lane, its front-right corner 0.1 m beside the
+    leader's left flank: the centres are 1.2 m apart across the road (less than the 1.8 m of
+    an axis-aligned overlap), yet the rectangles do not touch. The gap is the footprints':
+    positive, or no leader at all; never the negative bumper difference."""
+    yaw = 0.2
+    leader = car("leader", 114.6, 0.0)  # rear-left corner at (110, 0.9)
+    c, s = math.cos(yaw), math.sin(yaw)
+    # the ego's right flank passes 0.1 m left of that corner, 1 m ahead of its CoM
+    flank_x, flank_y = 110.0 - 0.1 * s, 0.9 + 0.1 * c
+    cx, cy = flank_x - 0.9 * s - 1.0 * c, flank_y + 0.9 * c - 1.0 * s
+    ego = EgoBody(cx, cy, yaw, 0.0, 4.6, 1.8, 2.1)
+    sur = perceive(ego, [leader], ROAD, W, leader_id="leader", ego_id="ego")
+    assert sur.collision_partner is None  # the oriented rectangles do not touch
+    assert abs(cy - 0.0) < 1.8  # the centre-distance rule called this an overlap
+    assert ego.front_x_m > 110.0  # and its bumper difference negative
+    assert sur.leader is None or sur.leader.gap_m > 0.0
+
+
+@pytest.mark.parametrize("shift, touching", [(-0.05, False), (0.01, True), (0.3, True)])
+def test_the_leader_gap_is_zero_exactly_when_the_footprints_touch(shift, touching):
+    """An ego at an angle moved along the road onto the leader: gap <= 0 exactly when the
+    collision check sees contact."""
+    yaw = 0.15
+    leader = car("leader", 114.6, 0.0)
+    probe = EgoBody(105.0, 0.8, yaw, 0.0, 4.6, 1.8, 2.1)
+    gap = perceive(probe, [leader], ROAD, W, leader_id="leader", ego_id="ego").leader.gap_m
+    assert gap > 0
+    ego = EgoBody(probe.x_m + gap + shift, 0.8, yaw, 0.0, 4.6, 1.8, 2.1)
+    sur = perceive(ego, [leader], ROAD, W, leader_id="leader", ego_id="ego")
+    assert (sur.collision_partner == "leader") is touching
+    assert sur.leader.gap_m == pytest.approx(-shift, abs=1e-9)

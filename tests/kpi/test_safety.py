@@ -13,6 +13,7 @@ from sumo_lc.geometry.boxes import OrientedBox, boxes_overlap
 from sumo_lc.kpi.safety import (
     bumper_gap_m,
     drac_mps2,
+    footprint_shifts_m,
     lane_change_pet_s,
     pet_from_occupancy_s,
     time_headway_s,
@@ -136,3 +137,33 @@ def test_ttc_2d_closed_forms():
     assert math.isinf(ttc_2d_s(0, 0, 0, 4.6, 1.8, 20, 30, 3.5, 0, 4.6, 1.8, 10))
     assert float(ttc_2d_s(0, 0, 0, 4.6, 1.8, 20, 2, 0.5, 0, 4.6, 1.8, 10)) == 0.0
     assert math.isnan(ttc_2d_s(0, 0, 0, 4.6, 1.8, 20, math.nan, 0, 0, 4.6, 1.8, 10))
+
+
+_pose = st.tuples(st.floats(-8, 8), st.floats(-4, 4), st.floats(-0.6, 0.6),
+                  st.floats(2.0, 12.0), st.floats(1.0, 2.6))
+
+
+@given(_pose, _pose, st.floats(-20, 20))
+def test_footprint_shifts_are_exactly_the_shifts_at_which_the_rectangles_touch(a, b, s):
+    lo, hi = footprint_shifts_m(*a, *b)
+
+    def touch(shift: float) -> bool:
+        ax, ay, ayaw, al, aw = a
+        return bool(boxes_overlap(OrientedBox(ax + shift, ay, ayaw, al, aw), OrientedBox(*b)))
+
+    if lo > hi:  # no shift along the road makes them touch
+        assert not touch(s) and not touch(0.0)
+        return
+    eps = 1e-7  # touching is a boundary: a rounding either side of it
+    assert touch(lo + eps) and touch(hi - eps) and touch(0.5 * (lo + hi))
+    assert not touch(lo - eps) and not touch(hi + eps)
+    for shift in (0.0, s):
+        if abs(shift - lo) > eps and abs(shift - hi) > eps:
+            assert touch(shift) == (lo < shift < hi)
+
+
+def test_footprint_gap_of_aligned_rectangles_is_the_bumper_gap():
+    lo, hi = footprint_shifts_m(0.0, 0.0, 0.0, 4.6, 1.8, 30.0, 0.5, 0.0, 4.0, 1.8)
+    assert lo == pytest.approx(30.0 - 2.0 - 2.3) and hi == pytest.approx(30.0 + 2.0 + 2.3)
+    assert footprint_shifts_m(0.0, 0.0, 0.0, 4.6, 1.8, 30.0, 1.81, 0.0, 4.0, 1.8) == (
+        math.inf, -math.inf)
