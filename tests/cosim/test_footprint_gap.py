@@ -10,6 +10,6 @@ def test_a_hard_stop_behind_a_braking_leader_has_a_gap_that_matches_the_collisio
                       "planner.replan_period=0.2", "simulation.fcd=false")
     kpis = result.kpis
     collided = kpis.outcome == "collision" and kpis.collision_partner == "leader"
-    assert (kpis.min_gap_m <= 0.0) is collided
+    assert bool(kpis.min_gap_m <= 0.0) is collided
     gaps = result.timeseries["gap_to_leader"].dropna()
-    assert (gaps.min() <= 0.0) is collided
+    assert bool(gaps.min() <= 0.0) is collided
