@@ -4,9 +4,14 @@ From the road-frame lateral offset y of the ego's centre of mass (0 on the origi
 centre, W on the target lane's) and its heading, sampled every step:
 
 * **crossing**: the first sample at which y > W / 2 (the centre passes the lane line);
-* **start**: the last sample before the crossing at which |y| <= :data:`START_BAND_M`: from
-  there the ego moved across without coming back to its lane's centre (a controller's trigger
-  or plan time is reported separately, as ``trigger_time_s``);
+* **start**: the first sample of the last stretch before the crossing over which the ego moved
+  towards the target lane faster than :data:`START_LATERAL_SPEED_MPS` (lateral speed as the
+  forward difference of y from one sample to the next): from there it moved across without
+  pausing until its centre passed the line. A drift that settles inside the lane (SUMO's
+  sublane model may sit 0.95 m off the centre for seconds before it changes) is not part of
+  the change; a change that begins anywhere in the lane starts where it began. The same rule
+  for every controller, from the motion alone (a controller's trigger or plan time is
+  reported separately, as ``trigger_time_s``);
 * **end**: the first sample after the crossing from which |y - W| <= :data:`SETTLE_OFFSET_M`
   and |heading| <= :data:`SETTLE_HEADING_RAD` hold for ``hold_s`` (the run's
   ``simulation.settle_time``: the run is ``completed`` exactly when there is an end).
@@ -30,7 +35,11 @@ from sumo_lc.geometry.frames import RoadEdges
 from sumo_lc.kpi.outcomes import Outcome
 
 START_BAND_M = 0.1
-"""Band around the origin lane's centre that the change starts from [m]."""
+"""Band around the origin lane's centre a cancelled or aborted change ends back in [m]."""
+START_LATERAL_SPEED_MPS = 0.05
+"""Lateral speed towards the target lane above which the ego is moving across [m/s]: a
+twentieth of a lane change's typical peak (about 1 m/s), above what a lane-keeping ego drifts
+at."""
 SETTLE_OFFSET_M = 0.1
 """Band around the target lane's centre the change ends in [m]."""
 SETTLE_HEADING_RAD = math.radians(1.0)
@@ -104,8 +113,12 @@ def lane_change_phases(t_s: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
     if over.size == 0:
         return LaneChangePhases(None, None, None, math.nan, math.nan, math.nan)
     cross = int(over[0])
-    in_start_band = np.flatnonzero(np.abs(y[:cross]) <= START_BAND_M)
-    start = int(in_start_band[-1]) if in_start_band.size else 0
+    if cross > 0:
+        lateral_speed = np.diff(y[:cross + 1]) / np.diff(t[:cross + 1])  # sample k to k + 1
+        slow = np.flatnonzero(~(lateral_speed > START_LATERAL_SPEED_MPS))
+        start = int(slow[-1]) + 1 if slow.size else 0
+    else:
+        start = 0
     inside = (np.abs(y - lane_width_m) <= SETTLE_OFFSET_M) & (np.abs(yaw) <= SETTLE_HEADING_RAD)
     inside[:cross] = False
     end: int | None = None

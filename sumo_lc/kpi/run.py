@@ -120,7 +120,8 @@ class RunKpis:
     trigger_time_s: float
     """When the controller committed to the change (its own claim; NaN for SUMO's models)."""
     lane_change_start_s: float
-    """From the motion (:mod:`sumo_lc.kpi.phases`): the ego leaves its lane's centre band."""
+    """From the motion (:mod:`sumo_lc.kpi.phases`): the ego begins the uninterrupted move
+    across (lateral speed above 0.05 m/s) that takes it over the lane line."""
     lane_change_crossing_s: float
     lane_change_end_s: float
     lane_change_duration_s: float

@@ -87,10 +87,30 @@ def _phases(y, yaw=None, width=3.5, dt=0.5, hold_s=1.0):
 def test_phases_start_cross_and_end_from_the_motion():
     # 3.45 is in the band but the overshoot to 3.7 leaves it before 1 s has passed
     p = _phases([0, 0, 0.05, 0.3, 1.0, 2.0, 3.0, 3.45, 3.7, 3.5, 3.5, 3.5])
-    assert (p.start_index, p.crossing_index, p.end_index) == (2, 5, 9)
-    assert (p.start_s, p.crossing_s, p.end_s, p.duration_s) == (1.0, 2.5, 4.5, 3.5)
+    # it moves across from sample 1 on (0.1 m/s to sample 2, above 0.05 m/s)
+    assert (p.start_index, p.crossing_index, p.end_index) == (1, 5, 9)
+    assert (p.start_s, p.crossing_s, p.end_s, p.duration_s) == (0.5, 2.5, 4.5, 4.0)
     assert p.made
     assert _phases([0, 0, 0.05, 0.3, 1.0, 2.0, 3.0, 3.45, 3.7, 3.5], hold_s=1.0).end_index is None
+
+
+def test_a_drift_that_settles_before_the_change_is_not_part_of_it():
+    # SL2015: 0.95 m off the centre from 10 s to 19 s, then across in about 3.5 s
+    t = np.arange(0.0, 30.0, 0.02)
+    drift = np.clip((t - 9.0) / 1.0, 0.0, 1.0) * 0.95
+    change = np.clip((t - 19.0) / 3.5, 0.0, 1.0) * (3.5 - 0.95)
+    y = drift + change
+    p = lane_change_phases(t, y, np.zeros_like(t), 3.5, 1.0)
+    assert p.start_s == pytest.approx(19.0, abs=0.021)
+    assert p.crossing_s == pytest.approx(19.0 + 3.5 * (1.75 - 0.95) / 2.55, abs=0.021)
+    # a change begun from anywhere in the lane starts where it began, not at the band's edge
+    assert lane_change_phases(t, 0.5 * drift / 0.95 + change, np.zeros_like(t), 3.5).start_s \
+        == pytest.approx(19.0, abs=0.021)
+
+
+def test_a_pause_on_the_way_across_restarts_the_change():
+    p = _phases([0, 0, 0.5, 1.0, 1.0, 1.0, 1.5, 2.0, 3.0, 3.5, 3.5, 3.5])
+    assert (p.start_index, p.crossing_index) == (5, 7)
 
 
 def test_a_drift_inside_the_lane_is_no_lane_change():
@@ -109,6 +129,12 @@ def test_phases_are_ordered_and_consistent(y):
     p = _phases(y)
     if p.made:
         assert p.start_index <= p.crossing_index
+        # from the start to the crossing the ego moved across at more than 0.05 m/s each step
+        assert all(b - a > 0.05 * 0.5 for a, b in zip(y[p.start_index:p.crossing_index],
+                                                       y[p.start_index + 1:p.crossing_index + 1],
+                                                       strict=True))
+        if p.start_index > 0:
+            assert not y[p.start_index] - y[p.start_index - 1] > 0.05 * 0.5
         assert y[p.crossing_index] > 1.75 and all(v <= 1.75 for v in y[:p.crossing_index])
         if p.end_index is not None:  # held in the band for 1 s (two samples at 0.5 s)
             assert p.crossing_index <= p.end_index
