@@ -6,8 +6,11 @@ points of ``sumo_ego_x``, ``sumo_ego_y`` in the road frame), differentiated nume
 that an ego driven by our MPC and one driven by SUMO's own models are measured the same way;
 so are the limit violations of the driven motion (:mod:`sumo_lc.kpi.limits`), those of the
 plan from the reference the MPC tracked (``ref_ax``, ``ref_ay``, ``ref_speed``). Comfort
-figures are also given the way UN R79 measures them: lateral acceleration through a
-4th-order Butterworth low-pass at 0.5 Hz, jerk as a 500 ms moving average.
+figures are also given the way UN R79 measures them: lateral acceleration through a causal
+4th-order Butterworth low-pass at 0.5 Hz (:func:`r79_lateral_acceleration` says why causal),
+jerk as a 500 ms moving average. The R79 figures are the headline comfort measures (the
+report's main KPIs): the raw second difference of positions reads a SUMO-driven ego's
+lane-change jumps as accelerations of 10-16 m/s^2 that no vehicle had.
 """
 
 from __future__ import annotations
@@ -59,7 +62,14 @@ def kinematics_from_positions(t_s: np.ndarray, x_m: np.ndarray, y_m: np.ndarray)
 
 
 def r79_lateral_acceleration(t_s: np.ndarray, ay_mps2: np.ndarray) -> np.ndarray:
-    """Lateral acceleration through a causal 4th-order Butterworth low-pass at 0.5 Hz (R79)."""
+    """Lateral acceleration through a 4th-order Butterworth low-pass at 0.5 Hz (UN R79).
+
+    The filter is causal (one forward pass, each output from the samples up to it), not
+    zero-phase: R79 limits what the vehicle does as it drives, measured on board as the
+    manoeuvre happens, which a real-time filter models; a forward-backward (zero-phase) pass
+    uses the samples still to come and applies the filter's gain twice, and reads a peak
+    6-20 % lower on the runs of this project. The causal filter's delay (about 0.6 s at
+    0.5 Hz) shifts the peak in time, not the figure compared."""
     if t_s.size < 2:
         return ay_mps2.copy()
     fs = 1.0 / float(np.median(np.diff(t_s)))

@@ -28,9 +28,12 @@ NON_KPI_COLUMNS = ("job_id", "seed", "status", "outcome", "error", "job_wall_tim
                    "outcome_detail")
 """Numeric or text columns that are keys or bookkeeping, never summarised as KPIs (a text
 column empty in every row reads back as all-NaN floats: it is still no KPI)."""
-MAIN_KPIS = ("min_ttc_leader_s", "max_abs_ay_mps2", "lane_change_duration_s",
-             "max_abs_lateral_jerk_mps3", "min_ttc_target_lane_s")
-"""``RunKpis`` fields that tables and plots show first, in this order."""
+MAIN_KPIS = ("min_ttc_leader_s", "max_abs_ay_r79_mps2", "lane_change_duration_s",
+             "max_abs_lateral_jerk_r79_mps3", "min_ttc_target_lane_s")
+"""``RunKpis`` fields that tables and plots show first, in this order. Comfort is shown as UN
+R79 measures it (a_y low-passed at 0.5 Hz, jerk averaged over 500 ms): physical for every
+controller, where the raw second difference of positions reads SUMO's lane-change jumps
+(LC2013 moves the ego by whole lane widths, SL2015 by sublane steps) as 10-16 m/s^2."""
 MACHINE_KPIS = ("wall_time_s",)
 """KPIs that measure the machine: never among the main KPIs shown by default."""
 

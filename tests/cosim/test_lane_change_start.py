@@ -1,10 +1,13 @@
 """The lane-change start of a SUMO-driven ego: SL2015 drifts 0.95 m off its lane's centre, sits
 there for seconds, then changes; the change starts when it moves across again, not at the
-drift (real SUMO, ``traffic_dense`` seed 3)."""
+drift (real SUMO, ``traffic_dense`` seed 3). And the headline comfort figure of a SUMO-driven
+ego is a physical one."""
 
 from __future__ import annotations
 
 import numpy as np
+
+from sumo_lc.report.frames import MAIN_KPIS
 
 
 def test_an_sl2015_change_after_a_drift_starts_when_the_ego_moves_across(run_case):
@@ -21,3 +24,20 @@ def test_an_sl2015_change_after_a_drift_starts_when_the_ego_moves_across(run_cas
     across = (t >= k.lane_change_start_s) & (t <= k.lane_change_crossing_s)
     assert np.all(np.diff(y[across]) / 0.02 > 0.05)
     assert k.lane_change_duration_s < 5.0
+
+
+def test_headline_comfort_of_a_sumo_driven_ego_is_physical(run_case):
+    """LC2013 moves the ego's position in jumps: the raw second difference of positions reads
+    them as > 8 m/s^2, the R79 figure (the report's headline) stays below what speed times
+    yaw rate (a physical bound from the heading) gives."""
+    result = run_case("traffic_dense", "simulation.seed=3", "simulation.fcd=false",
+                      controller="sumo-lc2013")
+    k, ts = result.kpis, result.timeseries
+    t = ts["time"].to_numpy(float)
+    yaw_rate = np.gradient(np.unwrap(ts["road_yaw"].to_numpy(float)), t)
+    kinematic = float(np.abs(ts["ego_speed"].to_numpy(float) * yaw_rate).max())
+    assert k.max_abs_ay_mps2 > 8.0  # the artefact
+    assert k.max_abs_ay_r79_mps2 < kinematic < 4.0
+    assert "max_abs_ay_r79_mps2" in MAIN_KPIS and "max_abs_ay_mps2" not in MAIN_KPIS
+    assert "max_abs_lateral_jerk_r79_mps3" in MAIN_KPIS
+    assert "max_abs_lateral_jerk_mps3" not in MAIN_KPIS

@@ -142,3 +142,15 @@ def test_phases_are_ordered_and_consistent(y):
             assert p.end_index + 2 < len(y)
     else:
         assert all(v <= 1.75 for v in y)
+
+
+def test_the_r79_filter_is_causal():
+    """Each filtered sample depends only on the samples up to it (an on-board filter): a
+    change of the future leaves the past as it was."""
+    t = np.arange(0.0, 20.0, DT)
+    ay = np.sin(0.7 * t)
+    later = ay.copy()
+    later[t > 10.0] += 5.0
+    a, b = r79_lateral_acceleration(t, ay), r79_lateral_acceleration(t, later)
+    np.testing.assert_array_equal(a[t <= 10.0], b[t <= 10.0])
+    assert np.abs(a[t > 11.0] - b[t > 11.0]).max() > 1.0

@@ -49,7 +49,7 @@ def row(flow: int, controller: str, seed: int, status: RowStatus = OK,
             "grid_id": f"{FLOW}={flow}", FLOW: flow, "controller": controller, "seed": seed,
             "status": status.value, "outcome": outcome.value if ok and outcome else "",
             "error": "" if ok else "RuntimeError: boom",
-            "min_ttc_leader_s": ttc if ok else NAN, "max_abs_ay_mps2": ay if ok else NAN,
+            "min_ttc_leader_s": ttc if ok else NAN, "max_abs_ay_r79_mps2": ay if ok else NAN,
             "lane_change_duration_s": duration if ok else NAN,
             "mpc_fallbacks": fallbacks if ok else NAN,
             "job_wall_time_s": 1.0, "worker": "host:1", "finished_at_utc": "2024-01-01"}
@@ -76,7 +76,7 @@ ROWS = [
     row(600, BV, 0, ttc=2.0, ay=1.5, duration=3.5),
     row(600, BV, 1, ttc=2.0, ay=1.5, duration=3.5),
 ]
-KPIS = ("min_ttc_leader_s", "max_abs_ay_mps2", "lane_change_duration_s", "mpc_fallbacks")
+KPIS = ("min_ttc_leader_s", "max_abs_ay_r79_mps2", "lane_change_duration_s", "mpc_fallbacks")
 
 
 @pytest.fixture(scope="module")
@@ -196,7 +196,7 @@ def test_kpi_moments_over_finite_values(report: Report) -> None:
     assert (lc["min_ttc_leader_s_mean"], lc["min_ttc_leader_s_median"]) == pytest.approx(
         (2.0, 2.0))
     assert (lc["min_ttc_leader_s_p5"], lc["min_ttc_leader_s_p95"]) == pytest.approx((0.65, 3.35))
-    assert lc["max_abs_ay_mps2_std"] == 0.0
+    assert lc["max_abs_ay_r79_mps2_std"] == 0.0
 
     mine = _summary_row(report, 600, MINE)  # only infinite values: no moments
     assert (mine["min_ttc_leader_s_n"], mine["min_ttc_leader_s_n_inf"]) == (0, 2)
@@ -228,13 +228,13 @@ def test_paired_differences_on_the_same_seeds(report: Report) -> None:
     assert (collision["n_pairs"], collision["mean_diff"]) == (4, 0.25)
     completed = _paired_row(report, 0, "completed")  # timeout and collision are not completed
     assert (completed["n_pairs"], completed["mean_diff"]) == (4, -0.5)
-    ay = _paired_row(report, 0, "max_abs_ay_mps2")
+    ay = _paired_row(report, 0, "max_abs_ay_r79_mps2")
     assert ay["mean_diff"] == pytest.approx(-14.75)  # seeds 0, 1, 3, 4
 
     never = _paired_row(report, 600, "min_ttc_leader_s")  # my-planner's TTC is always inf
     assert never["n_pairs"] == 0
     assert math.isnan(never["mean_diff"]) and math.isnan(never["diff_low"])
-    equal = _paired_row(report, 600, "max_abs_ay_mps2")  # constant differences: no width
+    equal = _paired_row(report, 600, "max_abs_ay_r79_mps2")  # constant differences: no width
     assert (equal["mean_diff"], equal["diff_low"], equal["diff_high"]) == (1.5, 1.5, 1.5)
 
 
@@ -283,7 +283,7 @@ def test_summary_markdown_has_the_numbers(report: Report) -> None:
     assert lines[:4] == ["# Sweep report: demo", "", "Seeds 0-4.", ""]
     assert "15 runs, 2 failed jobs (left out of rates and KPIs)." in md
     assert ("| scenario | grid point | controller | n ok | collision rate | completion rate "
-            "| min_ttc_leader_s | max_abs_ay_mps2 | lane_change_duration_s |") in lines
+            "| min_ttc_leader_s | max_abs_ay_r79_mps2 | lane_change_duration_s |") in lines
     assert (f"| s | {FLOW}=0 | bezier-variable | 5/5 | 0.2 [0.0362, 0.624] "
             "| 0.6 [0.231, 0.882] | 2.5 ± 1.29, 2.5 [1.15, 3.85] | 1.2 ± 0.447, 1 [1, 1.8] "
             "| 3.33 ± 0.577, 3 [3, 3.9] (n = 3) |") in lines  # two runs changed no lane
@@ -337,7 +337,7 @@ def test_write_report_without_plots(report: Report, tmp_path: Path) -> None:
 def test_controllers_of_different_traffic_worlds_are_not_paired() -> None:
     rows = [{"job_id": f"{c}{s}", "scenario": "s", "grid_id": "base", "controller": c,
              "seed": s, "status": "ok", "outcome": "completed", "world": world,
-             "max_abs_ay_mps2": 1.0 + s}
+             "max_abs_ay_r79_mps2": 1.0 + s}
             for c, world in (("bezier-variable", "sublane-sl2015"),
                              ("quintic", "sublane-sl2015"),
                              ("sumo-lc2013", "lc2013-no-sublane"))
