@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 
-
 def _fcd_ego_com(path, cg_to_front_m: float) -> dict[float, tuple[float, float]]:
     """time -> the ego's centre of mass (SUMO's x, y are the front bumper; angle: navigation
     degrees, 0 north, clockwise)."""
