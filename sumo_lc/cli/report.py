@@ -114,4 +114,6 @@ def cmd_report(args: argparse.Namespace) -> int:
                                f"{err.strerror or err}") from None
     for path in written:
         print(path)
+    for line in report.unpaired:
+        print(f"missing pairs: {line}")
     return 0

@@ -132,8 +132,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                     print(f"note: scenario {case.scenario_name} ({case.grid.grid_id}) "
                           f"has no random element: its {len(spec.seeds)} seeds are one run "
                           "repeated (the report marks it seed-invariant)", file=sys.stderr)
+        added = [c for c in plan.spec.controllers if c not in spec.controllers]
+        if added:
+            print(f"note: {', '.join(added)} run(s) the controller(s) sumo_lc drives in "
+                  "sumo-lc2013's traffic world too, so that each pairs with it on every seed",
+                  file=sys.stderr)
         print(f"sweep folder {out}: {len(plan.jobs)} jobs ({len(plan.cases)} scenario x grid "
-              f"point(s), {len(spec.controllers)} controller(s), {len(spec.seeds)} seed(s)) on "
+              f"point(s), {len(plan.spec.controllers)} controller(s), {len(spec.seeds)} seed(s)) "
+              "on "
               f"{args.executor} with {args.jobs} worker(s)", file=sys.stderr)
         with _sigterm_as_interrupt():
             outcome = run_sweep(plan, executor, store, retry_failed=args.retry_failed,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from sumo_lc.config.fields import flag, quantity, text, validate
+from sumo_lc.config.fields import choice, flag, quantity, text, validate
 from sumo_lc.config.traffic import TrafficConfig
 from sumo_lc.control.config import MpcConfig
 from sumo_lc.errors import ParameterError
@@ -161,6 +161,13 @@ class SimulationConfig:
         "bezier-variable",
         doc="Who drives the ego: a built-in controller, package.module:ClassName or an entry "
             "point (see sumo-lc run --help); --controller gives it on the command line.")
+    world: str = choice(
+        "auto", ("auto", "sublane-sl2015", "lc2013-no-sublane"),
+        doc="The traffic world: what SUMO's background drivers run with. 'sublane-sl2015': "
+            "SL2015 under the sublane model; 'lc2013-no-sublane': LC2013 without it (the only "
+            "world of sumo-lc2013, which SUMO refuses under the sublane model; sumo-sl2015 "
+            "needs the sublane one); 'auto': lc2013-no-sublane for sumo-lc2013, else "
+            "sublane-sl2015. A controller named NAME@WORLD runs in WORLD.")
     ssm: bool = flag(True, doc="Run SUMO's SSM device on the ego as a cross-check.")
     fcd: bool = flag(True, doc="Write SUMO's FCD output into the run folder so the run can be "
                                "replayed (runs without a folder, as in sweeps, skip it).")

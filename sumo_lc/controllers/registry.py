@@ -9,6 +9,11 @@
 * the name of an entry point in the group ``sumo_lc.controllers`` of an installed package
   (``[project.entry-points."sumo_lc.controllers"] my-planner = "mypkg.planner:MyPlanner"``).
 
+Any of these may end in ``@WORLD``, a traffic world of
+:class:`~sumo_lc.kpi.outcomes.World` (``bezier-variable@lc2013-no-sublane``): the controller then
+runs in that world (``simulation.world``), and reports carry the whole name, so that a sweep
+can pair it with the controllers of that world (``sumo-lc2013``'s).
+
 Parsing a name imports nothing; :meth:`ControllerRef.build` imports and instantiates it.
 """
 
@@ -23,7 +28,9 @@ from collections.abc import Iterable
 from typing import TYPE_CHECKING
 
 from sumo_lc.controllers.interface import Controller, EgoModel
+from sumo_lc.controllers.sumo_models import ONLY_WORLD, traffic_world
 from sumo_lc.errors import ScenarioError, SumoLcError
+from sumo_lc.kpi.outcomes import World
 
 if TYPE_CHECKING:
     from sumo_lc.config.scenario import Scenario
@@ -68,7 +75,12 @@ class ControllerRef:
         """Check the form of a controller name; raise :class:`ControllerError` if it is none
         of the three (the error lists the built-in names)."""
         name = text.strip()
-        if name in BUILTIN_NAMES or _PATH.match(name) or name in _entry_points():
+        base, at, world = name.rpartition("@") if "@" in name else (name, "", "")
+        if at and world not in {w.value for w in World}:
+            raise ControllerError(
+                f"controller '{text}': '@{world}' is no traffic world: one of "
+                f"{', '.join(w.value for w in World)}")
+        if base in BUILTIN_NAMES or _PATH.match(base) or base in _entry_points():
             return cls(name)
         raise ControllerError(
             f"unknown controller '{text}': one of {', '.join(BUILTIN_NAMES)}, "
@@ -76,10 +88,20 @@ class ControllerRef:
             f"'{ENTRY_POINT_GROUP}'")
 
     @property
+    def base(self) -> str:
+        """The controller without its ``@WORLD``."""
+        return self.name.rpartition("@")[0] if "@" in self.name else self.name
+
+    @property
+    def world(self) -> str | None:
+        """The traffic world the name asks for (``@WORLD``), or None."""
+        return self.name.rpartition("@")[2] if "@" in self.name else None
+
+    @property
     def builtin(self) -> BuiltinController | None:
         """The built-in controller of this name, if it is one."""
         try:
-            return BuiltinController(self.name)
+            return BuiltinController(self.base)
         except ValueError:
             return None
 
@@ -89,9 +111,9 @@ class ControllerRef:
         builtin = self.builtin
         if builtin is not None:
             return _BUILTIN_CLASSES[builtin]
-        if _PATH.match(self.name):
-            return self.name
-        return _entry_points()[self.name]
+        if _PATH.match(self.base):
+            return self.base
+        return _entry_points()[self.base]
 
     def load(self) -> type:
         """The controller class; :class:`ControllerError` naming what is wrong."""
@@ -137,6 +159,7 @@ class ControllerRef:
 _VELOCITY_MODE = {BuiltinController.BEZIER_VARIABLE: "variable",
                   BuiltinController.BEZIER_CONSTANT: "constant"}
 CONTROLLER_KEY = "simulation.controller"
+WORLD_KEY = "simulation.world"
 VELOCITY_MODE_KEY = "planner.velocity_mode"
 REPLAN_KEY = "planner.replan_period"
 COMPENSATION_KEY = "controller.latency_compensation"
@@ -170,6 +193,19 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
                 f"--controller {ref.name} contradicts {CONTROLLER_KEY} = "
                 f"'{scenario.simulation.controller}' of scenario {scenario.name}: give one")
     overrides: dict[str, str] = {CONTROLLER_KEY: ref.name}
+    if ref.world is not None:
+        if WORLD_KEY in given and scenario.simulation.world != ref.world:
+            raise ControllerError(
+                f"--controller {ref.name} contradicts {WORLD_KEY} = "
+                f"'{scenario.simulation.world}' of scenario {scenario.name}: give one")
+        overrides[WORLD_KEY] = ref.world
+    own_model = _SUMO_DRIVEN.get(ref.builtin) if ref.builtin else None
+    world = ref.world or scenario.simulation.world
+    if own_model is not None and traffic_world(world, own_model) is None:
+        raise ControllerError(
+            f"{WORLD_KEY} = '{world}' cannot host the controller {ref.name}: SUMO runs its "
+            f"{own_model.value} ego only in {ONLY_WORLD[own_model].value} (LC2013 is refused "
+            "under the sublane model, SL2015 is one): give that world, or auto")
     mode = _VELOCITY_MODE.get(ref.builtin) if ref.builtin else None
     if ref.builtin in _SUMO_DRIVEN:
         unused = scenario.non_default(("plant", "perception"))
@@ -194,7 +230,8 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
     return ref, dataclasses.replace(resolved, given=given)
 
 
-_SUMO_DRIVEN = (BuiltinController.SUMO_LC2013, BuiltinController.SUMO_SL2015)
+_SUMO_DRIVEN = {BuiltinController.SUMO_LC2013: EgoModel.SUMO_LC2013,
+                BuiltinController.SUMO_SL2015: EgoModel.SUMO_SL2015}
 
 
 def _entry_points() -> dict[str, str]:
@@ -204,7 +241,10 @@ def _entry_points() -> dict[str, str]:
 
 def controller_order(names: Iterable[str]) -> list[str]:
     """Controllers in the project's order (built-ins first, in :data:`BUILTIN_NAMES` order),
-    others after, sorted; each once."""
-    names = set(names)
-    known = [n for n in BUILTIN_NAMES if n in names]
-    return known + sorted(n for n in names if n not in BUILTIN_NAMES)
+    others after, sorted; each once; ``NAME@WORLD`` right after NAME."""
+    def key(name: str) -> tuple[int, str, str]:
+        base, _, world = name.partition("@") if "@" in name else (name, "", "")
+        rank = BUILTIN_NAMES.index(base) if base in BUILTIN_NAMES else len(BUILTIN_NAMES)
+        return rank, base, world
+
+    return sorted(set(names), key=key)

@@ -15,6 +15,24 @@ from sumo_lc.controllers.interface import (
     Observation,
     RunSetup,
 )
+from sumo_lc.kpi.outcomes import World
+
+AUTO_WORLD = "auto"
+"""``simulation.world`` that lets the ego's model choose (:func:`traffic_world`)."""
+ONLY_WORLD = {EgoModel.SUMO_LC2013: World.LC2013, EgoModel.SUMO_SL2015: World.SUBLANE}
+"""The one world SUMO runs each of its own ego models in: LC2013 is refused under the sublane
+model, SL2015 is a sublane model. An ego sumo_lc drives (``EgoModel.PLANT``) runs in either."""
+
+
+def traffic_world(requested: str, ego_model: EgoModel) -> World | None:
+    """The world a run with ``ego_model`` runs in when ``simulation.world`` is ``requested``
+    (``auto``: the model's own, sublane-sl2015 for the plant); None when SUMO cannot run that
+    model in that world."""
+    own = ONLY_WORLD.get(ego_model)
+    if requested == AUTO_WORLD:
+        return own or World.SUBLANE
+    world = World(requested)
+    return world if own is None or own is world else None
 
 
 class SumoModel:

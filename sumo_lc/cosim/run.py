@@ -24,6 +24,7 @@ from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import LoopTimings
 from sumo_lc.controllers.interface import Controller, ControllerSummary, EgoModel
 from sumo_lc.controllers.registry import ControllerRef, resolve
+from sumo_lc.controllers.sumo_models import ONLY_WORLD, traffic_world
 from sumo_lc.cosim.cut_in import check_cut_in, cut_in_start
 from sumo_lc.cosim.loop import SENSOR_RANGE_M, run_loop
 from sumo_lc.cosim.outputs import write_run
@@ -131,15 +132,16 @@ def _starts(scenario: Scenario, ego_model: EgoModel) -> tuple[VehicleStart, Vehi
     return leader_start, ego_start
 
 
-def _options(scenario: Scenario, ego_model: EgoModel, road: RoadGeometry, work: Path,
+def _options(scenario: Scenario, world: World, road: RoadGeometry, work: Path,
              gui: bool, keep_files: bool) -> SumoOptions:
-    """SUMO's options; the FCD trace (for replays) only when the run folder is kept."""
+    """SUMO's options, the same for every ego in one traffic ``world``; the FCD trace (for
+    replays) only when the run folder is kept."""
     sim = scenario.simulation
     lateral: float | None = sim.lateral_resolution
     # ballistic position updates: what SUMO recommends, and needed by the background
     # drivers' action step (SUMO would switch to it itself, with a warning)
     extra: tuple[str, ...] = ("--step-method.ballistic", "true")
-    if ego_model is EgoModel.SUMO_LC2013:
+    if world is World.LC2013:
         lateral = None  # SUMO refuses LC2013 under the sublane model
         extra += ("--lanechange.duration", repr(SUMO_BASELINE_LANE_CHANGE_DURATION_S))
     return SumoOptions(
@@ -177,7 +179,12 @@ def run_scenario(
     road = load_road(scenario.network_path)
     _validate(scenario, road)
     ego_model = driver.ego_model
-    world = World.LC2013 if ego_model is EgoModel.SUMO_LC2013 else World.SUBLANE
+    world = traffic_world(scenario.simulation.world, ego_model)
+    if world is None:
+        raise ScenarioError(
+            f"simulation.world = '{scenario.simulation.world}' cannot host the controller "
+            f"{ref.name}: SUMO runs its {ego_model.value} ego only in "
+            f"{ONLY_WORLD[ego_model].value}: give that world, or auto")
     with tempfile.TemporaryDirectory(prefix="sumo_lc_") as tmp:
         work = Path(tmp) if out_dir is None else Path(out_dir)
         work.mkdir(parents=True, exist_ok=True)
@@ -192,7 +199,7 @@ def run_scenario(
                      seed=scenario.simulation.seed,
                      prefill_end_m=_relevant_traffic_end_m(scenario, road),
                      background_lane_change_model=_BACKGROUND_MODEL[world], cut_in=cut_in)
-        options = _options(scenario, ego_model, road, work, gui, keep_files=out_dir is not None)
+        options = _options(scenario, world, road, work, gui, keep_files=out_dir is not None)
         mpc = cache.mpc(scenario) if ego_model is EgoModel.PLANT else None
         log = work / SUMO_LOG
         with messages_to(log), SumoSession.start(options) as sumo:

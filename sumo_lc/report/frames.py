@@ -48,6 +48,7 @@ class Report:
         paired: one row per scenario x grid point x controller pair x KPI.
         kpis: the numeric KPI columns summarised.
         grid_keys: the swept scenario keys (columns of ``runs``).
+        unpaired: why a comparison is missing from ``paired``, one line each.
     """
 
     runs: pd.DataFrame
@@ -55,6 +56,7 @@ class Report:
     paired: pd.DataFrame
     kpis: tuple[str, ...]
     grid_keys: tuple[str, ...]
+    unpaired: tuple[str, ...] = ()
 
 
 def grid_keys_of(runs: pd.DataFrame) -> tuple[str, ...]:

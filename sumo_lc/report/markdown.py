@@ -100,6 +100,8 @@ def summary_markdown(
         parts += ["## Paired differences on the same seeds (mean, 95 % bootstrap interval)", "",
                   md_table(["scenario", "grid point", "a − b", "KPI", "pairs", "mean diff"],
                            rows), ""]
+    if report.unpaired:
+        parts += ["Missing pairs:", "", *(f"- {line}" for line in report.unpaired), ""]
     if command_lines:
         parts += ["## Commands", "", "```", *command_lines, "```", ""]
     if scenarios:

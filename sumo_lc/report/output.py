@@ -128,8 +128,11 @@ def report_html(
         parts.append("<p>" + "; ".join(html.escape(n) for n in notes) + ".</p>")
     parts.append("<h2>Paired differences on the same seeds (mean, 95 % bootstrap interval)"
                  "</h2>")
+    if report.unpaired:
+        parts.append("<p>Missing pairs:</p><ul>" + "".join(
+            f"<li>{html.escape(line)}</li>" for line in report.unpaired) + "</ul>")
     if report.paired.empty:
-        parts.append("<p>No pairs: one controller per case, or no seed both ran.</p>")
+        parts.append("<p>No pairs.</p>")
     else:
         shown = report.paired[report.paired["kpi"].isin([*INDICATORS, *kpis])]
         rows = [[str(r["scenario"]), str(r["grid_id"]),

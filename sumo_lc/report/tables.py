@@ -160,6 +160,35 @@ def paired(
     return sort_groups(frame, controller_col="controller_a")
 
 
+def unpaired(runs: pd.DataFrame) -> tuple[str, ...]:
+    """Why a comparison is missing from :func:`paired`, one line per case and missing pair:
+    a case with one controller, two controllers that ran in different traffic worlds, or no
+    seed that both ran ``ok``."""
+    ok = ok_runs(runs)
+    lines: list[str] = []
+    for (scenario, grid_id), case in runs.groupby(list(CASE_KEYS), sort=False):
+        where = f"{scenario}" + ("" if str(grid_id) in ("", "nan", "-") else f" at {grid_id}")
+        controllers = controller_order(case["controller"].unique())
+        if len(controllers) == 1:
+            lines.append(f"{where}: only {controllers[0]} ran: nothing to pair with")
+            continue
+        good = ok[(ok["scenario"] == scenario) & (ok["grid_id"] == grid_id)]
+        for a, b in itertools.combinations(controllers, 2):
+            left = good[good["controller"] == a].set_index("seed")
+            right = good[good["controller"] == b].set_index("seed")
+            if not _same_world(case[case["controller"] == a], case[case["controller"] == b]):
+                worlds = [", ".join(sorted(map(str, case.loc[case["controller"] == c,
+                                                                "world"].dropna().unique())))
+                          for c in (a, b)]
+                lines.append(f"{where}: {a} ran in {worlds[0]}, {b} in {worlds[1]}: different "
+                             "traffic on every seed, not paired (NAME@WORLD runs a controller "
+                             "in WORLD)")
+            elif left.index.intersection(right.index).empty:
+                lines.append(f"{where}: {a} and {b}: no seed that both ran ok "
+                             f"({len(left)} and {len(right)} ok runs)")
+    return tuple(lines)
+
+
 def _same_world(left: pd.DataFrame, right: pd.DataFrame) -> bool:
     """Whether two controllers' runs share one traffic world (rows without a ``world``
     column, from older sweeps, are taken to)."""
@@ -180,4 +209,4 @@ def build_report(
     """
     runs = in_reading_order(runs)
     return Report(runs, summarize(runs), paired(runs, seed=seed, n_resamples=n_resamples),
-                  kpi_columns(runs), grid_keys_of(runs))
+                  kpi_columns(runs), grid_keys_of(runs), unpaired(runs))

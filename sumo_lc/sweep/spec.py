@@ -29,8 +29,16 @@ from collections.abc import Iterator, Sequence
 from typing import Any, overload
 
 from sumo_lc.config.scenario import Scenario, load_scenario, parse_assignment
-from sumo_lc.controllers.registry import DEFAULT_CONTROLLER, ControllerRef, resolve
+from sumo_lc.controllers.interface import EgoModel
+from sumo_lc.controllers.registry import (
+    DEFAULT_CONTROLLER,
+    WORLD_KEY,
+    BuiltinController,
+    ControllerRef,
+    resolve,
+)
 from sumo_lc.errors import SumoLcError
+from sumo_lc.kpi.outcomes import World
 
 DEFAULT_CONTROLLERS = (DEFAULT_CONTROLLER,)
 BASE_GRID_ID = "base"
@@ -367,6 +375,30 @@ class SweepPlan:
     jobs: Sequence[Job]
 
 
+def same_world_partners(spec: SweepSpec, models: dict[str, EgoModel]) -> tuple[str, ...]:
+    """The controllers of a sweep, with a same-world partner for ``sumo-lc2013``.
+
+    SUMO runs ``sumo-lc2013`` only in the ``lc2013-no-sublane`` world and every other
+    controller by default in ``sublane-sl2015``: on a seed they meet different traffic and do
+    not pair. When a sweep has ``sumo-lc2013`` and controllers sumo_lc drives (``models``:
+    their ego models, ``EgoModel.PLANT``) and does not fix ``simulation.world`` itself, each
+    of those also runs as ``NAME@lc2013-no-sublane``, right after itself: the report pairs
+    that one with ``sumo-lc2013`` on every seed, the plain NAME with the sublane world's.
+    """
+    fixed = {parse_assignment(o)[0] for o in spec.overrides} | {a.key for a in spec.grid}
+    lc2013 = BuiltinController.SUMO_LC2013.value
+    if lc2013 not in spec.controllers or WORLD_KEY in fixed:
+        return spec.controllers
+    out: list[str] = []
+    for name in spec.controllers:
+        out.append(name)
+        if models.get(name) is EgoModel.PLANT and "@" not in name:
+            partner = f"{name}@{World.LC2013.value}"
+            if partner not in spec.controllers:
+                out.append(partner)
+    return tuple(out)
+
+
 def plan_sweep(spec: SweepSpec) -> SweepPlan:
     """Validate every scenario, grid point and controller; expand into jobs.
 
@@ -377,11 +409,14 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
         problems.append("no --scenario given")
     if not spec.seeds:
         problems.append("no seeds")
+    models: dict[str, EgoModel] = {}
     for name in spec.controllers:
         try:
-            ControllerRef.parse(name).build()  # a user's controller fails here, not in a worker
+            # a user's controller fails here, not in a worker
+            models[name] = ControllerRef.parse(name).build().ego_model
         except SumoLcError as err:
             problems.append(str(err))
+    spec = dataclasses.replace(spec, controllers=same_world_partners(spec, models))
     if len(set(spec.controllers)) != len(spec.controllers):
         problems.append(f"a controller is given twice ({', '.join(spec.controllers)})")
     fixed = {parse_assignment(o)[0] for o in spec.overrides}

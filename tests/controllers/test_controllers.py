@@ -103,3 +103,27 @@ def test_a_controller_that_gives_up_ends_the_run_with_its_reason(run_case):
 def test_a_controller_may_not_claim_an_outcome_of_the_motion():
     with pytest.raises(ValueError, match="the other outcomes come from the recorded motion"):
         Action.give_up(Outcome.COMPLETED, "done")
+
+
+def test_any_controller_sumo_lc_drives_runs_in_either_world_sumo_models_in_their_own(load_case):
+    from sumo_lc.controllers.interface import EgoModel
+    from sumo_lc.controllers.registry import ControllerError, ControllerRef, resolve
+    from sumo_lc.controllers.sumo_models import traffic_world
+    from sumo_lc.kpi.outcomes import World
+
+    assert traffic_world("auto", EgoModel.PLANT) is World.SUBLANE
+    assert traffic_world("auto", EgoModel.SUMO_LC2013) is World.LC2013
+    assert traffic_world("lc2013-no-sublane", EgoModel.PLANT) is World.LC2013
+    assert traffic_world("sublane-sl2015", EgoModel.SUMO_LC2013) is None
+    assert traffic_world("lc2013-no-sublane", EgoModel.SUMO_SL2015) is None
+    ref = ControllerRef.parse("quintic@lc2013-no-sublane")
+    assert (ref.base, ref.world, ref.builtin.value) == ("quintic", "lc2013-no-sublane", "quintic")
+    _, scenario = resolve(load_case("case1_72kmh"), ref)
+    assert scenario.simulation.world == "lc2013-no-sublane"
+    with pytest.raises(ControllerError, match="'@moon' is no traffic world"):
+        ControllerRef.parse("quintic@moon")
+    with pytest.raises(ControllerError, match="SUMO runs its LC2013 ego only in lc2013"):
+        resolve(load_case("case1_72kmh", "simulation.world=sublane-sl2015"), "sumo-lc2013")
+    with pytest.raises(ControllerError, match="contradicts simulation.world"):
+        resolve(load_case("case1_72kmh", "simulation.world=sublane-sl2015"),
+                "quintic@lc2013-no-sublane")

@@ -28,6 +28,7 @@ FAST = ["--set", "simulation.fcd=false"]
 WALL_CLOCK = ("wall_time", "solve_time", "plan_time", "real_time", "worker", "finished_at")
 """Columns (by substring) that measure the machine, not the run: left out when comparing."""
 TWO = ["--controller", "bezier-variable", "--controller", "sumo-lc2013"]
+LC_PARTNER = "bezier-variable@lc2013-no-sublane"
 
 
 def _deterministic(frame: pd.DataFrame) -> pd.DataFrame:
@@ -43,11 +44,14 @@ def test_a_sweep_then_everything_is_skipped_then_its_report(tmp_path: Path, swee
     seeds = f"0-{n_seeds - 1}"
     assert sweep_cli(out, *TWO, seeds=seeds) == 0
     runs = pd.read_csv(out / "runs.csv")
-    assert len(runs) == 2 * n_seeds and set(runs["status"]) == {RowStatus.OK.value}
+    # bezier-variable also runs in sumo-lc2013's world, to pair with it
+    assert len(runs) == 3 * n_seeds and set(runs["status"]) == {RowStatus.OK.value}
     assert set(runs["outcome"]) == {Outcome.COMPLETED.value}
     assert runs.groupby("controller")["seed"].apply(sorted).map(list).to_dict() == {
-        "bezier-variable": list(range(n_seeds)), "sumo-lc2013": list(range(n_seeds))}
-    assert len(list((out / "rows").glob("*.json"))) == 2 * n_seeds
+        "bezier-variable": list(range(n_seeds)), LC_PARTNER: list(range(n_seeds)),
+        "sumo-lc2013": list(range(n_seeds))}
+    assert set(runs.loc[runs["controller"] == LC_PARTNER, "world"]) == {"lc2013-no-sublane"}
+    assert len(list((out / "rows").glob("*.json"))) == 3 * n_seeds
     for controller in ("bezier-variable", "sumo-lc2013"):  # each as it ran
         text = (out / "scenarios" / f"case2_36kmh__base__{controller}.toml").read_text()
         assert f'controller = "{controller}"' in text
@@ -55,14 +59,25 @@ def test_a_sweep_then_everything_is_skipped_then_its_report(tmp_path: Path, swee
     stamps = {p.name: p.stat().st_mtime_ns for p in (out / "rows").iterdir()}
     capsys.readouterr()
     assert sweep_cli(out, *TWO, seeds=seeds) == 0
-    assert f"0 run, {2 * n_seeds} already done" in capsys.readouterr().out
+    assert f"0 run, {3 * n_seeds} already done" in capsys.readouterr().out
     assert {p.name: p.stat().st_mtime_ns for p in (out / "rows").iterdir()} == stamps
-    assert len(pd.read_csv(out / "runs.csv")) == 2 * n_seeds
+    assert len(pd.read_csv(out / "runs.csv")) == 3 * n_seeds
     # and its report (the numbers are tested on hand-made tables in tests/report)
     assert main(["report", str(out), "--no-plots", "--bootstrap-resamples", "50"]) == 0
     summary = pd.read_csv(out / "summary.csv")
-    assert summary["controller"].tolist() == ["bezier-variable", "sumo-lc2013"]
-    assert summary["n_ok"].tolist() == [n_seeds, n_seeds]
+    assert summary["controller"].tolist() == ["bezier-variable", LC_PARTNER, "sumo-lc2013"]
+    assert summary["n_ok"].tolist() == [n_seeds] * 3
+    paired = pd.read_csv(out / "paired.csv")
+    same_world = paired[(paired["controller_a"] == LC_PARTNER)
+                        & (paired["controller_b"] == "sumo-lc2013")
+                        & (paired["kpi"] == "lane_change_duration_s")]
+    assert not same_world.empty and set(same_world["n_pairs"]) == {n_seeds}
+    # the two of different worlds are not paired, and the report says why
+    assert paired[(paired["controller_a"] == "bezier-variable")
+                  & (paired["controller_b"] == "sumo-lc2013")].empty
+    printed = capsys.readouterr().out
+    assert ("missing pairs: case2_36kmh at base: bezier-variable ran in sublane-sl2015, sumo-lc2013 "
+            "in lc2013-no-sublane") in printed
     md = (out / "summary.md").read_text(encoding="utf-8")
     assert f"| case2_36kmh | base | bezier-variable | {n_seeds}/{n_seeds}" in md  # (seed-invariant)
 
