@@ -124,6 +124,6 @@ def test_any_controller_sumo_lc_drives_runs_in_either_world_sumo_models_in_their
         ControllerRef.parse("quintic@moon")
     with pytest.raises(ControllerError, match="SUMO runs its LC2013 ego only in lc2013"):
         resolve(load_case("case1_72kmh", "simulation.world=sublane-sl2015"), "sumo-lc2013")
-    with pytest.raises(ControllerError, match="contradicts simulation.world"):
+    with pytest.raises(ControllerError, match=r"contradicts simulation\.world"):
         resolve(load_case("case1_72kmh", "simulation.world=sublane-sl2015"),
                 "quintic@lc2013-no-sublane")

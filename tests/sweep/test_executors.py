@@ -76,8 +76,8 @@ def test_a_sweep_then_everything_is_skipped_then_its_report(tmp_path: Path, swee
     assert paired[(paired["controller_a"] == "bezier-variable")
                   & (paired["controller_b"] == "sumo-lc2013")].empty
     printed = capsys.readouterr().out
-    assert ("missing pairs: case2_36kmh at base: bezier-variable ran in sublane-sl2015, sumo-lc2013 "
-            "in lc2013-no-sublane") in printed
+    assert ("missing pairs: case2_36kmh at base: bezier-variable ran in sublane-sl2015, "
+            "sumo-lc2013 in lc2013-no-sublane") in printed
     md = (out / "summary.md").read_text(encoding="utf-8")
     assert f"| case2_36kmh | base | bezier-variable | {n_seeds}/{n_seeds}" in md  # (seed-invariant)
 
