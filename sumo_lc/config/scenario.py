@@ -77,6 +77,9 @@ class Scenario:
     given: frozenset[str] = dataclasses.field(default=frozenset(), compare=False)
     """The dotted keys the scenario's file or an override gave (the rest are defaults): what
     a controller may not silently override (:func:`sumo_lc.controllers.registry.resolve`)."""
+    overridden: frozenset[str] = dataclasses.field(default=frozenset(), compare=False)
+    """The dotted keys of :attr:`given` that an override (``--set``, ``--grid``) gave: what the
+    user asked for of this run, beyond what the scenario's file describes."""
 
     @property
     def situation(self) -> Situation:
@@ -114,7 +117,8 @@ class Scenario:
         """A copy with dotted keys replaced (``{"leader.gap": 35}`` or ``["leader.gap=35"]``)."""
         data = self.to_dict()
         keys = _apply_overrides(data, overrides)
-        return _build(self.name, self.source, data, origin="--set", given=self.given | keys)
+        built = _build(self.name, self.source, data, origin="--set", given=self.given | keys)
+        return dataclasses.replace(built, overridden=self.overridden | keys)
 
     def to_dict(self) -> dict[str, Any]:
         """Every section as a plain dict, defaults included."""

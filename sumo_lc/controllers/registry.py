@@ -173,8 +173,10 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
     the Bezier controllers, the speed mode they plan with), so that its written file repeats
     the run. A controller asked for that contradicts a key the scenario gives (its own
     ``simulation.controller``, or ``planner.velocity_mode`` against ``bezier-variable`` /
-    ``bezier-constant``, or a positive ``planner.replan_period`` for a built-in that does not
-    re-plan) is a :class:`ControllerError` naming both; turning the MPC's latency
+    ``bezier-constant``, or a positive ``planner.replan_period`` given on the command line for a
+    built-in that does not re-plan; one from the scenario's file is the closed loop of the
+    Bezier controllers, the baselines compared with them run as they are) is a
+    :class:`ControllerError` naming both; turning the MPC's latency
     compensation off where there is no latency (no effect) a :class:`ScenarioError`."""
     given = scenario.given
     if (COMPENSATION_KEY in given and not scenario.controller.latency_compensation
@@ -214,7 +216,10 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
                 f"{unused[0]} has no effect on the controller {ref.name} (SUMO's own models "
                 "drive the ego: no plant, no sensors): drop the key or choose a controller "
                 "sumo_lc drives")
-    if ref.builtin is not None and mode is None and scenario.planner.replan_period > 0:
+    if (ref.builtin is not None and mode is None and scenario.planner.replan_period > 0
+            and REPLAN_KEY in scenario.overridden):
+        # a scenario file's closed loop is the Bezier controllers'; the baselines compared
+        # with them on it run as they are, asked for one on the command line they refuse it
         raise ControllerError(
             f"{REPLAN_KEY} = {scenario.planner.replan_period!r} s has no effect on the "
             f"controller {ref.name} (only bezier-variable and bezier-constant re-plan): drop "
@@ -227,7 +232,7 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
                 f"{scenario.planner.velocity_mode}, or drop the key")
         overrides[VELOCITY_MODE_KEY] = mode
     resolved = scenario.with_overrides(overrides)
-    return ref, dataclasses.replace(resolved, given=given)
+    return ref, dataclasses.replace(resolved, given=given, overridden=scenario.overridden)
 
 
 _SUMO_DRIVEN = {BuiltinController.SUMO_LC2013: EgoModel.SUMO_LC2013,

@@ -90,7 +90,10 @@ class PlannerConfig:
         doc="Closed loop: while a change is in progress, re-plan from the current reference "
             "state this often (and when the situation departs from the plan's assumptions), "
             "with the safety monitor ([monitor]) on; 0: plan once and follow (the paper). A "
-            "positive period is at least simulation.step_length.")
+            "positive period is at least simulation.step_length. A scenario file's period is "
+            "the Bezier controllers' closed loop (the controllers that do not re-plan run on "
+            "the scenario as they are, so one sweep compares them); given with --set or "
+            "--grid for such a controller it is refused.")
     ga_population: int = quantity(
         40, unit="-", ge=4, le=10000, integer=True, doc="Genetic algorithm population size.")
     ga_generations: int = quantity(

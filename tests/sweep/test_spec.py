@@ -53,7 +53,7 @@ def test_grid_axes_parse_as_toml_values_and_multiply() -> None:
 
 
 def test_plan_orders_jobs_seed_major_with_stable_distinct_ids() -> None:
-    spec = SweepSpec(("case2_36kmh",), (0, 1), ("bezier-variable", "sumo-lc2013"),
+    spec = SweepSpec(("case2_36kmh",), (0, 1), ("bezier-variable", "sumo-sl2015"),
                      (parse_grid_axis("leader.gap=25,30"),))
     plan = plan_sweep(spec)
     assert len(plan.jobs) == 8 and len(plan.cases) == 2
@@ -83,3 +83,23 @@ def test_scheduler_needs_the_dask_executor(
     assert sweep_cli(tmp_path / "s", "--scheduler", "tcp://127.0.0.1:1") == 2
     assert "--executor dask" in capsys.readouterr().err
     assert not (tmp_path / "s").exists()
+
+
+def test_every_shipped_scenario_compares_every_builtin_controller_in_one_sweep():
+    """The closed-loop scenarios (cut_in sets planner.replan_period) plan with the baselines:
+    the file's period is the Bezier controllers' closed loop; the command line's is refused
+    for a controller that does not re-plan."""
+    from sumo_lc.config.resources import scenarios_dir
+    from sumo_lc.controllers.registry import BUILTIN_NAMES
+
+    names = sorted(p.stem for p in scenarios_dir().glob("*.toml"))
+    assert "cut_in" in names
+    for name in names:
+        plan = plan_sweep(SweepSpec(scenarios=(name,), seeds=(0,), controllers=BUILTIN_NAMES))
+        assert {job.controller for job in plan.jobs} >= set(BUILTIN_NAMES)
+    cut_in = plan_sweep(SweepSpec(scenarios=("cut_in",), seeds=(0,),
+                                  controllers=("bezier-variable", "quintic")))
+    assert cut_in.cases[0].scenario.planner.replan_period == 0.2
+    with pytest.raises(SweepError, match="has no effect on the controller quintic"):
+        plan_sweep(SweepSpec(scenarios=("cut_in",), seeds=(0,), controllers=("quintic",),
+                             overrides=("planner.replan_period=0.3",)))
