@@ -4,7 +4,8 @@
 
 * a built-in name (:class:`BuiltinController`): ``bezier-variable``, ``bezier-constant``,
   ``quintic``, ``sumo-lc2013``, ``sumo-sl2015``;
-* ``package.module:ClassName``: a class importable from ``sys.path`` that implements
+* ``package.module:ClassName``: a class importable from ``sys.path`` or the current folder
+  that implements
   :class:`~sumo_lc.controllers.interface.Controller`;
 * the name of an entry point in the group ``sumo_lc.controllers`` of an installed package
   (``[project.entry-points."sumo_lc.controllers"] my-planner = "mypkg.planner:MyPlanner"``).
@@ -23,7 +24,9 @@ import dataclasses
 import enum
 import importlib
 import importlib.metadata
+import os
 import re
+import sys
 from collections.abc import Iterable
 from typing import TYPE_CHECKING
 
@@ -119,7 +122,7 @@ class ControllerRef:
         """The controller class; :class:`ControllerError` naming what is wrong."""
         module_name, _, attr = self.target.partition(":")
         try:
-            module = importlib.import_module(module_name)
+            module = _import_here_or_on_path(module_name)
         except ImportError as err:
             raise ControllerError(f"controller '{self.name}': cannot import module "
                                   f"'{module_name}': {err}") from None
@@ -237,6 +240,29 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
 
 _SUMO_DRIVEN = {BuiltinController.SUMO_LC2013: EgoModel.SUMO_LC2013,
                 BuiltinController.SUMO_SL2015: EgoModel.SUMO_SL2015}
+
+
+def _import_here_or_on_path(module_name: str) -> object:
+    """Import ``module_name`` from ``sys.path`` or, failing that, from the current folder.
+
+    ``python -m`` puts the current folder first on ``sys.path``, the ``sumo-lc`` console script
+    does not: a user's ``mypkg/planner.py`` in the folder they run ``sumo-lc`` from would not
+    import. When its top-level package is not found on ``sys.path`` but is in the current
+    folder, the folder is appended to ``sys.path`` (for the rest of the process, so that the
+    package's own later imports work; sweep workers start in the same folder and do the same).
+    """
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as err:
+        top = module_name.partition(".")[0]
+        here = os.getcwd()
+        if err.name != top or here in sys.path or not (
+                os.path.isdir(os.path.join(here, top))
+                or os.path.isfile(os.path.join(here, f"{top}.py"))):
+            raise
+        sys.path.append(here)
+        importlib.invalidate_caches()
+        return importlib.import_module(module_name)
 
 
 def _entry_points() -> dict[str, str]:
