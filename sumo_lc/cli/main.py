@@ -60,19 +60,31 @@ def build_parser() -> argparse.ArgumentParser:
                     "plan, track with MPC, co-simulate in SUMO.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    _command(sub, "list", "sumo_lc.cli.scenarios:cmd_list", help="list the available scenarios")
+    _command(sub, "list", "sumo_lc.cli.scenarios:cmd_list", help="list the available scenarios",
+             description="The shipped scenarios (scenarios/*.toml), one a line: the name that "
+                         "--scenario takes and what it describes. --scenario also takes the "
+                         "path of your own TOML file.")
     _command(sub, "keys", "sumo_lc.cli.scenarios:cmd_keys",
-             help="document every scenario key (default, unit, range)")
+             help="document every scenario key (default, unit, range)",
+             description="Every key a scenario file or --set KEY=VALUE takes, with its "
+                         "default, SI unit, allowed range and meaning.")
 
     p = _command(sub, "plan", "sumo_lc.cli.plan:cmd_plan",
-                 help="plan a scenario's manoeuvre (no simulation)")
+                 help="plan a scenario's manoeuvre (no simulation)",
+                 description="Plan the scenario's lane change as the paper does (GA for the "
+                             "end point, SQP for the speeds) from its situation alone (no "
+                             "SUMO, no MPC) and print the plan; --plot draws Fig. 1-3.")
     add_scenario_args(p)
     p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
     p.add_argument("--plot", type=Path, metavar="FILE.png",
                    help="draw Fig. 1-3 (3-D curve, XY path, speed over X)")
 
     p = _command(sub, "run", "sumo_lc.cli.run:cmd_run",
-                 help="co-simulate a scenario in SUMO (the main job)")
+                 help="co-simulate a scenario in SUMO (the main job)",
+                 description="Run the scenario in SUMO with one controller driving the ego "
+                             "and write the run folder: timeseries.csv, kpis.csv, the resolved "
+                             "scenario.toml (which repeats the run), SUMO's outputs, a replay "
+                             "config and run.png; the KPIs are printed.")
     add_scenario_args(p)
     p.add_argument("--seed", type=int, help="SUMO and traffic seed (simulation.seed)")
     p.add_argument("--controller", metavar="NAME",
@@ -105,9 +117,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also write the frame at this simulation time as still-<T>s.png")
 
     p = _command(sub, "plot-family", "sumo_lc.cli.plan:cmd_plot_family",
-                 help="draw Fig. 5, 8, 9 (families of plans)")
+                 help="draw Fig. 5, 8, 9 (families of plans)",
+                 description="Plan the scenario's manoeuvre over families of situations "
+                             "(the paper's Fig. 5, 8 and 9) and draw them in one figure.")
     add_scenario_args(p)
-    p.add_argument("--out", type=Path, default=Path("plan_family.png"), metavar="FILE.png")
+    p.add_argument("--out", type=Path, default=Path("plan_family.png"), metavar="FILE.png",
+                   help="the figure file, its format from the extension (default "
+                        "plan_family.png in the current folder; a folder given gets "
+                        "plan_family.png inside it; the folder must exist)")
 
     p = _command(sub, "track", "sumo_lc.cli.track:cmd_track",
                  help="plan, then track both speed modes with MPC on the plant (no SUMO)",
@@ -152,7 +169,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="progress bar on stderr (auto: only on a terminal)")
 
     p = _command(sub, "report", "sumo_lc.cli.report:cmd_report",
-                 help="aggregate a sweep folder: summary tables, paired differences, plots")
+                 help="aggregate a sweep folder: summary tables, paired differences, plots",
+                 description="Read a sweep folder's rows and write summary.csv / summary.md "
+                             "(rates with Wilson intervals, KPI statistics per scenario, grid "
+                             "point and controller), paired.csv (differences on the same seeds "
+                             "in the same traffic world, with bootstrap intervals), the plots "
+                             "and report.html.")
     p.add_argument("sweep_dir", metavar="SWEEP_DIR", help="a folder made by 'sumo-lc sweep'")
     p.add_argument("--out", type=Path, metavar="DIR", help="where to write (default SWEEP_DIR)")
     p.add_argument("--no-plots", action="store_true", help="tables only")

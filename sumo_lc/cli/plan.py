@@ -16,6 +16,8 @@ from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.planning.planner import plan_manoeuvre
 
 PLAN_FIGURE_NAME = "plan.png"
+FAMILY_FIGURE_NAME = "plan_family.png"
+"""What ``plot-family --out`` writes by default (in the current folder, or in a folder given)."""
 """The file ``--plot DIR`` writes into an existing folder ``DIR``."""
 DEFAULT_FIGURE_SUFFIX = ".png"
 """The format of ``--plot NAME`` given without an extension (matplotlib's default too)."""
@@ -38,31 +40,37 @@ class PlotPathError(SumoLcError):
     """A ``--plot`` file that cannot be written: unknown format, missing or unusable folder."""
 
 
-def plot_target(path: Path, supported: dict[str, str]) -> Path:
+def plot_target(path: Path, supported: dict[str, str], option: str = "--plot",
+                default_name: str = PLAN_FIGURE_NAME) -> Path:
     """The file ``--plot PATH`` writes, checked before anything is planned.
 
-    An existing folder gets :data:`PLAN_FIGURE_NAME` inside it; a name without an extension
+    ``option`` names the option in the messages. An existing folder gets ``default_name``
+    (:data:`PLAN_FIGURE_NAME`) inside it; a name without an extension
     gets :data:`DEFAULT_FIGURE_SUFFIX`. ``supported`` maps the extensions the figure backend
     writes (without the dot) to their descriptions (matplotlib's
     ``FigureCanvasBase.get_supported_filetypes()``). Raises :class:`PlotPathError` for another
     extension, or a folder that does not exist or is not a folder.
     """
     if path.is_dir():
-        path = path / PLAN_FIGURE_NAME
+        path = path / default_name
     elif not path.suffix:
         path = path.with_suffix(DEFAULT_FIGURE_SUFFIX)
     extension = path.suffix.lower().removeprefix(".")
     if extension not in supported:
-        raise PlotPathError(f"--plot {path}: cannot write a '.{extension}' figure; allowed "
+        raise PlotPathError(f"{option} {path}: cannot write a '.{extension}' figure; allowed "
                             f"extensions: {', '.join(sorted(supported))}")
     parent = path.parent
+    too_long = next((part for part in path.parts if len(os.fsencode(part)) > 255), None)
+    if too_long is not None:
+        raise PlotPathError(f"{option} {str(path)[:60]}...: the name {too_long[:30]}... is "
+                            f"{len(os.fsencode(too_long))} bytes long; at most 255")
     if not parent.is_dir():
         what = "is not a folder" if parent.exists() else "does not exist"
-        raise PlotPathError(f"--plot {path}: the folder {parent} {what}")
+        raise PlotPathError(f"{option} {path}: the folder {parent} {what}")
     if path.is_dir():
-        raise PlotPathError(f"--plot {path}: is a folder, expected a file name")
+        raise PlotPathError(f"{option} {path}: is a folder, expected a file name")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise PlotPathError(f"--plot {path}: the folder {parent} is not writable")
+        raise PlotPathError(f"{option} {path}: the folder {parent} is not writable")
     return path
 
 
@@ -156,7 +164,8 @@ def cmd_plot_family(args: argparse.Namespace) -> int:
     """Fig. 5, 8 and 9: families of plans around the scenario."""
     from sumo_lc.plots import planning as figures  # the handler module stays light
 
+    target = plot_target(args.out, figure_formats(), "--out", FAMILY_FIGURE_NAME)
     scenario = planning_scenario(args, FAMILY_READS)
-    out = figures.plot_family(scenario.situation, road_planner(scenario), args.out)
+    out = figures.plot_family(scenario.situation, road_planner(scenario), target)
     print(f"plot written to {out}")
     return 0

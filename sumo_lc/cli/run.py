@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from datetime import datetime
 from pathlib import Path
@@ -78,6 +79,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         if any(parse_assignment(o)[0] == "simulation.seed" for o in overrides):
             raise ScenarioError("--seed and --set simulation.seed both give the seed: give one")
         overrides.append(f"simulation.seed={args.seed}")
+    if args.gui and sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ScenarioError("--gui needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is "
+                            "set: run without --gui (sumo-gui -c RUN_DIR/replay.sumocfg "
+                            "replays a run later), or under xvfb-run")
     scenario = load_scenario(args.scenario, overrides)
     controller, scenario = resolve(scenario, args.controller)
     _ = scenario.situation  # the planner's verdict on the situation, before any folder

@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import enum
+import os
 import shlex
 import subprocess
 import sys
@@ -46,6 +47,7 @@ class Setup(enum.Enum):
     READ_ONLY_SWEEP = "a finished sweep in sweep/, then its file system remounted read-only"
     LOCKED = "another sweep running with --out ./sweep"
     FAILED_ROWS = "the same sweep ran before into ./sweep and one job failed"
+    NO_DISPLAY = "no display: DISPLAY and WAYLAND_DISPLAY unset"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -136,6 +138,11 @@ CASES: tuple[BadInput, ...] = (
              "--plot a.xyz: cannot write a '.xyz' figure; allowed extensions: "),
     BadInput(("plan", "--scenario", "case1_72kmh", "--plot", "missing/plan.png"),
              "--plot missing/plan.png: the folder missing does not exist"),
+    BadInput(("plot-family", "--scenario", "case1_72kmh", "--out", "/nonexistent/y.png"),
+             "--out /nonexistent/y.png: the folder /nonexistent does not exist"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--gui", "--out", "run"),
+             "--gui needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set",
+             setup=Setup.NO_DISPLAY),
     # sweeps
     BadInput(("sweep", "--scenario", "case2_36kmh", "--seeds", "0-999999999"),
              "1,000,000,000 jobs (1,000,000,000 seed(s) x 1 scenario x grid point(s) x 1 "
@@ -306,6 +313,14 @@ def prepared(setup: Setup, folder: Path) -> Iterator[None]:
         return
     elif setup is Setup.FAILED_ROWS:
         finished_sweep(folder / "sweep", failed_seeds=(1,))
+    elif setup is Setup.NO_DISPLAY:
+        saved = {k: os.environ.pop(k) for k in ("DISPLAY", "WAYLAND_DISPLAY")
+                 if k in os.environ}
+        try:
+            yield
+        finally:
+            os.environ.update(saved)
+        return
     yield
 
 

@@ -1,5 +1,6 @@
 """`sumo-lc run` through the real entry point: the folder it writes and its one-line errors."""
 
+import argparse
 import errno
 import os
 import shutil
@@ -146,3 +147,26 @@ def test_a_run_folder_that_cannot_be_finished_stays_marked_incomplete(tmp_path, 
     assert main(["run", "--scenario", "case1_72kmh", "--set", "simulation.fcd=false",
                  "--no-figures", "--out", str(out)]) == 0
     assert not (out / "INCOMPLETE").exists()
+
+
+@pytest.mark.parametrize("command", ["run", "plan", "plot-family", "list", "keys", "sweep",
+                                     "report", "animate", "track"])
+def test_every_command_describes_itself_in_help(command: str) -> None:
+    from sumo_lc.cli.main import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    p = sub.choices[command]
+    assert p.description and len(p.description) > 40, command
+    for action in p._actions:
+        if action.option_strings and action.dest != "help":
+            assert action.help, f"{command} {action.option_strings[0]} has no help"
+
+
+def test_plot_family_out_states_its_default() -> None:
+    from sumo_lc.cli.main import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    out = next(a for a in sub.choices["plot-family"]._actions if a.dest == "out")
+    assert "default plan_family.png" in out.help
