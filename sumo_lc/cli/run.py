@@ -11,6 +11,7 @@ from pathlib import Path
 from sumo_lc.cli.folders import prepare_out_folder
 from sumo_lc.config.scenario import Scenario, load_scenario, parse_assignment
 from sumo_lc.controllers.registry import ControllerRef, resolve
+from sumo_lc.cosim.outputs import INCOMPLETE_MARKER
 from sumo_lc.cosim.run import run_scenario
 from sumo_lc.errors import InfeasiblePlanError, ScenarioError, SolverError, SumoLcError
 from sumo_lc.kpi.outcomes import Outcome
@@ -19,8 +20,6 @@ RUN_FILES = ("timeseries.csv", "kpis.csv", "scenario.toml", "routes.rou.xml", "f
              "ssm.xml", "collisions.xml", "replay.sumocfg", "vtypes.add.xml", "sumo.log",
              "run.png", "plan.png", "run.mp4", "run.gif")
 """The files a run folder may hold: removed before a run writes into an existing folder."""
-INCOMPLETE_MARKER = "INCOMPLETE"
-"""A file in a run folder that is being written, or whose writing failed: removed last."""
 
 
 class RunFolderError(SumoLcError):

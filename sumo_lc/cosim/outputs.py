@@ -22,6 +22,8 @@ from sumo_lc.config.scenario import Scenario
 from sumo_lc.cosim.sumo.facade import SumoOptions
 from sumo_lc.kpi.run import RunKpis
 
+INCOMPLETE_MARKER = "INCOMPLETE"
+"""A file in a run folder that is being written, or whose writing failed: removed last."""
 REPLAY_CONFIG = "replay.sumocfg"
 REPLAY_OPTIONS = (
     ("insertion-checks", "none"),

@@ -36,6 +36,7 @@ import contextlib
 import dataclasses
 import enum
 import math
+import os
 import time
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -58,6 +59,7 @@ from matplotlib.textpath import TextPath, text_to_path
 from matplotlib.transforms import Affine2D, IdentityTransform
 
 from sumo_lc.config.scenario import Scenario, load_scenario
+from sumo_lc.cosim.outputs import INCOMPLETE_MARKER
 from sumo_lc.errors import SumoLcError
 from sumo_lc.kpi.labels import axis_label, unit
 from sumo_lc.kpi.run import kinematics_from_positions
@@ -89,6 +91,11 @@ X264_PRESET, X264_CRF = "ultrafast", 25
 _DPI = 100
 MP4_NAME, GIF_NAME = "run.mp4", "run.gif"
 MPS_TO_KMH = 3.6
+
+
+TRACE_MATCH_M = 0.05
+"""How far apart (mean over the steps) the ego of ``fcd.xml`` and of ``timeseries.csv`` may be
+[m]: fcd.xml rounds positions to 0.01 m."""
 
 
 class AnimationError(SumoLcError):
@@ -281,6 +288,9 @@ def load_run(folder: Path | str) -> RunData:
     folder = Path(folder)
     if not folder.is_dir():
         raise AnimationError(f"{folder}: no such run folder")
+    if (folder / INCOMPLETE_MARKER).exists():
+        raise AnimationError(f"{folder}: the run folder is incomplete ({INCOMPLETE_MARKER} marks "
+                             "it: its run failed or is still being written); run it again")
     ts = pd.read_csv(_need(folder, "timeseries.csv", "the ego's record"))
     scenario = load_scenario(_need(folder, "scenario.toml", "the resolved scenario"))
     fcd = _need(folder, "fcd.xml", "every vehicle's pose; runs with simulation.fcd=false "
@@ -291,7 +301,8 @@ def load_run(folder: Path | str) -> RunData:
         raise AnimationError(f"{folder}/timeseries.csv: no rows")
     ego = trace.ids.index(EGO_ID)
     w = scenario.road.lane_width
-    # the FCD labels a step by its start, timeseries.csv by its end: align on the ego's centre
+    # one clock for both files; the alignment on the ego's centre also reads folders of
+    # runs whose timeseries.csv was stamped a step later, and finds an fcd.xml of another run
     shift = scenario.ego.cg_to_front - 0.5 * scenario.ego.length  # CoM -> footprint centre
     ts_cx = (ts["sumo_ego_x"].to_numpy(float)
              + shift * np.cos(ts["ego_heading"].to_numpy(float)))
@@ -303,6 +314,15 @@ def load_run(folder: Path | str) -> RunData:
         err = np.nanmean(np.abs(trace.x_m[steps[ok], ego] - ts_cx[ok])) if ok.any() else math.inf
         if err < best:
             best, step_offset = err, candidate
+    if not best <= TRACE_MATCH_M:
+        raise AnimationError(f"{folder}: fcd.xml does not trace the ego of timeseries.csv (its "
+                             f"centre {best:.3g} m away on average, at most {TRACE_MATCH_M} m): "
+                             "the two files are from different runs")
+    dt = scenario.simulation.step_length
+    trace_end = float(trace.time_s[-1]) - step_offset * dt
+    if ts_t[-1] < trace_end - 1.5 * dt:
+        raise AnimationError(f"{folder}: timeseries.csv ends at {ts_t[-1]:g} s, fcd.xml at "
+                             f"{trace_end:g} s: the record is cut short")
     first = int(np.flatnonzero(np.isfinite(trace.y_m[:, ego]))[0])
     lane_index = int(ts["lane_index"].iloc[0]) if "lane_index" in ts else 0
     lane0_y = float(trace.y_m[first, ego]) - lane_index * w
@@ -804,8 +824,8 @@ def render(data: RunData, *, mp4: Path | None = None, gif: Path | None = None,
     fig = build_figure(data, blit=blit)
     canvas = fig.fig.canvas
     gif_every = max(1, math.ceil(fps / GIF_FPS - 1e-9))
-    still_frame = (None if still is None or still_at_s is None
-                   else int(np.argmin(np.abs(t[rows] - still_at_s))))
+    still_row = (None if still is None or still_at_s is None
+                 else int(np.argmin(np.abs(t - still_at_s))))
     writers: list[tuple[_FrameWriter, Path, int]] = []
     if mp4 is not None:
         writers.append((Mp4Writer(fps), mp4, 1))
@@ -829,8 +849,10 @@ def render(data: RunData, *, mp4: Path | None = None, gif: Path | None = None,
                 for writer, _, every in writers:
                     if k % every == 0:
                         writer.grab_frame()
-                if k == still_frame and still is not None:
-                    _save_still(canvas, still)
+        if still_row is not None and still is not None:  # the step asked for, not a frame's
+            draw_frame(fig, data, still_row)
+            canvas.draw()
+            _save_still(canvas, still)
     finally:
         plt.close(fig.fig)
     return RenderStats(len(rows), time.perf_counter() - start)
@@ -853,9 +875,37 @@ def animate_run(folder: Path | str, *, gif: bool = False, fps: float = DEFAULT_F
         raise AnimationError(f"fps = {fps:g}, speed = {speed:g}: both must be > 0")
     folder = Path(folder)
     data = load_run(folder)
+    t = data.ts["time"].to_numpy(float)
+    step = data.scenario.simulation.step_length
+    if fps / speed > 1.0 / step + 1e-9:
+        raise AnimationError(
+            f"--fps {fps:g} at --speed {speed:g} asks for {fps / speed:g} frames per simulated "
+            f"second; the run has {1.0 / step:g} (one a step of {step:g} s): at most --fps "
+            f"{speed / step:g}")
+    if still_at_s is not None and not (t[0] - 1e-9 <= still_at_s <= t[-1] + 1e-9):
+        raise AnimationError(f"--still {still_at_s:g}: expected a time in [{t[0]:g}, "
+                             f"{t[-1]:g}] s, the run's record")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise AnimationError(f"{folder}: the run folder is not writable")
     mp4_path = folder / MP4_NAME if mp4 else None
     gif_path = folder / GIF_NAME if gif else None
-    still = None if still_at_s is None else folder / f"still-{still_at_s:g}s.png"
-    render(data, mp4=mp4_path, gif=gif_path, still=still, still_at_s=still_at_s, fps=fps,
-           speed=speed)
-    return [p for p in (mp4_path, gif_path, still) if p is not None]
+    still = None
+    if still_at_s is not None:
+        drawn = float(t[int(np.argmin(np.abs(t - still_at_s)))])
+        still = folder / f"still-{drawn:g}s.png"
+    finals = [p for p in (mp4_path, gif_path, still) if p is not None]
+    partial = {p: p.with_name(f".{p.stem}-partial{p.suffix}") for p in finals}
+    try:
+        render(data, mp4=partial.get(mp4_path) if mp4_path else None,
+               gif=partial.get(gif_path) if gif_path else None,
+               still=partial.get(still) if still else None, still_at_s=still_at_s, fps=fps,
+               speed=speed)
+        for final in finals:  # the good files of an earlier call stay until these are whole
+            os.replace(partial[final], final)
+    except OSError as err:
+        raise AnimationError(f"{folder}: cannot write the animation "
+                             f"({err.strerror or err}); the files there are unchanged") from None
+    finally:
+        for path in partial.values():
+            path.unlink(missing_ok=True)
+    return finals

@@ -113,3 +113,89 @@ def test_no_writer_is_a_one_line_error(short_runs, monkeypatch, capsys):
         animation.render(load_run(short_runs["case1"]), mp4=short_runs["case1"] / "x.mp4")
     assert main(["animate", str(short_runs["case1"])]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+@pytest.mark.parametrize("still, message", [
+    ("99", "--still 99: expected a time in [0, 1.98] s"),
+    ("-1", "--still -1: expected a time in [0, 1.98] s"),
+    ("nan", "--still nan: expected a time in [0, 1.98] s"),
+])
+def test_a_still_outside_the_record_is_refused(short_runs, tmp_path, capsys, still, message):
+    folder = tmp_path / "run"
+    shutil.copytree(short_runs["case1"], folder)
+    assert main(["animate", str(folder), "--still", still]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err
+    assert not list(folder.glob("*.mp4")) and not list(folder.glob("still-*"))
+
+
+def test_a_still_shows_the_step_asked_for(short_runs, tmp_path, monkeypatch):
+    """--still 1.22 is drawn at t = 1.22 s (a step), not at the nearest 25 fps frame."""
+    folder = tmp_path / "run"
+    shutil.copytree(short_runs["case1"], folder)
+    drawn: list[float] = []
+    real = animation.draw_frame
+
+    def spy(fig, data, row):
+        drawn.append(float(data.ts["time"].iloc[row]))
+        return real(fig, data, row)
+
+    monkeypatch.setattr(animation, "draw_frame", spy)
+    written = animation.animate_run(folder, still_at_s=1.22, mp4=False)
+    assert written == [folder / "still-1.22s.png"]
+    assert drawn[-1] == pytest.approx(1.22)
+
+
+def test_animate_refuses_an_incomplete_cut_or_foreign_folder(short_runs, tmp_path, capsys):
+    def copy(name):
+        folder = tmp_path / name
+        shutil.copytree(short_runs["case1"], folder)
+        return folder
+
+    incomplete = copy("incomplete")
+    (incomplete / "INCOMPLETE").write_text("")
+    cut = copy("cut")
+    ts = pd.read_csv(cut / "timeseries.csv")
+    ts.iloc[: len(ts) // 2].to_csv(cut / "timeseries.csv", index=False)
+    foreign = copy("foreign")
+    shutil.copy(short_runs["dense"] / "fcd.xml", foreign / "fcd.xml")
+    for folder, said in ((incomplete, "the run folder is incomplete (INCOMPLETE marks it"),
+                         (cut, "the record is cut short"),
+                         (foreign, "the two files are from different runs")):
+        before = {p.name for p in folder.iterdir()}
+        assert main(["animate", str(folder)]) == 2, folder
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and said in err, err
+        assert {p.name for p in folder.iterdir()} == before
+
+
+def test_an_interrupted_or_failed_animation_leaves_the_good_files(short_runs, tmp_path,
+                                                                  monkeypatch, capsys):
+    folder = tmp_path / "run"
+    shutil.copytree(short_runs["case1"], folder)
+    (folder / "run.mp4").write_bytes(b"the good one")
+
+    def interrupted(*args, **kwargs):
+        kwargs["mp4"].write_bytes(b"half")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(animation, "render", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        animation.animate_run(folder)
+    assert (folder / "run.mp4").read_bytes() == b"the good one"
+    assert sorted(p.name for p in folder.iterdir() if "partial" in p.name) == []
+
+    def disk_full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(animation, "render", disk_full)
+    assert main(["animate", str(folder)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err
+    assert (folder / "run.mp4").read_bytes() == b"the good one"
+
+
+def test_more_frames_than_steps_are_refused(short_runs, capsys):
+    assert main(["animate", str(short_runs["case1"]), "--fps", "100000"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "at most --fps 50" in err
