@@ -15,6 +15,7 @@ import os
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
@@ -224,8 +225,25 @@ def _interrupt_after_imports() -> Iterator[None]:
         raise KeyboardInterrupt
 
 
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, file: object = None, line: str | None = None) -> None:
+    """Print a warning as one ``sumo-lc: warning: ...`` line (``note`` for the cache's
+    notices), not Python's two lines of file, line number and source."""
+    text = " ".join(str(message).split()).removeprefix("sumo-lc: ")
+    kind = "note" if category.__name__ == "CacheNotice" else "warning"
+    print(f"sumo-lc: {kind}: {text}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``sumo-lc``; returns the process exit code."""
+    shown, warnings.showwarning = warnings.showwarning, _one_line_warning
+    try:
+        return _main(argv)
+    finally:
+        warnings.showwarning = shown
+
+
+def _main(argv: Sequence[str] | None) -> int:
     try:
         with _interrupt_after_imports():
             args = build_parser().parse_args(argv)

@@ -80,6 +80,7 @@ from sumo_lc.control.solver_cache import (
     SolverKey,
     distribution_version,
     machine_tag,
+    notice_background_compile,
     settings_fields,
     source_digest,
 )
@@ -472,8 +473,8 @@ def load_qp_step(
             if mine and data is None:
                 if cache.compile_when is CompileWhen.NOW:
                     data, sx_data = _compile(cache, lib_name, config, vehicle)
-                else:
-                    compile_in_background(config, vehicle, cache)
+                elif compile_in_background(config, vehicle, cache) is not None:
+                    notice_background_compile(cache.folder)
         if data is not None:
             return qp_step_function(data, config), SolverSource(True, False, _since(t0))
     step_name = key.file_name(QP_STEP_NAME, ".casadi")

@@ -11,9 +11,13 @@ their results as files, named by a digest of everything that determines them
 Every entry is written to a temporary file in the same folder, then renamed over its name
 (``os.replace``, atomic): concurrent writers of one entry (sweep workers) never leave a
 partial file, the last rename wins and each content is complete. Each file ends with a
-trailer (SHA-256 digest of the content, then a magic tag); :meth:`SolverCache.read` verifies
-it and treats a damaged, truncated or unreadable entry as missing (the caller rebuilds and
-overwrites it). A folder that cannot be written means no caching, with one warning.
+trailer (SHA-256 digest of the entry's name and content, then a magic tag);
+:meth:`SolverCache.read` verifies it and treats a damaged, truncated or unreadable entry as
+missing (the caller rebuilds and overwrites it). The digest covers the name, and the name the
+digest of the entry's key: an entry of another key copied or renamed under a name (a compiled
+library of other settings) fails the check like a damaged one, whatever it holds. A folder
+that cannot be written means no caching, with one warning. The lock file of an entry
+(:meth:`SolverCache.exclusive`) is removed by the process that held it.
 
 The module knows files and bytes only (no CasADi), so that ``sumo-lc cache`` stays light; the
 MPC decides what an entry holds. C compilation (:meth:`SolverCache.compile_entry`)
@@ -171,16 +175,34 @@ class CacheInfo:
     """Total size of all its files (entries, locks, leftovers of interrupted writes) [B]."""
 
 
-def _with_trailer(payload: bytes) -> bytes:
-    return payload + hashlib.sha256(payload).digest() + _MAGIC
+def _entry_digest(name: str, payload: bytes) -> bytes:
+    return hashlib.sha256(name.encode() + b"\x00" + payload).digest()
 
 
-def _verified(data: bytes) -> bytes | None:
-    """The payload of a file's bytes if its trailer checks out, else None."""
+def _with_trailer(name: str, payload: bytes) -> bytes:
+    return payload + _entry_digest(name, payload) + _MAGIC
+
+
+def _verified(name: str, data: bytes) -> bytes | None:
+    """The payload of entry ``name``'s bytes if its trailer checks out (written as that
+    entry, whole), else None."""
     if len(data) < _TRAILER_SIZE or not data.endswith(_MAGIC):
         return None
     payload, digest = data[:-_TRAILER_SIZE], data[-_TRAILER_SIZE : -len(_MAGIC)]
-    return payload if hashlib.sha256(payload).digest() == digest else None
+    return payload if _entry_digest(name, payload) == digest else None
+
+
+class CacheNotice(UserWarning):
+    """What the cache does that a user waits for or wonders about (not a problem): the
+    command line prints it as one ``sumo-lc: note:`` line."""
+
+
+def notice_background_compile(folder: Path) -> None:
+    """Say, once per process that starts one, that the solver compiles in the background."""
+    warnings.warn(
+        f"compiling the MPC solver to C in the background (about 15 s, once per machine and "
+        f"settings, into {folder}); until it is done, runs use CasADi's virtual machine "
+        "(the same numbers, slower steps)", CacheNotice, stacklevel=3)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -228,7 +250,7 @@ class SolverCache:
             data = self.path(name).read_bytes()
         except OSError:
             return None
-        return _verified(data)
+        return _verified(name, data)
 
     def verified_path(self, name: str) -> Path | None:
         """The file of entry ``name`` if it is complete and undamaged (its trailer checks
@@ -244,7 +266,7 @@ class SolverCache:
             self.folder.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(dir=self.folder, prefix=f".{name}.", suffix=".tmp")
             with os.fdopen(fd, "wb") as out:
-                out.write(_with_trailer(payload))
+                out.write(_with_trailer(name, payload))
             os.chmod(tmp, 0o644)
             os.replace(tmp, self.path(name))
             return self.path(name)
@@ -280,21 +302,28 @@ class SolverCache:
         """Try to hold the lock of entry ``name`` without waiting (an advisory ``flock``,
         released when the block ends or the process dies): yields True if this process holds
         it, False if another one does (or no lock file can be made)."""
+        lock = self.path(name + LOCK_SUFFIX)
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            fd = os.open(self.path(name + LOCK_SUFFIX), os.O_RDWR | os.O_CREAT, 0o644)
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError:
             yield False
             return
+        held = False
         try:
             try:
                 if fcntl is not None:
                     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                held = True
             except OSError:
                 yield False
                 return
             yield True
         finally:
+            if held:  # no 0-byte lock file stays behind (another process that opened it
+                # meanwhile locks a removed file: at worst two compile, each atomically)
+                with contextlib.suppress(OSError):
+                    lock.unlink()
             os.close(fd)  # releases the lock
 
     # ------------------------------------------------------------------ compiling

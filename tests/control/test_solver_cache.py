@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing
 import warnings
+import shutil
 from pathlib import Path
 
 import casadi as ca
@@ -31,6 +32,7 @@ from sumo_lc.control.solver_cache import (
     CACHE_DIR_ENV,
     CODEGEN_ENV,
     SolverCache,
+    SolverKey,
     cache_info,
     clear_cache,
     default_cache_dir,
@@ -373,11 +375,13 @@ def test_info_and_clear(cache_dir: Path) -> None:
     cache.write("a.casadi", b"x" * 10)
     cache.write("b.c", b"int x;")
     (cache_dir / "unrelated.txt").write_text("not ours")
-    with cache.exclusive("b.so"):
-        pass
+    with cache.exclusive("b.so") as mine:
+        assert mine and (cache_dir / "b.so.lock").exists()
+        (cache_dir / "c.so.lock").write_text("")  # another process's, held or left behind
+    assert not (cache_dir / "b.so.lock").exists()  # the holder removes its lock file
     info = cache_info()
     assert info.entries == 2 and info.bytes > 16
-    assert clear_cache() == 3  # two entries and the lock file
+    assert clear_cache() == 3  # two entries and the other lock file
     assert cache_info().entries == 0
     assert (cache_dir / "unrelated.txt").exists()
 
@@ -408,3 +412,45 @@ def test_trailer_detects_every_kind_of_damage(tmp_path: Path) -> None:
         path.write_bytes(bad)
         assert cache.read("p.casadi") is None
     assert cache.read("missing.casadi") is None
+
+
+def test_an_entry_of_another_key_under_an_entry_name_is_refused(tmp_path: Path) -> None:
+    """A compiled library (or any entry) of other settings copied under an entry's name is
+    not loaded: the trailer binds the content to the name it was written as, and the name to
+    its key's digest."""
+    cache = SolverCache(tmp_path / "c")
+    a, b = SolverKey.of({"horizon": 20}), SolverKey.of({"horizon": 30})
+    name_a, name_b = a.file_name("qp_data", ".so"), b.file_name("qp_data", ".so")
+    cache.write(name_b, b"library built for horizon 30")
+    shutil.copy(cache.path(name_b), cache.path(name_a))
+    assert cache.read(name_b) == b"library built for horizon 30"
+    assert cache.read(name_a) is None and cache.verified_path(name_a) is None
+
+
+def test_the_first_run_says_the_solver_compiles_in_the_background(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A process that starts the background compilation says so, once, as one line; the
+    lock it held for that is gone afterwards."""
+    import warnings
+
+    from sumo_lc.cli.main import _one_line_warning
+    from sumo_lc.control import mpc
+    from sumo_lc.control.solver_cache import CacheNotice, CompileWhen
+
+    started: list[object] = []
+    monkeypatch.setattr(mpc, "compile_in_background",
+                        lambda *args: started.append(args) or object())
+    cache = SolverCache(tmp_path / "c", compile_when=CompileWhen.BACKGROUND)
+    with pytest.warns(CacheNotice, match="compiling the MPC solver to C in the background") as w:
+        load_qp_step(SMALL, VEHICLE, cache)
+    assert len(started) == 1 and len(w) == 1
+    assert not list((tmp_path / "c").glob("*.lock"))
+    _one_line_warning(w[0].message, w[0].category, w[0].filename, w[0].lineno)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("sumo-lc: note: compiling the MPC solver")
+    with warnings.catch_warnings():
+        _one_line_warning(RuntimeWarning("sumo-lc: cannot write the MPC solver cache in /x\n"
+                                         "(Permission denied)"), RuntimeWarning, "f.py", 1)
+    assert capsys.readouterr().err == ("sumo-lc: warning: cannot write the MPC solver cache in "
+                                       "/x (Permission denied)\n")
