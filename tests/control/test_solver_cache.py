@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing
-import warnings
 import shutil
+import warnings
 from pathlib import Path
 
 import casadi as ca
