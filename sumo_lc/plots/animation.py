@@ -371,7 +371,9 @@ class _Labels:
     about 1 ms per label per frame)."""
 
     def __init__(self, ax: plt.Axes, size_pt: float) -> None:
+        self.ax = ax
         self.size_pt = size_pt
+        self.half_widths: dict[str, float] = {}
         self.scale = _DPI / 72.0  # outlines in points -> pixels
         self.font = FontProperties(size=size_pt)
         self.outlines: dict[str, MplPath] = {}
@@ -388,11 +390,22 @@ class _Labels:
             ext = path.get_extents()
             place = Affine2D().translate(-0.5 * (ext.x0 + ext.x1), 2.0).scale(self.scale)
             self.outlines[text] = place.transform_path(path)
+            self.half_widths[text] = 0.5 * (ext.x1 - ext.x0) * self.scale
         return self.outlines[text]
 
     def show(self, texts: Sequence[str], xy: np.ndarray) -> None:
+        """The ids at their anchors, each moved along x as far as needed to stay whole inside
+        the axes (an id near the edge of the view is not cut)."""
         self.collection.set_paths([self.outline(t) for t in texts])
-        self.collection.set_offsets(xy.reshape(-1, 2))
+        xy = xy.reshape(-1, 2)
+        if len(texts):
+            px = self.ax.transData.transform(xy)
+            box = self.ax.bbox
+            half = np.array([self.half_widths[t] for t in texts])
+            px[:, 0] = np.clip(px[:, 0], box.x0 + half, np.maximum(box.x0 + half,
+                                                                    box.x1 - half))
+            xy = self.ax.transData.inverted().transform(px)
+        self.collection.set_offsets(xy)
 
 
 class _Readout:
@@ -508,14 +521,15 @@ def build_figure(data: RunData, *, blit: bool = True) -> AnimationFigure:
     ov.set_title(f"every vehicle within {VIEW_RANGE_M:g} m (lateral scale x{stretch:.1f}); "
                  "the box: the close-up's window", fontsize=8, loc="left")
     ov.set_ylabel(axis_label("road_y"), fontsize=7)
+    ov.set_xlabel("x relative to the ego [m]", fontsize=7, labelpad=0)
     ov.tick_params(labelsize=7)
     ov.add_patch(Rectangle((-CLOSE_UP_BEHIND_M, -w / 2 - 0.8), CLOSE_UP_BEHIND_M + CLOSE_UP_AHEAD_M,
                            data.n_lanes * w + 1.6, fill=False, ls="--", lw=0.8, color="0.3",
                            zorder=5))
 
-    cu = fig.add_axes((left, 0.43, right - left, 0.2))
+    cu = fig.add_axes((left, 0.43, right - left, 0.19))
     cu_w_m = CLOSE_UP_BEHIND_M + CLOSE_UP_AHEAD_M
-    cu_h_m = cu_w_m * (0.2 * height_px) / ((right - left) * width_px)
+    cu_h_m = cu_w_m * (0.19 * height_px) / ((right - left) * width_px)
     road_h = data.n_lanes * w
     close_up = _view(cu, data, -CLOSE_UP_BEHIND_M, CLOSE_UP_AHEAD_M,
                      max(0.5, (cu_h_m - road_h) / 2), 7.5)
@@ -838,21 +852,23 @@ def render(data: RunData, *, mp4: Path | None = None, gif: Path | None = None,
             canvas.draw()
             background = canvas.copy_from_bbox(fig.fig.bbox) if blit else None
             animated = fig.animated()
-            for k, row in enumerate(rows):
-                draw_frame(fig, data, int(row))
+            def show(row: int) -> None:
+                draw_frame(fig, data, row)
                 if blit:
                     canvas.restore_region(background)
                     for artist in animated:
                         fig.fig.draw_artist(artist)
                 else:
                     canvas.draw()
+
+            for k, row in enumerate(rows):
+                show(int(row))
                 for writer, _, every in writers:
                     if k % every == 0:
                         writer.grab_frame()
-        if still_row is not None and still is not None:  # the step asked for, not a frame's
-            draw_frame(fig, data, still_row)
-            canvas.draw()
-            _save_still(canvas, still)
+            if still_row is not None and still is not None:  # the step asked, not a frame's
+                show(still_row)
+                _save_still(canvas, still)
     finally:
         plt.close(fig.fig)
     return RenderStats(len(rows), time.perf_counter() - start)

@@ -120,7 +120,8 @@ def kpi_boxplots_figure(report: Report, kpis: Sequence[str]) -> plt.Figure:
     handles += [Line2D([], [], color="k", lw=1.8, label="median"),
                 Line2D([], [], ls="none", marker="o", ms=3, color="0.5", mec="k", mew=0.4,
                        label="one run")]
-    _figure_legend(fig, handles, title="box: p25-p75, whiskers 1.5 IQR")
+    # below the panels: a legend beside them meets the figure's title when the title is long
+    _figure_legend(fig, handles, title="box: p25-p75, whiskers 1.5 IQR", below=True)
     fig.suptitle("KPIs per controller (ok runs, finite values)")
     return fig
 
@@ -223,9 +224,19 @@ def kpi_vs_grid_figure(report: Report, key: str, kpis: Sequence[str]) -> plt.Fig
     fig, axes = plt.subplots(len(panels), 1, figsize=(7.0, 2.6 * len(panels)), sharex=True,
                              squeeze=False, layout="constrained")
     handles = []
-    for (controller, *rest), group in s.groupby(["controller", *others], sort=False):
+    groups = list(s.groupby(["controller", *others], sort=False))
+    values = pd.to_numeric(s[key], errors="coerce").to_numpy(dtype=float)
+    finite = values[np.isfinite(values)]
+    span = float(np.ptp(finite)) if finite.size > 1 else 1.0
+    # lines of equal values would hide each other: each its marker, style and a small shift
+    dodge = 0.012 * (span or 1.0)
+    markers, styles = "osD^vP*X", ("-", "--", "-.", ":")
+    thin = False
+    for g, ((controller, *rest), group) in enumerate(groups):
         group = group.sort_values(key)
-        x = pd.to_numeric(group[key], errors="coerce").to_numpy(dtype=float)
+        x = (pd.to_numeric(group[key], errors="coerce").to_numpy(dtype=float)
+             + (g - (len(groups) - 1) / 2) * dodge)
+        n_ok = group["n_ok"].to_numpy(dtype=float)
         name = controller + "".join(f", {k}={v}" for k, v in zip(others, rest, strict=True))
         for k, (ax, panel) in enumerate(zip(axes[:, 0], panels, strict=True)):
             if panel == "collision_rate":
@@ -234,8 +245,15 @@ def kpi_vs_grid_figure(report: Report, key: str, kpis: Sequence[str]) -> plt.Fig
             else:
                 mid, low, high = (group[f"{panel}_{sfx}"].to_numpy(dtype=float)
                                   for sfx in ("median", "p5", "p95"))
-            (line,) = ax.plot(x, mid, marker="o", label=name, clip_on=False, zorder=3)
-            ax.fill_between(x, low, high, color=line.get_color(), alpha=0.15, lw=0)
+            (line,) = ax.plot(x, mid, marker=markers[g % len(markers)],
+                              ls=styles[g % len(styles)], label=name, clip_on=False, zorder=3,
+                              ms=5, mfc="none" if g % 2 else None)
+            # a band from fewer than 2 runs says nothing (p5 = p95; a Wilson interval of one
+            # run spans 0-0.8): drawn only where a point has 2 or more
+            enough = n_ok >= 2
+            thin |= bool((~enough).any())
+            ax.fill_between(x, low, high, where=enough, color=line.get_color(), alpha=0.15,
+                            lw=0)
             if k == 0:
                 handles.append(line)
     for ax, panel in zip(axes[:, 0], panels, strict=True):
@@ -243,7 +261,8 @@ def kpi_vs_grid_figure(report: Report, key: str, kpis: Sequence[str]) -> plt.Fig
                       else f"{label(panel)}\n(median, p5-p95) [{unit(panel)}]", fontsize=9)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_ylim(-0.04, 1.04)
-    handles.append(Patch(color="0.5", alpha=0.3, label="band: p5-p95 (rate: 95 % Wilson)"))
+    handles.append(Patch(color="0.5", alpha=0.3, label="band: p5-p95 (rate: 95 % Wilson)"
+                         + ("; none where a point has one run" if thin else "")))
     _figure_legend(fig, handles, below=True)
     axes[-1, 0].set_xlabel(axis_label(key))
     fig.suptitle(f"KPIs against {label(key)}")

@@ -192,3 +192,53 @@ def test_the_track_plot_shows_both_paths(figures):
     assert len(marked[0].get_xdata()) == 5 and not math.isclose(  # one a second, t = 0..4 s
         marked[0].get_xdata()[1], marked[1].get_xdata()[1])
     _assert_units(fig)
+
+
+def _overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_the_box_plots_title_clears_their_legend(report, figures):
+    fig = report_plots.kpi_boxplots_figure(report, main_kpis(report))
+    figures.append(fig)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    title = fig._suptitle.get_window_extent(renderer)
+    assert not _overlap(title, fig.legends[0].get_window_extent(renderer))
+
+
+def test_kpi_vs_grid_with_one_run_a_point_draws_no_band_and_no_hidden_line(figures):
+    """Two controllers with equal values, one seed per grid point: no band (one run says
+    nothing of a spread; its Wilson interval spans 0-0.8), and both lines visible."""
+    runs = _runs()
+    runs = runs[runs["seed"] == 1].assign(min_ttc_leader_s=2.0)
+    fig = report_plots.kpi_vs_grid_figure(build_report(runs, seed=1, n_resamples=10), FLOW,
+                                          ("min_ttc_leader_s",))
+    figures.append(fig)
+    for ax in fig.axes:
+        bands = [c for c in ax.collections if c.get_paths()]
+        assert all(len(p.vertices) == 0 for c in bands for p in c.get_paths()), ax.get_ylabel()
+        a, b = [line for line in ax.lines if line.get_label() in ("bezier-variable",
+                                                                   "sumo-lc2013")]
+        np.testing.assert_array_equal(a.get_ydata(), b.get_ydata())
+        assert not np.array_equal(a.get_xdata(), b.get_xdata())  # shifted apart
+        assert (a.get_marker(), a.get_linestyle()) != (b.get_marker(), b.get_linestyle())
+    assert "none where a point has one run" in " ".join(
+        t.get_text() for t in fig.legends[0].get_texts())
+
+
+def test_the_animation_labels_its_overview_and_keeps_ids_inside(short_runs):
+    from sumo_lc.plots.animation import VIEW_RANGE_M, build_figure, load_run
+
+    data = load_run(short_runs["dense"])
+    fig = build_figure(data, blit=False)
+    try:
+        view = fig.overview
+        assert view.ax.get_xlabel() == "x relative to the ego [m]"
+        view.labels.show(["traffic_lane1.12345"], np.array([[VIEW_RANGE_M - 1.0, 0.0]]))
+        fig.fig.canvas.draw()
+        offset = view.ax.transData.transform(view.labels.collection.get_offsets()[0])
+        extent = view.labels.collection.get_paths()[0].get_extents()
+        assert offset[0] + extent.x1 <= view.ax.bbox.x1 + 0.5
+    finally:
+        plt.close(fig.fig)
