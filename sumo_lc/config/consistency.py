@@ -10,7 +10,8 @@ the scenario: the loader importing them would close an import cycle.
 
 from __future__ import annotations
 
-from sumo_lc.config.sections import MonitorConfig, SimulationConfig
+from sumo_lc.config.sections import EgoConfig, MonitorConfig, SimulationConfig
+from sumo_lc.config.traffic import TrafficConfig
 from sumo_lc.errors import ParameterError, ScenarioError
 from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.units import GRAVITY_MPS2
@@ -22,7 +23,8 @@ _TOLERANCE = 1e-12
 
 def check_across_sections(origin: str, *, monitor: MonitorConfig, vehicle: VehicleParams,
                           planner: PlannerConfig, simulation: SimulationConfig,
-                          plant: PlantConfig, **_other_sections: object) -> None:
+                          plant: PlantConfig, ego: EgoConfig, traffic: TrafficConfig,
+                          **_other_sections: object) -> None:
     """Raise :class:`~sumo_lc.errors.ScenarioError` (one line naming both keys, their values
     and what is allowed, prefixed with ``origin``) on the first of the following; the
     sections come by name (``check_across_sections(origin, **sections)``):
@@ -34,8 +36,18 @@ def check_across_sections(origin: str, *, monitor: MonitorConfig, vehicle: Vehic
     * a ``[plant]`` that makes an implausible vehicle of ``[vehicle]``
       (:func:`~sumo_lc.vehicle.mismatch.plant_params`);
     * ``planner.replan_period`` > 0 but shorter than ``simulation.step_length``, the control
-      period at which re-plans can happen.
+      period at which re-plans can happen;
+    * ``simulation.step_length`` not a whole number of milliseconds (SUMO's clock: it would
+      step another length than the plant integrates), or below 1 ms;
+    * ``traffic.action_step_s`` not 0 and not a whole multiple of the step (SUMO would round
+      it silently);
+    * ``simulation.settle_time`` not shorter than ``simulation.duration`` (every run would
+      end ``timeout``);
+    * a wheelbase (``vehicle.cg_to_front_axle`` + ``cg_to_rear_axle``) whose axles lie
+      outside the ego's body (``ego.length``, ``ego.cg_to_front``).
     """
+    _check_clock(origin, simulation, traffic)
+    _check_body(origin, vehicle, ego)
     try:
         plant_params(vehicle, plant)
     except ParameterError as err:
@@ -81,3 +93,37 @@ def check_given_keys(origin: str, given: frozenset[str], planner: PlannerConfig,
             f"{origin}: {unused[0]} is set but the safety monitor is off "
             f"(planner.replan_period = 0 plans once): set planner.replan_period > 0 to use "
             f"[monitor], or drop the key")
+
+
+def _check_clock(origin: str, simulation: SimulationConfig, traffic: TrafficConfig) -> None:
+    step = simulation.step_length
+    ms = step * 1000.0
+    if step < 0.001 - _TOLERANCE or abs(ms - round(ms)) > 1e-6:
+        raise ScenarioError(
+            f"{origin}: simulation.step_length = {step!r} s: expected a whole number of "
+            "milliseconds, at least 0.001 s (SUMO counts time in whole ms: it would step "
+            "another length than the plant integrates, or not start)")
+    action = traffic.action_step_s
+    ratio = action / step
+    if action > 0 and (ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6):
+        raise ScenarioError(
+            f"{origin}: traffic.action_step_s = {action!r} s is not a whole multiple of "
+            f"simulation.step_length = {step!r} s (SUMO would round it to a multiple "
+            f"silently): expected 0 or a multiple of {step!r} s")
+    if simulation.settle_time >= simulation.duration - _TOLERANCE:
+        raise ScenarioError(
+            f"{origin}: simulation.settle_time = {simulation.settle_time!r} s is not shorter "
+            f"than simulation.duration = {simulation.duration!r} s: no run could complete "
+            "(each would end 'timeout'); expected a longer duration or a shorter settle_time")
+
+
+def _check_body(origin: str, vehicle: VehicleParams, ego: EgoConfig) -> None:
+    front_overhang = ego.cg_to_front - vehicle.cg_to_front_axle
+    rear_overhang = (ego.length - ego.cg_to_front) - vehicle.cg_to_rear_axle
+    if front_overhang < 0 or rear_overhang < 0:
+        raise ScenarioError(
+            f"{origin}: vehicle.cg_to_front_axle + cg_to_rear_axle = "
+            f"{vehicle.cg_to_front_axle!r} + {vehicle.cg_to_rear_axle!r} m puts an axle outside "
+            f"the body (ego.length = {ego.length!r} m, ego.cg_to_front = {ego.cg_to_front!r} m): "
+            "expected cg_to_front_axle <= ego.cg_to_front and cg_to_rear_axle <= ego.length - "
+            "ego.cg_to_front")

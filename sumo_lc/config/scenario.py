@@ -15,6 +15,7 @@ import dataclasses
 import difflib
 import math
 import os
+import re
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -256,6 +257,10 @@ def load_scenario(
     return scenario
 
 
+_NAME = re.compile(r"[A-Za-z0-9._+-]{1,100}")
+"""A scenario name: one safe folder name (runs and sweeps write folders named after it)."""
+
+
 def _did_you_mean(word: str, options: Sequence[str]) -> str:
     hint = difflib.get_close_matches(word, list(options), n=1, cutoff=0.5)
     return f" Did you mean '{hint[0]}'?" if hint else ""
@@ -272,6 +277,11 @@ def _build(name: str, source: Path | None, data: Mapping[str, Any], origin: str,
     name = data.get("name", name)
     if not isinstance(name, str) or not name:
         raise ScenarioError(f"{origin}: name = {name!r}: a non-empty string")
+    if not _NAME.fullmatch(name) or name in (".", ".."):
+        raise ScenarioError(
+            f"{origin}: name = {name[:80]!r}: expected one folder name of letters, digits, "
+            "'.', '_', '-' and '+' (at most 100; no '/', '\\' or control characters): run "
+            "and sweep folders are named after it")
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError(f"{origin}: description = {description!r}: a string")
@@ -325,7 +335,15 @@ def _apply_overrides(
     keys: set[str] = set()
     for key, value in items:
         section, dot, name = key.partition(".")
+        if key in keys:
+            raise ScenarioError(f"--set {key} is given twice: give it once (the last would "
+                                "win silently)")
         keys.add(key)
+        if section in SECTIONS and not dot:
+            raise ScenarioError(
+                f"--set {key}={value!r}: [{section}] is a section, not a key: give "
+                f"--set {section}.KEY=VALUE, KEY one of "
+                f"{', '.join(f.name for f in dataclasses.fields(SECTIONS[section]))}")
         if section in TOP_LEVEL_KEYS and not dot:
             data[section] = value
             continue

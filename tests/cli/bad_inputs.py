@@ -48,6 +48,8 @@ class Setup(enum.Enum):
     LOCKED = "another sweep running with --out ./sweep"
     FAILED_ROWS = "the same sweep ran before into ./sweep and one job failed"
     NO_DISPLAY = "no display: DISPLAY and WAYLAND_DISPLAY unset"
+    ESCAPING_NAME = "printf 'name = \"../../../escaped\"\\n' > escape.toml"
+    NUL_NAME = "printf 'name = \"a/b\\\\u0000c\"\\n' > nul.toml"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,6 +93,39 @@ CASES: tuple[BadInput, ...] = (
              setup=Setup.NOT_UTF8),
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "leader.gapp=3"),
              "Did you mean 'gap'"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "leader.gap=25", "--set",
+              "leader.gap=35"), "--set leader.gap is given twice"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "leader=5"),
+             "--set leader=5: [leader] is a section, not a key: give --set leader.KEY=VALUE"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "name=../../../../tmp/w/ESCAPED_RUN"),
+             "name = '../../../../tmp/w/ESCAPED_RUN': expected one folder name"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "name=/tmp/w/ESCAPED_RUN"),
+             "name = '/tmp/w/ESCAPED_RUN': expected one folder name"),
+    BadInput(("sweep", "--scenario", "escape.toml", "--seeds", "0"),
+             "name = '../../../escaped': expected one folder name", setup=Setup.ESCAPING_NAME),
+    BadInput(("run", "--scenario", "nul.toml"), r"name = 'a/b\x00c': expected one folder name",
+             setup=Setup.NUL_NAME),
+    # SUMO's clock and joint impossibilities
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "simulation.step_length=0.0125",
+              "--set", "controller.sample_time=0.0125"),
+             "simulation.step_length = 0.0125 s: expected a whole number of milliseconds"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "simulation.step_length=0.0001"),
+             "simulation.step_length = 0.0001 s: expected a whole number of milliseconds, at "
+             "least 0.001 s"),
+    BadInput(("run", "--scenario", "traffic_dense", "--set", "traffic.action_step_s=0.03"),
+             "traffic.action_step_s = 0.03 s is not a whole multiple of simulation.step_length"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "simulation.settle_time=30", "--set",
+              "simulation.duration=5"),
+             "simulation.settle_time = 30.0 s is not shorter than simulation.duration = 5.0 s"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "vehicle.cg_to_front_axle=6",
+              "--set", "vehicle.cg_to_rear_axle=6", "--set", "vehicle.yaw_inertia=80000"),
+             "puts an axle outside the body (ego.length = 4.6 m"),
+    # traffic worlds
+    BadInput(("run", "--scenario", "case1_72kmh", "--controller", "sumo-lc2013", "--set",
+              "simulation.world=sublane-sl2015"),
+             "simulation.world = 'sublane-sl2015' cannot host the controller sumo-lc2013"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--controller", "quintic@moon"),
+             "controller 'quintic@moon': '@moon' is no traffic world"),
     # implausible vehicles
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "vehicle.mass=1", "--set",
               "vehicle.yaw_inertia=0.01"), "vehicle.mass = 1: expected a number in [500, 40000]"),
@@ -313,6 +348,10 @@ def prepared(setup: Setup, folder: Path) -> Iterator[None]:
         return
     elif setup is Setup.FAILED_ROWS:
         finished_sweep(folder / "sweep", failed_seeds=(1,))
+    elif setup is Setup.ESCAPING_NAME:
+        (folder / "escape.toml").write_text('name = "../../../escaped"\n', encoding="utf-8")
+    elif setup is Setup.NUL_NAME:
+        (folder / "nul.toml").write_text('name = "a/b\\u0000c"\n', encoding="utf-8")
     elif setup is Setup.NO_DISPLAY:
         saved = {k: os.environ.pop(k) for k in ("DISPLAY", "WAYLAND_DISPLAY")
                  if k in os.environ}
@@ -347,7 +386,8 @@ def markdown() -> str:
     ]
     for case in CASES:
         given = f"`{case.setup.value}`" if case.setup.value and case.setup in (
-            Setup.NOT_UTF8, Setup.A_FILE, Setup.READ_ONLY) else case.setup.value
+            Setup.NOT_UTF8, Setup.A_FILE, Setup.READ_ONLY, Setup.ESCAPING_NAME,
+            Setup.NUL_NAME) else case.setup.value
         lines.append(f"| `{_cell(case.command)}` | {_cell(given)} | {_cell(case.message)} | "
                      f"{case.exit_code} |")
     return "\n".join(lines) + "\n"
