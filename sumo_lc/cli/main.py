@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import importlib
 import os
 import signal
@@ -32,6 +33,11 @@ def _positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} is not >= 1")
     return value
+
+
+MAX_RESAMPLES = 100_000
+"""Most bootstrap resamples a report draws: the interval's digits settle long before, and a
+resample per pair and KPI held in memory at once grows with it (10^9: tens of GiB)."""
 
 
 def _command(sub: argparse._SubParsersAction, name: str, handler: str,
@@ -180,9 +186,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, metavar="DIR", help="where to write (default SWEEP_DIR)")
     p.add_argument("--no-plots", action="store_true", help="tables only")
     p.add_argument("--bootstrap-seed", type=int, default=20190101, metavar="N",
-                   help="seed of the paired bootstrap (default 20190101)")
-    p.add_argument("--bootstrap-resamples", type=_positive_int, default=2000, metavar="N",
-                   help="bootstrap resamples (default 2000)")
+                   help="seed of the paired bootstrap, 0 to 2^32 - 1 (default 20190101)")
+    p.add_argument("--bootstrap-resamples", type=int, default=2000, metavar="N",
+                   help=f"bootstrap resamples, 1 to {MAX_RESAMPLES:,} (default 2000)")
     p = sub.add_parser(
         "cache", help="inspect or empty the MPC solver cache",
         description="The MPC's QP function is built (and its QP data compiled to C, in the "
@@ -243,18 +249,52 @@ def main(argv: Sequence[str] | None = None) -> int:
         warnings.showwarning = shown
 
 
+class _Terminated(BaseException):
+    """SIGTERM (``kill``, a batch scheduler) while a command runs."""
+
+
+@contextlib.contextmanager
+def _sigterm_ends_in_one_line() -> Iterator[None]:
+    """SIGTERM raises :class:`_Terminated` (its clean-ups run, one line, exit 143); a command
+    that treats it as an interrupt (the sweep) sets its own handler inside."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def terminate(signum: int, frame: object) -> None:
+        raise _Terminated
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def _main(argv: Sequence[str] | None) -> int:
     try:
-        with _interrupt_after_imports():
-            args = build_parser().parse_args(argv)
-            handler = _handler(args.handler)
-        return handler(args)
+        with _sigterm_ends_in_one_line():
+            with _interrupt_after_imports():
+                args = build_parser().parse_args(argv)
+                handler = _handler(args.handler)
+            return handler(args)
     except SumoLcError as err:
         print(f"sumo-lc: error: {err}", file=sys.stderr)
         return err.exit_code
     except KeyboardInterrupt:
         print("sumo-lc: interrupted", file=sys.stderr)
         return 130
+    except _Terminated:
+        print("sumo-lc: terminated (SIGTERM)", file=sys.stderr)
+        return 143
+    except OSError as err:
+        if err.errno != errno.ENAMETOOLONG:
+            raise
+        name = str(err.filename or "")
+        print(f"sumo-lc: error: {name[:60]}{'...' if len(name) > 60 else ''}: a file or "
+              f"folder name is too long ({err.strerror}): at most 255 bytes a name",
+              file=sys.stderr)
+        return 2
     except BrokenPipeError:  # the reader went away (sumo-lc list | head): not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from sumo_lc.cli.folders import OutputFolderError, prepare_out_folder
+from sumo_lc.cli.main import MAX_RESAMPLES
 from sumo_lc.errors import SumoLcError
 from sumo_lc.sweep.spec import (
     SweepError,
@@ -89,11 +90,23 @@ def cmd_report(args: argparse.Namespace) -> int:
     from sumo_lc.report.output import write_report
     from sumo_lc.report.tables import build_report
 
+    if not 0 <= args.bootstrap_seed < 2**32:
+        raise SweepError(f"--bootstrap-seed {args.bootstrap_seed}: expected an integer in "
+                         "[0, 2^32 - 1]")
+    if not 1 <= args.bootstrap_resamples <= MAX_RESAMPLES:
+        raise SweepError(f"--bootstrap-resamples {args.bootstrap_resamples}: expected an "
+                         f"integer in [1, {MAX_RESAMPLES:,}] (the interval settles long before; "
+                         "each resample is held in memory)")
     sweep_dir = Path(args.sweep_dir)
     if not sweep_dir.is_dir():
         raise SweepError(f"{sweep_dir}: no such sweep folder")
     out = args.out if args.out is not None else sweep_dir
     option = "--out" if args.out is not None else "SWEEP_DIR"
+    if (args.out is not None and (Path(out) / SWEEP_JSON).is_file()
+            and Path(out).resolve() != sweep_dir.resolve()):
+        raise SweepError(f"--out {out}: is another sweep's folder (it holds {SWEEP_JSON}): the "
+                         f"report of {sweep_dir} would overwrite that sweep's report; choose "
+                         "another folder")
     try:  # a read-only folder: one line before the report is computed
         prepare_out_folder(out, option)
     except OutputFolderError as err:

@@ -20,6 +20,8 @@ RUN_FILES = ("timeseries.csv", "kpis.csv", "scenario.toml", "routes.rou.xml", "f
              "ssm.xml", "collisions.xml", "replay.sumocfg", "vtypes.add.xml", "sumo.log",
              "run.png", "plan.png", "run.mp4", "run.gif")
 """The files a run folder may hold: removed before a run writes into an existing folder."""
+RUN_FILE_PATTERNS = ("still-*.png", ".*-partial.*")
+"""More files of a run folder, by pattern: the animation's stills and its unfinished files."""
 
 
 class RunFolderError(SumoLcError):
@@ -97,6 +99,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         Path(out).mkdir(parents=True, exist_ok=True)
         for name in RUN_FILES:  # a folder run into again: nothing of the last run stays
             (Path(out) / name).unlink(missing_ok=True)
+        for pattern in RUN_FILE_PATTERNS:
+            for path in Path(out).glob(pattern):
+                path.unlink(missing_ok=True)
         marker.write_text("sumo-lc run has not finished writing this folder (or failed to)\n",
                           encoding="utf-8")
         result = run_scenario(scenario, controller=controller, out_dir=out, gui=args.gui)

@@ -216,10 +216,18 @@ def available_scenarios() -> dict[str, Path]:
 def resolve_scenario_path(name_or_path: str | os.PathLike[str]) -> Path:
     """The file of a scenario given by name (``case1_72kmh``) or by path."""
     path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists() or len(path.parts) > 1:
-        if not path.is_file():
-            raise ScenarioError(f"scenario file not found: {path}")
-        return path
+    if path.suffix == ".toml" or path.exists() or path.is_symlink() or len(path.parts) > 1:
+        if path.is_file():
+            return path
+        try:
+            path.stat()
+        except OSError as err:
+            if path.is_symlink():
+                raise ScenarioError(f"scenario file {path}: a symbolic link that leads nowhere "
+                                    f"({err.strerror}): expected a TOML file") from None
+            raise ScenarioError(f"scenario file not found: {path}") from None
+        kind = "a folder" if path.is_dir() else "not a regular file (a FIFO, socket or device)"
+        raise ScenarioError(f"scenario file {path}: is {kind}; expected a TOML file")
     known = available_scenarios()
     if str(name_or_path) in known:
         return known[str(name_or_path)]

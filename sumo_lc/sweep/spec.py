@@ -194,8 +194,30 @@ def parse_grid_axis(text: str) -> GridAxis:
     key = key.strip()
     if not sep or not key or not raw.strip():
         raise SweepError(f"--grid {text!r}: expected KEY=V1,V2,..., e.g. leader.gap=25,30,35")
-    values = tuple(parse_assignment(f"{key}={v}")[1] for v in raw.split(","))
+    values = tuple(parse_assignment(f"{key}={v}")[1] for v in _split_values(text, raw))
     return GridAxis(key, values)
+
+
+def _split_values(text: str, raw: str) -> list[str]:
+    """``V1,V2,...`` split at the commas outside TOML quotes (``"a,b",c`` is two values)."""
+    parts, current, quote = [], [], ""
+    for ch in raw:
+        if quote:
+            current.append(ch)
+            if ch == quote:
+                quote = ""
+        elif ch in "\"'":
+            quote = ch
+            current.append(ch)
+        elif ch == ",":
+            parts.append("".join(current))
+            current = []
+        else:
+            current.append(ch)
+    if quote:
+        raise SweepError(f"--grid {text!r}: a quote ({quote}) is not closed")
+    parts.append("".join(current))
+    return parts
 
 
 @dataclasses.dataclass(frozen=True)

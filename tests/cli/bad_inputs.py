@@ -48,6 +48,10 @@ class Setup(enum.Enum):
     LOCKED = "another sweep running with --out ./sweep"
     FAILED_ROWS = "the same sweep ran before into ./sweep and one job failed"
     NO_DISPLAY = "no display: DISPLAY and WAYLAND_DISPLAY unset"
+    TWO_SWEEPS = "two finished sweeps in a/ and b/"
+    A_FOLDER = "mkdir adir"
+    A_FIFO = "mkfifo fifo.toml"
+    A_LINK_LOOP = "ln -s loop.toml loop.toml"
     ESCAPING_NAME = "printf 'name = \"../../../escaped\"\\n' > escape.toml"
     NUL_NAME = "printf 'name = \"a/b\\\\u0000c\"\\n' > nul.toml"
 
@@ -105,6 +109,26 @@ CASES: tuple[BadInput, ...] = (
              "name = '../../../escaped': expected one folder name", setup=Setup.ESCAPING_NAME),
     BadInput(("run", "--scenario", "nul.toml"), r"name = 'a/b\x00c': expected one folder name",
              setup=Setup.NUL_NAME),
+    BadInput(("run", "--scenario", "adir"), "scenario file adir: is a folder; expected a TOML "
+             "file", setup=Setup.A_FOLDER),
+    BadInput(("run", "--scenario", "fifo.toml"), "scenario file fifo.toml: is not a regular "
+             "file (a FIFO, socket or device)", setup=Setup.A_FIFO),
+    BadInput(("run", "--scenario", "loop.toml"), "scenario file loop.toml: a symbolic link that "
+             "leads nowhere", setup=Setup.A_LINK_LOOP),
+    # names too long for the file system
+    *(BadInput((*argv, "x" * 300), "a file or folder name is too long (File name too long)")
+      for argv in (("run", "--scenario", "case1_72kmh", "--no-figures", "--out"),
+                   ("report",), ("animate",), ("run", "--scenario"),
+                   ("plan", "--scenario", "case1_72kmh", "--plot"))),
+    BadInput(("sweep", "--scenario", "case2_36kmh", "--seeds", "0", "--out", "x" * 300),
+             "cannot create or write the folder: File name too long"),
+    # reports
+    BadInput(("report", "sweep", "--bootstrap-resamples", "1000000000"),
+             "--bootstrap-resamples 1000000000: expected an integer in [1, 100,000]"),
+    BadInput(("report", "sweep", "--bootstrap-seed=-1"),
+             "--bootstrap-seed -1: expected an integer in [0, 2^32 - 1]"),
+    BadInput(("report", "a", "--out", "b"), "--out b: is another sweep's folder (it holds "
+             "sweep.json)", setup=Setup.TWO_SWEEPS),
     # SUMO's clock and joint impossibilities
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "simulation.step_length=0.0125",
               "--set", "controller.sample_time=0.0125"),
@@ -348,6 +372,15 @@ def prepared(setup: Setup, folder: Path) -> Iterator[None]:
         return
     elif setup is Setup.FAILED_ROWS:
         finished_sweep(folder / "sweep", failed_seeds=(1,))
+    elif setup is Setup.TWO_SWEEPS:
+        finished_sweep(folder / "a")
+        finished_sweep(folder / "b")
+    elif setup is Setup.A_FOLDER:
+        (folder / "adir").mkdir()
+    elif setup is Setup.A_FIFO:
+        os.mkfifo(folder / "fifo.toml")
+    elif setup is Setup.A_LINK_LOOP:
+        (folder / "loop.toml").symlink_to("loop.toml")
     elif setup is Setup.ESCAPING_NAME:
         (folder / "escape.toml").write_text('name = "../../../escaped"\n', encoding="utf-8")
     elif setup is Setup.NUL_NAME:
@@ -387,7 +420,7 @@ def markdown() -> str:
     for case in CASES:
         given = f"`{case.setup.value}`" if case.setup.value and case.setup in (
             Setup.NOT_UTF8, Setup.A_FILE, Setup.READ_ONLY, Setup.ESCAPING_NAME,
-            Setup.NUL_NAME) else case.setup.value
+            Setup.NUL_NAME, Setup.A_FOLDER, Setup.A_FIFO, Setup.A_LINK_LOOP) else case.setup.value
         lines.append(f"| `{_cell(case.command)}` | {_cell(given)} | {_cell(case.message)} | "
                      f"{case.exit_code} |")
     return "\n".join(lines) + "\n"

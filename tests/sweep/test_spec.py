@@ -103,3 +103,11 @@ def test_every_shipped_scenario_compares_every_builtin_controller_in_one_sweep()
     with pytest.raises(SweepError, match="has no effect on the controller quintic"):
         plan_sweep(SweepSpec(scenarios=("cut_in",), seeds=(0,), controllers=("quintic",),
                              overrides=("planner.replan_period=0.3",)))
+
+
+def test_grid_values_split_at_commas_outside_quotes():
+    axis = parse_grid_axis('description="a,b",c')
+    assert axis.values == ("a,b", "c")
+    assert parse_grid_axis("leader.gap=25,30").values == (25, 30)
+    with pytest.raises(SweepError, match="a quote"):
+        parse_grid_axis('description="a,b')
