@@ -65,6 +65,24 @@ def sweep_description(store: SweepStore) -> list[str]:
         return []
 
 
+def completeness(store: SweepStore, n_rows: int) -> str:
+    """What a report of ``n_rows`` rows leaves out: the sweep is still running, or holds
+    fewer rows than its ``sweep.json`` has jobs (empty when neither)."""
+    words = []
+    if store.running():
+        words.append("the sweep is still running in this folder")
+    path = store.root / SWEEP_JSON
+    text = _read_text(path) if path.is_file() else None
+    try:
+        n_jobs = int(json.loads(text)["n_jobs"]) if text else None
+    except (ValueError, TypeError, KeyError):
+        n_jobs = None
+    if n_jobs is not None and n_rows < n_jobs:
+        words.append(f"{n_rows} of its {n_jobs} jobs have a row ({n_jobs - n_rows} missing: "
+                     "rerun the sweep command to finish it)")
+    return "; ".join(words)
+
+
 def sweep_command_lines(store: SweepStore) -> list[str]:
     """Every timestamped command line of ``command.txt`` (none if there is no such file)."""
     path = store.root / COMMAND_TXT
@@ -114,11 +132,16 @@ def cmd_report(args: argparse.Namespace) -> int:
             raise
         raise OutputFolderError(f"{err}; write the report elsewhere with --out DIR") from None
     store = SweepStore(sweep_dir)
-    report = build_report(store.load_runs(), seed=args.bootstrap_seed,
+    runs = store.load_runs()
+    report = build_report(runs, seed=args.bootstrap_seed,
                           n_resamples=args.bootstrap_resamples)
+    partial = completeness(store, len(runs))
+    if partial:
+        print(f"sumo-lc: note: {partial}", file=sys.stderr)
     try:
         written = write_report(report, out, title=f"Sweep report: {sweep_dir.name}",
-                               description=sweep_description(store),
+                               description=[*([f"Partial: {partial}."] if partial else []),
+                                            *sweep_description(store)],
                                command_lines=sweep_command_lines(store),
                                scenarios=sweep_scenarios(store), plots=not args.no_plots)
     except OSError as err:

@@ -79,16 +79,16 @@ def _command_line(args: argparse.Namespace, out: Path) -> list[str]:
     return cmd
 
 
-def _executor(args: argparse.Namespace) -> Any:
+def _executor(args: argparse.Namespace, jobs: int) -> Any:
     if args.scheduler and args.executor != "dask":
         raise SweepError("--scheduler is for --executor dask")
     if args.executor == "dask":
         from sumo_lc.sweep.dask_executor import DaskExecutor
 
-        return DaskExecutor(args.scheduler, args.jobs)
+        return DaskExecutor(args.scheduler, jobs)
     from sumo_lc.sweep.local_executor import LocalExecutor
 
-    return LocalExecutor(args.jobs)
+    return LocalExecutor(jobs)
 
 
 @contextmanager
@@ -120,7 +120,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         controllers=tuple(args.controllers or DEFAULT_CONTROLLERS),
         grid=tuple(parse_grid_axis(g) for g in args.grid), overrides=tuple(args.overrides))
     plan = plan_sweep(spec)
-    executor = _executor(args)
+    cores = os.cpu_count() or 1
+    workers = max(1, min(args.jobs, len(plan.jobs)))
+    if args.executor == "local" and args.jobs > cores:
+        print(f"sumo-lc: note: --jobs {args.jobs} is more than the {cores} core(s): workers "
+              "beyond the cores share them, no faster and about 150 MB each (a SUMO and a "
+              f"solver); this sweep starts {workers}", file=sys.stderr)
+    executor = _executor(args, workers if args.executor == "local" else args.jobs)
     out = prepare_out_folder(sweep_folder(args.out, spec))
     store = SweepStore(out)
     command = _command_line(args, out)
@@ -140,7 +146,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"sweep folder {out}: {len(plan.jobs)} jobs ({len(plan.cases)} scenario x grid "
               f"point(s), {len(plan.spec.controllers)} controller(s), {len(spec.seeds)} seed(s)) "
               "on "
-              f"{args.executor} with {args.jobs} worker(s)", file=sys.stderr)
+              f"{args.executor} with {workers if args.executor == 'local' else args.jobs} "
+              "worker(s)", file=sys.stderr)
         with _sigterm_as_interrupt():
             outcome = run_sweep(plan, executor, store, retry_failed=args.retry_failed,
                                 progress=None if args.progress == "auto"

@@ -54,6 +54,7 @@ import pandas as pd
 from sumo_lc.controllers.registry import resolve
 from sumo_lc.errors import SumoLcError
 from sumo_lc.kpi.outcomes import RowStatus
+from sumo_lc.kpi.run import RunKpis
 from sumo_lc.sweep.spec import BASE_GRID_ID, GridCase, SweepError, SweepPlan
 
 ROWS_DIR = "rows"
@@ -127,6 +128,13 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
+def file_mode() -> int:
+    """The mode a new file gets under the process's umask (0644 under umask 022)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write_text(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` atomically and durably (temp file, fsync, os.replace)."""
     atomic_write(path, lambda f: f.write(text))
@@ -142,6 +150,7 @@ def atomic_write(path: Path, write: Callable[[TextIO], object]) -> None:
             write(f)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, file_mode())  # mkstemp makes 0600: a sweep's files read like any other
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -247,6 +256,22 @@ class SweepStore:
             yield
         finally:
             os.close(fd)  # releases the lock
+
+    def running(self) -> bool:
+        """Whether a sweep holds this folder's lock now (is writing rows into it)."""
+        try:
+            fd = os.open(self.root / LOCK_FILE, os.O_RDONLY | os.O_CLOEXEC)
+        except OSError:
+            return False
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        except OSError:
+            return False
+        finally:
+            os.close(fd)
+        return False
 
     def write_row(self, row: dict[str, Any]) -> None:
         """Durably record one finished job's row (replacing an older row of the same job).
@@ -425,7 +450,17 @@ def _parse_row(data: bytes, job_id: str) -> tuple[dict[str, Any] | None, str]:
     if not isinstance(status, str) or status not in _STATUSES:
         return None, (f"its status is {status!r}, not one of "
                       f"{', '.join(sorted(_STATUSES))}")
+    for key in _NUMERIC_KPIS.intersection(row):
+        value = row[key]
+        if value is not None and (isinstance(value, bool)
+                                  or not isinstance(value, int | float)):
+            return None, f"its {key} is {value!r}, not a number"
     return row, ""
+
+
+_NUMERIC_KPIS = frozenset(f.name for f in dataclasses.fields(RunKpis)
+                          if f.type in ("float", "int"))
+"""The numeric KPI columns of a row: a row file holding anything else there is damaged."""
 
 
 def rows_frame(rows: Sequence[dict[str, Any]]) -> pd.DataFrame:

@@ -36,3 +36,15 @@ def test_a_seed_invariant_scenario_is_warned_about(results_dir: Path,
     assert main(argv) == 0  # the same command, no --out: the same folder, nothing to run
     assert "0 run, 2 already done" in capsys.readouterr().out
     assert len(list((results_dir / "sweeps").iterdir())) == 1
+
+
+def test_more_jobs_than_cores_is_said_and_no_more_workers_than_jobs_start(
+        tmp_path, sweep_cli, capsys) -> None:
+    import os
+
+    assert sweep_cli(tmp_path / "sw", seeds="0", jobs=1000) == 0
+    err = capsys.readouterr().err
+    cores = os.cpu_count() or 1
+    assert (f"sumo-lc: note: --jobs 1000 is more than the {cores} core(s): workers beyond the "
+            "cores share them") in err
+    assert "this sweep starts 1" in err and "on local with 1 worker(s)" in err

@@ -55,3 +55,51 @@ def test_resuming_with_a_changed_scenario_is_refused(tmp_path: Path) -> None:
     SweepStore(tmp_path).prepare(plan_sweep(SweepSpec(("case2_36kmh",), (0, 1))), ["again"])
     assert len((tmp_path / "command.txt").read_text().splitlines()) == 2
     assert json.loads((tmp_path / "sweep.json").read_text())["seeds"] == "0-1"
+
+
+def _row(job_id: str, **more: object) -> dict[str, object]:
+    return {"job_id": job_id, "scenario": "s", "grid_id": "base", "controller": "c", "seed": 0,
+            "status": "ok", "outcome": "completed", "error": "", "max_abs_ay_mps2": 1.0,
+            **more}
+
+
+def test_sweep_files_get_the_umask_mode(tmp_path: Path) -> None:
+    import os
+
+    from sumo_lc.report.output import _write_text
+
+    old = os.umask(0o022)
+    try:
+        store = SweepStore(tmp_path)
+        store.rows_dir.mkdir(parents=True)
+        store.write_row(_row("a"))
+        store.merge()
+        _write_text(tmp_path / "summary.csv", "x\n")
+        for path in (store.row_path("a"), store.runs_csv, tmp_path / "summary.csv"):
+            assert path.stat().st_mode & 0o777 == 0o644, path
+    finally:
+        os.umask(old)
+
+
+def test_a_row_with_a_non_numeric_kpi_is_damaged_not_trusted(tmp_path: Path) -> None:
+    seen = []
+    store = SweepStore(tmp_path, on_corrupt=seen.append)
+    store.rows_dir.mkdir(parents=True)
+    store.write_row(_row("a"))
+    store.write_row(_row("b", seed=1, max_abs_ay_mps2="oops"))
+    assert [r["job_id"] for r in store.rows()] == ["a"]
+    assert len(seen) == 1 and "its max_abs_ay_mps2 is 'oops', not a number" in seen[0].reason
+    assert "max_abs_ay_mps2" in rows_frame(store.rows()).columns
+
+
+def test_a_report_says_when_rows_are_missing_or_the_sweep_runs(tmp_path: Path) -> None:
+    from sumo_lc.cli.report import completeness
+
+    store = SweepStore(tmp_path)
+    (tmp_path / "sweep.json").write_text(json.dumps({"n_jobs": 40}))
+    assert completeness(store, 40) == ""
+    assert completeness(store, 10) == ("10 of its 40 jobs have a row (30 missing: rerun the "
+                                       "sweep command to finish it)")
+    with store.locked(["sumo-lc", "sweep"]):
+        assert completeness(store, 40) == "the sweep is still running in this folder"
+    assert completeness(store, 40) == ""
