@@ -30,7 +30,14 @@ import sys
 from collections.abc import Iterable
 from typing import TYPE_CHECKING
 
-from sumo_lc.controllers.interface import Controller, EgoModel
+from sumo_lc.controllers.interface import (
+    Action,
+    Controller,
+    ControllerSummary,
+    EgoModel,
+    Observation,
+    RunSetup,
+)
 from sumo_lc.controllers.sumo_models import ONLY_WORLD, traffic_world
 from sumo_lc.errors import ScenarioError, SumoLcError
 from sumo_lc.kpi.outcomes import World
@@ -126,6 +133,9 @@ class ControllerRef:
         except ImportError as err:
             raise ControllerError(f"controller '{self.name}': cannot import module "
                                   f"'{module_name}': {err}") from None
+        except (Exception, SystemExit) as err:  # a user's module that fails as it imports
+            raise ControllerError(f"controller '{self.name}': importing module "
+                                  f"'{module_name}' raised {_what(err)}") from None
         obj: object = module
         for part in attr.split("."):
             if not hasattr(obj, part):
@@ -153,7 +163,8 @@ class ControllerRef:
         if not isinstance(getattr(controller, "ego_model", None), EgoModel):
             raise ControllerError(f"controller '{self.name}': {cls.__name__}.ego_model must be "
                                   f"an EgoModel (EgoModel.PLANT for a planner)")
-        return controller
+        return controller if self.builtin is not None else GuardedController(self.name,
+                                                                             controller)
 
     def __str__(self) -> str:
         return self.name
@@ -240,6 +251,57 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
 
 _SUMO_DRIVEN = {BuiltinController.SUMO_LC2013: EgoModel.SUMO_LC2013,
                 BuiltinController.SUMO_SL2015: EgoModel.SUMO_SL2015}
+
+
+def _what(err: BaseException) -> str:
+    if isinstance(err, SystemExit):
+        return f"SystemExit (sys.exit({err.code!r}))"
+    if isinstance(err, RecursionError):
+        return "RecursionError (infinite recursion)"
+    text = " ".join(str(err).split())
+    return f"{type(err).__name__}: {text[:200]}" if text else type(err).__name__
+
+
+class GuardedController:
+    """A user's controller as the run loop sees it: what it raises (``sys.exit`` and
+    infinite recursion included) or returns of the wrong type becomes one
+    :class:`ControllerError` naming the controller and the call, not a traceback or a silent
+    exit (the sweep records such runs as failed rows)."""
+
+    def __init__(self, name: str, inner: Controller) -> None:
+        self.name = name
+        self.inner = inner
+        self.ego_model = inner.ego_model
+
+    def __getattr__(self, attribute: str) -> object:
+        return getattr(self.inner, attribute)
+
+    def _call(self, method: str, *args: object) -> object:
+        try:
+            return getattr(self.inner, method)(*args)
+        except (Exception, SystemExit) as err:
+            raise ControllerError(f"controller '{self.name}': {method}() raised "
+                                  f"{_what(err)}") from None
+
+    def reset(self, setup: RunSetup) -> None:
+        self._call("reset", setup)
+
+    def step(self, observation: Observation) -> Action:
+        action = self._call("step", observation)
+        if not isinstance(action, Action):
+            raise ControllerError(
+                f"controller '{self.name}': step() returned {type(action).__name__} "
+                f"({action!r:.40}), expected an Action (Action.track(...), Action.watch(), "
+                "...: see sumo_lc.controllers.interface)")
+        return action
+
+    def summary(self) -> ControllerSummary:
+        summary = self._call("summary")
+        if not isinstance(summary, ControllerSummary):
+            raise ControllerError(
+                f"controller '{self.name}': summary() returned {type(summary).__name__}, "
+                "expected a ControllerSummary (see sumo_lc.controllers.interface)")
+        return summary
 
 
 def _import_here_or_on_path(module_name: str) -> object:
