@@ -67,9 +67,8 @@ def r79_lateral_acceleration(t_s: np.ndarray, ay_mps2: np.ndarray) -> np.ndarray
     The filter is causal (one forward pass, each output from the samples up to it), not
     zero-phase: R79 limits what the vehicle does as it drives, measured on board as the
     manoeuvre happens, which a real-time filter models; a forward-backward (zero-phase) pass
-    uses the samples still to come and applies the filter's gain twice, and reads a peak
-    6-20 % lower on the runs of this project. The causal filter's delay (about 0.6 s at
-    0.5 Hz) shifts the peak in time, not the figure compared."""
+    uses the samples still to come and applies the filter's gain twice: it reads another
+    peak, lower on most runs. The causal filter's delay shifts the peak in time."""
     if t_s.size < 2:
         return ay_mps2.copy()
     fs = 1.0 / float(np.median(np.diff(t_s)))
