@@ -41,8 +41,6 @@ def check_across_sections(origin: str, *, monitor: MonitorConfig, vehicle: Vehic
       step another length than the plant integrates), or below 1 ms;
     * ``traffic.action_step_s`` not 0 and not a whole multiple of the step (SUMO would round
       it silently);
-    * ``simulation.settle_time`` not shorter than ``simulation.duration`` (every run would
-      end ``timeout``);
     * a wheelbase (``vehicle.cg_to_front_axle`` + ``cg_to_rear_axle``) whose axles lie
       outside the ego's body (``ego.length``, ``ego.cg_to_front``).
     """
@@ -78,10 +76,20 @@ def check_across_sections(origin: str, *, monitor: MonitorConfig, vehicle: Vehic
 
 
 def check_given_keys(origin: str, given: frozenset[str], planner: PlannerConfig,
-                     monitor: MonitorConfig) -> None:
+                     monitor: MonitorConfig, simulation: SimulationConfig) -> None:
     """Refuse settings that would do nothing: a ``[monitor]`` key given a value other than
-    its default while the monitor is off (``planner.replan_period`` = 0). (A resolved
-    scenario file writes every key with its value; defaults there are harmless.)"""
+    its default while the monitor is off (``planner.replan_period`` = 0); a
+    ``simulation.settle_time`` given that is not shorter than ``simulation.duration`` (no run
+    could complete: each would end ``timeout``; a short run with the default settle time,
+    to look at its start, stays allowed). (A resolved scenario file writes every key with
+    its value; defaults there are harmless.)"""
+    if ("simulation.settle_time" in given
+            and simulation.settle_time >= simulation.duration - _TOLERANCE
+            and simulation.settle_time != SimulationConfig().settle_time):
+        raise ScenarioError(
+            f"{origin}: simulation.settle_time = {simulation.settle_time!r} s is not shorter "
+            f"than simulation.duration = {simulation.duration!r} s: no run could complete "
+            "(each would end 'timeout'); expected a longer duration or a shorter settle_time")
     if planner.replan_period > 0:
         return
     defaults = MonitorConfig()
@@ -110,11 +118,6 @@ def _check_clock(origin: str, simulation: SimulationConfig, traffic: TrafficConf
             f"{origin}: traffic.action_step_s = {action!r} s is not a whole multiple of "
             f"simulation.step_length = {step!r} s (SUMO would round it to a multiple "
             f"silently): expected 0 or a multiple of {step!r} s")
-    if simulation.settle_time >= simulation.duration - _TOLERANCE:
-        raise ScenarioError(
-            f"{origin}: simulation.settle_time = {simulation.settle_time!r} s is not shorter "
-            f"than simulation.duration = {simulation.duration!r} s: no run could complete "
-            "(each would end 'timeout'); expected a longer duration or a shorter settle_time")
 
 
 def _check_body(origin: str, vehicle: VehicleParams, ego: EgoConfig) -> None:

@@ -315,7 +315,8 @@ def _build(name: str, source: Path | None, data: Mapping[str, Any], origin: str,
         given = frozenset([*(k for k in TOP_LEVEL_KEYS if k in data),
                            *(f"{s}.{k}" for s in SECTIONS
                              if isinstance(data.get(s), Mapping) for k in data[s])])
-    check_given_keys(origin, given, sections["planner"], sections["monitor"])
+    check_given_keys(origin, given, sections["planner"], sections["monitor"],
+                     sections["simulation"])
     return Scenario(name=name, source=source, description=description, **sections,
                     given=given)
 
