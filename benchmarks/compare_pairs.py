@@ -22,7 +22,7 @@ import pandas as pd
 from sumo_lc.cli.main import main
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from doc_table import write_table  # noqa: E402  (a script beside this one)
+from doc_table import write_table  # a script beside this one
 
 CONTROLLERS = ("bezier-variable", "sumo-sl2015", "sumo-lc2013")
 KPIS = ("lane_change_duration_s", "max_abs_ay_r79_mps2", "max_abs_lateral_jerk_r79_mps3",
@@ -48,9 +48,10 @@ def run(seeds: str, jobs: int, scenario: str) -> Path:
     for _, r in paired[paired["kpi"].isin(KPIS)].iterrows():
         rows.append([f"{r['controller_a']} − {r['controller_b']}", r["kpi"], int(r["n_pairs"]),
                      f"{_fmt(r['mean_diff'])} [{_fmt(r['diff_low'])}, {_fmt(r['diff_high'])}]"])
-    medians = "; ".join(f"{r['controller']}: lane change {_fmt(r['lane_change_duration_s_median'])} s, "
-                        f"R79 a_y {_fmt(r['max_abs_ay_r79_mps2_median'])} m/s^2"
-                        for _, r in summary.iterrows())
+    medians = "; ".join(
+        f"{r['controller']}: lane change {_fmt(r['lane_change_duration_s_median'])} s, "
+        f"R79 a_y {_fmt(r['max_abs_ay_r79_mps2_median'])} m/s^2"
+        for _, r in summary.iterrows())
     return write_table(
         "compare_pairs", ["a − b (" + scenario + ")", "KPI", "pairs",
                           "mean difference [95 % bootstrap]"], rows,
