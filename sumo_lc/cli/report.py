@@ -136,8 +136,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     report = build_report(runs, seed=args.bootstrap_seed,
                           n_resamples=args.bootstrap_resamples)
     partial = completeness(store, len(runs))
-    if partial:
-        print(f"sumo-lc: note: {partial}", file=sys.stderr)
+    if partial:  # with the report's files, on stdout: stderr is for what went wrong
+        print(f"partial: {partial}")
     try:
         written = write_report(report, out, title=f"Sweep report: {sweep_dir.name}",
                                description=[*([f"Partial: {partial}."] if partial else []),

@@ -62,7 +62,7 @@ class Canned:
 
 def _with_canned(monkeypatch: pytest.MonkeyPatch) -> Canned:
     executor = Canned()
-    monkeypatch.setattr(cli_sweep, "_executor", lambda args: executor)
+    monkeypatch.setattr(cli_sweep, "_executor", lambda args, jobs: executor)
     return executor
 
 
@@ -366,12 +366,12 @@ def test_a_sweep_over_the_limit_is_refused_with_its_size() -> None:
     with pytest.raises(SweepError, match=r"^the sweep cannot start: 1,000,002 jobs \(500,001 "
                                          r"seed\(s\) x 1 scenario x grid point\(s\) x 2 "):
         plan_sweep(SweepSpec(("case2_36kmh",), parse_seeds("0-500000"),
-                             ("bezier-variable", "sumo-lc2013")))
+                             ("bezier-variable", "sumo-sl2015")))
 
 
 def test_a_million_jobs_are_planned_and_counted_in_little_memory(tmp_path: Path) -> None:
     spec = SweepSpec(("case2_36kmh",), parse_seeds("0-499999"),
-                     ("bezier-variable", "sumo-lc2013"))
+                     ("bezier-variable", "sumo-sl2015"))
     plan = plan_sweep(spec)  # the controllers are built once before tracing
     tracemalloc.start()
     plan = plan_sweep(spec)
@@ -384,9 +384,9 @@ def test_a_million_jobs_are_planned_and_counted_in_little_memory(tmp_path: Path)
     assert len(plan.jobs) == len(todo) == MAX_JOBS
     assert peak < 8 * 2**20, f"{peak / 2**20:.1f} MB"  # 1 MB of marks, no Job objects
     assert [(j.seed, j.controller) for j in first_jobs] == [
-        (0, "bezier-variable"), (0, "sumo-lc2013"), (1, "bezier-variable")]
+        (0, "bezier-variable"), (0, "sumo-sl2015"), (1, "bezier-variable")]
     last = plan.jobs[-1]
-    assert (last.seed, last.controller) == (499_999, "sumo-lc2013")
+    assert (last.seed, last.controller) == (499_999, "sumo-sl2015")
 
 
 def test_pending_jobs_look_job_by_job_with_rows_on_disk(tmp_path: Path) -> None:
