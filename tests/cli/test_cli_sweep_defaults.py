@@ -38,6 +38,7 @@ def test_a_seed_invariant_scenario_is_warned_about(results_dir: Path,
     assert len(list((results_dir / "sweeps").iterdir())) == 1
 
 
+@pytest.mark.slow  # a real one-job sweep
 def test_more_jobs_than_cores_is_said_and_no_more_workers_than_jobs_start(
         tmp_path, sweep_cli, capsys) -> None:
     import os

@@ -39,6 +39,7 @@ def test_run_loads_a_controller_from_the_current_folder(user_folder: Path) -> No
     assert kpis["controller"].iloc[0] == "mypkg.planner:ChangeAtOnce"
 
 
+@pytest.mark.slow  # a sweep through the console script (run's case is the fast one)
 def test_sweep_loads_a_controller_from_the_current_folder(user_folder: Path) -> None:
     done = _sumo_lc(user_folder, "sweep", "--scenario", "case2_36kmh", "--seeds", "0",
                     "--controller", "mypkg.planner:ChangeAtOnce", "--jobs", "1", "--out",
