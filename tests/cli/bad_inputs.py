@@ -18,11 +18,14 @@ import dataclasses
 import enum
 import os
 import shlex
+import shutil
 import subprocess
 import sys
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from sumo_lc.cli.main import main
 from sumo_lc.kpi.outcomes import Outcome, RowStatus
 from sumo_lc.sweep.runner import JobResult, failed_result
 from sumo_lc.sweep.spec import SweepPlan, SweepSpec, parse_seeds, plan_sweep
@@ -52,6 +55,11 @@ class Setup(enum.Enum):
     A_FOLDER = "mkdir adir"
     A_FIFO = "mkfifo fifo.toml"
     A_LINK_LOOP = "ln -s loop.toml loop.toml"
+    RUN = "a 0.5 s run in run/ (sumo-lc run --scenario case2_36kmh --out run)"
+    RUN_INCOMPLETE = "that run, its INCOMPLETE marker left in run/"
+    RUN_CUT = "that run, the second half of run/timeseries.csv cut off"
+    RUN_FOREIGN = "that run, its fcd.xml replaced by another run's (case1_72kmh)"
+    PLUGINS = "plugins.py here, whose StepNone controller's step() returns None"
     ESCAPING_NAME = "printf 'name = \"../../../escaped\"\\n' > escape.toml"
     NUL_NAME = "printf 'name = \"a/b\\\\u0000c\"\\n' > nul.toml"
 
@@ -129,6 +137,25 @@ CASES: tuple[BadInput, ...] = (
              "--bootstrap-seed -1: expected an integer in [0, 2^32 - 1]"),
     BadInput(("report", "a", "--out", "b"), "--out b: is another sweep's folder (it holds "
              "sweep.json)", setup=Setup.TWO_SWEEPS),
+    # animations of run folders
+    BadInput(("animate", "run", "--still", "99"),
+             "--still 99: expected a time in [0, 0.48] s, the run's record", setup=Setup.RUN),
+    BadInput(("animate", "run", "--still", "nan"),
+             "--still nan: expected a time in [0, 0.48] s", setup=Setup.RUN),
+    BadInput(("animate", "run", "--still", "-1"),
+             "--still -1: expected a time in [0, 0.48] s", setup=Setup.RUN),
+    BadInput(("animate", "run", "--fps", "100000"),
+             "--fps 100000 at --speed 1 asks for 100000 frames per simulated second; the run "
+             "has 50", setup=Setup.RUN),
+    BadInput(("animate", "run"), "the run folder is incomplete (INCOMPLETE marks it",
+             setup=Setup.RUN_INCOMPLETE),
+    BadInput(("animate", "run"), "the record is cut short", setup=Setup.RUN_CUT),
+    BadInput(("animate", "run"), "fcd.xml does not trace the ego of timeseries.csv",
+             setup=Setup.RUN_FOREIGN),
+    # a user's controller
+    BadInput(("run", "--scenario", "case2_36kmh", "--controller", "plugins:StepNone",
+              "--set", "simulation.duration=0.5", "--no-figures", "--out", "r"),
+             "controller 'plugins:StepNone': step() returned NoneType", setup=Setup.PLUGINS),
     # SUMO's clock and joint impossibilities
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "simulation.step_length=0.0125",
               "--set", "controller.sample_time=0.0125"),
@@ -381,6 +408,17 @@ def prepared(setup: Setup, folder: Path) -> Iterator[None]:
         os.mkfifo(folder / "fifo.toml")
     elif setup is Setup.A_LINK_LOOP:
         (folder / "loop.toml").symlink_to("loop.toml")
+    elif setup in (Setup.RUN, Setup.RUN_INCOMPLETE, Setup.RUN_CUT, Setup.RUN_FOREIGN):
+        shutil.copytree(_template_run("case2_36kmh"), folder / "run")
+        if setup is Setup.RUN_INCOMPLETE:
+            (folder / "run" / "INCOMPLETE").write_text("")
+        elif setup is Setup.RUN_CUT:
+            lines = (folder / "run" / "timeseries.csv").read_text().splitlines(keepends=True)
+            (folder / "run" / "timeseries.csv").write_text("".join(lines[: len(lines) // 2]))
+        elif setup is Setup.RUN_FOREIGN:
+            shutil.copy(_template_run("case1_72kmh") / "fcd.xml", folder / "run" / "fcd.xml")
+    elif setup is Setup.PLUGINS:
+        (folder / "plugins.py").write_text(PLUGINS, encoding="utf-8")
     elif setup is Setup.ESCAPING_NAME:
         (folder / "escape.toml").write_text('name = "../../../escaped"\n', encoding="utf-8")
     elif setup is Setup.NUL_NAME:
@@ -394,6 +432,40 @@ def prepared(setup: Setup, folder: Path) -> Iterator[None]:
             os.environ.update(saved)
         return
     yield
+
+
+_TEMPLATES: dict[str, Path] = {}
+
+
+def _template_run(scenario: str) -> Path:
+    """A short real run of ``scenario`` with its FCD trace, made once per process."""
+    if scenario not in _TEMPLATES:
+        folder = Path(tempfile.mkdtemp(prefix="bad_inputs_run_")) / scenario
+        code = main(["run", "--scenario", scenario, "--out", str(folder), "--no-figures",
+                     "--set", "simulation.duration=0.5"])
+        if code != 0:
+            raise CannotPrepare(f"the template run of {scenario} failed (exit {code})")
+        _TEMPLATES[scenario] = folder
+    return _TEMPLATES[scenario]
+
+
+PLUGINS = """
+from sumo_lc.controllers import ControllerSummary, EgoModel
+
+
+class StepNone:
+    ego_model = EgoModel.SUMO_SL2015
+
+    def reset(self, setup):
+        pass
+
+    def step(self, obs):
+        return None
+
+    def summary(self):
+        return ControllerSummary()
+
+"""
 
 
 # ------------------------------------------------------------------------------ the table
