@@ -152,9 +152,9 @@ class ControllerRef:
         cls = self.load()
         try:
             controller = cls()
-        except Exception as err:  # a user's class: say which one failed and why
+        except (Exception, SystemExit) as err:  # a user's class: say which one failed and why
             raise ControllerError(f"controller '{self.name}': {cls.__name__}() failed: "
-                                  f"{type(err).__name__}: {err}") from None
+                                  f"{_what(err)}") from None
         missing = [m for m in ("reset", "step", "summary") if not callable(
             getattr(controller, m, None))]
         if missing:

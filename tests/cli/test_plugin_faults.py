@@ -101,3 +101,18 @@ def test_a_failing_plugin_is_one_line_naming_it(tmp_path: Path, controller: str,
     assert done.returncode == 2, done.stderr
     assert "Traceback" not in done.stderr, done.stderr
     assert len(lines) == 1 and said in lines[0], done.stderr
+
+
+@pytest.mark.slow  # a Dask LocalCluster
+def test_sys_exit_in_a_dask_sweep_is_a_failed_row_without_noise(tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    (tmp_path / "plugins.py").write_text(PLUGINS)
+    done = subprocess.run(
+        [str(CONSOLE_SCRIPT), "sweep", "--scenario", "case2_36kmh", "--seeds", "0-1",
+         "--controller", "plugins:Exits", "--executor", "dask", "--jobs", "1", "--out", "sw",
+         "--progress", "off", "--set", "simulation.fcd=false", "--set", "simulation.duration=1"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr and len(done.stderr.splitlines()) <= 4, done.stderr
+    runs = (tmp_path / "sw" / "runs.csv").read_text()
+    assert runs.count("step() raised SystemExit (sys.exit(0))") == 2
