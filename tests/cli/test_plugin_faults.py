@@ -109,7 +109,7 @@ def test_sys_exit_in_a_dask_sweep_is_a_failed_row_without_noise(tmp_path: Path) 
     (tmp_path / "plugins.py").write_text(PLUGINS)
     done = subprocess.run(
         [str(CONSOLE_SCRIPT), "sweep", "--scenario", "case2_36kmh", "--seeds", "0-1",
-         "--controller", "plugins:Exits", "--executor", "dask", "--jobs", "1", "--out", "sw",
+         "--controller", "plugins:Exits", "--executor", "dask", "--jobs", "1", "--out", "./sw",
          "--progress", "off", "--set", "simulation.fcd=false", "--set", "simulation.duration=1"],
         cwd=tmp_path, capture_output=True, text=True, timeout=300, check=False)
     assert done.returncode == 1, done.stderr
