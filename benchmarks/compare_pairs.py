@@ -1,7 +1,7 @@
 """The README's controller comparison on ``traffic_dense``, rerun on the current definitions:
 the paired differences on the same seeds within one traffic world.
 
-    python benchmarks/compare_pairs.py --seeds 0-19 --jobs 2
+    python benchmarks/compare_pairs.py --seeds 0-29 --jobs 2
 
 Runs ``sumo-lc sweep`` (``bezier-variable``, ``sumo-sl2015``, ``sumo-lc2013``: the sweep adds
 ``bezier-variable@lc2013-no-sublane`` to pair with LC2013) into a temporary folder, reports it,
