@@ -34,6 +34,7 @@ nav:
   - Scenarios and every key: scenarios.md
   - Controllers and your own: controllers.md
   - KPIs and their definitions: kpis.md
+  - How a run is measured: measurements.md
   - The closed loop: closed-loop.md
   - Robustness studies: robustness.md
   - Roads, lanes and the Frenet frame: roads.md

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import importlib
 import os
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -32,6 +34,11 @@ def _positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"{value} is not >= 1")
     return value
+
+
+MAX_RESAMPLES = 100_000
+"""Most bootstrap resamples a report draws: the interval's digits settle long before, and a
+resample per pair and KPI held in memory at once grows with it (10^9: tens of GiB)."""
 
 
 def _command(sub: argparse._SubParsersAction, name: str, handler: str,
@@ -61,21 +68,33 @@ def build_parser() -> argparse.ArgumentParser:
                     "plan, track with MPC, co-simulate in SUMO.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    _command(sub, "list", "sumo_lc.cli.scenarios:cmd_list", help="list the available scenarios")
+    _command(sub, "list", "sumo_lc.cli.scenarios:cmd_list", help="list the available scenarios",
+             description="The shipped scenarios (scenarios/*.toml), one a line: the name that "
+                         "--scenario takes and what it describes. --scenario also takes the "
+                         "path of your own TOML file.")
     p = _command(sub, "keys", "sumo_lc.cli.scenarios:cmd_keys",
-                 help="document every scenario key (default, unit, range)")
+                 help="document every scenario key (default, unit, range)",
+                 description="Every key a scenario file or --set KEY=VALUE takes, with its "
+                             "default, SI unit, allowed range and meaning.")
     p.add_argument("--page", action="store_true",
                    help="the documentation's page: shipped scenarios and keys (docs/scenarios.md)")
 
     p = _command(sub, "plan", "sumo_lc.cli.plan:cmd_plan",
-                 help="plan a scenario's manoeuvre (no simulation)")
+                 help="plan a scenario's manoeuvre (no simulation)",
+                 description="Plan the scenario's lane change as the paper does (GA for the "
+                             "end point, SQP for the speeds) from its situation alone (no "
+                             "SUMO, no MPC) and print the plan; --plot draws Fig. 1-3.")
     add_scenario_args(p)
     p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
     p.add_argument("--plot", type=Path, metavar="FILE.png",
                    help="draw Fig. 1-3 (3-D curve, XY path, speed over X)")
 
     p = _command(sub, "run", "sumo_lc.cli.run:cmd_run",
-                 help="co-simulate a scenario in SUMO (the main job)")
+                 help="co-simulate a scenario in SUMO (the main job)",
+                 description="Run the scenario in SUMO with one controller driving the ego "
+                             "and write the run folder: timeseries.csv, kpis.csv, the resolved "
+                             "scenario.toml (which repeats the run), SUMO's outputs, a replay "
+                             "config and run.png; the KPIs are printed.")
     add_scenario_args(p)
     p.add_argument("--seed", type=int, help="SUMO and traffic seed (simulation.seed)")
     p.add_argument("--controller", metavar="NAME",
@@ -108,9 +127,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also write the frame at this simulation time as still-<T>s.png")
 
     p = _command(sub, "plot-family", "sumo_lc.cli.plan:cmd_plot_family",
-                 help="draw Fig. 5, 8, 9 (families of plans)")
+                 help="draw Fig. 5, 8, 9 (families of plans)",
+                 description="Plan the scenario's manoeuvre over families of situations "
+                             "(the paper's Fig. 5, 8 and 9) and draw them in one figure.")
     add_scenario_args(p)
-    p.add_argument("--out", type=Path, default=Path("plan_family.png"), metavar="FILE.png")
+    p.add_argument("--out", type=Path, default=Path("plan_family.png"), metavar="FILE.png",
+                   help="the figure file, its format from the extension (default "
+                        "plan_family.png in the current folder; a folder given gets "
+                        "plan_family.png inside it; the folder must exist)")
 
     p = _command(sub, "track", "sumo_lc.cli.track:cmd_track",
                  help="plan, then track both speed modes with MPC on the plant (no SUMO)",
@@ -155,14 +179,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="progress bar on stderr (auto: only on a terminal)")
 
     p = _command(sub, "report", "sumo_lc.cli.report:cmd_report",
-                 help="aggregate a sweep folder: summary tables, paired differences, plots")
+                 help="aggregate a sweep folder: summary tables, paired differences, plots",
+                 description="Read a sweep folder's rows and write summary.csv / summary.md "
+                             "(rates with Wilson intervals, KPI statistics per scenario, grid "
+                             "point and controller), paired.csv (differences on the same seeds "
+                             "in the same traffic world, with bootstrap intervals), the plots "
+                             "and report.html.")
     p.add_argument("sweep_dir", metavar="SWEEP_DIR", help="a folder made by 'sumo-lc sweep'")
     p.add_argument("--out", type=Path, metavar="DIR", help="where to write (default SWEEP_DIR)")
     p.add_argument("--no-plots", action="store_true", help="tables only")
     p.add_argument("--bootstrap-seed", type=int, default=20190101, metavar="N",
-                   help="seed of the paired bootstrap (default 20190101)")
-    p.add_argument("--bootstrap-resamples", type=_positive_int, default=2000, metavar="N",
-                   help="bootstrap resamples (default 2000)")
+                   help="seed of the paired bootstrap, 0 to 2^32 - 1 (default 20190101)")
+    p.add_argument("--bootstrap-resamples", type=int, default=2000, metavar="N",
+                   help=f"bootstrap resamples, 1 to {MAX_RESAMPLES:,} (default 2000)")
     p = sub.add_parser(
         "cache", help="inspect or empty the MPC solver cache",
         description="The MPC's QP function is built (and its QP data compiled to C, in the "
@@ -205,19 +234,70 @@ def _interrupt_after_imports() -> Iterator[None]:
         raise KeyboardInterrupt
 
 
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, file: object = None, line: str | None = None) -> None:
+    """Print a warning as one ``sumo-lc: warning: ...`` line (``note`` for the cache's
+    notices), not Python's two lines of file, line number and source."""
+    text = " ".join(str(message).split()).removeprefix("sumo-lc: ")
+    kind = "note" if category.__name__ == "CacheNotice" else "warning"
+    print(f"sumo-lc: {kind}: {text}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``sumo-lc``; returns the process exit code."""
+    shown, warnings.showwarning = warnings.showwarning, _one_line_warning
     try:
-        with _interrupt_after_imports():
-            args = build_parser().parse_args(argv)
-            handler = _handler(args.handler)
-        return handler(args)
+        return _main(argv)
+    finally:
+        warnings.showwarning = shown
+
+
+class _Terminated(BaseException):
+    """SIGTERM (``kill``, a batch scheduler) while a command runs."""
+
+
+@contextlib.contextmanager
+def _sigterm_ends_in_one_line() -> Iterator[None]:
+    """SIGTERM raises :class:`_Terminated` (its clean-ups run, one line, exit 143); a command
+    that treats it as an interrupt (the sweep) sets its own handler inside."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def terminate(signum: int, frame: object) -> None:
+        raise _Terminated
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    try:
+        with _sigterm_ends_in_one_line():
+            with _interrupt_after_imports():
+                args = build_parser().parse_args(argv)
+                handler = _handler(args.handler)
+            return handler(args)
     except SumoLcError as err:
         print(f"sumo-lc: error: {err}", file=sys.stderr)
         return err.exit_code
     except KeyboardInterrupt:
         print("sumo-lc: interrupted", file=sys.stderr)
         return 130
+    except _Terminated:
+        print("sumo-lc: terminated (SIGTERM)", file=sys.stderr)
+        return 143
+    except OSError as err:
+        if err.errno != errno.ENAMETOOLONG:
+            raise
+        name = str(err.filename or "")
+        print(f"sumo-lc: error: {name[:60]}{'...' if len(name) > 60 else ''}: a file or "
+              f"folder name is too long ({err.strerror}): at most 255 bytes a name",
+              file=sys.stderr)
+        return 2
     except BrokenPipeError:  # the reader went away (sumo-lc list | head): not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

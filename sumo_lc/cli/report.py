@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from sumo_lc.cli.folders import OutputFolderError, prepare_out_folder
+from sumo_lc.cli.main import MAX_RESAMPLES
 from sumo_lc.errors import SumoLcError
 from sumo_lc.sweep.spec import (
     SweepError,
@@ -64,6 +65,24 @@ def sweep_description(store: SweepStore) -> list[str]:
         return []
 
 
+def completeness(store: SweepStore, n_rows: int) -> str:
+    """What a report of ``n_rows`` rows leaves out: the sweep is still running, or holds
+    fewer rows than its ``sweep.json`` has jobs (empty when neither)."""
+    words = []
+    if store.running():
+        words.append("the sweep is still running in this folder")
+    path = store.root / SWEEP_JSON
+    text = _read_text(path) if path.is_file() else None
+    try:
+        n_jobs = int(json.loads(text)["n_jobs"]) if text else None
+    except (ValueError, TypeError, KeyError):
+        n_jobs = None
+    if n_jobs is not None and n_rows < n_jobs:
+        words.append(f"{n_rows} of its {n_jobs} jobs have a row ({n_jobs - n_rows} missing: "
+                     "rerun the sweep command to finish it)")
+    return "; ".join(words)
+
+
 def sweep_command_lines(store: SweepStore) -> list[str]:
     """Every timestamped command line of ``command.txt`` (none if there is no such file)."""
     path = store.root / COMMAND_TXT
@@ -89,11 +108,23 @@ def cmd_report(args: argparse.Namespace) -> int:
     from sumo_lc.report.output import write_report
     from sumo_lc.report.tables import build_report
 
+    if not 0 <= args.bootstrap_seed < 2**32:
+        raise SweepError(f"--bootstrap-seed {args.bootstrap_seed}: expected an integer in "
+                         "[0, 2^32 - 1]")
+    if not 1 <= args.bootstrap_resamples <= MAX_RESAMPLES:
+        raise SweepError(f"--bootstrap-resamples {args.bootstrap_resamples}: expected an "
+                         f"integer in [1, {MAX_RESAMPLES:,}] (the interval settles long before; "
+                         "each resample is held in memory)")
     sweep_dir = Path(args.sweep_dir)
     if not sweep_dir.is_dir():
         raise SweepError(f"{sweep_dir}: no such sweep folder")
     out = args.out if args.out is not None else sweep_dir
     option = "--out" if args.out is not None else "SWEEP_DIR"
+    if (args.out is not None and (Path(out) / SWEEP_JSON).is_file()
+            and Path(out).resolve() != sweep_dir.resolve()):
+        raise SweepError(f"--out {out}: is another sweep's folder (it holds {SWEEP_JSON}): the "
+                         f"report of {sweep_dir} would overwrite that sweep's report; choose "
+                         "another folder")
     try:  # a read-only folder: one line before the report is computed
         prepare_out_folder(out, option)
     except OutputFolderError as err:
@@ -101,11 +132,16 @@ def cmd_report(args: argparse.Namespace) -> int:
             raise
         raise OutputFolderError(f"{err}; write the report elsewhere with --out DIR") from None
     store = SweepStore(sweep_dir)
-    report = build_report(store.load_runs(), seed=args.bootstrap_seed,
+    runs = store.load_runs()
+    report = build_report(runs, seed=args.bootstrap_seed,
                           n_resamples=args.bootstrap_resamples)
+    partial = completeness(store, len(runs))
+    if partial:  # with the report's files, on stdout: stderr is for what went wrong
+        print(f"partial: {partial}")
     try:
         written = write_report(report, out, title=f"Sweep report: {sweep_dir.name}",
-                               description=sweep_description(store),
+                               description=[*([f"Partial: {partial}."] if partial else []),
+                                            *sweep_description(store)],
                                command_lines=sweep_command_lines(store),
                                scenarios=sweep_scenarios(store), plots=not args.no_plots)
     except OSError as err:
@@ -114,4 +150,6 @@ def cmd_report(args: argparse.Namespace) -> int:
                                f"{err.strerror or err}") from None
     for path in written:
         print(path)
+    for line in report.unpaired:
+        print(f"missing pairs: {line}")
     return 0

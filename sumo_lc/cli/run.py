@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Mapping
 from datetime import datetime
@@ -11,6 +12,7 @@ from pathlib import Path
 from sumo_lc.cli.folders import prepare_out_folder
 from sumo_lc.config.scenario import Scenario, load_scenario, parse_assignment
 from sumo_lc.controllers.registry import ControllerRef, resolve
+from sumo_lc.cosim.outputs import INCOMPLETE_MARKER
 from sumo_lc.cosim.run import run_scenario
 from sumo_lc.errors import InfeasiblePlanError, ScenarioError, SolverError, SumoLcError
 from sumo_lc.kpi.outcomes import Outcome
@@ -19,8 +21,8 @@ RUN_FILES = ("timeseries.csv", "kpis.csv", "scenario.toml", "routes.rou.xml", "f
              "ssm.xml", "collisions.xml", "replay.sumocfg", "vtypes.add.xml", "sumo.log",
              "run.png", "plan.png", "run.mp4", "run.gif")
 """The files a run folder may hold: removed before a run writes into an existing folder."""
-INCOMPLETE_MARKER = "INCOMPLETE"
-"""A file in a run folder that is being written, or whose writing failed: removed last."""
+RUN_FILE_PATTERNS = ("still-*.png", ".*-partial.*")
+"""More files of a run folder, by pattern: the animation's stills and its unfinished files."""
 
 
 class RunFolderError(SumoLcError):
@@ -50,7 +52,8 @@ def _print_kpi_summary(row: Mapping[str, object]) -> None:
         ("collision_partner", "collision partner", ""),
         ("lane_change_duration_s", "lane-change duration", "s"),
         ("planned_manoeuvre_time_s", "planned manoeuvre time", "s"),
-        ("max_abs_ay_mps2", "max |a_y|", "m/s^2"), ("max_abs_ax_mps2", "max |a_x|", "m/s^2"),
+        ("max_abs_ay_r79_mps2", "max |a_y| (R79, 0.5 Hz low-pass)", "m/s^2"),
+        ("max_abs_ax_mps2", "max |a_x|", "m/s^2"),
         ("max_abs_lateral_jerk_r79_mps3", "max |lateral jerk| (R79, 0.5 s)", "m/s^3"),
         ("rms_lateral_error_m", "RMS lateral error", "m"),
         ("max_lateral_error_m", "max lateral error", "m"),
@@ -78,6 +81,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         if any(parse_assignment(o)[0] == "simulation.seed" for o in overrides):
             raise ScenarioError("--seed and --set simulation.seed both give the seed: give one")
         overrides.append(f"simulation.seed={args.seed}")
+    if args.gui and sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ScenarioError("--gui needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is "
+                            "set: run without --gui (sumo-gui -c RUN_DIR/replay.sumocfg "
+                            "replays a run later), or under xvfb-run")
     scenario = load_scenario(args.scenario, overrides)
     controller, scenario = resolve(scenario, args.controller)
     _ = scenario.situation  # the planner's verdict on the situation, before any folder
@@ -92,6 +100,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         Path(out).mkdir(parents=True, exist_ok=True)
         for name in RUN_FILES:  # a folder run into again: nothing of the last run stays
             (Path(out) / name).unlink(missing_ok=True)
+        for pattern in RUN_FILE_PATTERNS:
+            for path in Path(out).glob(pattern):
+                path.unlink(missing_ok=True)
         marker.write_text("sumo-lc run has not finished writing this folder (or failed to)\n",
                           encoding="utf-8")
         result = run_scenario(scenario, controller=controller, out_dir=out, gui=args.gui)

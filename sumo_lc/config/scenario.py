@@ -15,6 +15,7 @@ import dataclasses
 import difflib
 import math
 import os
+import re
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -77,6 +78,9 @@ class Scenario:
     given: frozenset[str] = dataclasses.field(default=frozenset(), compare=False)
     """The dotted keys the scenario's file or an override gave (the rest are defaults): what
     a controller may not silently override (:func:`sumo_lc.controllers.registry.resolve`)."""
+    overridden: frozenset[str] = dataclasses.field(default=frozenset(), compare=False)
+    """The dotted keys of :attr:`given` that an override (``--set``, ``--grid``) gave: what the
+    user asked for of this run, beyond what the scenario's file describes."""
 
     @property
     def situation(self) -> Situation:
@@ -114,7 +118,8 @@ class Scenario:
         """A copy with dotted keys replaced (``{"leader.gap": 35}`` or ``["leader.gap=35"]``)."""
         data = self.to_dict()
         keys = _apply_overrides(data, overrides)
-        return _build(self.name, self.source, data, origin="--set", given=self.given | keys)
+        built = _build(self.name, self.source, data, origin="--set", given=self.given | keys)
+        return dataclasses.replace(built, overridden=self.overridden | keys)
 
     def to_dict(self) -> dict[str, Any]:
         """Every section as a plain dict, defaults included."""
@@ -211,10 +216,18 @@ def available_scenarios() -> dict[str, Path]:
 def resolve_scenario_path(name_or_path: str | os.PathLike[str]) -> Path:
     """The file of a scenario given by name (``case1_72kmh``) or by path."""
     path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists() or len(path.parts) > 1:
-        if not path.is_file():
-            raise ScenarioError(f"scenario file not found: {path}")
-        return path
+    if path.suffix == ".toml" or path.exists() or path.is_symlink() or len(path.parts) > 1:
+        if path.is_file():
+            return path
+        try:
+            path.stat()
+        except OSError as err:
+            if path.is_symlink():
+                raise ScenarioError(f"scenario file {path}: a symbolic link that leads nowhere "
+                                    f"({err.strerror}): expected a TOML file") from None
+            raise ScenarioError(f"scenario file not found: {path}") from None
+        kind = "a folder" if path.is_dir() else "not a regular file (a FIFO, socket or device)"
+        raise ScenarioError(f"scenario file {path}: is {kind}; expected a TOML file")
     known = available_scenarios()
     if str(name_or_path) in known:
         return known[str(name_or_path)]
@@ -252,6 +265,10 @@ def load_scenario(
     return scenario
 
 
+_NAME = re.compile(r"[A-Za-z0-9._+-]{1,100}")
+"""A scenario name: one safe folder name (runs and sweeps write folders named after it)."""
+
+
 def _did_you_mean(word: str, options: Sequence[str]) -> str:
     hint = difflib.get_close_matches(word, list(options), n=1, cutoff=0.5)
     return f" Did you mean '{hint[0]}'?" if hint else ""
@@ -268,6 +285,11 @@ def _build(name: str, source: Path | None, data: Mapping[str, Any], origin: str,
     name = data.get("name", name)
     if not isinstance(name, str) or not name:
         raise ScenarioError(f"{origin}: name = {name!r}: a non-empty string")
+    if not _NAME.fullmatch(name) or name in (".", ".."):
+        raise ScenarioError(
+            f"{origin}: name = {name[:80]!r}: expected one folder name of letters, digits, "
+            "'.', '_', '-' and '+' (at most 100; no '/', '\\' or control characters): run "
+            "and sweep folders are named after it")
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError(f"{origin}: description = {description!r}: a string")
@@ -293,7 +315,8 @@ def _build(name: str, source: Path | None, data: Mapping[str, Any], origin: str,
         given = frozenset([*(k for k in TOP_LEVEL_KEYS if k in data),
                            *(f"{s}.{k}" for s in SECTIONS
                              if isinstance(data.get(s), Mapping) for k in data[s])])
-    check_given_keys(origin, given, sections["planner"], sections["monitor"])
+    check_given_keys(origin, given, sections["planner"], sections["monitor"],
+                     sections["simulation"])
     return Scenario(name=name, source=source, description=description, **sections,
                     given=given)
 
@@ -321,7 +344,15 @@ def _apply_overrides(
     keys: set[str] = set()
     for key, value in items:
         section, dot, name = key.partition(".")
+        if key in keys:
+            raise ScenarioError(f"--set {key} is given twice: give it once (the last would "
+                                "win silently)")
         keys.add(key)
+        if section in SECTIONS and not dot:
+            raise ScenarioError(
+                f"--set {key}={value!r}: [{section}] is a section, not a key: give "
+                f"--set {section}.KEY=VALUE, KEY one of "
+                f"{', '.join(f.name for f in dataclasses.fields(SECTIONS[section]))}")
         if section in TOP_LEVEL_KEYS and not dot:
             data[section] = value
             continue

@@ -36,6 +36,7 @@ import contextlib
 import dataclasses
 import enum
 import math
+import os
 import time
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -59,6 +60,7 @@ from matplotlib.textpath import TextPath, text_to_path
 from matplotlib.transforms import Affine2D, IdentityTransform
 
 from sumo_lc.config.scenario import Scenario, load_scenario
+from sumo_lc.cosim.outputs import INCOMPLETE_MARKER
 from sumo_lc.errors import SumoLcError
 from sumo_lc.kpi.labels import axis_label, unit
 from sumo_lc.kpi.run import kinematics_from_positions
@@ -90,6 +92,11 @@ X264_PRESET, X264_CRF = "ultrafast", 25
 _DPI = 100
 MP4_NAME, GIF_NAME = "run.mp4", "run.gif"
 MPS_TO_KMH = 3.6
+
+
+TRACE_MATCH_M = 0.05
+"""How far apart (mean over the steps) the ego of ``fcd.xml`` and of ``timeseries.csv`` may be
+[m]: fcd.xml rounds positions to 0.01 m."""
 
 
 class AnimationError(SumoLcError):
@@ -282,6 +289,9 @@ def load_run(folder: Path | str) -> RunData:
     folder = Path(folder)
     if not folder.is_dir():
         raise AnimationError(f"{folder}: no such run folder")
+    if (folder / INCOMPLETE_MARKER).exists():
+        raise AnimationError(f"{folder}: the run folder is incomplete ({INCOMPLETE_MARKER} marks "
+                             "it: its run failed or is still being written); run it again")
     ts = pd.read_csv(_need(folder, "timeseries.csv", "the ego's record"))
     scenario = load_scenario(_need(folder, "scenario.toml", "the resolved scenario"))
     fcd = _need(folder, "fcd.xml", "every vehicle's pose; runs with simulation.fcd=false "
@@ -292,7 +302,8 @@ def load_run(folder: Path | str) -> RunData:
         raise AnimationError(f"{folder}/timeseries.csv: no rows")
     ego = trace.ids.index(EGO_ID)
     w = scenario.road.lane_width
-    # the FCD labels a step by its start, timeseries.csv by its end: align on the ego's centre
+    # one clock for both files; the alignment on the ego's centre also reads folders of
+    # runs whose timeseries.csv was stamped a step later, and finds an fcd.xml of another run
     shift = scenario.ego.cg_to_front - 0.5 * scenario.ego.length  # CoM -> footprint centre
     ts_cx = (ts["sumo_ego_x"].to_numpy(float)
              + shift * np.cos(ts["ego_heading"].to_numpy(float)))
@@ -304,6 +315,15 @@ def load_run(folder: Path | str) -> RunData:
         err = np.nanmean(np.abs(trace.x_m[steps[ok], ego] - ts_cx[ok])) if ok.any() else math.inf
         if err < best:
             best, step_offset = err, candidate
+    if not best <= TRACE_MATCH_M:
+        raise AnimationError(f"{folder}: fcd.xml does not trace the ego of timeseries.csv (its "
+                             f"centre {best:.3g} m away on average, at most {TRACE_MATCH_M} m): "
+                             "the two files are from different runs")
+    dt = scenario.simulation.step_length
+    trace_end = float(trace.time_s[-1]) - step_offset * dt
+    if ts_t[-1] < trace_end - 1.5 * dt:
+        raise AnimationError(f"{folder}: timeseries.csv ends at {ts_t[-1]:g} s, fcd.xml at "
+                             f"{trace_end:g} s: the record is cut short")
     first = int(np.flatnonzero(np.isfinite(trace.y_m[:, ego]))[0])
     lane_index = int(ts["lane_index"].iloc[0]) if "lane_index" in ts else 0
     lane0_y = float(trace.y_m[first, ego]) - lane_index * w
@@ -352,7 +372,9 @@ class _Labels:
     about 1 ms per label per frame)."""
 
     def __init__(self, ax: plt.Axes, size_pt: float) -> None:
+        self.ax = ax
         self.size_pt = size_pt
+        self.half_widths: dict[str, float] = {}
         self.scale = _DPI / 72.0  # outlines in points -> pixels
         self.font = FontProperties(size=size_pt)
         self.outlines: dict[str, MplPath] = {}
@@ -369,11 +391,22 @@ class _Labels:
             ext = path.get_extents()
             place = Affine2D().translate(-0.5 * (ext.x0 + ext.x1), 2.0).scale(self.scale)
             self.outlines[text] = place.transform_path(path)
+            self.half_widths[text] = 0.5 * (ext.x1 - ext.x0) * self.scale
         return self.outlines[text]
 
     def show(self, texts: Sequence[str], xy: np.ndarray) -> None:
+        """The ids at their anchors, each moved along x as far as needed to stay whole inside
+        the axes (an id near the edge of the view is not cut)."""
         self.collection.set_paths([self.outline(t) for t in texts])
-        self.collection.set_offsets(xy.reshape(-1, 2))
+        xy = xy.reshape(-1, 2)
+        if len(texts):
+            px = self.ax.transData.transform(xy)
+            box = self.ax.bbox
+            half = np.array([self.half_widths[t] for t in texts])
+            px[:, 0] = np.clip(px[:, 0], box.x0 + half, np.maximum(box.x0 + half,
+                                                                    box.x1 - half))
+            xy = self.ax.transData.inverted().transform(px)
+        self.collection.set_offsets(xy)
 
 
 class _Readout:
@@ -489,14 +522,15 @@ def build_figure(data: RunData, *, blit: bool = True) -> AnimationFigure:
     ov.set_title(f"every vehicle within {VIEW_RANGE_M:g} m (lateral scale x{stretch:.1f}); "
                  "the box: the close-up's window", fontsize=8, loc="left")
     ov.set_ylabel(axis_label("road_y"), fontsize=7)
+    ov.set_xlabel("x relative to the ego [m]", fontsize=7, labelpad=0)
     ov.tick_params(labelsize=7)
     ov.add_patch(Rectangle((-CLOSE_UP_BEHIND_M, -w / 2 - 0.8), CLOSE_UP_BEHIND_M + CLOSE_UP_AHEAD_M,
                            data.n_lanes * w + 1.6, fill=False, ls="--", lw=0.8, color="0.3",
                            zorder=5))
 
-    cu = fig.add_axes((left, 0.43, right - left, 0.2))
+    cu = fig.add_axes((left, 0.43, right - left, 0.19))
     cu_w_m = CLOSE_UP_BEHIND_M + CLOSE_UP_AHEAD_M
-    cu_h_m = cu_w_m * (0.2 * height_px) / ((right - left) * width_px)
+    cu_h_m = cu_w_m * (0.19 * height_px) / ((right - left) * width_px)
     road_h = data.n_lanes * w
     close_up = _view(cu, data, -CLOSE_UP_BEHIND_M, CLOSE_UP_AHEAD_M,
                      max(0.5, (cu_h_m - road_h) / 2), 7.5)
@@ -807,8 +841,8 @@ def render(data: RunData, *, mp4: Path | None = None, gif: Path | None = None,
     fig = build_figure(data, blit=blit)
     canvas: FigureCanvasAgg = fig.fig.canvas  # type: ignore[assignment]  # Agg backend
     gif_every = max(1, math.ceil(fps / GIF_FPS - 1e-9))
-    still_frame = (None if still is None or still_at_s is None
-                   else int(np.argmin(np.abs(t[rows] - still_at_s))))
+    still_row = (None if still is None or still_at_s is None
+                 else int(np.argmin(np.abs(t - still_at_s))))
     writers: list[tuple[_FrameWriter, Path, int]] = []
     if mp4 is not None:
         writers.append((Mp4Writer(fps), mp4, 1))
@@ -821,19 +855,23 @@ def render(data: RunData, *, mp4: Path | None = None, gif: Path | None = None,
             canvas.draw()
             background = canvas.copy_from_bbox(fig.fig.bbox) if blit else None
             animated = fig.animated()
-            for k, row in enumerate(rows):
-                draw_frame(fig, data, int(row))
+            def show(row: int) -> None:
+                draw_frame(fig, data, row)
                 if blit:
                     canvas.restore_region(background)
                     for artist in animated:
                         fig.fig.draw_artist(artist)
                 else:
                     canvas.draw()
+
+            for k, row in enumerate(rows):
+                show(int(row))
                 for writer, _, every in writers:
                     if k % every == 0:
                         writer.grab_frame()
-                if k == still_frame and still is not None:
-                    _save_still(canvas, still)
+            if still_row is not None and still is not None:  # the step asked, not a frame's
+                show(still_row)
+                _save_still(canvas, still)
     finally:
         plt.close(fig.fig)
     return RenderStats(len(rows), time.perf_counter() - start)
@@ -856,9 +894,37 @@ def animate_run(folder: Path | str, *, gif: bool = False, fps: float = DEFAULT_F
         raise AnimationError(f"fps = {fps:g}, speed = {speed:g}: both must be > 0")
     folder = Path(folder)
     data = load_run(folder)
+    t = data.ts["time"].to_numpy(float)
+    step = data.scenario.simulation.step_length
+    if fps / speed > 1.0 / step + 1e-9:
+        raise AnimationError(
+            f"--fps {fps:g} at --speed {speed:g} asks for {fps / speed:g} frames per simulated "
+            f"second; the run has {1.0 / step:g} (one a step of {step:g} s): at most --fps "
+            f"{speed / step:g}")
+    if still_at_s is not None and not (t[0] - 1e-9 <= still_at_s <= t[-1] + 1e-9):
+        raise AnimationError(f"--still {still_at_s:g}: expected a time in [{t[0]:g}, "
+                             f"{t[-1]:g}] s, the run's record")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise AnimationError(f"{folder}: the run folder is not writable")
     mp4_path = folder / MP4_NAME if mp4 else None
     gif_path = folder / GIF_NAME if gif else None
-    still = None if still_at_s is None else folder / f"still-{still_at_s:g}s.png"
-    render(data, mp4=mp4_path, gif=gif_path, still=still, still_at_s=still_at_s, fps=fps,
-           speed=speed)
-    return [p for p in (mp4_path, gif_path, still) if p is not None]
+    still = None
+    if still_at_s is not None:
+        drawn = float(t[int(np.argmin(np.abs(t - still_at_s)))])
+        still = folder / f"still-{drawn:g}s.png"
+    finals = [p for p in (mp4_path, gif_path, still) if p is not None]
+    partial = {p: p.with_name(f".{p.stem}-partial{p.suffix}") for p in finals}
+    try:
+        render(data, mp4=partial.get(mp4_path) if mp4_path else None,
+               gif=partial.get(gif_path) if gif_path else None,
+               still=partial.get(still) if still else None, still_at_s=still_at_s, fps=fps,
+               speed=speed)
+        for final in finals:  # the good files of an earlier call stay until these are whole
+            os.replace(partial[final], final)
+    except OSError as err:
+        raise AnimationError(f"{folder}: cannot write the animation "
+                             f"({err.strerror or err}); the files there are unchanged") from None
+    finally:
+        for path in partial.values():
+            path.unlink(missing_ok=True)
+    return finals

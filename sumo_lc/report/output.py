@@ -62,6 +62,9 @@ def _write_text(path: Path, text: str) -> Path:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600: the report reads like any file
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -128,8 +131,11 @@ def report_html(
         parts.append("<p>" + "; ".join(html.escape(n) for n in notes) + ".</p>")
     parts.append("<h2>Paired differences on the same seeds (mean, 95 % bootstrap interval)"
                  "</h2>")
+    if report.unpaired:
+        parts.append("<p>Missing pairs:</p><ul>" + "".join(
+            f"<li>{html.escape(line)}</li>" for line in report.unpaired) + "</ul>")
     if report.paired.empty:
-        parts.append("<p>No pairs: one controller per case, or no seed both ran.</p>")
+        parts.append("<p>No pairs.</p>")
     else:
         shown = report.paired[report.paired["kpi"].isin([*INDICATORS, *kpis])]
         rows = [[str(r["scenario"]), str(r["grid_id"]),

@@ -16,12 +16,16 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import enum
+import os
 import shlex
+import shutil
 import subprocess
 import sys
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from sumo_lc.cli.main import main
 from sumo_lc.kpi.outcomes import Outcome, RowStatus
 from sumo_lc.sweep.runner import JobResult, failed_result
 from sumo_lc.sweep.spec import SweepPlan, SweepSpec, parse_seeds, plan_sweep
@@ -46,6 +50,18 @@ class Setup(enum.Enum):
     READ_ONLY_SWEEP = "a finished sweep in sweep/, then its file system remounted read-only"
     LOCKED = "another sweep running with --out ./sweep"
     FAILED_ROWS = "the same sweep ran before into ./sweep and one job failed"
+    NO_DISPLAY = "no display: DISPLAY and WAYLAND_DISPLAY unset"
+    TWO_SWEEPS = "two finished sweeps in a/ and b/"
+    A_FOLDER = "mkdir adir"
+    A_FIFO = "mkfifo fifo.toml"
+    A_LINK_LOOP = "ln -s loop.toml loop.toml"
+    RUN = "a 0.5 s run in run/ (sumo-lc run --scenario case2_36kmh --out run)"
+    RUN_INCOMPLETE = "that run, its INCOMPLETE marker left in run/"
+    RUN_CUT = "that run, the second half of run/timeseries.csv cut off"
+    RUN_FOREIGN = "that run, its fcd.xml replaced by another run's (case1_72kmh)"
+    PLUGINS = "plugins.py here, whose StepNone controller's step() returns None"
+    ESCAPING_NAME = "printf 'name = \"../../../escaped\"\\n' > escape.toml"
+    NUL_NAME = "printf 'name = \"a/b\\\\u0000c\"\\n' > nul.toml"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,6 +105,78 @@ CASES: tuple[BadInput, ...] = (
              setup=Setup.NOT_UTF8),
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "leader.gapp=3"),
              "Did you mean 'gap'"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "leader.gap=25", "--set",
+              "leader.gap=35"), "--set leader.gap is given twice"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "leader=5"),
+             "--set leader=5: [leader] is a section, not a key: give --set leader.KEY=VALUE"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "name=../../../../tmp/w/ESCAPED_RUN"),
+             "name = '../../../../tmp/w/ESCAPED_RUN': expected one folder name"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "name=/tmp/w/ESCAPED_RUN"),
+             "name = '/tmp/w/ESCAPED_RUN': expected one folder name"),
+    BadInput(("sweep", "--scenario", "escape.toml", "--seeds", "0"),
+             "name = '../../../escaped': expected one folder name", setup=Setup.ESCAPING_NAME),
+    BadInput(("run", "--scenario", "nul.toml"), r"name = 'a/b\x00c': expected one folder name",
+             setup=Setup.NUL_NAME),
+    BadInput(("run", "--scenario", "adir"), "scenario file adir: is a folder; expected a TOML "
+             "file", setup=Setup.A_FOLDER),
+    BadInput(("run", "--scenario", "fifo.toml"), "scenario file fifo.toml: is not a regular "
+             "file (a FIFO, socket or device)", setup=Setup.A_FIFO),
+    BadInput(("run", "--scenario", "loop.toml"), "scenario file loop.toml: a symbolic link that "
+             "leads nowhere", setup=Setup.A_LINK_LOOP),
+    # names too long for the file system
+    *(BadInput((*argv, "x" * 300), "a file or folder name is too long (File name too long)")
+      for argv in (("run", "--scenario", "case1_72kmh", "--no-figures", "--out"),
+                   ("report",), ("animate",), ("run", "--scenario"),
+                   ("plan", "--scenario", "case1_72kmh", "--plot"))),
+    BadInput(("sweep", "--scenario", "case2_36kmh", "--seeds", "0", "--out", "x" * 300),
+             "cannot create or write the folder: File name too long"),
+    # reports
+    BadInput(("report", "sweep", "--bootstrap-resamples", "1000000000"),
+             "--bootstrap-resamples 1000000000: expected an integer in [1, 100,000]"),
+    BadInput(("report", "sweep", "--bootstrap-seed=-1"),
+             "--bootstrap-seed -1: expected an integer in [0, 2^32 - 1]"),
+    BadInput(("report", "a", "--out", "b"), "--out b: is another sweep's folder (it holds "
+             "sweep.json)", setup=Setup.TWO_SWEEPS),
+    # animations of run folders
+    BadInput(("animate", "run", "--still", "99"),
+             "--still 99: expected a time in [0, 0.48] s, the run's record", setup=Setup.RUN),
+    BadInput(("animate", "run", "--still", "nan"),
+             "--still nan: expected a time in [0, 0.48] s", setup=Setup.RUN),
+    BadInput(("animate", "run", "--still", "-1"),
+             "--still -1: expected a time in [0, 0.48] s", setup=Setup.RUN),
+    BadInput(("animate", "run", "--fps", "100000"),
+             "--fps 100000 at --speed 1 asks for 100000 frames per simulated second; the run "
+             "has 50", setup=Setup.RUN),
+    BadInput(("animate", "run"), "the run folder is incomplete (INCOMPLETE marks it",
+             setup=Setup.RUN_INCOMPLETE),
+    BadInput(("animate", "run"), "the record is cut short", setup=Setup.RUN_CUT),
+    BadInput(("animate", "run"), "fcd.xml does not trace the ego of timeseries.csv",
+             setup=Setup.RUN_FOREIGN),
+    # a user's controller
+    BadInput(("run", "--scenario", "case2_36kmh", "--controller", "plugins:StepNone",
+              "--set", "simulation.duration=0.5", "--no-figures", "--out", "r"),
+             "controller 'plugins:StepNone': step() returned NoneType", setup=Setup.PLUGINS),
+    # SUMO's clock and joint impossibilities
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "simulation.step_length=0.0125",
+              "--set", "controller.sample_time=0.0125"),
+             "simulation.step_length = 0.0125 s: expected a whole number of milliseconds"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "simulation.step_length=0.0001"),
+             "simulation.step_length = 0.0001 s: expected a whole number of milliseconds, at "
+             "least 0.001 s"),
+    BadInput(("run", "--scenario", "traffic_dense", "--set", "traffic.action_step_s=0.03"),
+             "traffic.action_step_s = 0.03 s is not a whole multiple of simulation.step_length"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "simulation.settle_time=30", "--set",
+              "simulation.duration=5"),
+             "simulation.settle_time = 30.0 s is not shorter than simulation.duration = 5.0 s"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "vehicle.cg_to_front_axle=6",
+              "--set", "vehicle.cg_to_rear_axle=6", "--set", "vehicle.yaw_inertia=80000"),
+             "puts an axle outside the body (ego.length = 4.6 m"),
+    # traffic worlds
+    BadInput(("run", "--scenario", "case1_72kmh", "--controller", "sumo-lc2013", "--set",
+              "simulation.world=sublane-sl2015"),
+             "simulation.world = 'sublane-sl2015' cannot host the controller sumo-lc2013"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--controller", "quintic@moon"),
+             "controller 'quintic@moon': '@moon' is no traffic world"),
     # implausible vehicles
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "vehicle.mass=1", "--set",
               "vehicle.yaw_inertia=0.01"), "vehicle.mass = 1: expected a number in [500, 40000]"),
@@ -136,6 +224,11 @@ CASES: tuple[BadInput, ...] = (
              "--plot a.xyz: cannot write a '.xyz' figure; allowed extensions: "),
     BadInput(("plan", "--scenario", "case1_72kmh", "--plot", "missing/plan.png"),
              "--plot missing/plan.png: the folder missing does not exist"),
+    BadInput(("plot-family", "--scenario", "case1_72kmh", "--out", "/nonexistent/y.png"),
+             "--out /nonexistent/y.png: the folder /nonexistent does not exist"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--gui", "--out", "run"),
+             "--gui needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set",
+             setup=Setup.NO_DISPLAY),
     # sweeps
     BadInput(("sweep", "--scenario", "case2_36kmh", "--seeds", "0-999999999"),
              "1,000,000,000 jobs (1,000,000,000 seed(s) x 1 scenario x grid point(s) x 1 "
@@ -306,7 +399,73 @@ def prepared(setup: Setup, folder: Path) -> Iterator[None]:
         return
     elif setup is Setup.FAILED_ROWS:
         finished_sweep(folder / "sweep", failed_seeds=(1,))
+    elif setup is Setup.TWO_SWEEPS:
+        finished_sweep(folder / "a")
+        finished_sweep(folder / "b")
+    elif setup is Setup.A_FOLDER:
+        (folder / "adir").mkdir()
+    elif setup is Setup.A_FIFO:
+        os.mkfifo(folder / "fifo.toml")
+    elif setup is Setup.A_LINK_LOOP:
+        (folder / "loop.toml").symlink_to("loop.toml")
+    elif setup in (Setup.RUN, Setup.RUN_INCOMPLETE, Setup.RUN_CUT, Setup.RUN_FOREIGN):
+        shutil.copytree(_template_run("case2_36kmh"), folder / "run")
+        if setup is Setup.RUN_INCOMPLETE:
+            (folder / "run" / "INCOMPLETE").write_text("")
+        elif setup is Setup.RUN_CUT:
+            lines = (folder / "run" / "timeseries.csv").read_text().splitlines(keepends=True)
+            (folder / "run" / "timeseries.csv").write_text("".join(lines[: len(lines) // 2]))
+        elif setup is Setup.RUN_FOREIGN:
+            shutil.copy(_template_run("case1_72kmh") / "fcd.xml", folder / "run" / "fcd.xml")
+    elif setup is Setup.PLUGINS:
+        (folder / "plugins.py").write_text(PLUGINS, encoding="utf-8")
+    elif setup is Setup.ESCAPING_NAME:
+        (folder / "escape.toml").write_text('name = "../../../escaped"\n', encoding="utf-8")
+    elif setup is Setup.NUL_NAME:
+        (folder / "nul.toml").write_text('name = "a/b\\u0000c"\n', encoding="utf-8")
+    elif setup is Setup.NO_DISPLAY:
+        saved = {k: os.environ.pop(k) for k in ("DISPLAY", "WAYLAND_DISPLAY")
+                 if k in os.environ}
+        try:
+            yield
+        finally:
+            os.environ.update(saved)
+        return
     yield
+
+
+_TEMPLATES: dict[str, Path] = {}
+
+
+def _template_run(scenario: str) -> Path:
+    """A short real run of ``scenario`` with its FCD trace, made once per process."""
+    if scenario not in _TEMPLATES:
+        folder = Path(tempfile.mkdtemp(prefix="bad_inputs_run_")) / scenario
+        code = main(["run", "--scenario", scenario, "--out", str(folder), "--no-figures",
+                     "--set", "simulation.duration=0.5"])
+        if code != 0:
+            raise CannotPrepare(f"the template run of {scenario} failed (exit {code})")
+        _TEMPLATES[scenario] = folder
+    return _TEMPLATES[scenario]
+
+
+PLUGINS = """
+from sumo_lc.controllers import ControllerSummary, EgoModel
+
+
+class StepNone:
+    ego_model = EgoModel.SUMO_SL2015
+
+    def reset(self, setup):
+        pass
+
+    def step(self, obs):
+        return None
+
+    def summary(self):
+        return ControllerSummary()
+
+"""
 
 
 # ------------------------------------------------------------------------------ the table
@@ -332,7 +491,8 @@ def markdown() -> str:
     ]
     for case in CASES:
         given = f"`{case.setup.value}`" if case.setup.value and case.setup in (
-            Setup.NOT_UTF8, Setup.A_FILE, Setup.READ_ONLY) else case.setup.value
+            Setup.NOT_UTF8, Setup.A_FILE, Setup.READ_ONLY, Setup.ESCAPING_NAME,
+            Setup.NUL_NAME, Setup.A_FOLDER, Setup.A_FIFO, Setup.A_LINK_LOOP) else case.setup.value
         lines.append(f"| `{_cell(case.command)}` | {_cell(given)} | {_cell(case.message)} | "
                      f"{case.exit_code} |")
     return "\n".join(lines) + "\n"
