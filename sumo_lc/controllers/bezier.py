@@ -60,6 +60,8 @@ class BezierController(TriggeredLaneChange):
         self._candidate: Plan | None = None
         self._vetoes = 0
         self.replan_period_s = scenario.planner.replan_period
+        # the closed loop drives on without a plan (keeps its lane, tries again)
+        self.gives_up_without_plan = self.replan_period_s <= 0
         self.supervisor: ChangeSupervisor | None = None
         self.estimator = AccelerationEstimator()
         self._stats: list[ClosedLoopStats] = []

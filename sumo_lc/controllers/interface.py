@@ -111,11 +111,42 @@ class Neighbour:
     yaw_rad: float = math.nan
     length_m: float = math.nan
     width_m: float = math.nan
+    ahead: bool = True
+    """Whether its footprint's centre is ahead of the ego's CoM along the road: ``gap_m`` is
+    then its rear bumper ahead of the ego's front one, else the ego's rear bumper ahead of its
+    front one (either way non-positive while the two are alongside)."""
+    accel_mps2: float = math.nan
+    """Its acceleration along the road as estimated by the tracker [m/s^2] (NaN: not
+    estimated; perception does not measure it)."""
+    lateral_speed_mps: float = math.nan
+    """Its speed across the road, to the left, as estimated by the tracker [m/s] (NaN: not
+    estimated)."""
+
+    def lanes(self, lane_width_m: float) -> range:
+        """The lanes its footprint occupies: lane k (0 the ego's, 1 the target lane) spans
+        ((k - 1/2) W, (k + 1/2) W); any part of the footprint in it counts (a car moving in
+        counts from its first centimetre over the lane line)."""
+        reach = 0.5 * (self.length_m * abs(math.sin(self.yaw_rad))
+                       + self.width_m * abs(math.cos(self.yaw_rad)))
+        low, high = self.y_m - reach, self.y_m + reach
+        # k > low / W - 1/2 and k < high / W + 1/2 (touching a lane line is not occupying)
+        return range(math.floor(low / lane_width_m - 0.5) + 1,
+                     math.ceil(high / lane_width_m + 0.5))
 
 
 @dataclasses.dataclass(frozen=True)
 class Surroundings:
-    """The scenario leader and the target-lane neighbours at one step (``None``: none)."""
+    """What the ego's sensor sees at one step: every vehicle in range, and the three
+    neighbours the built-in controllers work with (``None``: none).
+
+    :attr:`vehicles` holds every vehicle within the sensor's range, nearest first, whatever
+    its lane; :meth:`in_lane`, :meth:`leader_in`, :meth:`follower_in` and
+    :meth:`alongside_in` sort them by lane. The three slots are derived from them by
+    perception: ``target_leader`` is :meth:`alongside_in` (gap -1, which blocks a change) or
+    else :meth:`leader_in` of lane 1, ``target_follower`` :meth:`follower_in` of lane 1.
+    A plug-in written against the three slots alone keeps working (``vehicles`` defaults to
+    empty when a test builds the slots by hand).
+    """
 
     leader: Neighbour | None
     """The scenario's leader while it overlaps the ego laterally (a longitudinal conflict)."""
@@ -123,6 +154,40 @@ class Surroundings:
     target_follower: Neighbour | None
     collision_partner: str | None
     """Id of a vehicle whose footprint overlaps the ego's (oriented rectangles), if any."""
+    vehicles: tuple[Neighbour, ...] = ()
+    """Every vehicle within the sensor's range (ego lane, target lane, any lane), by
+    increasing distance of its front bumper from the ego's CoM along the road."""
+
+    @property
+    def slots(self) -> tuple[Neighbour, ...]:
+        """The leader and the target-lane neighbours that are present."""
+        return tuple(n for n in (self.leader, self.target_leader, self.target_follower)
+                     if n is not None)
+
+    @property
+    def tracked(self) -> tuple[Neighbour, ...]:
+        """Every vehicle seen: :attr:`vehicles`, or the slots when it is empty."""
+        return self.vehicles or self.slots
+
+    def in_lane(self, lane: int, lane_width_m: float) -> tuple[Neighbour, ...]:
+        """The vehicles whose footprint occupies ``lane`` (:meth:`Neighbour.lanes`)."""
+        return tuple(n for n in self.vehicles if lane in n.lanes(lane_width_m))
+
+    def leader_in(self, lane: int, lane_width_m: float) -> Neighbour | None:
+        """The nearest vehicle in ``lane`` wholly ahead of the ego (None: none in range)."""
+        ahead = [n for n in self.in_lane(lane, lane_width_m) if n.ahead and n.gap_m > 0.0]
+        return min(ahead, key=lambda n: n.gap_m) if ahead else None
+
+    def follower_in(self, lane: int, lane_width_m: float) -> Neighbour | None:
+        """The nearest vehicle in ``lane`` wholly behind the ego (None: none in range)."""
+        behind = [n for n in self.in_lane(lane, lane_width_m)
+                  if not n.ahead and n.gap_m > 0.0]
+        return min(behind, key=lambda n: n.gap_m) if behind else None
+
+    def alongside_in(self, lane: int, lane_width_m: float) -> tuple[Neighbour, ...]:
+        """The vehicles in ``lane`` alongside the ego (their footprints overlap along the
+        road: non-positive gap)."""
+        return tuple(n for n in self.in_lane(lane, lane_width_m) if n.gap_m <= 0.0)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -151,7 +216,9 @@ class Observation:
     """What the controller sees at one step.
 
     ``ego`` is where sumo_lc's plant has the ego (a PLANT controller) or where SUMO has it.
-    ``surroundings`` is what the ego's sensor (200 m) sees of the leader and the target lane.
+    ``surroundings`` is what the ego's sensor (200 m) sees: every vehicle in range
+    (:attr:`Surroundings.vehicles`, with the tracker's speed and acceleration estimates) and
+    the leader and target-lane neighbours derived from them.
     """
 
     step: int
@@ -227,6 +294,9 @@ class ControllerSummary:
     monitor_decisions: tuple[tuple[str, int], ...] = ()
     """How often a safety monitor switched to each decision other than 'continue'
     (``(decision, count)`` pairs; ``"veto"``: changes planned but not started)."""
+    planning_failures: int = 0
+    """Planning attempts that found no plan (a controller that drives on without one keeps
+    its lane and tries again; one that gives up ends the run with the first)."""
 
 
 @runtime_checkable

@@ -79,10 +79,18 @@ class TriggeredLaneChange:
     need :data:`EARLY_DECISION_DECEL_MPS2`), accept a gap, plan, track.
 
     The settings come from the scenario at :meth:`reset`: ``[simulation]`` trigger gap, gap
-    acceptance and its thresholds; the IDM's desired speed is the ego's start speed. The first
-    planning attempt that fails ends the run as ``infeasible_plan`` (the situation at the
-    trigger admits no plan); later failures are retried every :data:`RETRY_PERIOD_S`.
+    acceptance and its thresholds; the IDM's desired speed is the ego's start speed. With
+    :attr:`gives_up_without_plan` (the paper's one-shot method) the first planning attempt
+    that fails ends the run as ``infeasible_plan`` (the situation at the trigger admits no
+    plan). Without it (the closed loop) a vehicle whose planner finds no plan is still
+    driven: it keeps its lane behind its leader (the IDM, braking up to the MPC's
+    ``controller.min_accel``), the run goes on and its outcome comes from the motion; every
+    failure is counted (:attr:`planning_failures`, the ``planning_failures`` column). Later
+    failures are retried every :data:`RETRY_PERIOD_S` either way.
     """
+
+    gives_up_without_plan: bool = True
+    """Whether the first failed planning attempt ends the run (``infeasible_plan``)."""
 
     ego_model: ClassVar[EgoModel] = EgoModel.PLANT
 
@@ -103,6 +111,7 @@ class TriggeredLaneChange:
         self.plan_time_s = math.nan
         self.last_refusal = ""
         self._attempts = 0
+        self.planning_failures = 0
         self._failure: InfeasiblePlanError | None = None
         self._next_attempt_s = -math.inf
         self._triggered = False
@@ -177,11 +186,13 @@ class TriggeredLaneChange:
         try:
             reference = self.plan_change(obs, leader)
         except InfeasiblePlanError as err:
-            if self._attempts == 1:  # the run ends here: its planning time is this call's
+            self.planning_failures += 1
+            if self._attempts == 1 and self.gives_up_without_plan:
+                # the run ends here: its planning time is this call's
                 self.plan_time_s = time.perf_counter() - start
                 self._failure = err
                 return Action.give_up(Outcome.INFEASIBLE_PLAN, str(err), keep_lane)
-            self.last_refusal = str(err)
+            self.last_refusal = f"no plan, keeping the lane: {err}"
             self._next_attempt_s = obs.time_s + RETRY_PERIOD_S
             return None
         elapsed_s = time.perf_counter() - start
@@ -201,4 +212,5 @@ class TriggeredLaneChange:
     def summary(self) -> ControllerSummary:
         return ControllerSummary(trigger_time_s=self.trigger_time_s,
                                  planned_duration_s=self.planned_duration_s(),
-                                 plan_time_s=self.plan_time_s, plan=self.plan_object())
+                                 plan_time_s=self.plan_time_s, plan=self.plan_object(),
+                                 planning_failures=self.planning_failures)

@@ -42,9 +42,9 @@ def _in_road_frame(state: SumoVehicle, road: RoadFrame) -> _Other:
                   state.speed_mps, state.length_m, state.width_m)
 
 
-def _neighbour(o: _Other, gap_m: float, overlap: bool) -> Neighbour:
+def _neighbour(o: _Other, gap_m: float, overlap: bool, ahead: bool = True) -> Neighbour:
     return Neighbour(o.veh_id, gap_m, o.speed, o.front_x, overlap, o.centre_x, o.y, o.yaw,
-                     o.length, o.width)
+                     o.length, o.width, ahead)
 
 
 def perceive(
@@ -56,8 +56,13 @@ def perceive(
     ego_id: str,
     sensor_range_m: float = 250.0,
 ) -> Surroundings:
-    """The leader, the target-lane leader and follower, and any overlap with the ego.
+    """Every vehicle in range; from them the leader, the target-lane leader and follower;
+    and any overlap with the ego.
 
+    Every vehicle whose front bumper is within ``sensor_range_m`` of the ego's CoM along the
+    road is in :attr:`~sumo_lc.controllers.interface.Surroundings.vehicles` (nearest first),
+    its gap measured ahead when its centre is ahead of the ego's CoM, behind otherwise
+    (:attr:`~sumo_lc.controllers.interface.Neighbour.ahead`; non-positive alongside).
     The scenario leader counts (as ``leader``) only while its footprint overlaps the ego's
     laterally: once the ego has moved beside it there is no rear-end conflict left.
     A vehicle is in the target lane when any of its footprint is (its centre within half a
@@ -70,8 +75,9 @@ def perceive(
     """
     ego_front, ego_rear = ego.front_x_m, ego.rear_x_m
     ego_reach = 0.5 * math.hypot(ego.length_m, ego.width_m) + ego.length_m
-    leader = target_leader = target_follower = None
+    leader = None
     touching: list[_Other] = []
+    seen: list[tuple[float, Neighbour]] = []
     for state in states:
         if state.veh_id == ego_id:
             continue
@@ -80,17 +86,11 @@ def perceive(
             continue
         overlap = abs(o.y - ego.y_m) < 0.5 * (o.width + ego.width_m)
         ahead_gap, behind_gap = o.rear_x - ego_front, ego_rear - o.front_x
+        is_ahead = o.centre_x >= ego.x_m
+        seen.append((abs(o.front_x - ego.x_m),
+                     _neighbour(o, ahead_gap if is_ahead else behind_gap, overlap, is_ahead)))
         if o.veh_id == leader_id and overlap and ahead_gap > -ego.length_m - o.length:
             leader = _neighbour(o, ahead_gap, True)
-        reach = 0.5 * (o.length * abs(math.sin(o.yaw)) + o.width * abs(math.cos(o.yaw)))
-        if abs(o.y - lane_width_m) < 0.5 * lane_width_m + reach:  # any of it in the lane
-            if ahead_gap <= 0 and behind_gap <= 0:  # alongside: blocks the change
-                ahead_gap = -1.0
-            if ahead_gap <= 0 < behind_gap:
-                if target_follower is None or behind_gap < target_follower.gap_m:
-                    target_follower = _neighbour(o, behind_gap, overlap)
-            elif target_leader is None or ahead_gap < target_leader.gap_m:
-                target_leader = _neighbour(o, ahead_gap, overlap)
         if math.hypot(o.centre_x - ego.x_m, o.y - ego.y_m) < ego_reach + o.length:
             touching.append(o)
     partner = None
@@ -103,4 +103,18 @@ def perceive(
             np.array([o.width for o in touching]))
         hits = np.flatnonzero(geometry.boxes_overlap(box, others))
         partner = touching[int(hits[0])].veh_id if hits.size else None
-    return Surroundings(leader, target_leader, target_follower, partner)
+    seen.sort(key=lambda pair: pair[0])
+    vehicles = tuple(n for _, n in seen)
+    return Surroundings(leader, *target_lane_slots(vehicles, lane_width_m), partner, vehicles)
+
+
+def target_lane_slots(vehicles: tuple[Neighbour, ...],
+                      lane_width_m: float) -> tuple[Neighbour | None, Neighbour | None]:
+    """The target lane's (lane 1's) leader and follower slots derived from every vehicle in
+    range: a vehicle alongside is the leader with gap -1 (it blocks the change), else the
+    nearest wholly ahead; the follower is the nearest wholly behind."""
+    lanes = Surroundings(None, None, None, None, vehicles)
+    alongside = lanes.alongside_in(1, lane_width_m)
+    leader = (dataclasses.replace(alongside[0], gap_m=-1.0, ahead=True) if alongside
+              else lanes.leader_in(1, lane_width_m))
+    return leader, lanes.follower_in(1, lane_width_m)

@@ -222,6 +222,7 @@ def run_scenario(
             replan_time_median_s=loop.summary.replan_time_median_s,
             replan_time_p99_s=loop.summary.replan_time_p99_s,
             monitor_decisions=loop.summary.monitor_decisions,
+            planning_failures=loop.summary.planning_failures,
             wall_time_s=time.perf_counter() - wall_start)
         kpis = compute_run_kpis(frame, facts)
         if out_dir is not None:

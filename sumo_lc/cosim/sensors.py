@@ -24,7 +24,9 @@ every recorded quantity use the truth, never this report.
 
 The noise comes from the sensors' own generator, seeded by ``simulation.seed``: the same seed
 gives the same draws. Each period draws the same number of values (ego and three neighbour
-slots, present or not), so the ego's noise does not depend on the traffic. With every setting
+slots, present or not), so the ego's noise does not depend on the traffic. Every vehicle in
+range (``Surroundings.vehicles``) gets the noise of its slot when it is in one, else its own
+draw from a second stream of the same seed. With every setting
 at 0 the sensors are perfect: :meth:`Sensors.sense` hands back the very objects it was given,
 draws nothing and keeps nothing.
 """
@@ -73,6 +75,7 @@ class Sensors:
                                 config.heading_noise, config.speed_noise])
         noisy = bool(self._sigma.any())
         self._rng = np.random.default_rng([SENSOR_STREAM, seed]) if noisy else None
+        self._rng_others = np.random.default_rng([SENSOR_STREAM, seed, 1]) if noisy else None
         self._fifo: collections.deque[SensorReport] | None = (
             collections.deque(maxlen=config.latency_steps + 1) if config.latency_steps else None)
 
@@ -104,12 +107,21 @@ class Sensors:
         ego, sur, plant = truth.ego, truth.surroundings, truth.plant
         target_leader = sur.target_leader
         alongside = target_leader is not None and target_leader.gap_m <= 0
+        in_slot = {n.veh_id: noise for n, noise in zip(
+            (sur.leader, target_leader, sur.target_follower), slots, strict=False)
+            if n is not None}
+        others = (self._rng_others.standard_normal((len(sur.vehicles), 4)) * self._sigma
+                  ).tolist()
+        vehicles = tuple(
+            _noisy_neighbour(n, in_slot.get(n.veh_id, own), dx,
+                             0.0 if n.gap_m <= 0 else 1.0 if n.ahead else -1.0)
+            for n, own in zip(sur.vehicles, others, strict=True))
         sensed_sur = Surroundings(
             leader=_noisy_neighbour(sur.leader, slots[0], dx, 1.0),
             target_leader=_noisy_neighbour(target_leader, slots[1], dx,
                                            0.0 if alongside else 1.0),
             target_follower=_noisy_neighbour(sur.target_follower, slots[2], dx, -1.0),
-            collision_partner=sur.collision_partner)
+            collision_partner=sur.collision_partner, vehicles=vehicles)
         sensed_ego = dataclasses.replace(ego, x_m=ego.x_m + dx, y_m=ego.y_m + dy,
                                          yaw_rad=ego.yaw_rad + dyaw,
                                          speed_mps=max(0.0, ego.speed_mps + dv))

@@ -119,6 +119,7 @@ KPIS: dict[str, Quantity] = {
     "monitor_aborts": _Q("monitor: aborts", "count"),
     "monitor_emergency_brakes": _Q("monitor: emergency brakes", "count"),
     "monitor_vetoes": _Q("monitor: changes not started", "count"),
+    "planning_failures": _Q("planning attempts without a plan", "count"),
     "simulated_time_s": _Q("simulated time", "s"),
     "loop_wall_time_s": _Q("control-loop wall time", "s"),
     "wall_time_s": _Q("run wall time", "s"),

@@ -213,6 +213,9 @@ class RunKpis:
     monitor_vetoes: int
     """Changes planned but not started because the monitor would have cancelled them at
     once (each attempt; attempts are 0.5 s apart)."""
+    planning_failures: int
+    """Planning attempts that found no plan (a closed-loop controller keeps its lane behind
+    its leader and tries again; a one-shot one ends the run ``infeasible_plan``)."""
     simulated_time_s: float
     loop_wall_time_s: float
     wall_time_s: float
@@ -270,6 +273,7 @@ class RunFacts:
     monitor_decisions: tuple[tuple[str, int], ...] = ()
     """``(decision, count)`` of the controller's safety monitor
     (:class:`~sumo_lc.controllers.interface.ControllerSummary`)."""
+    planning_failures: int = 0
 
 
 def qp_failures(ts: pd.DataFrame) -> int:
@@ -443,6 +447,7 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         monitor_aborts=decisions.get("abort", 0),
         monitor_emergency_brakes=decisions.get("emergency_brake", 0),
         monitor_vetoes=decisions.get("veto", 0),
+        planning_failures=facts.planning_failures,
         simulated_time_s=sim_time,
         loop_wall_time_s=facts.loop_wall_time_s,
         wall_time_s=facts.wall_time_s,

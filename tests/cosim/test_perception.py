@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sumo_lc.controllers.interface import EgoBody
 from sumo_lc.cosim.perception import perceive
@@ -27,3 +29,48 @@ def test_a_car_is_in_the_target_lane_from_the_first_centimetre_of_its_footprint(
     assert (sur.target_leader is not None) is in_target
     if in_target:
         assert sur.target_leader.gap_m == pytest.approx(150.0 - 4.6 - EGO.front_x_m)
+
+
+def test_every_vehicle_in_range_is_seen_and_sorted_by_lane():
+    cars = [car("ahead0", 150.0, 0.0), car("ahead1", 135.0, 3.5), car("behind1", 80.0, 3.5),
+            car("far", 100.0 + 260.0, 3.5), car("beside1", 102.0, 3.5),
+            car("behind0", 55.0, 0.0), car("lane2", 125.0, 7.0)]
+    sur = perceive(EGO, cars, ROAD, W, leader_id="ahead0", ego_id="ego")
+    assert [n.veh_id for n in sur.vehicles] == [
+        "beside1", "behind1", "lane2", "ahead1", "behind0", "ahead0"]
+    assert {n.veh_id for n in sur.in_lane(1, W)} == {"ahead1", "behind1", "beside1"}
+    assert sur.leader_in(0, W).veh_id == "ahead0" and sur.follower_in(0, W).veh_id == "behind0"
+    assert sur.leader_in(1, W).veh_id == "ahead1" and sur.follower_in(1, W).veh_id == "behind1"
+    assert sur.leader_in(2, W).veh_id == "lane2" and sur.follower_in(2, W) is None
+    assert [n.veh_id for n in sur.alongside_in(1, W)] == ["beside1"]
+    # the slots derived: the car alongside blocks the change (gap -1), the follower is behind1
+    assert sur.target_leader.veh_id == "beside1" and sur.target_leader.gap_m == -1.0
+    assert sur.target_follower.veh_id == "behind1"
+    behind = next(n for n in sur.vehicles if n.veh_id == "behind1")
+    assert not behind.ahead and behind.gap_m == pytest.approx(EGO.rear_x_m - 80.0)
+    assert sur.leader.veh_id == "ahead0"
+
+
+@given(fronts=st.lists(st.floats(-150.0, 350.0), min_size=0, max_size=8),
+       ys=st.lists(st.floats(-1.0, 8.0), min_size=8, max_size=8))
+@settings(max_examples=80, deadline=None)
+def test_the_target_lane_slots_are_the_nearest_cars_of_its_footprint_rule(fronts, ys):
+    cars = [car(f"c{i}", f, ys[i]) for i, f in enumerate(fronts)]
+    sur = perceive(EGO, cars, ROAD, W, leader_id="leader", ego_id="ego")
+    inside = [c for c in cars if abs(c.front_x_m - EGO.x_m) < 250.0
+              and abs(c.front_y_m - W) < 0.5 * W + 0.9]
+    ahead = [c.front_x_m - 4.6 - EGO.front_x_m for c in inside
+             if c.front_x_m - 4.6 > EGO.front_x_m]
+    behind = [EGO.rear_x_m - c.front_x_m for c in inside if c.front_x_m < EGO.rear_x_m]
+    beside = len(inside) - len(ahead) - len(behind)
+    if beside:
+        assert sur.target_leader.gap_m == -1.0
+    elif ahead:
+        assert sur.target_leader.gap_m == pytest.approx(min(ahead))
+    else:
+        assert sur.target_leader is None
+    if behind:
+        assert sur.target_follower.gap_m == pytest.approx(min(behind))
+    else:
+        assert sur.target_follower is None
+    assert len(sur.vehicles) == sum(abs(c.front_x_m - EGO.x_m) < 250.0 for c in cars)

@@ -1,0 +1,67 @@
+"""The tactical layer of the closed loop: driving on without a plan, every vehicle in range,
+the tracker, the vType braking limits, gap choice (pure functions and real SUMO runs)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from sumo_lc.controllers.bezier import BezierConstant, BezierVariable
+from sumo_lc.controllers.interface import (
+    EgoBody,
+    Neighbour,
+    Observation,
+    Phase,
+    RunSetup,
+    Surroundings,
+)
+from sumo_lc.kpi.outcomes import Outcome
+
+W = 3.5
+EGO = EgoBody(100.0, 0.0, 0.0, 20.0, 4.6, 1.8, 2.1)
+
+
+def _setup(scenario) -> RunSetup:
+    return RunSetup(scenario=scenario, step_s=0.02, start_time_s=0.0, end_time_s=30.0,
+                    lane_width_m=W, speed_limit_mps=36.0)
+
+
+def _leader(gap_m: float, speed_mps: float = 8.333) -> Neighbour:
+    front = EGO.front_x_m + gap_m + 4.6
+    return Neighbour("leader", gap_m, speed_mps, front, True, front - 2.3, 0.0, 0.0, 4.6, 1.8)
+
+
+@pytest.mark.parametrize("controller", [BezierVariable, BezierConstant])
+def test_without_a_plan_the_closed_loop_keeps_its_lane_and_the_one_shot_gives_up(
+        load_case, controller):
+    # 20 m behind a leader 11.7 m/s slower: no Bezier change exists (the paper's Eq. 13)
+    obs = Observation(0, 0.0, EGO, Surroundings(_leader(20.0), None, None, None))
+    one_shot = controller()
+    one_shot.reset(_setup(load_case("leader_brakes", "leader.gap=20")))
+    assert one_shot.step(obs).outcome is Outcome.INFEASIBLE_PLAN
+    closed = controller()
+    closed.reset(_setup(load_case("leader_brakes", "leader.gap=20",
+                                  "planner.replan_period=0.2")))
+    action = closed.step(obs)
+    assert action.outcome is None and action.phase is Phase.KEEP_LANE
+    assert action.note.startswith("no plan, keeping the lane")
+    # it brakes behind the leader (the IDM), up to the MPC's limit
+    assert action.reference.ax_mps2[0] < -3.0
+    assert action.reference.ax_mps2[0] >= closed.min_accel_mps2 - 1e-9
+    assert closed.summary().planning_failures == 1
+
+
+def test_a_run_without_a_plan_is_driven_and_changes_lane_once_it_can(run_case):
+    # 20 m behind a leader 11.7 m/s slower: before, infeasible_plan at t = 0 and nothing
+    # simulated; now the ego brakes behind it, tries again every 0.5 s and changes lane once
+    # a plan exists
+    result = run_case("leader_brakes", "leader.gap=20", "leader.brake_time=-1",
+                      "planner.replan_period=0.2", "simulation.duration=12",
+                      "simulation.fcd=false")
+    k, ts = result.kpis, result.timeseries
+    assert k.outcome == Outcome.COMPLETED.value
+    assert k.planning_failures >= 2
+    assert ts["note"].str.startswith("no plan, keeping the lane").any()
+    assert math.isfinite(k.min_gap_m) and k.min_gap_m > 0.0
+    assert k.simulated_time_s > 5.0
