@@ -250,6 +250,11 @@ class AccelerationEstimator:
     difference would give 7 m/s^2), and it lags a change of acceleration by about half the
     window. 0 until a vehicle has been seen twice. A vehicle not seen for longer than
     ``memory_s`` is forgotten (its history starts again when it reappears).
+
+    When the observation carries a tracker's estimates
+    (:attr:`~sumo_lc.controllers.interface.Neighbour.accel_mps2`, filled by the Kalman
+    filters of :mod:`sumo_lc.cosim.tracking` in every co-simulation), those are the
+    estimates and no slope is fitted.
     """
 
     def __init__(self, window_s: float = 0.3, memory_s: float = 0.5) -> None:
@@ -273,10 +278,16 @@ class AccelerationEstimator:
                              "before a new run")
         self._time_s = time_s
         seen: dict[str, float] = {}
-        for n in (surroundings.leader, surroundings.target_leader,
-                  surroundings.target_follower):
-            if n is not None:
-                seen[n.veh_id] = n.speed_mps
+        tracked = {n.veh_id: n.accel_mps2 for n in surroundings.tracked
+                   if math.isfinite(n.accel_mps2)}
+        for n in surroundings.slots:
+            seen[n.veh_id] = n.speed_mps
+        if tracked and all(veh_id in tracked for veh_id in seen):
+            # a tracker upstream (sumo_lc.cosim.tracking) estimated them: take its estimates
+            self._estimates = dict(tracked)
+            self._history.clear()
+            self._seen = {veh_id: tracked[veh_id] for veh_id in seen}
+            return self._seen
         for veh_id, speed in seen.items():
             samples = self._history.setdefault(veh_id, collections.deque())
             if samples and samples[-1][0] == time_s:

@@ -1,10 +1,12 @@
 """The one control loop of a co-simulation run, whatever controller drives the ego.
 
-Each SUMO step: read the vehicles around the ego, perceive (leader, target lane, overlaps),
-ask the controller for an :class:`~sumo_lc.controllers.interface.Action`, move the ego (the MPC
-tracks the action's reference on the plant, whose pose is written into SUMO; or SUMO's own
-models move it), record the step, and stop on a collision, the ego off the road, a controller
-giving up, a failing solver, or completion (:mod:`sumo_lc.cosim.ending`). How the ego moves is an
+Each SUMO step: read the vehicles around the ego, perceive (every vehicle in range, leader,
+target lane, overlaps), sense (noise, latency), track (a Kalman filter per vehicle:
+:mod:`sumo_lc.cosim.tracking`), ask the controller for an
+:class:`~sumo_lc.controllers.interface.Action`, move the ego (the MPC tracks the action's
+reference on the plant, whose pose is written into SUMO; or SUMO's own models move it), record
+the step, and stop on a collision, the ego off the road, a controller giving up, a failing
+solver, or completion (:mod:`sumo_lc.cosim.ending`). How the ego moves is an
 :class:`EgoActuation`: :class:`PlantActuation` or :class:`SumoActuation`; the rest of the loop
 is the same for every controller.
 """
@@ -38,6 +40,7 @@ from sumo_lc.cosim.sensors import Sensors
 from sumo_lc.cosim.sumo.facade import SumoSession, SumoVehicle
 from sumo_lc.cosim.sumo.network import RoadGeometry, ego_frame_at
 from sumo_lc.cosim.sumo.routes import CUT_IN_ID, EGO_ID, LEADER_ID
+from sumo_lc.cosim.tracking import Tracker, TrackerSettings
 from sumo_lc.errors import ScenarioError
 from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.kpi.outcomes import CollisionCheck, Outcome
@@ -208,6 +211,7 @@ class _Rig:
     on_plant: PlantActuation | None
     cut_in: CutInMotion | None
     sensors: Sensors
+    tracker: Tracker
     recorder: StepRecorder
 
     @property
@@ -265,6 +269,7 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
                               lane_width_m=lane_width, speed_limit_mps=road.speed_limit_mps))
     rig = _Rig(scenario, frame_road, lane_width, t_end, actuation, on_plant, motion,
                Sensors(scenario.perception, sim.seed, sim.step_length),
+               Tracker(TrackerSettings.of(scenario.perception)),
                StepRecorder(frame_road, lane_width))
     sumo.watch_around(EGO_ID, SENSOR_RANGE_M)
     return rig
@@ -307,11 +312,11 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         body, in_sumo, ego_state = seen
         sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
         sensed = rig.sensors.sense(body, sur, rig.plant_state, time_s=now)
+        tracked = rig.tracker.tracked(sensed.surroundings, sensed.time_s)
         t1 = clock()
         # the observation carries the time its (possibly late) measurement was taken, so a
         # controller places what it plans from there where the ego was then
-        action = controller.step(Observation(step, sensed.time_s, sensed.ego,
-                                             sensed.surroundings))
+        action = controller.step(Observation(step, sensed.time_s, sensed.ego, tracked))
         drawn = _draw_plan(sumo, frame_road, action, drawn)
         timings.perception_s += t1 - t0
         timings.decision_s += clock() - t1
