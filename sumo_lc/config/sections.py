@@ -205,13 +205,30 @@ class MonitorConfig:
     Shammah, Shashua 2017): d_min = v_r rho + a_accel rho^2 / 2 + (v_r + rho a_accel)^2 /
     (2 b_min) - v_f^2 / (2 b_max), for a rear vehicle r behind a front vehicle f.
 
-    The defaults assume drivers who respond within 0.5 s and then brake as hard as the
-    vehicle ahead can (b_min = b_max = 6 m/s^2, within the MPC's -6 m/s^2): at equal speeds
-    the safe distance is then about 0.55 s of travel, below gap acceptance's 1 s time gaps,
-    so the monitor is the last line of defence, not a second gap acceptance. RSS's
-    worst-case calibration (b_min 4, b_max 8 m/s^2, a_accel 1-3.5 m/s^2) asks 1.9 s at
-    20 m/s and cancels most changes gap acceptance allows in dense traffic. Keys of this
-    table take effect only with planner.replan_period > 0 (given otherwise, they are
+    What the monitor is: the closed loop's one safety arbiter (no change starts, continues,
+    is cancelled or aborted along a motion it finds RSS-unsafe), not a second gap acceptance.
+    Whose parameters are whose:
+
+    * rho = ``response_time`` 0.5 s: the rear vehicle's response. SUMO's background drivers
+      decide every ``traffic.action_step_s`` (0.1 s) and the ego's MPC every period with an
+      actuator lag of a few tenths; 0.5 s covers both (RSS's own examples use 0.5-1 s).
+    * a_accel = ``max_accel`` 0.5 m/s^2: the rear vehicle's acceleration during rho; a
+      follower closing in is already at its speed, a small margin covers its speed noise.
+    * b_min = ``min_brake`` 6 m/s^2: the least braking of the rear vehicle after rho. The ego
+      as the rear vehicle brakes at it (within the MPC's ``controller.min_accel`` = -6); a
+      target-lane **follower**'s b_min is its own SUMO vType ``decel`` (4.5 m/s^2 for the
+      background traffic, read from SUMO for each vehicle) whenever that is lower: a gap the
+      monitor calls safe never asks a follower for more than its normal braking.
+    * b_max = ``max_brake`` 6 m/s^2: the strongest braking of the front vehicle (the ego's
+      own, the MPC's limit, when the ego is ahead of a follower), and the ego's braking in
+      the emergency criterion.
+
+    At equal speeds this is 22.3 m (1.1 s) behind the ego at 20 m/s and 41.7 m (1.4 s) at
+    30 m/s for a follower of decel 4.5, and 10.9 m (0.55 s) for the ego behind a vehicle at
+    20 m/s (``tests/controllers/test_monitor.py`` checks these closed forms). RSS's
+    published worst-case calibration (rho 0.5 s, a_accel 3.5, b_min 4, b_max 8 m/s^2) asks
+    2.2 s at 20 m/s; it assumes an unknown rear driver, where here the vTypes are known. Keys
+    of this table take effect only with planner.replan_period > 0 (given otherwise, they are
     refused).
     """
 
@@ -223,8 +240,8 @@ class MonitorConfig:
         doc="a_accel: worst-case acceleration of the rear vehicle during the response time.")
     min_brake: float = quantity(
         6.0, unit="m/s^2", gt=0.0, le=15.0,
-        doc="b_min: the least braking the rear vehicle applies after responding; at most "
-            "mu g of vehicle.friction.")
+        doc="b_min: the least braking the rear vehicle applies after responding (the ego's; "
+            "a follower's is its vType decel when lower); at most mu g of vehicle.friction.")
     max_brake: float = quantity(
         6.0, unit="m/s^2", gt=0.0, le=15.0,
         doc="b_max: the strongest braking of the front vehicle; at least b_min, at most mu g "

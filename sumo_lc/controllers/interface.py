@@ -121,6 +121,10 @@ class Neighbour:
     lateral_speed_mps: float = math.nan
     """Its speed across the road, to the left, as estimated by the tracker [m/s] (NaN: not
     estimated)."""
+    decel_mps2: float = math.nan
+    """Its normal braking [m/s^2]: its SUMO vType's ``decel`` (NaN: not known)."""
+    emergency_decel_mps2: float = math.nan
+    """Its strongest braking [m/s^2]: its SUMO vType's ``emergencyDecel`` (NaN: not known)."""
 
     def lanes(self, lane_width_m: float) -> range:
         """The lanes its footprint occupies: lane k (0 the ego's, 1 the target lane) spans

@@ -1,5 +1,12 @@
 """The safety monitor of a closed-loop lane change: predict the others, check RSS, decide.
 
+**What the monitor is.** The closed loop's one safety arbiter: no change starts (the veto),
+continues, re-plans, is cancelled or aborted along a motion it finds RSS-unsafe against the
+vehicles it predicts; every choice between those options is made on the margins it computes.
+It is not a second gap acceptance (which judges the gaps now by time gaps and TTC) and not
+the last line of defence alone: its RSS distances use the ego's own braking and each
+follower's normal vType braking, so a gap it accepts asks no follower for more than that.
+
 Every control period while a change is in progress (``planner.replan_period`` > 0), the
 lane-change controller feeds :class:`AccelerationEstimator` with what perception sees and asks
 :func:`check` whether the rest of its reference is still safe against the leader and the
@@ -25,10 +32,14 @@ What is modelled:
   leader and the target-lane leader, the front vehicle ahead of the target-lane follower.
   Ahead of the follower it is the **follower's** response that RSS assumes: it reacts within
   ``monitor.response_time``, may accelerate at ``monitor.max_accel`` until then and brakes
-  at least at ``monitor.min_brake`` after, while the ego might brake at ``monitor.max_brake``
-  (SUMO's drivers react within one action step and brake at their vType's ``decel``, 4.5
-  m/s^2 by default, up to its ``emergencyDecel``, 9 m/s^2). The leader being evaded is the
-  exception: it is held to the plan's own reserved distance (``leader_margin_m``), since the
+  at least at its b_min after, while the ego might brake at ``monitor.max_brake``. The
+  follower's b_min is its own normal braking, its SUMO vType's ``decel`` (4.5 m/s^2 for the
+  background traffic), capped at ``monitor.min_brake``
+  (:func:`follower_min_brake_mps2`): a gap the monitor calls safe never asks a follower for
+  more than its normal braking, let alone its ``emergencyDecel``. Behind a vehicle ahead the
+  ego is the rear vehicle: its b_min is ``monitor.min_brake`` (its own braking, within the
+  MPC's ``controller.min_accel``) and the front's b_max is ``monitor.max_brake``. The leader
+  being evaded is the exception: it is held to the plan's own reserved distance (``leader_margin_m``), since the
   manoeuvre exists because the ego is closer to it than it could follow.
 * **Decision** (:class:`Decision`), from the most severe conflict: EMERGENCY_BRAKE when the
   gap to a vehicle ahead in a lane the ego occupies is already below
@@ -140,21 +151,35 @@ class MonitorVerdict:
 
 
 def rss_safe_distance_m(rear_speed_mps: ArrayLike, front_speed_mps: ArrayLike,
-                        config: MonitorConfig) -> ArrayLike:
+                        config: MonitorConfig,
+                        rear_min_brake_mps2: ArrayLike | None = None) -> ArrayLike:
     """RSS longitudinal safe distance [m] of a rear vehicle behind a front vehicle.
 
     d_min = [v_r rho + a_accel rho^2 / 2 + (v_r + rho a_accel)^2 / (2 b_min)
     - v_f^2 / (2 b_max)]_+ (Shalev-Shwartz et al. 2017, Definition 1), with rho, a_accel,
-    b_min, b_max from ``[monitor]``. Speeds >= 0 [m/s]; arrays broadcast (a float for floats).
+    b_min, b_max from ``[monitor]``; ``rear_min_brake_mps2`` replaces b_min where given (a
+    follower's own normal braking, :func:`follower_min_brake_mps2`). Speeds >= 0 [m/s];
+    arrays broadcast (a float for floats).
     """
     rho, accel = config.response_time, config.max_accel
     v_r = np.asarray(rear_speed_mps, dtype=float)
     v_f = np.asarray(front_speed_mps, dtype=float)
+    b_min = (config.min_brake if rear_min_brake_mps2 is None
+             else np.asarray(rear_min_brake_mps2, dtype=float))
     reach = v_r + rho * accel
-    d_min = (v_r * rho + 0.5 * accel * rho * rho + reach * reach / (2.0 * config.min_brake)
+    d_min = (v_r * rho + 0.5 * accel * rho * rho + reach * reach / (2.0 * b_min)
              - v_f * v_f / (2.0 * config.max_brake))
     out = np.maximum(d_min, 0.0)
     return float(out) if out.ndim == 0 else out
+
+
+def follower_min_brake_mps2(follower: Neighbour, config: MonitorConfig) -> float:
+    """b_min of a vehicle behind the ego [m/s^2]: ``monitor.min_brake``, but never more than
+    the braking its driver applies normally (its SUMO vType's ``decel``, when known), so that a
+    gap the monitor calls safe asks no follower for more than its normal braking."""
+    decel = follower.decel_mps2
+    return min(config.min_brake, decel) if math.isfinite(decel) and decel > 0 else (
+        config.min_brake)
 
 
 def predict_speed_mps(speed_mps: ArrayLike, accel_mps2: ArrayLike,
@@ -455,9 +480,11 @@ def _worst_margins(facts: list[_NeighbourNow], reference: Trajectory, ego: EgoBo
     first_e = np.floor(low / w - 0.5) + 1.0
     last_e = np.ceil(high / w + 0.5) - 1.0
     rows = [(f.role.ahead, f.neighbour.front_x_m, f.long_len_m, f.neighbour.speed_mps,
-             f.accel_mps2, f.first_lane, f.last_lane) for f in facts]
-    ahead, front0, long_len, speed0, accel, first_o, last_o = np.array(rows, dtype=float).T[
-        :, :, np.newaxis]
+             f.accel_mps2, f.first_lane, f.last_lane,
+             config.min_brake if f.role.ahead else follower_min_brake_mps2(f.neighbour, config))
+            for f in facts]
+    ahead, front0, long_len, speed0, accel, first_o, last_o, b_min = np.array(
+        rows, dtype=float).T[:, :, np.newaxis]
     after = times - now_s
     travel = predict_travel_m(speed0, accel, after)
     speed_o = np.maximum(speed0 + accel * after, 0.0)
@@ -465,7 +492,7 @@ def _worst_margins(facts: list[_NeighbourNow], reference: Trajectory, ego: EgoBo
     is_ahead = ahead > 0.5
     gap = np.where(is_ahead, front_o - long_len - front_e, rear_e - front_o)
     required = rss_safe_distance_m(np.where(is_ahead, speed, speed_o),
-                                   np.where(is_ahead, speed_o, speed), config)
+                                   np.where(is_ahead, speed_o, speed), config, b_min)
     is_leader = np.array([f.role is Role.LEADER for f in facts])[:, np.newaxis]
     required = np.where(is_leader, leader_margin_m, required)
     shares = np.maximum(first_o, first_e) <= np.minimum(last_o, last_e)

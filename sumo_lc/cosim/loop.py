@@ -34,10 +34,10 @@ from sumo_lc.controllers.interface import (
 )
 from sumo_lc.cosim.cut_in import CutInMotion, cut_in_start
 from sumo_lc.cosim.ending import RunEnding
-from sumo_lc.cosim.perception import perceive
+from sumo_lc.cosim.perception import perceive, with_braking_limits
 from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
 from sumo_lc.cosim.sensors import Sensors
-from sumo_lc.cosim.sumo.facade import SumoSession, SumoVehicle
+from sumo_lc.cosim.sumo.facade import BrakingLimits, SumoSession, SumoVehicle
 from sumo_lc.cosim.sumo.network import RoadGeometry, ego_frame_at
 from sumo_lc.cosim.sumo.routes import CUT_IN_ID, EGO_ID, LEADER_ID
 from sumo_lc.cosim.tracking import Tracker, TrackerSettings
@@ -295,6 +295,13 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     (verified insertion).
     """
     rig = _set_up(sumo, scenario, road, controller, mpc)
+    braking: dict[str, BrakingLimits] = {}
+
+    def limits_of(veh_id: str) -> BrakingLimits:  # a vType does not change: ask SUMO once
+        if veh_id not in braking:
+            braking[veh_id] = sumo.braking_limits(veh_id)
+        return braking[veh_id]
+
     frame_road, lane_width = rig.frame_road, rig.lane_width_m
     watch = RunEnding(lane_width, scenario.simulation, road.edges)
     step, drawn = 0, None
@@ -310,7 +317,8 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         if seen is None:
             break
         body, in_sumo, ego_state = seen
-        sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID)
+        sur = with_braking_limits(
+            perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID), limits_of)
         sensed = rig.sensors.sense(body, sur, rig.plant_state, time_s=now)
         tracked = rig.tracker.tracked(sensed.surroundings, sensed.time_s)
         t1 = clock()

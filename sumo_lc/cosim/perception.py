@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
-from sumo_lc.cosim.sumo.facade import SumoVehicle
+from sumo_lc.cosim.sumo.facade import BrakingLimits, SumoVehicle
 from sumo_lc.geometry import boxes as geometry
 from sumo_lc.geometry.frames import RoadFrame
 
@@ -118,3 +118,22 @@ def target_lane_slots(vehicles: tuple[Neighbour, ...],
     leader = (dataclasses.replace(alongside[0], gap_m=-1.0, ahead=True) if alongside
               else lanes.leader_in(1, lane_width_m))
     return leader, lanes.follower_in(1, lane_width_m)
+
+
+def with_braking_limits(surroundings: Surroundings,
+                        limits_of: Callable[[str], BrakingLimits]) -> Surroundings:
+    """``surroundings`` with every vehicle's vType braking (``decel_mps2``,
+    ``emergency_decel_mps2``) from ``limits_of(veh_id)`` (the facade's, cached by the caller)."""
+
+    def braked(n: Neighbour | None) -> Neighbour | None:
+        if n is None:
+            return None
+        limits = limits_of(n.veh_id)
+        return dataclasses.replace(n, decel_mps2=limits.decel_mps2,
+                                   emergency_decel_mps2=limits.emergency_decel_mps2)
+
+    return dataclasses.replace(
+        surroundings, leader=braked(surroundings.leader),
+        target_leader=braked(surroundings.target_leader),
+        target_follower=braked(surroundings.target_follower),
+        vehicles=tuple(braked(n) for n in surroundings.vehicles))

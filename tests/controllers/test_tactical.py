@@ -3,10 +3,13 @@ the tracker, the vType braking limits, gap choice (pure functions and real SUMO 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
 
+from sumo_lc.config.sections import MonitorConfig
+from sumo_lc.controllers import monitor
 from sumo_lc.controllers.bezier import BezierConstant, BezierVariable
 from sumo_lc.controllers.interface import (
     EgoBody,
@@ -16,6 +19,8 @@ from sumo_lc.controllers.interface import (
     RunSetup,
     Surroundings,
 )
+from sumo_lc.controllers.monitor import follower_min_brake_mps2, rss_safe_distance_m
+from sumo_lc.controllers.references import keep_lane_reference
 from sumo_lc.kpi.outcomes import Outcome
 
 W = 3.5
@@ -65,3 +70,39 @@ def test_a_run_without_a_plan_is_driven_and_changes_lane_once_it_can(run_case):
     assert ts["note"].str.startswith("no plan, keeping the lane").any()
     assert math.isfinite(k.min_gap_m) and k.min_gap_m > 0.0
     assert k.simulated_time_s > 5.0
+
+
+def test_the_rss_defaults_are_the_documented_closed_forms():
+    config = MonitorConfig()
+    # d = v rho + a rho^2 / 2 + (v + rho a)^2 / (2 b_min) - v^2 / (2 b_max)
+    def closed(v, b_min):
+        return v * 0.5 + 0.5 * 0.5 * 0.25 + (v + 0.25) ** 2 / (2 * b_min) - v * v / 12.0
+    assert rss_safe_distance_m(20.0, 20.0, config, 4.5) == pytest.approx(closed(20, 4.5))
+    assert closed(20, 4.5) == pytest.approx(22.29, abs=0.01)
+    assert closed(30, 4.5) == pytest.approx(41.74, abs=0.01)
+    assert rss_safe_distance_m(20.0, 20.0, config) == pytest.approx(closed(20, 6.0))
+    assert closed(20, 6.0) == pytest.approx(10.90, abs=0.01)
+
+
+def test_a_follower_is_never_assumed_to_brake_harder_than_its_vtype_decel():
+    config = MonitorConfig()
+    follower = Neighbour("f", 30.0, 25.0, 60.0, True, 57.7, W, 0.0, 4.6, 1.8, False,
+                         decel_mps2=4.5, emergency_decel_mps2=9.0)
+    assert follower_min_brake_mps2(follower, config) == 4.5
+    unknown = Neighbour("f", 30.0, 25.0, 60.0, True, 57.7, W, 0.0, 4.6, 1.8, False)
+    assert follower_min_brake_mps2(unknown, config) == config.min_brake
+    # the same gap behind the ego in the target lane: safe for a 6 m/s^2 follower, not for
+    # one whose driver brakes at 4.5
+    ego = EgoBody(100.0, W, 0.0, 25.0, 4.6, 1.8, 2.1)
+    ref = keep_lane_reference(0.0, 100.0, 25.0, 0.0, 36.0, W)
+    gap = 0.5 * (rss_safe_distance_m(25.0, 25.0, config, 4.5)
+                 + rss_safe_distance_m(25.0, 25.0, config, 6.0))
+    def seen(n):
+        placed = dataclasses.replace(n, gap_m=gap, front_x_m=ego.rear_x_m - gap,
+                                     x_m=ego.rear_x_m - gap - 2.3)
+        return Surroundings(None, None, placed, None)
+    quick = monitor.check(ref, 0.0, ego, seen(dataclasses.replace(follower, decel_mps2=6.0)),
+                          {}, W, config, end_s=0.9)
+    normal = monitor.check(ref, 0.0, ego, seen(follower), {}, W, config, end_s=0.9)
+    assert quick.decision is monitor.Decision.CONTINUE
+    assert normal.decision is not monitor.Decision.CONTINUE

@@ -156,6 +156,15 @@ class SumoVehicle:
 
 
 @dataclasses.dataclass(frozen=True)
+class BrakingLimits:
+    """A vehicle's braking as its SUMO vType declares it [m/s^2]: ``decel``, what its driver
+    brakes at normally, and ``emergencyDecel``, the most it brakes in an emergency."""
+
+    decel_mps2: float
+    emergency_decel_mps2: float
+
+
+@dataclasses.dataclass(frozen=True)
 class LaneNeighbour:
     """Another vehicle found by a leader/follower query and the bumper-to-bumper gap [m]."""
 
@@ -401,6 +410,12 @@ class SumoSession:
         with self._calls(f"getContextSubscriptionResults({veh_id})"):
             results = self._api.vehicle.getContextSubscriptionResults(veh_id)
         return tuple(_state(v, r) for v, r in sorted(results.items()) if r)
+
+    def braking_limits(self, veh_id: str) -> BrakingLimits:
+        """``veh_id``'s braking from its vType (:class:`BrakingLimits`)."""
+        with self._calls(f"getDecel({veh_id})"):
+            v = self._api.vehicle
+            return BrakingLimits(float(v.getDecel(veh_id)), float(v.getEmergencyDecel(veh_id)))
 
     def vehicles_near(self, x_m: float, y_m: float, radius_m: float,
                       exclude: Sequence[str] = ()) -> tuple[SumoVehicle, ...]:

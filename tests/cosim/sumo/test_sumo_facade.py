@@ -308,3 +308,18 @@ def test_traci_path_used_for_the_gui(tmp_path: Path, road: RoadGeometry,
         assert sim.collisions() == ()
     with SumoSession.start(_options(tmp_path, road)) as sim:  # libsumo again afterwards
         sim.verify_insertion(STARTS)
+
+
+def test_braking_limits_are_read_from_each_vehicles_vtype(tmp_path: Path,
+                                                         road: RoadGeometry) -> None:
+    traffic = TrafficConfig(flow_lane1_vph=1800.0, decel_mps2=3.7)
+    options = SumoOptions(network=DEFAULT_NETWORK, routes=_routes(tmp_path, road, traffic))
+    with SumoSession.start(options) as sim:
+        sim.verify_insertion(STARTS)
+        for _ in range(50):
+            sim.step()
+        background = [v for v in sim.vehicle_ids() if v not in STARTS]
+        assert background
+        limits = sim.braking_limits(background[0])
+        assert limits.decel_mps2 == pytest.approx(3.7)
+        assert limits.emergency_decel_mps2 == pytest.approx(9.0)  # SUMO's passenger default
