@@ -39,8 +39,9 @@ What is modelled:
   more than its normal braking, let alone its ``emergencyDecel``. Behind a vehicle ahead the
   ego is the rear vehicle: its b_min is ``monitor.min_brake`` (its own braking, within the
   MPC's ``controller.min_accel``) and the front's b_max is ``monitor.max_brake``. The leader
-  being evaded is the exception: it is held to the plan's own reserved distance (``leader_margin_m``), since the
-  manoeuvre exists because the ego is closer to it than it could follow.
+  being evaded is the exception: it is held to the plan's own reserved distance
+  (``leader_margin_m``), since the manoeuvre exists because the ego is closer to it than it
+  could follow.
 * **Decision** (:class:`Decision`), from the most severe conflict: EMERGENCY_BRAKE when the
   gap to a vehicle ahead in a lane the ego occupies is already below
   :func:`emergency_distance_m` and the planned motion does not escape it; else
