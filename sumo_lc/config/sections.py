@@ -44,9 +44,18 @@ class EgoConfig:
     width: float = quantity(1.8, unit="m", gt=0.5, le=3.0, doc="Body width.")
     cg_to_front: float = quantity(
         2.1, unit="m", gt=0.0, le=20.0, doc="la: centre of mass to front bumper.")
+    desired_speed: float = quantity(
+        -1.0, unit="m/s", ge=-1.0, le=70.0,
+        doc="The ego's own desired speed after the lane change (the IDM's in the target "
+            "lane, and the most it accelerates to while entering); -1: the target lane's flow "
+            "(mean speed of the vehicles in it within sensor range) capped at the road's "
+            "speed limit, the limit with nobody there.")
 
     def __post_init__(self) -> None:
         validate(self)
+        if -1.0 < self.desired_speed <= 0.0:
+            raise ParameterError("desired_speed", self.desired_speed,
+                                 "-1 (the target lane's flow) or a number in (0, 70] m/s")
         if self.cg_to_front >= self.length:
             raise ParameterError(
                 "cg_to_front", self.cg_to_front, f"less than length = {self.length!r} m")
@@ -157,6 +166,12 @@ class SimulationConfig:
         10.0, unit="s", ge=0.0, le=120.0,
         doc="After completion, keep recording until the target-lane follower has passed the "
             "point where the ego entered the lane (for PET), at most this long.")
+    record_after: float = quantity(
+        5.0, unit="s", ge=0.0, le=120.0,
+        doc="After completion, keep recording at least this long (and until the PET is "
+            "known, up to pet_horizon): long enough to see how the target-lane follower "
+            "answered the change; the braking-of-others KPI covers the whole record from the "
+            "change's start.")
     controller: str = text(
         "bezier-variable",
         doc="Who drives the ego: a built-in controller, package.module:ClassName or an entry "

@@ -28,6 +28,7 @@ from sumo_lc.controllers.interface import (
 from sumo_lc.controllers.lane_change import TriggeredLaneChange, lateral_move_end_s
 from sumo_lc.controllers.monitor import AccelerationEstimator
 from sumo_lc.controllers.references import placed_at
+from sumo_lc.controllers.tactical import desired_speed_mps, entering, entry_speed_mps
 from sumo_lc.planning.lateral_return import LateralReturn, lateral_return
 from sumo_lc.planning.path import Situation
 from sumo_lc.planning.planner import CurveSequence, Plan, plan_manoeuvre
@@ -81,8 +82,14 @@ class BezierController(TriggeredLaneChange):
                               self.config)
         self._candidate = plan
         tail_s = max(self.setup.end_time_s - observation.time_s, 0.0) + 1.0
-        return placed_at(plan.sample(self.setup.step_s, tail_s=tail_s), observation.time_s,
-                         ego.x_m)
+        reference = placed_at(plan.sample(self.setup.step_s, tail_s=tail_s),
+                              observation.time_s, ego.x_m)
+        if self.replan_period_s <= 0:
+            return reference  # the paper's plan, as planned
+        # the closed loop enters at the lane's speed: what the monitor vets is what it drives
+        return entering(reference, observation.time_s + plan.collision_avoidance_time_s,
+                        self._entry_speed(observation), self.config.ax_max,
+                        self.config.lateral_accel_limit_mps2)
 
     def vet(self, observation: Observation, reference: Trajectory) -> str:
         """In the closed loop, the safety monitor's refusal of a change it would cancel at
@@ -99,6 +106,14 @@ class BezierController(TriggeredLaneChange):
             return ""
         self._vetoes += 1
         return f"not started, the monitor would cancel it: {verdict.reason}"
+
+    def _entry_speed(self, obs: Observation) -> float:
+        """The speed to enter the target lane at (:func:`~sumo_lc.controllers.tactical.
+        entry_speed_mps`, towards the ego's desired speed there)."""
+        desired = desired_speed_mps(self.desired_speed_setting_mps, obs.surroundings,
+                                    self.setup.lane_width_m, self.setup.speed_limit_mps)
+        return entry_speed_mps(obs.surroundings, self.setup.lane_width_m, desired,
+                               self.config.v_max)
 
     def accepted(self) -> None:
         self.plan = self._candidate
@@ -134,7 +149,9 @@ class BezierController(TriggeredLaneChange):
                     collision_avoidance_end_s=observation.time_s
                     + self.plan.collision_avoidance_time_s,
                     leader_margin_m=self.config.min_reserved_distance,
-                    estimator=self.estimator)
+                    estimator=self.estimator, entry_speed=self._entry_speed,
+                    ax_max_mps2=self.config.ax_max,
+                    ay_max_mps2=self.config.lateral_accel_limit_mps2)
             return action
         if sup.finished:
             if sup.mode is Mode.CANCEL:  # back in the origin lane: keep it, try again later

@@ -41,6 +41,7 @@ from sumo_lc.controllers.interface import Neighbour, Observation, Phase
 from sumo_lc.controllers.lane_change import lateral_move_end_s
 from sumo_lc.controllers.monitor import Decision, MonitorVerdict
 from sumo_lc.controllers.references import placed_at, retimed, stop_on_path
+from sumo_lc.controllers.tactical import entering
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.planning.replan import StartState
 from sumo_lc.planning.trajectory import Trajectory
@@ -151,7 +152,18 @@ class ChangeSupervisor:
                  replan: Replanner, *, lane_width_m: float, step_s: float,
                  replan_period_s: float, tail_s: float, config: MonitorConfig,
                  max_brake_mps2: float, collision_avoidance_end_s: float,
-                 leader_margin_m: float, estimator: monitor.AccelerationEstimator) -> None:
+                 leader_margin_m: float, estimator: monitor.AccelerationEstimator,
+                 entry_speed: Callable[[Observation], float] | None = None,
+                 ax_max_mps2: float = 2.0, ay_max_mps2: float = 4.0) -> None:
+        """``entry_speed(obs)``: the speed to enter the target lane at
+        (:func:`~sumo_lc.controllers.tactical.entry_speed_mps`; None: the plan's own); from
+        the joint on the ego accelerates towards it at ``ax_max_mps2``, keeping the path's
+        |kappa| v^2 within ``ay_max_mps2``."""
+        self._entry_speed = entry_speed
+        self.ax_max_mps2 = ax_max_mps2
+        self.ay_max_mps2 = ay_max_mps2
+        self.collision_avoidance_end_s = collision_avoidance_end_s
+        reference = self._entering(reference, obs)
         self.reference = reference
         self.plan = plan
         self.origin_x_m = float(reference.x_m[0])
@@ -163,7 +175,6 @@ class ChangeSupervisor:
         self.tail_s = tail_s
         self.config = config
         self.max_brake_mps2 = max_brake_mps2
-        self.collision_avoidance_end_s = collision_avoidance_end_s
         self.leader_margin_m = leader_margin_m
         self._replan = replan
         self.end_s = lateral_move_end_s(reference, self.target_y_m)
@@ -319,16 +330,26 @@ class ChangeSupervisor:
                               start.x_m)
         return reference, plan
 
+    def _entering(self, reference: Trajectory, obs: Observation) -> Trajectory:
+        """``reference`` accelerating from the joint towards the entry speed
+        (:func:`~sumo_lc.controllers.tactical.entering`)."""
+        if self._entry_speed is None:
+            return reference
+        return entering(reference, max(self.collision_avoidance_end_s, obs.time_s),
+                        self._entry_speed(obs), self.ax_max_mps2, self.ay_max_mps2)
+
     def _adopt(self, reference: Trajectory, plan: Manoeuvre, target_y_m: float,
                obs: Observation) -> None:
-        self.reference, self.plan = reference, plan
-        self.origin_x_m = float(reference.x_m[0])
-        self.target_y_m = target_y_m
-        self.end_s = lateral_move_end_s(reference, target_y_m)
         # the joint never moves later: re-plans that each restart the collision avoidance
         # from where the ego is would keep it before the joint, and the change would recede
         self.collision_avoidance_end_s = min(self.collision_avoidance_end_s,
                                              obs.time_s + plan.collision_avoidance_time_s)
+        if target_y_m == self.lane_width_m:
+            reference = self._entering(reference, obs)
+        self.reference, self.plan = reference, plan
+        self.origin_x_m = float(reference.x_m[0])
+        self.target_y_m = target_y_m
+        self.end_s = lateral_move_end_s(reference, target_y_m)
         self.assumed = Assumptions.of(obs)
 
 

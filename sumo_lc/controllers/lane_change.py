@@ -4,14 +4,16 @@
 while the target lane is not free) until the gap to the leader falls to the trigger gap, then
 asks :meth:`~TriggeredLaneChange.plan_change` for a manoeuvre once the target lane is
 accepted, tracks it to the end of its lateral move, and then drives on along the target
-lane's centre behind its new leader (the IDM, its desired speed the plan's final one) until
-the run ends. A subclass only plans: the Bezier controllers
-(the paper's method) and the quintic baseline are both this class with another planner.
+lane's centre behind its new leader (the IDM, its desired speed ``ego.desired_speed`` or the
+lane's flow: :func:`~sumo_lc.controllers.tactical.desired_speed_mps`) until the run ends.
+A subclass only plans: the Bezier controllers (the paper's method) and the quintic baseline
+are both this class with another planner.
 Written against the public controller interface alone (:mod:`sumo_lc.controllers.interface`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import ClassVar
@@ -29,6 +31,7 @@ from sumo_lc.controllers.interface import (
     RunSetup,
 )
 from sumo_lc.controllers.references import keep_lane_reference
+from sumo_lc.controllers.tactical import desired_speed_mps
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.kpi.outcomes import Outcome
 from sumo_lc.planning.trajectory import Trajectory
@@ -102,6 +105,7 @@ class TriggeredLaneChange:
         self.thresholds = GapThresholds(sim.min_time_gap_lead, sim.min_time_gap_follow,
                                         sim.min_ttc)
         self.following = FollowingModel(desired_speed_mps=scenario.ego.speed)
+        self.desired_speed_setting_mps = scenario.ego.desired_speed
         self._change_end_s = math.inf
         # the IDM may ask for more than the MPC can brake; asking more only trades the
         # lateral error for the longitudinal one
@@ -171,9 +175,13 @@ class TriggeredLaneChange:
 
     def _follow_in_target_lane(self, obs: Observation) -> Action:
         """After the manoeuvre: drive on along the target lane's centre behind its leader
-        (the IDM of :attr:`following`), until the run ends."""
+        (the IDM at the ego's own desired speed, :func:`~sumo_lc.controllers.tactical.
+        desired_speed_mps`), until the run ends."""
         ego, leader = obs.ego, obs.surroundings.target_leader
-        accel = max(self.following.acceleration(ego.speed_mps, leader), self.min_accel_mps2)
+        desired = desired_speed_mps(self.desired_speed_setting_mps, obs.surroundings,
+                                    self.setup.lane_width_m, self.setup.speed_limit_mps)
+        following = dataclasses.replace(self.following, desired_speed_mps=desired)
+        accel = max(following.acceleration(ego.speed_mps, leader), self.min_accel_mps2)
         reference = keep_lane_reference(obs.time_s, ego.x_m, ego.speed_mps, accel,
                                         self.setup.speed_limit_mps, self.setup.lane_width_m)
         return Action.track(reference, Phase.FOLLOW,
@@ -206,7 +214,6 @@ class TriggeredLaneChange:
         self.reference = reference
         self.trigger_time_s = obs.time_s
         self._change_end_s = lateral_move_end_s(reference, self.setup.lane_width_m)
-        self.following = FollowingModel(desired_speed_mps=float(reference.speed_mps[-1]))
         return Action.track(reference, Phase.LANE_CHANGE, "plan accepted")
 
     def summary(self) -> ControllerSummary:

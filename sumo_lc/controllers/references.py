@@ -63,6 +63,25 @@ def retimed(reference: Trajectory, start_time_s: float, speed_cap_mps: float,
                          decel_mps2)
 
 
+def towards_speed(reference: Trajectory, from_time_s: float, target_speed_mps: float,
+                  rate_mps2: float) -> Trajectory:
+    """``reference`` unchanged until ``from_time_s``, then the same path driven with its
+    speed changing at ``rate_mps2`` [m/s^2] (up or down) from the reference's speed there to
+    ``target_speed_mps`` [m/s] and held: how a change enters a faster lane at its speed.
+
+    Continuous in position, heading, curvature and speed at ``from_time_s`` (as
+    :func:`retimed`); ``from_time_s`` before the reference's start changes it from its start.
+    """
+    start = max(from_time_s, float(reference.time_s[0]))
+    tail = _driven_along(reference, start, start, None, target_speed_mps, rate_mps2,
+                         both_ways=True)
+    keep = reference.time_s < start - 1e-9
+    return Trajectory(**{name: np.concatenate([getattr(reference, name)[keep],
+                                               getattr(tail, name)])
+                         for name in ("time_s", "x_m", "y_m", "heading_rad", "curvature_1pm",
+                                      "speed_mps", "ax_mps2", "ay_mps2")})
+
+
 def stop_on_path(reference: Trajectory, time_s: float, x_m: float, speed_mps: float,
                  decel_mps2: float) -> Trajectory:
     """A stop along ``reference``'s path from where the ego is: from the path's point at road
@@ -84,10 +103,11 @@ def stop_on_path(reference: Trajectory, time_s: float, x_m: float, speed_mps: fl
 
 def _driven_along(reference: Trajectory, path_time_s: float, start_time_s: float,
                   speed_mps: float | None, speed_cap_mps: float,
-                  decel_mps2: float) -> Trajectory:
+                  decel_mps2: float, both_ways: bool = False) -> Trajectory:
     """``reference``'s path from its point at ``path_time_s``, driven from ``start_time_s``
     at ``speed_mps`` (None: the reference's speed there), braking at ``decel_mps2`` to
-    ``speed_cap_mps`` (see :func:`retimed`)."""
+    ``speed_cap_mps`` (see :func:`retimed`); with ``both_ways`` accelerating at that rate
+    when the target ``speed_cap_mps`` is above the speed (:func:`towards_speed`)."""
     if decel_mps2 <= 0.0 or speed_cap_mps < 0.0:
         raise ValueError("decel_mps2 must be > 0 and speed_cap_mps >= 0")
     times = reference.time_s
@@ -100,12 +120,18 @@ def _driven_along(reference: Trajectory, path_time_s: float, start_time_s: float
     ds = np.hypot(np.diff(rows["x_m"]), np.diff(rows["y_m"]))
     s_path = np.concatenate([[0.0], np.cumsum(ds)])
     v0 = float(rows["speed_mps"][0]) if speed_mps is None else float(speed_mps)
-    brake_s = max(v0 - speed_cap_mps, 0.0) / decel_mps2
+    final = speed_cap_mps if both_ways else min(speed_cap_mps, v0)
+    rate = decel_mps2 if final <= v0 else -decel_mps2  # the speed falls at +rate
+    brake_s = abs(v0 - final) / decel_mps2
     tau = t_path - start_time_s
-    speed = np.where(tau < brake_s, v0 - decel_mps2 * tau, min(speed_cap_mps, v0))
+    if both_ways and final > v0:  # accelerating: extend the path's time so it stays covered
+        tau = np.concatenate([tau, tau[-1] + brake_s + np.array([1e-3])]) if (
+            tau[-1] < brake_s) else tau
+        t_path = start_time_s + tau
+    speed = np.where(tau < brake_s, v0 - rate * tau, final)
     travelled = np.where(
-        tau < brake_s, v0 * tau - 0.5 * decel_mps2 * tau**2,
-        v0 * brake_s - 0.5 * decel_mps2 * brake_s**2 + min(speed_cap_mps, v0) * (tau - brake_s))
+        tau < brake_s, v0 * tau - 0.5 * rate * tau**2,
+        v0 * brake_s - 0.5 * rate * brake_s**2 + final * (tau - brake_s))
     heading = np.unwrap(rows["heading_rad"])
     along = np.minimum(travelled, s_path[-1])
     beyond = travelled - along
@@ -113,6 +139,6 @@ def _driven_along(reference: Trajectory, path_time_s: float, start_time_s: float
     y = np.interp(along, s_path, rows["y_m"]) + beyond * np.sin(heading[-1])
     psi = np.interp(along, s_path, heading)
     kappa = np.where(beyond > 0, 0.0, np.interp(along, s_path, rows["curvature_1pm"]))
-    ax = np.where(tau < brake_s, -decel_mps2, 0.0)
+    ax = np.where(tau < brake_s, -rate, 0.0)
     return Trajectory(time_s=t_path, x_m=x, y_m=y, heading_rad=psi, curvature_1pm=kappa,
                       speed_mps=speed, ax_mps2=ax, ay_mps2=kappa * speed**2)

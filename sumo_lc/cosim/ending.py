@@ -106,6 +106,7 @@ class RunEnding:
         self.lane_width_m = lane_width_m
         self.edges = edges
         self.settle_time_s = simulation.settle_time
+        self.record_after_s = simulation.record_after
         self.duration_s = simulation.duration
         self.outcome = Outcome.TIMEOUT
         self.partner = ""
@@ -177,7 +178,8 @@ class RunEnding:
         if self.outcome is not Outcome.COMPLETED and self.settle.done(time_s, body):
             self.outcome = Outcome.COMPLETED
             self.pet.completed(time_s)
-        return self.outcome is Outcome.COMPLETED and self.pet.done(time_s)
+        return (self.outcome is Outcome.COMPLETED and self.pet.done(time_s)
+                and time_s >= self.pet.completed_s + self.record_after_s - 1e-9)
 
     def final(self, frame: pd.DataFrame, action: Action | None) -> Ending:
         """How the run ended, given its recorded steps ``frame`` and the controller's last

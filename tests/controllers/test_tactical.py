@@ -6,7 +6,10 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sumo_lc.config.sections import MonitorConfig
 from sumo_lc.controllers import monitor
@@ -20,10 +23,13 @@ from sumo_lc.controllers.interface import (
     Surroundings,
 )
 from sumo_lc.controllers.monitor import follower_min_brake_mps2, rss_safe_distance_m
-from sumo_lc.controllers.references import keep_lane_reference
+from sumo_lc.controllers.references import keep_lane_reference, towards_speed
+from sumo_lc.controllers.tactical import desired_speed_mps, entry_speed_mps, lane_flow_speed_mps
 from sumo_lc.kpi.outcomes import Outcome
+from sumo_lc.planning.quintic import quintic_lane_change
 
 W = 3.5
+CHANGE = quintic_lane_change(20.0, 4.0, lateral_m=W, dt_s=0.02, tail_s=6.0)
 EGO = EgoBody(100.0, 0.0, 0.0, 20.0, 4.6, 1.8, 2.1)
 
 
@@ -106,3 +112,62 @@ def test_a_follower_is_never_assumed_to_brake_harder_than_its_vtype_decel():
     normal = monitor.check(ref, 0.0, ego, seen(follower), {}, W, config, end_s=0.9)
     assert quick.decision is monitor.Decision.CONTINUE
     assert normal.decision is not monitor.Decision.CONTINUE
+
+
+@given(start=st.floats(0.0, 3.0), target=st.floats(0.0, 40.0), rate=st.floats(0.5, 4.0))
+@settings(max_examples=60, deadline=None)
+def test_a_change_of_speed_keeps_the_path_the_rate_and_is_continuous(start, target, rate):
+    new = towards_speed(CHANGE, start, target, rate)
+    head = CHANGE.at(start)
+    at = new.at(start)
+    for name in ("x_m", "y_m", "heading_rad", "curvature_1pm", "speed_mps"):
+        assert getattr(at, name)[0] == pytest.approx(getattr(head, name)[0], abs=1e-6), name
+    before = new.time_s < start - 1e-9
+    np.testing.assert_array_equal(new.speed_mps[before],
+                                  CHANGE.speed_mps[CHANGE.time_s < start - 1e-9])
+    on = (new.x_m <= CHANGE.x_m[-1]) & ~before
+    np.testing.assert_allclose(new.y_m[on], np.interp(new.x_m[on], CHANGE.x_m, CHANGE.y_m),
+                               atol=2e-3)
+    after = ~before
+    rates = np.diff(new.speed_mps[after]) / np.diff(new.time_s[after])
+    assert np.all(np.abs(rates) <= rate + 1e-6)
+    span = new.time_s[-1] - start
+    v0 = float(head.speed_mps[0])
+    if span >= abs(target - v0) / rate:
+        assert new.speed_mps[-1] == pytest.approx(target, abs=1e-6)
+
+
+def test_the_desired_speed_after_the_change_is_the_setting_or_the_lanes_flow():
+    def car(veh_id, speed, y):
+        return Neighbour(veh_id, 20.0, speed, 150.0, False, 147.7, y, 0.0, 4.6, 1.8)
+    sur = Surroundings(None, None, None, None,
+                       (car("a", 26.0, W), car("b", 30.0, W), car("c", 8.0, 0.0)))
+    assert lane_flow_speed_mps(sur, 1, W) == pytest.approx(28.0)
+    assert desired_speed_mps(-1.0, sur, W, 36.0) == pytest.approx(28.0)
+    assert desired_speed_mps(-1.0, sur, W, 25.0) == 25.0  # never above the limit
+    assert desired_speed_mps(22.0, sur, W, 36.0) == 22.0  # ego.desired_speed
+    assert desired_speed_mps(-1.0, Surroundings(None, None, None, None), W, 36.0) == 36.0
+    # entering: the gap's front vehicle sets the speed, at most the desired one and v_max
+    lead = car("a", 26.0, W)
+    ahead = Surroundings(None, lead, None, None, (lead,))
+    assert entry_speed_mps(ahead, W, 28.0, 36.0) == 26.0
+    assert entry_speed_mps(ahead, W, 24.0, 36.0) == 24.0
+    assert entry_speed_mps(Surroundings(None, None, None, None), W, 28.0, 20.0) == 20.0
+
+
+def test_the_closed_loop_enters_a_faster_lane_at_speed_and_keeps_its_own_speed_after(run_case):
+    # traffic_dense seed 7: the change starts behind the 8.3 m/s leader into a lane flowing at
+    # about 28 m/s; before, it kept 8.3-9.5 m/s through the change and after it (the IDM's
+    # desired speed was the plan's final one)
+    result = run_case("traffic_dense", "simulation.seed=7", "simulation.gap_acceptance=false",
+                      "planner.replan_period=0.2", "simulation.fcd=false")
+    ts, k = result.timeseries, result.kpis
+    assert k.outcome == Outcome.COMPLETED.value
+    change = ts[ts["phase"] == Phase.LANE_CHANGE.value]
+    assert change["ego_speed"].iloc[-1] > change["ego_speed"].iloc[0] + 2.0
+    ax = np.diff(change["ref_speed"].to_numpy()) / np.diff(change["time"].to_numpy())
+    assert ax.max() <= 2.0 + 1e-3  # planner.ax_max
+    follow = ts[ts["phase"] == Phase.FOLLOW.value]
+    assert follow["ego_speed"].iloc[-1] > change["ego_speed"].iloc[-1] + 2.0
+    # recorded at least simulation.record_after = 5 s after completion
+    assert ts["time"].iloc[-1] >= k.lane_change_end_s + 5.0 - 0.05

@@ -50,7 +50,7 @@ EDGES = RoadEdges(-0.5 * W, 1.5 * W)
 EGO = EgoConfig()  # 4.6 m x 1.8 m, centre of mass 2.1 m behind the front bumper
 HALF_WIDTH_M = 0.5 * EGO.width
 STEP_S = 0.1
-SIMULATION = SimulationConfig(settle_time=1.0, pet_horizon=3.0)
+SIMULATION = SimulationConfig(settle_time=1.0, pet_horizon=3.0, record_after=0.0)
 SPEED_MPS = 20.0
 
 _T = np.linspace(0.0, 5.0, 51)
