@@ -63,6 +63,7 @@ class BezierController(TriggeredLaneChange):
         self.replan_period_s = scenario.planner.replan_period
         # the closed loop drives on without a plan (keeps its lane, tries again)
         self.gives_up_without_plan = self.replan_period_s <= 0
+        self.gap_selection = self.replan_period_s > 0  # choose a gap, line up with it
         self.supervisor: ChangeSupervisor | None = None
         self.estimator = AccelerationEstimator()
         self._stats: list[ClosedLoopStats] = []

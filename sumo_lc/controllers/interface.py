@@ -298,6 +298,12 @@ class ControllerSummary:
     monitor_decisions: tuple[tuple[str, int], ...] = ()
     """How often a safety monitor switched to each decision other than 'continue'
     (``(decision, count)`` pairs; ``"veto"``: changes planned but not started)."""
+    first_wish_time_s: float = math.nan
+    """When the controller first wished to change lane (NaN: never or unknown)."""
+    gaps_considered: int = 0
+    """Distinct target-lane gaps its gap choice considered."""
+    gap_rechoices: int = 0
+    """How often its chosen gap changed to another."""
     planning_failures: int = 0
     """Planning attempts that found no plan (a controller that drives on without one keeps
     its lane and tries again; one that gives up ends the run with the first)."""

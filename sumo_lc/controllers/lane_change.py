@@ -21,6 +21,7 @@ from typing import ClassVar
 import numpy as np
 
 from sumo_lc.controllers.decision import FollowingModel, GapThresholds, GapVerdict, accept_gap
+from sumo_lc.controllers.gaps import FitModel, alignment_accel_mps2, choose
 from sumo_lc.controllers.interface import (
     Action,
     ControllerSummary,
@@ -94,6 +95,9 @@ class TriggeredLaneChange:
 
     gives_up_without_plan: bool = True
     """Whether the first failed planning attempt ends the run (``infeasible_plan``)."""
+    gap_selection: bool = False
+    """Whether the change waits for a gap chosen by :func:`~sumo_lc.controllers.gaps.choose`
+    and lines up with it (the closed loop), or tries whenever gap acceptance allows."""
 
     ego_model: ClassVar[EgoModel] = EgoModel.PLANT
 
@@ -116,6 +120,12 @@ class TriggeredLaneChange:
         self.last_refusal = ""
         self._attempts = 0
         self.planning_failures = 0
+        self.first_wish_s = math.nan
+        self._gap: str | None = None
+        self._gaps_seen: set[str] = set()
+        self.gap_rechoices = 0
+        self.fit_model = FitModel(scenario.monitor, EXPECTED_LANE_CHANGE_S,
+                                  scenario.planner.ax_max)
         self._failure: InfeasiblePlanError | None = None
         self._next_attempt_s = -math.inf
         self._triggered = False
@@ -159,9 +169,15 @@ class TriggeredLaneChange:
                 or max(-accel, following_decel_mps2(ego.speed_mps, leader))
                 >= EARLY_DECISION_DECEL_MPS2):
             self._triggered = True
+        ready = True
+        if self._triggered:
+            if math.isnan(self.first_wish_s):
+                self.first_wish_s = obs.time_s
+            if self.gap_selection:
+                accel, ready = self._line_up(obs, accel)
         keep_lane = keep_lane_reference(obs.time_s, ego.x_m, ego.speed_mps, accel,
                                         self.setup.speed_limit_mps)
-        if self._triggered and obs.time_s >= self._next_attempt_s:
+        if self._triggered and ready and obs.time_s >= self._next_attempt_s:
             verdict = (accept_gap(obs.surroundings, ego.speed_mps, self.thresholds,
                                   EXPECTED_LANE_CHANGE_S)
                        if self.gap_acceptance else GapVerdict(True, "gap acceptance off"))
@@ -172,6 +188,23 @@ class TriggeredLaneChange:
             else:
                 self.last_refusal = verdict.reason
         return Action.track(keep_lane, Phase.KEEP_LANE, self.last_refusal or "cruising")
+
+    def _line_up(self, obs: Observation, accel_mps2: float) -> tuple[float, bool]:
+        """Choose a gap (:func:`~sumo_lc.controllers.gaps.choose`) and line up with it: the
+        keep-lane acceleration (never above the IDM's ``accel_mps2`` behind the leader) and
+        whether the gap fits now (then the change may start)."""
+        choice = choose(obs.surroundings, obs.ego, self.setup.lane_width_m, self._gap,
+                        self.fit_model)
+        self._gaps_seen.update(choice.considered)
+        if choice.changed and self._gap is not None:
+            self.gap_rechoices += 1
+        self._gap = choice.chosen.gap.name if choice.chosen is not None else None
+        self.last_refusal = choice.note
+        if choice.chosen is None:
+            return accel_mps2, False
+        align = alignment_accel_mps2(choice.chosen, obs.ego, self.fit_model)
+        accel = max(min(accel_mps2, align), self.min_accel_mps2)
+        return accel, choice.chosen.align_s <= 0.0
 
     def _follow_in_target_lane(self, obs: Observation) -> Action:
         """After the manoeuvre: drive on along the target lane's centre behind its leader
@@ -220,4 +253,7 @@ class TriggeredLaneChange:
         return ControllerSummary(trigger_time_s=self.trigger_time_s,
                                  planned_duration_s=self.planned_duration_s(),
                                  plan_time_s=self.plan_time_s, plan=self.plan_object(),
-                                 planning_failures=self.planning_failures)
+                                 planning_failures=self.planning_failures,
+                                 first_wish_time_s=self.first_wish_s,
+                                 gaps_considered=len(self._gaps_seen),
+                                 gap_rechoices=self.gap_rechoices)

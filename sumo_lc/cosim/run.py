@@ -223,6 +223,9 @@ def run_scenario(
             replan_time_p99_s=loop.summary.replan_time_p99_s,
             monitor_decisions=loop.summary.monitor_decisions,
             planning_failures=loop.summary.planning_failures,
+            first_wish_time_s=loop.summary.first_wish_time_s,
+            gaps_considered=loop.summary.gaps_considered,
+            gap_rechoices=loop.summary.gap_rechoices,
             wall_time_s=time.perf_counter() - wall_start)
         kpis = compute_run_kpis(frame, facts)
         if out_dir is not None:

@@ -213,6 +213,13 @@ class RunKpis:
     monitor_vetoes: int
     """Changes planned but not started because the monitor would have cancelled them at
     once (each attempt; attempts are 0.5 s apart)."""
+    wish_to_start_s: float
+    """From the controller's first wish to change lane to the change's start (from the
+    motion) [s] (NaN: no start, or a controller that does not say when it wished)."""
+    gaps_considered: int
+    gap_rechoices: int
+    """Distinct target-lane gaps the controller's gap choice considered, and how often its
+    choice changed (0 for a controller without one)."""
     planning_failures: int
     """Planning attempts that found no plan (a closed-loop controller keeps its lane behind
     its leader and tries again; a one-shot one ends the run ``infeasible_plan``)."""
@@ -274,6 +281,9 @@ class RunFacts:
     """``(decision, count)`` of the controller's safety monitor
     (:class:`~sumo_lc.controllers.interface.ControllerSummary`)."""
     planning_failures: int = 0
+    first_wish_time_s: float = math.nan
+    gaps_considered: int = 0
+    gap_rechoices: int = 0
 
 
 def qp_failures(ts: pd.DataFrame) -> int:
@@ -447,6 +457,9 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         monitor_aborts=decisions.get("abort", 0),
         monitor_emergency_brakes=decisions.get("emergency_brake", 0),
         monitor_vetoes=decisions.get("veto", 0),
+        wish_to_start_s=phases.start_s - facts.first_wish_time_s,
+        gaps_considered=facts.gaps_considered,
+        gap_rechoices=facts.gap_rechoices,
         planning_failures=facts.planning_failures,
         simulated_time_s=sim_time,
         loop_wall_time_s=facts.loop_wall_time_s,

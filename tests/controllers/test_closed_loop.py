@@ -214,13 +214,17 @@ def test_the_closed_loop_does_not_start_a_change_its_monitor_would_cancel(run_ca
     # of the follower does not; before, the change started and was cancelled twice
     result = run_case("traffic_dense", "simulation.seed=3", "planner.replan_period=0.2",
                       "simulation.duration=10", "simulation.fcd=false")
+    # now the gap choice waits for a gap that will still be RSS-safe at the end of the
+    # change, and asks the monitor only then
     phases = set(result.timeseries["phase"])
     assert Phase.CANCEL.value not in phases and Phase.LANE_CHANGE.value not in phases
     notes = result.timeseries["note"]
-    assert notes.str.startswith("not started, the monitor would cancel it").any()
+    waited = (notes.str.startswith("not started, the monitor would cancel it")
+              | notes.str.startswith("chose gap") | notes.str.startswith("no gap fits"))
+    assert waited.all()
     k = result.kpis
     assert k.outcome == Outcome.NO_GAP.value
-    assert k.monitor_vetoes >= 1 and k.monitor_cancels == 0
+    assert k.monitor_cancels == 0 and k.gaps_considered >= 2
     # a refused plan is never the run's plan: no manoeuvre planned, none drawn
     assert result.summary.plan is None and math.isnan(k.planned_manoeuvre_time_s)
 
@@ -238,7 +242,9 @@ def test_a_change_the_follower_closes_on_is_cancelled_and_tried_again(run_case):
     assert len(cancel) > 0
     after = ts[ts["time"] > cancel["time"].max()]
     assert abs(after["road_y"].iloc[0]) < 0.2  # back on the origin lane's centre
-    assert after["note"].str.startswith("not started").any()  # refused while followers pass
+    # refused while followers pass (the monitor's veto, or no gap chosen that fits yet)
+    assert (after["note"].str.startswith("not started")
+            | after["note"].str.startswith("chose gap")).any()
     assert (after["phase"] == Phase.LANE_CHANGE.value).any()  # then a later attempt
     # which completes without receding: re-plans end no later than the plan they continue
     # (before that guard this change took 11 s)

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.config.sections import MonitorConfig
-from sumo_lc.controllers import monitor
+from sumo_lc.controllers import gaps, monitor
 from sumo_lc.controllers.bezier import BezierConstant, BezierVariable
 from sumo_lc.controllers.interface import (
     EgoBody,
@@ -171,3 +171,65 @@ def test_the_closed_loop_enters_a_faster_lane_at_speed_and_keeps_its_own_speed_a
     assert follow["ego_speed"].iloc[-1] > change["ego_speed"].iloc[-1] + 2.0
     # recorded at least simulation.record_after = 5 s after completion
     assert ts["time"].iloc[-1] >= k.lane_change_end_s + 5.0 - 0.05
+
+
+def _lane1(veh_id: str, front_x: float, speed: float) -> Neighbour:
+    ahead = front_x - 2.3 >= EGO.x_m
+    gap = front_x - 4.6 - EGO.front_x_m if ahead else EGO.rear_x_m - front_x
+    return Neighbour(veh_id, gap, speed, front_x, False, front_x - 2.3, W, 0.0, 4.6, 1.8,
+                     ahead, decel_mps2=4.5)
+
+
+def test_the_gaps_are_enumerated_rear_to_front_with_their_open_ends():
+    cars = (_lane1("b", 40.0, 28.0), _lane1("a", 160.0, 28.0), _lane1("m", 100.0, 28.0))
+    sur = Surroundings(None, None, None, None, cars)
+    assert [g.name for g in gaps.enumerate_gaps(sur, W)] == ["-/b", "b/m", "m/a", "a/-"]
+
+
+@given(gap_m=st.floats(5.0, 200.0), v_f=st.floats(5.0, 40.0), v_e=st.floats(2.0, 35.0))
+@settings(max_examples=80, deadline=None)
+def test_a_gap_fits_exactly_when_its_follower_is_far_enough_behind(gap_m, v_f, v_e):
+    ego = dataclasses.replace(EGO, speed_mps=v_e)
+    follower = _lane1("f", ego.rear_x_m - gap_m, v_f)
+    model = gaps.FitModel()
+    align = gaps.predict_gap(gaps.Gap(follower, None), ego, model)
+    need = gaps.follower_distance_m(follower, v_e, model)
+    if gap_m >= need:
+        assert align == 0.0
+    elif v_e > v_f:  # the ego pulls away: it fits once the gap has grown to need
+        expected = (need - gap_m) / (v_e - v_f)
+        assert align == pytest.approx(expected) if expected <= gaps.HORIZON_S else (
+            align == math.inf)
+    else:
+        assert align == math.inf
+    # a gap that fits never asks its follower for more than comfortable braking
+    if align == 0.0:
+        assert gaps.imposed_decel_mps2(v_f, v_e, gap_m) <= gaps.COMFORT_DECEL_MPS2 + 1e-9
+
+
+def test_the_cheapest_gap_is_chosen_kept_with_hysteresis_and_a_change_has_a_reason():
+    # a large gap arriving from behind (fits later) and a full lane otherwise
+    near = _lane1("n", EGO.rear_x_m - 10.0, 28.0)
+    far = _lane1("f", EGO.rear_x_m - 400.0, 28.0)
+    ahead = _lane1("a", EGO.front_x_m + 30.0, 28.0)
+    sur = Surroundings(None, None, None, None, (far, near, ahead))
+    first = gaps.choose(sur, EGO, W, None)
+    assert first.chosen is not None and first.changed
+    assert "first choice" in first.note and first.note.startswith("chose gap")
+    assert len(first.considered) == 4
+    again = gaps.choose(sur, EGO, W, first.chosen.gap.name)
+    assert again.chosen.gap.name == first.chosen.gap.name and not again.changed
+    gone = gaps.choose(Surroundings(None, None, None, None, (ahead,)), EGO, W, "x/y")
+    assert gone.changed and "no longer in range" in gone.note
+    # nothing fits: no choice, and the note says why
+    wall = tuple(_lane1(f"c{i}", EGO.x_m + 8.0 * i, EGO.speed_mps) for i in range(-3, 4))
+    none = gaps.choose(Surroundings(None, None, None, None, wall), EGO, W, None)
+    assert none.chosen is None and none.note.startswith("no gap fits")
+
+
+def test_lining_up_slows_for_a_gap_behind_and_never_beyond_the_bounds():
+    behind = _lane1("b", EGO.rear_x_m - 150.0, EGO.speed_mps)
+    lead = _lane1("l", EGO.rear_x_m - 60.0, EGO.speed_mps)
+    option = gaps.option_for(gaps.Gap(behind, lead), EGO, gaps.FitModel())
+    accel = gaps.alignment_accel_mps2(option, EGO, gaps.FitModel())
+    assert gaps.ALIGN_ACCEL_MPS2[0] <= accel < 0.0

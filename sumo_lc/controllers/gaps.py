@@ -1,0 +1,257 @@
+"""Gap choice in the target lane, as a staged pipeline: enumerate, predict, filter, rank.
+
+While the ego wishes to change lane (the closed loop's Bezier controllers), every period:
+
+1. **Enumerate** (:func:`enumerate_gaps`): every gap between consecutive vehicles of the
+   target lane within sensor range, and the open gaps behind the last and ahead of the first.
+2. **Predict** (:func:`predict_gap`): each vehicle at constant speed; the ego at its speed in
+   its own lane. The gap *fits* the ego at time t when the ego's rear is at least the
+   follower's required distance ahead of the follower's front and the ego's front at least
+   the leader's time gap behind the leader's rear; the follower's required distance
+   (:func:`follower_distance_m`) is what the monitor will ask at the end of the change (its
+   RSS distance, plus what the follower gains meanwhile), and at least a comfortable stop
+   behind the ego at :data:`COMFORT_DECEL_MPS2`. The **alignment time** is the first t in
+   [0, :data:`HORIZON_S`] at which it fits (linear in t at constant speeds: solved exactly).
+3. **Filter** (:func:`option_for`): a gap that never fits within the horizon is rejected
+   (:class:`Rejection`); so is one whose follower would need more than the comfortable
+   braking if the ego entered now at its speed while the gap is alongside.
+4. **Rank** (:func:`choose`): cost = alignment time [s] + :data:`BRAKING_WEIGHT_S` times the
+   braking imposed on the follower at alignment [m/s^2] + :data:`SPEED_WEIGHT_S` times the
+   speed change the ego needs to match the gap; the cheapest is chosen, with hysteresis: the
+   previous choice is kept unless rejected or dearer than the best by more than
+   :data:`SWITCH_MARGIN_S`; every change of choice has a reason.
+
+The ego then adjusts its speed in its own lane to line up with the chosen gap
+(:func:`alignment_accel_mps2`, capped by its IDM behind its own leader by the caller, so it never
+closes below a safe distance) and asks the monitor to start the change once the gap fits.
+Pure functions of the step's :class:`~sumo_lc.controllers.interface.Surroundings`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+
+from sumo_lc.config.sections import MonitorConfig
+from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
+from sumo_lc.controllers.monitor import follower_min_brake_mps2, rss_safe_distance_m
+
+TARGET_LANE = 1
+HORIZON_S = 15.0
+"""How far ahead gaps are predicted [s]."""
+COMFORT_DECEL_MPS2 = 3.0
+"""The most braking a chosen gap may ask of its follower [m/s^2] (the issue's p95 target;
+below SUMO's default vType decel of 4.5)."""
+RESPONSE_S = 1.0
+"""The follower's response time in the fitting distance [s] (SUMO's default tau)."""
+STANDSTILL_GAP_M = 2.5
+"""The follower's standstill gap (SUMO's default minGap) [m]."""
+LEAD_TIME_GAP_S = 1.0
+"""The time gap the ego keeps behind the gap's leader [s]."""
+BRAKING_WEIGHT_S = 2.0
+SPEED_WEIGHT_S = 0.1
+SWITCH_MARGIN_S = 1.0
+ALIGN_GAIN_POSITION_1PS2 = 0.04
+ALIGN_GAIN_SPEED_1PS = 0.4
+ALIGN_ACCEL_MPS2 = (-2.0, 1.5)
+"""Bounds of the alignment acceleration [m/s^2]."""
+
+
+class Rejection(enum.Enum):
+    """Why a gap is not an option."""
+
+    NEVER_FITS = "never fits within the horizon"
+    FOLLOWER_BRAKING = "its follower would brake harder than is comfortable"
+
+
+@dataclasses.dataclass(frozen=True)
+class Gap:
+    """A gap of the target lane: its follower and leader (None: open at that end)."""
+
+    follower: Neighbour | None
+    leader: Neighbour | None
+
+    @property
+    def name(self) -> str:
+        return (f"{self.follower.veh_id if self.follower else '-'}"
+                f"/{self.leader.veh_id if self.leader else '-'}")
+
+
+@dataclasses.dataclass(frozen=True)
+class GapOption:
+    """A gap as predicted: when it fits [s from now] (inf: never), the braking it imposes on
+    its follower then [m/s^2], the ego's speed change to match it [m/s], its cost [s] and why
+    it is rejected (None: an option)."""
+
+    gap: Gap
+    align_s: float
+    imposed_decel_mps2: float
+    speed_change_mps: float
+    cost: float
+    rejection: Rejection | None
+
+    def describe(self) -> str:
+        if self.rejection is not None:
+            return f"gap {self.gap.name}: {self.rejection.value}"
+        return (f"gap {self.gap.name}: fits in {self.align_s:.1f} s, its follower brakes "
+                f"{self.imposed_decel_mps2:.1f} m/s^2, cost {self.cost:.1f}")
+
+
+@dataclasses.dataclass(frozen=True)
+class GapChoice:
+    """The result of one period's pipeline: the chosen option (None: none), how many gaps were
+    considered, the note, and whether the choice changed from the previous one."""
+
+    chosen: GapOption | None
+    considered: tuple[str, ...]
+    note: str
+    changed: bool
+
+
+def enumerate_gaps(surroundings: Surroundings, lane_width_m: float) -> list[Gap]:
+    """Every gap of the target lane within range, rear to front (stage 1)."""
+    cars = sorted(surroundings.in_lane(TARGET_LANE, lane_width_m), key=lambda n: n.front_x_m)
+    bounds: list[Neighbour | None] = [None, *cars, None]
+    return [Gap(bounds[i], bounds[i + 1]) for i in range(len(bounds) - 1)]
+
+
+@dataclasses.dataclass(frozen=True)
+class FitModel:
+    """What a gap must offer behind the ego: the monitor's RSS settings (the follower's b_min
+    its vType decel, :func:`~sumo_lc.controllers.monitor.follower_min_brake_mps2`), the
+    change's expected duration [s] and the ego's acceleration while entering [m/s^2]."""
+
+    monitor: MonitorConfig = dataclasses.field(default_factory=MonitorConfig)
+    change_s: float = 4.0
+    entry_accel_mps2: float = 2.0
+
+
+def follower_distance_m(follower: Neighbour, ego_speed_mps: float, model: FitModel) -> float:
+    """The gap [m] behind the ego that a start needs now so that the follower is still at the
+    monitor's RSS distance when the change ends: the RSS distance then (the ego
+    ``model.change_s`` later, faster by ``entry_accel_mps2`` times that) plus what the follower
+    gains on the ego meanwhile, and at least a comfortable stop
+    (s0 + v_f rho + (v_f - v_e)^2 / (2 b_comfort))."""
+    t, a = model.change_s, model.entry_accel_mps2
+    v_f = follower.speed_mps
+    v_end = ego_speed_mps + a * t
+    rss = rss_safe_distance_m(v_f, v_end, model.monitor,
+                              follower_min_brake_mps2(follower, model.monitor))
+    gained = max((v_f - ego_speed_mps) * t - 0.5 * a * t * t, 0.0)
+    closing = max(v_f - ego_speed_mps, 0.0)
+    comfortable = (STANDSTILL_GAP_M + v_f * RESPONSE_S
+                   + closing * closing / (2.0 * COMFORT_DECEL_MPS2))
+    return max(float(rss) + gained, comfortable)
+
+
+def imposed_decel_mps2(follower_speed_mps: float, ego_speed_mps: float, gap_m: float) -> float:
+    """The constant braking [m/s^2] a follower at ``gap_m`` behind the ego needs to come down
+    to the ego's speed after its response, :data:`STANDSTILL_GAP_M` behind it (0 when not
+    closing; inf when the room is gone)."""
+    closing = follower_speed_mps - ego_speed_mps
+    if closing <= 0.0:
+        return 0.0
+    room = gap_m - STANDSTILL_GAP_M - closing * RESPONSE_S
+    return math.inf if room <= 0.0 else closing * closing / (2.0 * room)
+
+
+def _fit_interval(offset_m: float, rate_mps: float, horizon_s: float) -> tuple[float, float]:
+    """The times t in [0, horizon] with offset + rate t >= 0 (empty: (inf, -inf))."""
+    if rate_mps == 0.0:
+        return (0.0, horizon_s) if offset_m >= 0.0 else (math.inf, -math.inf)
+    t0 = -offset_m / rate_mps
+    if rate_mps > 0.0:
+        return (max(t0, 0.0), horizon_s) if t0 <= horizon_s else (math.inf, -math.inf)
+    return (0.0, min(t0, horizon_s)) if t0 >= 0.0 else (math.inf, -math.inf)
+
+
+def predict_gap(gap: Gap, ego: EgoBody, model: FitModel,
+                horizon_s: float = HORIZON_S) -> float:
+    """The first time [s from now] within ``horizon_s`` at which ``gap`` fits the ego (stage
+    2; inf: never), everyone at constant speed."""
+    v_e = ego.speed_mps
+    low, high = 0.0, horizon_s
+    if gap.follower is not None:
+        f = gap.follower
+        need = follower_distance_m(f, v_e, model)
+        # ego rear - follower front - need >= 0, linear in t
+        lo, hi = _fit_interval(ego.rear_x_m - f.front_x_m - need, v_e - f.speed_mps, horizon_s)
+        low, high = max(low, lo), min(high, hi)
+    if gap.leader is not None:
+        lead = gap.leader
+        rear = lead.front_x_m - lead.length_m * math.cos(lead.yaw_rad)
+        lo, hi = _fit_interval(rear - ego.front_x_m - LEAD_TIME_GAP_S * v_e,
+                               lead.speed_mps - v_e, horizon_s)
+        low, high = max(low, lo), min(high, hi)
+    return low if low <= high else math.inf
+
+
+def option_for(gap: Gap, ego: EgoBody, model: FitModel,
+               horizon_s: float = HORIZON_S) -> GapOption:
+    """A gap predicted, filtered and costed (stages 2-4 for one gap)."""
+    align = predict_gap(gap, ego, model, horizon_s)
+    matched = (gap.leader.speed_mps if gap.leader is not None
+               else gap.follower.speed_mps if gap.follower is not None else ego.speed_mps)
+    speed_change = matched - ego.speed_mps
+    if not math.isfinite(align):
+        return GapOption(gap, align, math.nan, speed_change, math.inf, Rejection.NEVER_FITS)
+    imposed = 0.0
+    if gap.follower is not None:
+        f = gap.follower
+        gap_then = ego.rear_x_m - f.front_x_m + (ego.speed_mps - f.speed_mps) * align
+        imposed = imposed_decel_mps2(f.speed_mps, ego.speed_mps, gap_then)
+    if imposed > COMFORT_DECEL_MPS2 + 1e-9:
+        return GapOption(gap, align, imposed, speed_change, math.inf,
+                         Rejection.FOLLOWER_BRAKING)
+    cost = align + BRAKING_WEIGHT_S * imposed + SPEED_WEIGHT_S * abs(speed_change)
+    return GapOption(gap, align, imposed, speed_change, cost, None)
+
+
+def choose(surroundings: Surroundings, ego: EgoBody, lane_width_m: float,
+           previous: str | None, model: FitModel | None = None) -> GapChoice:
+    """The whole pipeline for one period; ``previous`` is the name of the last choice (None:
+    none), kept unless rejected or dearer than the best by :data:`SWITCH_MARGIN_S`."""
+    model = model or FitModel()
+    options = [option_for(g, ego, model) for g in enumerate_gaps(surroundings, lane_width_m)]
+    names = tuple(o.gap.name for o in options)
+    valid = [o for o in options if o.rejection is None]
+    if not valid:
+        reasons = "; ".join(o.describe() for o in options[:3])
+        return GapChoice(None, names, f"no gap fits: {reasons}", previous is not None)
+    best = min(valid, key=lambda o: o.cost)
+    kept = next((o for o in valid if o.gap.name == previous), None)
+    if kept is not None and kept.cost <= best.cost + SWITCH_MARGIN_S:
+        return GapChoice(kept, names, f"chose {kept.describe()}", False)
+    if previous is None:
+        why = "first choice"
+    elif kept is None:
+        gone = next((o for o in options if o.gap.name == previous), None)
+        why = (f"{previous} {gone.rejection.value}" if gone is not None and gone.rejection
+               else f"{previous} no longer in range")
+    else:
+        why = f"{previous} cost {kept.cost:.1f}, more than {SWITCH_MARGIN_S:g} above"
+    return GapChoice(best, names, f"chose {best.describe()} ({why})", True)
+
+
+def alignment_accel_mps2(option: GapOption, ego: EgoBody, model: FitModel) -> float:
+    """The acceleration [m/s^2] that lines the ego up with the chosen gap in its own lane: a
+    spring towards the middle of the gap's fitting span and a damper towards its speed,
+    within :data:`ALIGN_ACCEL_MPS2`. The caller caps it by the IDM behind the ego's leader."""
+    gap = option.gap
+    rear_bound = (gap.follower.front_x_m + follower_distance_m(gap.follower, ego.speed_mps,
+                                                               model)
+                  if gap.follower is not None else None)
+    front_bound = (gap.leader.front_x_m - gap.leader.length_m - LEAD_TIME_GAP_S * ego.speed_mps
+                   if gap.leader is not None else None)
+    if rear_bound is not None and front_bound is not None:
+        target_x = 0.5 * (rear_bound + ego.length_m + front_bound)
+    elif rear_bound is not None:
+        target_x = max(rear_bound + ego.length_m, ego.front_x_m)
+    elif front_bound is not None:
+        target_x = min(front_bound, ego.front_x_m)
+    else:
+        return 0.0
+    accel = (ALIGN_GAIN_POSITION_1PS2 * (target_x - ego.front_x_m)
+             + ALIGN_GAIN_SPEED_1PS * option.speed_change_mps)
+    return min(max(accel, ALIGN_ACCEL_MPS2[0]), ALIGN_ACCEL_MPS2[1])
