@@ -28,7 +28,14 @@ from sumo_lc.controllers.interface import (
 from sumo_lc.controllers.lane_change import TriggeredLaneChange, lateral_move_end_s
 from sumo_lc.controllers.monitor import AccelerationEstimator
 from sumo_lc.controllers.references import placed_at
-from sumo_lc.controllers.tactical import desired_speed_mps, entering, entry_speed_mps
+from sumo_lc.controllers.tactical import (
+    comfort_config,
+    desired_speed_mps,
+    entering,
+    entry_speed_mps,
+    has_time_to_spare,
+)
+from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.planning.lateral_return import LateralReturn, lateral_return
 from sumo_lc.planning.path import Situation
 from sumo_lc.planning.planner import CurveSequence, Plan, plan_manoeuvre
@@ -61,6 +68,10 @@ class BezierController(TriggeredLaneChange):
         self._candidate: Plan | None = None
         self._vetoes = 0
         self.replan_period_s = scenario.planner.replan_period
+        # the closed loop plans within comfort limits when there is time to spare
+        self.comfort_config = (comfort_config(self.config) if self.replan_period_s > 0
+                               else None)
+        self.active_config = self._candidate_config = self.config
         # the closed loop drives on without a plan (keeps its lane, tries again)
         self.gives_up_without_plan = self.replan_period_s <= 0
         self.gap_selection = self.replan_period_s > 0  # choose a gap, line up with it
@@ -79,9 +90,19 @@ class BezierController(TriggeredLaneChange):
 
     def plan_change(self, observation: Observation, leader: Neighbour) -> Trajectory:
         ego = observation.ego
-        plan = plan_manoeuvre(self._situation(ego.speed_mps, leader, self.setup.lane_width_m),
-                              self.config)
+        situation = self._situation(ego.speed_mps, leader, self.setup.lane_width_m)
+        config = self.config
+        comfortable = self.comfort_config
+        if comfortable is not None and has_time_to_spare(ego.speed_mps, leader):
+            try:  # time to spare: a comfortable change, the evasive limits only if none
+                plan = plan_manoeuvre(situation, comfortable)
+                config = comfortable
+            except InfeasiblePlanError:
+                plan = plan_manoeuvre(situation, config)
+        else:
+            plan = plan_manoeuvre(situation, config)
         self._candidate = plan
+        self._candidate_config = config
         tail_s = max(self.setup.end_time_s - observation.time_s, 0.0) + 1.0
         reference = placed_at(plan.sample(self.setup.step_s, tail_s=tail_s),
                               observation.time_s, ego.x_m)
@@ -118,6 +139,7 @@ class BezierController(TriggeredLaneChange):
 
     def accepted(self) -> None:
         self.plan = self._candidate
+        self.active_config = self._candidate_config
 
     def _replan(self, start: StartState, target_y_m: float, leader: Neighbour | None,
                 previous: CurveSequence | None) -> CurveSequence | LateralReturn:
@@ -125,11 +147,11 @@ class BezierController(TriggeredLaneChange):
         the origin lane) the quintic return of :mod:`sumo_lc.planning.lateral_return`: no
         curvature-continuous Bezier return exists while the path still turns left."""
         if target_y_m != self.setup.lane_width_m:
-            return lateral_return(start, target_y_m, self.config)
+            return lateral_return(start, target_y_m, self.active_config)
         situation = (None if leader is None or leader.gap_m <= 0
                      or start.speed_mps <= MIN_CLOSING_SPEED_MPS
                      else self._situation(start.speed_mps, leader, target_y_m))
-        return replan(start, target_y_m, situation, self.config, previous)
+        return replan(start, target_y_m, situation, self.active_config, previous)
 
     def step(self, observation: Observation) -> Action:
         if self.replan_period_s <= 0:

@@ -11,6 +11,11 @@ vehicle in range, sorted by lane) and the scenario's settings.
   with nobody in the lane. The ego drives on with the IDM at that speed, not at the plan's
   final speed: a change into a lane flowing at 28 m/s that ended at 9.5 m/s would otherwise
   stay slow and make every follower brake.
+* **Urgency** (:func:`has_time_to_spare`, :func:`comfort_config`): a change whose TTC to
+  the leader leaves :data:`TIME_TO_SPARE_FACTOR` times :data:`COMFORT_CHANGE_S` is planned
+  with the lateral acceleration limited to :data:`COMFORT_AY_MPS2` (and ``planner.ax_max``
+  kept), the evasive ``planner.ay_max`` only when no comfortable plan exists or the TTC is
+  short. The paper's cases (TTC 2.6 s at 72 km/h behind 30 km/h from 30 m) stay evasive.
 * **The entry speed** (:func:`entry_speed_mps`): during the change the ego accelerates (at most
   at ``planner.ax_max``) towards the speed of the gap it enters: the target-lane leader's
   speed if there is one, else the desired speed; never above the plan's ``v_max``.
@@ -18,16 +23,27 @@ vehicle in range, sorted by lane) and the scenario's settings.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
-from sumo_lc.controllers.interface import Surroundings
+from sumo_lc.controllers.interface import Neighbour, Surroundings
 from sumo_lc.controllers.references import towards_speed
+from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.planning.trajectory import Trajectory
 
 TARGET_LANE = 1
 """The target lane's index (lane 0 is the ego's; lane k spans ((k - 1/2) W, (k + 1/2) W))."""
+COMFORT_AY_MPS2 = 1.5
+"""The comfortable lateral acceleration limit of a change with time to spare [m/s^2]: a plan
+whose peak is 1.5 m/s^2 lasts several seconds, and UN R79's 0.5 Hz filter then reads about
+1 m/s^2 or less (the highway scenarios: docs/closed-loop.md)."""
+COMFORT_CHANGE_S = 5.0
+"""About how long a comfortable change takes [s]."""
+TIME_TO_SPARE_FACTOR = 1.5
+"""A change has time to spare when the TTC to the leader exceeds this times
+:data:`COMFORT_CHANGE_S`."""
 
 
 def lane_flow_speed_mps(surroundings: Surroundings, lane: int,
@@ -79,3 +95,16 @@ def entering(reference: Trajectory, joint_time_s: float, entry_speed: float, ax_
     if target <= speed_there + 0.1:
         return reference
     return towards_speed(reference, start, target, ax_max_mps2)
+
+
+def has_time_to_spare(ego_speed_mps: float, leader: Neighbour) -> bool:
+    """Whether the TTC to ``leader`` (inf when not closing) leaves time for a comfortable
+    change: TTC > :data:`TIME_TO_SPARE_FACTOR` x :data:`COMFORT_CHANGE_S`."""
+    closing = ego_speed_mps - leader.speed_mps
+    ttc = leader.gap_m / closing if closing > 0.0 else math.inf
+    return ttc > TIME_TO_SPARE_FACTOR * COMFORT_CHANGE_S
+
+
+def comfort_config(config: PlannerConfig) -> PlannerConfig:
+    """``config`` with ``ay_max`` at most :data:`COMFORT_AY_MPS2`."""
+    return dataclasses.replace(config, ay_max=min(config.ay_max, COMFORT_AY_MPS2))

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.config.sections import MonitorConfig
-from sumo_lc.controllers import gaps, monitor
+from sumo_lc.controllers import gaps, monitor, tactical
 from sumo_lc.controllers.bezier import BezierConstant, BezierVariable
 from sumo_lc.controllers.interface import (
     EgoBody,
@@ -26,6 +26,7 @@ from sumo_lc.controllers.monitor import follower_min_brake_mps2, rss_safe_distan
 from sumo_lc.controllers.references import keep_lane_reference, towards_speed
 from sumo_lc.controllers.tactical import desired_speed_mps, entry_speed_mps, lane_flow_speed_mps
 from sumo_lc.kpi.outcomes import Outcome
+from sumo_lc.planning.config import PlannerConfig
 from sumo_lc.planning.quintic import quintic_lane_change
 
 W = 3.5
@@ -233,3 +234,22 @@ def test_lining_up_slows_for_a_gap_behind_and_never_beyond_the_bounds():
     option = gaps.option_for(gaps.Gap(behind, lead), EGO, gaps.FitModel())
     accel = gaps.alignment_accel_mps2(option, EGO, gaps.FitModel())
     assert gaps.ALIGN_ACCEL_MPS2[0] <= accel < 0.0
+
+
+def test_time_to_spare_is_the_ttc_against_the_comfortable_change():
+    assert not tactical.has_time_to_spare(20.0, _leader(30.0))  # case 1: TTC 2.6 s
+    assert tactical.has_time_to_spare(20.0, _leader(100.0))  # TTC 8.6 s > 1.5 x 5 s
+    assert tactical.has_time_to_spare(20.0, _leader(10.0, speed_mps=25.0))  # not closing
+    config = PlannerConfig().resolved(36.0)
+    assert tactical.comfort_config(config).ay_max == tactical.COMFORT_AY_MPS2
+
+
+def test_a_change_with_time_to_spare_is_comfortable_and_the_paper_case_stays_evasive(run_case):
+    spare = run_case("case1_72kmh", "leader.gap=100", "planner.replan_period=0.2",
+                     "simulation.duration=14", "simulation.fcd=false").kpis
+    paper = run_case("case1_72kmh", "planner.replan_period=0.2", "simulation.duration=8",
+                     "simulation.fcd=false").kpis
+    assert spare.outcome == paper.outcome == Outcome.COMPLETED.value
+    assert spare.max_abs_ay_r79_mps2 <= 1.0  # UN R79's filtered a_y
+    assert paper.max_abs_ay_r79_mps2 > 1.5  # the evasive plan the paper's figures show
+    assert spare.lane_change_duration_s > paper.lane_change_duration_s
