@@ -9,10 +9,12 @@ blindly. Every control period of the manoeuvre the :class:`ChangeSupervisor`
 2. acts on the verdict: EMERGENCY_BRAKE brakes on the planned path to a stop (the stop
    re-anchored on the ego every period, :func:`~sumo_lc.controllers.references.stop_on_path`);
    REPLAN_SPEED re-times the path, braking down to the speed of the vehicle ahead that is
-   too close; CANCEL plans a return to the origin lane's centre (the quintic of
-   :mod:`sumo_lc.planning.lateral_return`, continuous with the reference) and takes it if the
-   monitor finds it safe, else aborts; ABORT finishes the change (speed adapted like REPLAN_SPEED
-   when the conflict is ahead);
+   too close; CANCEL or ABORT during the change weighs the options by the monitor's predicted
+   worst margin over its horizon (:meth:`ChangeSupervisor._least_bad`): a return to the
+   origin lane's centre (the quintic of :mod:`sumo_lc.planning.lateral_return`, continuous
+   with the reference) braking firmly or hard behind the leader, finishing the change, or
+   braking to a stop on the path; finishing is never chosen while the target-lane follower
+   would need more than its vType's ``emergencyDecel`` to stay behind;
 3. otherwise re-plans the change from the current reference state every re-plan period, and
    at once when the situation departs from what the plan assumed (the leader's speed by more
    than :data:`DEPARTURE_SPEED_MPS`, another target-lane leader), keeping the re-plan only if
@@ -220,11 +222,9 @@ class ChangeSupervisor:
                                           self.max_brake_mps2)
             self.mode = Mode.EMERGENCY
             self.note = f"emergency brake: {verdict.reason}"
-        elif verdict.decision is Decision.CANCEL and self.mode is Mode.CHANGE:
-            self._cancel_or_abort(obs, accelerations, verdict)
-        elif verdict.decision is Decision.ABORT and self.mode is Mode.CHANGE:
-            self.mode = Mode.ABORT
-            self.note = f"abort: {verdict.reason}"
+        elif (verdict.decision in (Decision.CANCEL, Decision.ABORT)
+              and self.mode is Mode.CHANGE):
+            self._least_bad(obs, accelerations, verdict)
         elif verdict.decision in (Decision.REPLAN_SPEED, Decision.ABORT, Decision.CANCEL):
             # CANCEL here: already cancelling or aborting; adapt the speed as for an abort
             escaped = (verdict.decision is Decision.REPLAN_SPEED
@@ -256,27 +256,69 @@ class ChangeSupervisor:
             self._decisions[decision.value] += 1
         self._last_decision = decision
 
-    def _cancel_or_abort(self, obs: Observation, accelerations: dict[str, float],
-                         verdict: MonitorVerdict) -> None:
+    def _least_bad(self, obs: Observation, accelerations: dict[str, float],
+                   verdict: MonitorVerdict) -> None:
+        """Cancel (return, braking firmly or hard), abort (finish the change) or brake to a
+        stop on the path: the option of the largest predicted worst margin
+        (:attr:`~sumo_lc.controllers.monitor.MonitorVerdict.margin_m`, over the monitor's
+        horizon), cancels first on a tie; never an abort into a lane whose follower would
+        need more than its braking limit (its vType's ``emergencyDecel``) to stay behind."""
+        options = self._options(obs, accelerations)
+        feasible = [o for o in options if o.feasible]
+        chosen = max(feasible or options, key=lambda o: o.margin_m)
+        listing = ", ".join(o.describe() for o in options)
+        if chosen.mode is Mode.CANCEL:
+            self._adopt(chosen.reference, chosen.plan, 0.0, obs)
+        elif chosen.mode is Mode.EMERGENCY:
+            self._braking_path = self.reference
+            self.reference = chosen.reference
+        self.mode = chosen.mode
+        self.note = (f"{chosen.name} (by predicted margin: {listing}): {verdict.reason}")
+
+    def _options(self, obs: Observation, accelerations: dict[str, float]) -> list[_Option]:
+        """The options of :meth:`_least_bad`, each checked by the monitor over its horizon."""
+        options: list[_Option] = []
         candidate = self._planned(obs, 0.0, None, None)
         leader = obs.surroundings.leader
         if candidate is not None:
             returned, plan = candidate
-            # back behind the slow leader: brake to its speed on the way, firmly, else as
-            # hard as allowed; checked over the whole horizon, as the ego then follows it
-            for decel in (SPEED_ADAPTATION_DECEL_MPS2, self.max_brake_mps2):
+            for name, decel in (("cancel", SPEED_ADAPTATION_DECEL_MPS2),
+                                ("cancel braking hard", self.max_brake_mps2)):
                 reference = (retimed(returned, obs.time_s, leader.speed_mps, decel)
                              if leader is not None
                              and leader.speed_mps < float(returned.speed_mps[0]) else returned)
-                if not monitor.check(reference, obs.time_s, obs.ego, obs.surroundings,
-                                     accelerations, self.lane_width_m, self.config,
-                                     leader_margin_m=self.leader_margin_m).conflict:
-                    self._adopt(reference, plan, 0.0, obs)
-                    self.mode = Mode.CANCEL
-                    self.note = f"cancel: {verdict.reason}"
-                    return
-        self.mode = Mode.ABORT
-        self.note = f"abort (no safe return): {verdict.reason}"
+                options.append(_Option(name, Mode.CANCEL, reference, plan,
+                                       self._margin(reference, obs, accelerations, math.inf)))
+        need, limit = self._follower_need(obs)
+        options.append(_Option("abort", Mode.ABORT, self.reference, self.plan,
+                               self._margin(self.reference, obs, accelerations, self.end_s),
+                               need <= limit, need, limit))
+        stop = stop_on_path(self.reference, obs.time_s, obs.ego.x_m, obs.ego.speed_mps,
+                            self.max_brake_mps2)
+        options.append(_Option("emergency brake", Mode.EMERGENCY, stop, None,
+                               self._margin(stop, obs, accelerations, math.inf)))
+        return options
+
+    def _margin(self, reference: Trajectory, obs: Observation,
+                accelerations: dict[str, float], end_s: float) -> float:
+        return monitor.check(reference, obs.time_s, obs.ego, obs.surroundings, accelerations,
+                             self.lane_width_m, self.config, end_s=end_s,
+                             leader_margin_m=self.leader_margin_m).margin_m
+
+    def _follower_need(self, obs: Observation) -> tuple[float, float]:
+        """The braking [m/s^2] the target-lane follower needs to stay behind the ego if it
+        finishes the change now (after its response, down to the ego's speed, 2 m behind),
+        and its limit: its vType's ``emergencyDecel`` (``monitor.max_brake`` if unknown)."""
+        follower = obs.surroundings.target_follower
+        if follower is None:
+            return 0.0, math.inf
+        limit = (follower.emergency_decel_mps2 if math.isfinite(follower.emergency_decel_mps2)
+                 else self.config.max_brake)
+        closing = follower.speed_mps - obs.ego.speed_mps
+        if closing <= 0.0:
+            return 0.0, limit
+        room = follower.gap_m - 2.0 - closing * self.config.response_time
+        return (math.inf if room <= 0.0 else closing * closing / (2.0 * room)), limit
 
     def _adapt_speed(self, obs: Observation, verdict: MonitorVerdict) -> None:
         """Brake on the same path down to the speed of the vehicle ahead that is too close."""
@@ -351,6 +393,29 @@ class ChangeSupervisor:
         self.target_y_m = target_y_m
         self.end_s = lateral_move_end_s(reference, target_y_m)
         self.assumed = Assumptions.of(obs)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Option:
+    """One answer to a conflict: its name, the mode it puts the supervisor in, its reference
+    (and plan), its predicted worst margin [m], whether it is allowed, and for an abort the
+    braking it asks of the target-lane follower and that follower's limit [m/s^2]."""
+
+    name: str
+    mode: Mode
+    reference: Trajectory
+    plan: Manoeuvre | None
+    margin_m: float
+    feasible: bool = True
+    follower_need_mps2: float = 0.0
+    follower_limit_mps2: float = math.inf
+
+    def describe(self) -> str:
+        text = f"{self.name} {self.margin_m:+.1f} m"
+        if not self.feasible:
+            text += (f" (follower needs {self.follower_need_mps2:.1f} > "
+                     f"{self.follower_limit_mps2:.1f} m/s^2)")
+        return text
 
 
 def _neighbour(obs: Observation, veh_id: str) -> Neighbour | None:

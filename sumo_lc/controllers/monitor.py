@@ -146,6 +146,10 @@ class MonitorVerdict:
     decision: Decision
     conflict: Conflict | None
     reason: str
+    margin_m: float = math.inf
+    """The worst predicted margin over every neighbour and sample where it shares a lane with
+    the ego: gap minus required distance [m] (negative in a conflict; inf: nobody shares a
+    lane). What the closed loop compares its options by."""
 
 
 # ------------------------------------------------------------------------------ the maths
@@ -632,10 +636,13 @@ def check(
     unescaped = {f.neighbour.veh_id for f, m in zip(facts, worst, strict=True)
                  if m.margin_m < 0.0}
     emergencies = [e for e in emergencies if e.conflict.veh_id in unescaped]
+    margin = min(m.margin_m for m in worst)
     if emergencies:
-        return _emergency_verdict(emergencies, ego, config)
+        return dataclasses.replace(_emergency_verdict(emergencies, ego, config),
+                                   margin_m=margin)
     crossed = ego.y_m >= 0.5 * lane_width_m
     conflicts = _rss_conflicts(facts, worst, crossed)
     if not conflicts.found:
-        return _clear_verdict(facts, conflicts.closest, float(times[-1]))
-    return _conflict_verdict(conflicts.found, crossed)
+        return dataclasses.replace(_clear_verdict(facts, conflicts.closest, float(times[-1])),
+                                   margin_m=margin)
+    return dataclasses.replace(_conflict_verdict(conflicts.found, crossed), margin_m=margin)

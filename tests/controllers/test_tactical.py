@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from sumo_lc.config.sections import MonitorConfig
 from sumo_lc.controllers import gaps, monitor, tactical
 from sumo_lc.controllers.bezier import BezierConstant, BezierVariable
+from sumo_lc.controllers.closed_loop import ChangeSupervisor, Mode
 from sumo_lc.controllers.interface import (
     EgoBody,
     Neighbour,
@@ -27,6 +28,7 @@ from sumo_lc.controllers.references import keep_lane_reference, towards_speed
 from sumo_lc.controllers.tactical import desired_speed_mps, entry_speed_mps, lane_flow_speed_mps
 from sumo_lc.kpi.outcomes import Outcome
 from sumo_lc.planning.config import PlannerConfig
+from sumo_lc.planning.lateral_return import lateral_return
 from sumo_lc.planning.quintic import quintic_lane_change
 
 W = 3.5
@@ -253,3 +255,39 @@ def test_a_change_with_time_to_spare_is_comfortable_and_the_paper_case_stays_eva
     assert spare.max_abs_ay_r79_mps2 <= 1.0  # UN R79's filtered a_y
     assert paper.max_abs_ay_r79_mps2 > 1.5  # the evasive plan the paper's figures show
     assert spare.lane_change_duration_s > paper.lane_change_duration_s
+
+
+def test_an_abort_into_a_lane_whose_follower_cannot_brake_enough_is_never_chosen():
+    # closing_follower at 40 m/s traffic: the follower first seen 51 m back at 48 m/s while
+    # the ego (20 m/s) is just short of the lane line; finishing would need 14 m/s^2 of it
+    config = PlannerConfig().resolved(36.0)
+    t = 2.0  # the quintic change is at y = 1.7 m by then
+    at = CHANGE.at(t)
+    x, y, yaw, v = (float(getattr(at, c)[0]) for c in ("x_m", "y_m", "heading_rad",
+                                                         "speed_mps"))
+    ego = EgoBody(x, y, yaw, v, 4.6, 1.8, 2.1)
+    gap = 51.0
+    follower = Neighbour("f", gap, 48.0, ego.rear_x_m - gap, True, ego.rear_x_m - gap - 2.3,
+                         W, 0.0, 4.6, 1.8, False, decel_mps2=4.5, emergency_decel_mps2=9.0)
+    obs = Observation(100, t, ego, Surroundings(None, None, follower, None, (follower,)))
+    start_obs = Observation(0, 0.0, EgoBody(0.0, 0.0, 0.0, 20.0, 4.6, 1.8, 2.1),
+                            Surroundings(None, None, None, None))
+
+    def replan(start, target_y, leader, previous):
+        return lateral_return(start, target_y, config)
+
+    sup = ChangeSupervisor(CHANGE, _Quintic(), start_obs, replan, lane_width_m=W, step_s=0.02,
+                           replan_period_s=0.2, tail_s=6.0, config=MonitorConfig(),
+                           max_brake_mps2=6.0, collision_avoidance_end_s=0.0,
+                           leader_margin_m=5.0, estimator=monitor.AccelerationEstimator())
+    sup.step(obs)
+    assert sup.mode is not Mode.ABORT
+    assert "by predicted margin" in sup.note and "abort" in sup.note
+    assert "follower needs" in sup.note  # the abort's exclusion, with the numbers
+
+
+class _Quintic:
+    collision_avoidance_time_s = 0.0
+
+    def sample(self, dt_s: float, tail_s: float = 0.0):
+        return quintic_lane_change(20.0, 4.0, lateral_m=W, dt_s=dt_s, tail_s=tail_s)
