@@ -420,7 +420,7 @@ class _Option:
 
 def _neighbour(obs: Observation, veh_id: str) -> Neighbour | None:
     sur = obs.surroundings
-    for n in (sur.leader, sur.target_leader, sur.target_follower):
-        if n is not None and n.veh_id == veh_id:
+    for n in (*sur.slots, *sur.vehicles):
+        if n.veh_id == veh_id:
             return n
     return None

@@ -19,8 +19,12 @@ on the simulation clock. Pure functions plus the one small estimator; no SUMO, n
 What is modelled:
 
 * **Prediction.** Each other vehicle at constant acceleration (the estimator's), never
-  reversing (its speed floors at 0), keeping its lateral position (perception measures no
-  lateral speed); the ego along its reference.
+  reversing (its speed floors at 0), keeping its lateral position unless the tracker sees it
+  moving sideways (lateral speed at least :data:`CUT_IN_LATERAL_SPEED_MPS`): then it moves on
+  at that lateral speed for one lane width at most, so a cut-in is predicted from its lateral
+  motion, not only once over the line; such a vehicle in range is checked even when it is
+  none of the three neighbours (:attr:`Role.CUT_IN_AHEAD`, :attr:`Role.CUT_IN_BEHIND`); the
+  ego along its reference.
 * **Lanes.** A footprint occupies every lane its lateral extent overlaps (lane k spans
   ((k - 1/2) W, (k + 1/2) W); touching a lane line is not occupying). The ego's extent at
   each time is that of its oriented rectangle on the reference (y, heading, length, width,
@@ -74,17 +78,25 @@ and distances are smooth in time, and 0.1 s keeps an 8 s horizon at 81 samples."
 _REFERENCE_COLUMNS = ("x_m", "y_m", "heading_rad", "speed_mps")
 
 
+CUT_IN_LATERAL_SPEED_MPS = 0.6
+"""A vehicle in range whose tracked lateral speed is at least this [m/s] is predicted moving
+sideways (a cut-in), one lane width at most, and checked like the three neighbours."""
+
+
 class Role(enum.Enum):
-    """Which of the ego's neighbours a vehicle is (:class:`Surroundings`' fields)."""
+    """Which of the ego's neighbours a vehicle is (:class:`Surroundings`' fields), or a
+    vehicle moving sideways ahead of or behind the ego."""
 
     LEADER = "leader"
     TARGET_LEADER = "target-lane leader"
     TARGET_FOLLOWER = "target-lane follower"
+    CUT_IN_AHEAD = "vehicle moving in ahead"
+    CUT_IN_BEHIND = "vehicle moving in behind"
 
     @property
     def ahead(self) -> bool:
         """Whether the ego is the rear vehicle of the pair."""
-        return self is not Role.TARGET_FOLLOWER
+        return self not in (Role.TARGET_FOLLOWER, Role.CUT_IN_BEHIND)
 
 
 class Decision(enum.Enum):
@@ -367,11 +379,21 @@ def _neighbours(surroundings: Surroundings) -> list[tuple[Role, Neighbour]]:
              (Role.TARGET_LEADER, surroundings.target_leader),
              (Role.TARGET_FOLLOWER, surroundings.target_follower))
     out = [(role, n) for role, n in pairs if n is not None]
+    slots = {n.veh_id for _, n in out}
+    out += [(Role.CUT_IN_AHEAD if n.ahead else Role.CUT_IN_BEHIND, n)
+            for n in surroundings.vehicles
+            if n.veh_id not in slots and _moving_sideways(n)]
     for _, n in out:
         if not all(math.isfinite(v) for v in (n.y_m, n.yaw_rad, n.length_m, n.width_m)):
             raise ValueError(f"neighbour {n.veh_id} lacks its footprint (y_m, yaw_rad, "
                              "length_m, width_m), which sumo_lc.cosim.perception fills")
     return out
+
+
+def _moving_sideways(n: Neighbour) -> bool:
+    """Whether the tracker sees ``n`` moving sideways (a cut-in to predict)."""
+    return (math.isfinite(n.lateral_speed_mps)
+            and abs(n.lateral_speed_mps) >= CUT_IN_LATERAL_SPEED_MPS)
 
 
 def _sample_times(now_s: float, end_s: float) -> np.ndarray:
@@ -405,6 +427,12 @@ class _NeighbourNow:
     gap_now_m: float
     in_target_lane: bool
     shares_lane_now: bool
+
+
+def _lateral_reach_m(n: Neighbour) -> float:
+    """Half the lateral extent of ``n``'s footprint [m]."""
+    return (0.5 * n.length_m * abs(math.sin(n.yaw_rad))
+            + 0.5 * n.width_m * abs(math.cos(n.yaw_rad)))
 
 
 def _neighbours_now(others: list[tuple[Role, Neighbour]], ego: EgoBody,
@@ -485,12 +513,20 @@ def _worst_margins(facts: list[_NeighbourNow], reference: Trajectory, ego: EgoBo
     first_e = np.floor(low / w - 0.5) + 1.0
     last_e = np.ceil(high / w + 0.5) - 1.0
     rows = [(f.role.ahead, f.neighbour.front_x_m, f.long_len_m, f.neighbour.speed_mps,
-             f.accel_mps2, f.first_lane, f.last_lane,
+             f.accel_mps2, f.neighbour.y_m, _lateral_reach_m(f.neighbour),
+             f.neighbour.lateral_speed_mps if _moving_sideways(f.neighbour) else 0.0,
              config.min_brake if f.role.ahead else follower_min_brake_mps2(f.neighbour, config))
             for f in facts]
-    ahead, front0, long_len, speed0, accel, first_o, last_o, b_min = np.array(
+    ahead, front0, long_len, speed0, accel, y0, reach, vy, b_min = np.array(
         rows, dtype=float).T[:, :, np.newaxis]
     after = times - now_s
+    # a vehicle moving sideways keeps moving, one lane width at most (a cut-in), the others
+    # keep their lateral position
+    with np.errstate(divide="ignore"):
+        move_s = np.where(vy != 0.0, w / np.abs(np.where(vy != 0.0, vy, 1.0)), 0.0)
+    y_o = y0 + vy * np.minimum(after, move_s)
+    first_o = np.floor((y_o - reach) / w - 0.5) + 1.0
+    last_o = np.ceil((y_o + reach) / w + 0.5) - 1.0
     travel = predict_travel_m(speed0, accel, after)
     speed_o = np.maximum(speed0 + accel * after, 0.0)
     front_o = front0 + travel

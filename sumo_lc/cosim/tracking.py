@@ -49,8 +49,12 @@ has a standard deviation of about 0.27 m/s^2 (0.54 for the 0.3 s least-squares s
 replaces), and it reaches two thirds of a car's sudden braking (3 or 9 m/s^2) within about
 0.26 s; with perfect sensors within 0.1 s (``tests/cosim/test_tracking.py`` measures
 both)."""
-LATERAL_ACCEL_PSD_M2PS3 = 2.0
-"""Spectral density of the white lateral acceleration of the lateral model [m^2/s^3]."""
+LATERAL_ACCEL_PSD_M2PS3 = 0.2
+"""Spectral density of the white lateral acceleration of the lateral model [m^2/s^3]: with
+0.1 m position noise the lateral speed of a car keeping its lane reads 0.11 m/s (1 sigma,
+0.35 at most over 40 s), while a 3 s minimum-jerk move of one lane width shows 0.6 m/s when the
+car has moved 0.3 m (the monitor's cut-in threshold,
+:data:`~sumo_lc.controllers.monitor.CUT_IN_LATERAL_SPEED_MPS`)."""
 MIN_POSITION_SIGMA_M = 0.01
 MIN_SPEED_SIGMA_MPS = 0.01
 """Floors of the measurement noise: with perfect sensors the filter follows them closely."""

@@ -291,3 +291,25 @@ class _Quintic:
 
     def sample(self, dt_s: float, tail_s: float = 0.0):
         return quintic_lane_change(20.0, 4.0, lateral_m=W, dt_s=dt_s, tail_s=tail_s)
+
+
+@pytest.mark.parametrize("lateral_speed, decision", [
+    (math.nan, monitor.Decision.CONTINUE), (0.0, monitor.Decision.CONTINUE),
+    (-0.3, monitor.Decision.CONTINUE),  # below the threshold: sensor noise, not a cut-in
+    (-1.0, monitor.Decision.REPLAN_SPEED)])
+def test_a_cut_in_is_predicted_from_its_lateral_motion_before_it_crosses(lateral_speed,
+                                                                         decision):
+    # the ego keeps lane 0 at 20 m/s; a car 20 m ahead in lane 1 at 15 m/s, still wholly in
+    # its lane, moving towards the ego's lane at 1 m/s: it overlaps lane 0 after 0.85 s, where
+    # the ego would be closer than RSS allows
+    ego = EGO
+    ref = keep_lane_reference(0.0, ego.x_m, 20.0, 0.0, 36.0)
+    front = ego.front_x_m + 20.0 + 4.6
+    car = Neighbour("c", 20.0, 15.0, front, False, front - 2.3, W, 0.0, 4.6, 1.8, True,
+                    lateral_speed_mps=lateral_speed)
+    sur = Surroundings(None, None, None, None, (car,))
+    verdict = monitor.check(ref, 0.0, ego, sur, {}, W, MonitorConfig(), end_s=0.9)
+    assert verdict.decision is decision
+    if decision is not monitor.Decision.CONTINUE:
+        assert verdict.conflict.role is monitor.Role.CUT_IN_AHEAD
+        assert verdict.conflict.time_s >= 0.8  # predicted, not yet over the line
