@@ -1,0 +1,92 @@
+"""The closed loop on the braking-leader grid and on noisy sensors: docs/results tables.
+
+Runs ``leader_brakes`` with ``planner.replan_period=0.2`` over a grid of gaps, leader
+decelerations and brake times at ego speeds 20 and 30 m/s (the leader 11.7 m/s slower), and
+the leader-never-brakes case on noisy sensors (0.2 m/s, 0.1 m; latency 0 and 3 periods) over
+six seeds, one process, and writes ``docs/results/closed_loop_leader_brakes.md`` and
+``docs/results/closed_loop_noise.md``::
+
+    python benchmarks/closed_loop_cases.py
+
+The stopping column is a kinematic bound, not a simulation: the ego (at its start speed until
+the leader brakes, then responding after 0.3 s and braking at 6 m/s^2, the MPC's limit) stops
+in its lane behind the leader when gap + the leader's travel to rest >= the ego's.
+"""
+
+from __future__ import annotations
+
+import itertools
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from doc_table import write_table
+
+from sumo_lc.config.scenario import load_scenario
+from sumo_lc.cosim.run import ControllerCache, run_scenario
+
+CLOSED = ("planner.replan_period=0.2", "simulation.fcd=false")
+RESPONSE_S = 0.3
+BRAKE_MPS2 = 6.0
+
+
+def stopping_margin_m(gap_m: float, ego_mps: float, leader_mps: float, decel_mps2: float,
+                      brake_time_s: float) -> float:
+    """gap + leader's travel to rest - ego's travel to rest [m] (>= 0: an in-lane stop)."""
+    leader = leader_mps * brake_time_s + leader_mps**2 / (2.0 * decel_mps2)
+    ego = ego_mps * (brake_time_s + RESPONSE_S) + ego_mps**2 / (2.0 * BRAKE_MPS2)
+    return gap_m + leader - ego
+
+
+def leader_grid(cache: ControllerCache) -> list[list[object]]:
+    rows = []
+    for ego, gap, decel, brake in itertools.product((20.0, 30.0), (15.0, 25.0, 40.0),
+                                                    (3.0, 9.0), (0.0, 2.0)):
+        leader = ego - 11.667
+        scenario = load_scenario("leader_brakes", [
+            *CLOSED, f"ego.speed={ego}", f"leader.speed={leader}", f"leader.gap={gap}",
+            f"leader.brake_decel={decel}", f"leader.brake_time={brake}",
+            "simulation.duration=20"])
+        k = run_scenario(scenario, cache=cache).kpis
+        margin = stopping_margin_m(gap, ego, leader, decel, brake)
+        rows.append([f"{ego:g}", f"{gap:g}", f"{decel:g}", f"{brake:g}", f"{margin:+.1f}",
+                     "yes" if margin >= 0 else "no", k.outcome, f"{k.simulated_time_s:.1f}",
+                     f"{k.min_gap_m:.1f}", k.planning_failures, k.monitor_emergency_brakes])
+    return rows
+
+
+def noise_runs(cache: ControllerCache) -> list[list[object]]:
+    rows = []
+    for latency, seed in itertools.product((0, 3), range(6)):
+        scenario = load_scenario("leader_brakes", [
+            *CLOSED, "leader.brake_time=-1", "leader.gap=25", "perception.speed_noise=0.2",
+            "perception.position_noise=0.1", f"perception.latency_steps={latency}",
+            f"simulation.seed={seed}", "simulation.duration=12"])
+        k = run_scenario(scenario, cache=cache).kpis
+        rows.append([latency, seed, k.outcome, k.monitor_emergency_brakes,
+                     f"{k.max_decel_before_crossing_mps2:.2f}"])
+    return rows
+
+
+def main() -> None:
+    cache = ControllerCache()
+    write_table(
+        "closed_loop_leader_brakes",
+        ["ego speed [m/s]", "gap [m]", "leader decel [m/s^2]", "brake time [s]",
+         "in-lane stopping margin [m]", "in-lane stop possible", "outcome",
+         "simulated [s]", "min gap [m]", "planning failures", "monitor emergency brakes"],
+        leader_grid(cache),
+        notes="`leader_brakes`, closed loop (`planner.replan_period=0.2`), 20 s runs; the "
+              "leader 11.7 m/s slower than the ego. Stopping margin: see the script's "
+              "docstring (0.3 s response, 6 m/s^2).")
+    write_table(
+        "closed_loop_noise",
+        ["latency [periods]", "seed", "outcome", "monitor emergency brakes",
+         "ego's max braking before the crossing [m/s^2]"],
+        noise_runs(cache),
+        notes="`leader_brakes` with `leader.brake_time=-1` (the leader never brakes), "
+              "`leader.gap=25`, speed noise 0.2 m/s, position noise 0.1 m, closed loop, 12 s.")
+
+
+if __name__ == "__main__":
+    main()
