@@ -215,6 +215,9 @@ CASES: tuple[BadInput, ...] = (
     BadInput(("plan", "--scenario", "case1_72kmh", "--set", "planner.v_max=0"),
              "planner.v_max = 0.0: expected -1 (the road's speed limit) or a number in "
              "(0, 70] m/s"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "ego.desired_speed=0"),
+             "ego.desired_speed = 0.0: expected -1 (the target lane's flow) or a number in "
+             "(0, 70] m/s"),
     # the scripted cut-in
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "cut_in.speed=15"),
              "cut_in.speed = 15.0: expected its default 12.0 while cut_in.time = -1 (no cut-in "
