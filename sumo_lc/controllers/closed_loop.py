@@ -55,6 +55,11 @@ SPEED_ADAPTATION_DECEL_MPS2 = 3.0
 firm but not an emergency (SUMO's default vType decelerates at 4.5)."""
 
 
+MARGIN_TIE_M = 0.5
+"""Options whose predicted worst margins differ by less than this [m] are equally good: the
+one preferred (a cancel over an abort over an emergency brake) is taken."""
+
+
 class Mode(enum.Enum):
     """What the supervised manoeuvre is doing."""
 
@@ -261,11 +266,12 @@ class ChangeSupervisor:
         """Cancel (return, braking firmly or hard), abort (finish the change) or brake to a
         stop on the path: the option of the largest predicted worst margin
         (:attr:`~sumo_lc.controllers.monitor.MonitorVerdict.margin_m`, over the monitor's
-        horizon), cancels first on a tie; never an abort into a lane whose follower would
-        need more than its braking limit (its vType's ``emergencyDecel``) to stay behind."""
+        horizon), in the order cancel, abort, emergency brake on a tie (margins within
+        :data:`MARGIN_TIE_M`: the same conflict bounds them all); never an abort into a lane
+        whose follower would need more than its braking limit (its vType's
+        ``emergencyDecel``) to stay behind."""
         options = self._options(obs, accelerations)
-        feasible = [o for o in options if o.feasible]
-        chosen = max(feasible or options, key=lambda o: o.margin_m)
+        chosen = choose_option(options)
         listing = ", ".join(o.describe() for o in options)
         if chosen.mode is Mode.CANCEL:
             self._adopt(chosen.reference, chosen.plan, 0.0, obs)
@@ -275,9 +281,9 @@ class ChangeSupervisor:
         self.mode = chosen.mode
         self.note = (f"{chosen.name} (by predicted margin: {listing}): {verdict.reason}")
 
-    def _options(self, obs: Observation, accelerations: dict[str, float]) -> list[_Option]:
+    def _options(self, obs: Observation, accelerations: dict[str, float]) -> list[ChangeOption]:
         """The options of :meth:`_least_bad`, each checked by the monitor over its horizon."""
-        options: list[_Option] = []
+        options: list[ChangeOption] = []
         candidate = self._planned(obs, 0.0, None, None)
         leader = obs.surroundings.leader
         if candidate is not None:
@@ -287,15 +293,15 @@ class ChangeSupervisor:
                 reference = (retimed(returned, obs.time_s, leader.speed_mps, decel)
                              if leader is not None
                              and leader.speed_mps < float(returned.speed_mps[0]) else returned)
-                options.append(_Option(name, Mode.CANCEL, reference, plan,
+                options.append(ChangeOption(name, Mode.CANCEL, reference, plan,
                                        self._margin(reference, obs, accelerations, math.inf)))
         need, limit = self._follower_need(obs)
-        options.append(_Option("abort", Mode.ABORT, self.reference, self.plan,
+        options.append(ChangeOption("abort", Mode.ABORT, self.reference, self.plan,
                                self._margin(self.reference, obs, accelerations, self.end_s),
                                need <= limit, need, limit))
         stop = stop_on_path(self.reference, obs.time_s, obs.ego.x_m, obs.ego.speed_mps,
                             self.max_brake_mps2)
-        options.append(_Option("emergency brake", Mode.EMERGENCY, stop, None,
+        options.append(ChangeOption("emergency brake", Mode.EMERGENCY, stop, None,
                                self._margin(stop, obs, accelerations, math.inf)))
         return options
 
@@ -396,7 +402,7 @@ class ChangeSupervisor:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class _Option:
+class ChangeOption:
     """One answer to a conflict: its name, the mode it puts the supervisor in, its reference
     (and plan), its predicted worst margin [m], whether it is allowed, and for an abort the
     braking it asks of the target-lane follower and that follower's limit [m/s^2]."""
@@ -416,6 +422,14 @@ class _Option:
             text += (f" (follower needs {self.follower_need_mps2:.1f} > "
                      f"{self.follower_limit_mps2:.1f} m/s^2)")
         return text
+
+
+def choose_option(options: list[ChangeOption]) -> ChangeOption:
+    """The first of ``options`` (in their order of preference) whose predicted worst margin is
+    within :data:`MARGIN_TIE_M` of the best among the allowed ones (all of them if none is)."""
+    allowed = [o for o in options if o.feasible] or options
+    best = max(o.margin_m for o in allowed)
+    return next(o for o in allowed if o.margin_m >= best - MARGIN_TIE_M)
 
 
 def _neighbour(obs: Observation, veh_id: str) -> Neighbour | None:

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from sumo_lc.config.sections import MonitorConfig
 from sumo_lc.controllers import gaps, monitor, tactical
 from sumo_lc.controllers.bezier import BezierConstant, BezierVariable
-from sumo_lc.controllers.closed_loop import ChangeSupervisor, Mode
+from sumo_lc.controllers.closed_loop import ChangeOption, ChangeSupervisor, Mode, choose_option
 from sumo_lc.controllers.interface import (
     EgoBody,
     Neighbour,
@@ -313,3 +313,19 @@ def test_a_cut_in_is_predicted_from_its_lateral_motion_before_it_crosses(lateral
     if decision is not monitor.Decision.CONTINUE:
         assert verdict.conflict.role is monitor.Role.CUT_IN_AHEAD
         assert verdict.conflict.time_s >= 0.8  # predicted, not yet over the line
+
+
+def test_equal_margins_prefer_a_cancel_to_an_emergency_brake():
+    def option(name, mode, margin, feasible=True):
+        return ChangeOption(name, mode, CHANGE, None, margin, feasible)
+
+    # the same conflict (the leader) bounds every option: keep returning, do not stop
+    options = [option("cancel", Mode.CANCEL, 13.69), option("abort", Mode.ABORT, -1.5),
+               option("emergency brake", Mode.EMERGENCY, 13.71)]
+    assert choose_option(options).name == "cancel"
+    options[2] = option("emergency brake", Mode.EMERGENCY, 20.0)
+    assert choose_option(options).name == "emergency brake"  # clearly better
+    # an excluded abort is not taken even with the largest margin
+    options = [option("abort", Mode.ABORT, 30.0, feasible=False),
+               option("emergency brake", Mode.EMERGENCY, -3.0)]
+    assert choose_option(options).name == "emergency brake"
