@@ -64,6 +64,11 @@ GATE_RESETS = 3
 """Measurements out of the gate in a row after which a track restarts from the measurement."""
 MEMORY_S = 0.5
 """A track not updated for this long is deleted [s]."""
+ACCEL_TRUST_SIGMA_MPS2 = 0.65
+"""A track reports its acceleration only once the estimate's standard deviation is below this
+[m/s^2] (0 before: about 0.35 s after a car is first seen with 0.2 m/s speed noise, two
+periods with perfect sensors); a young track's few noisy speeds would otherwise read as
+braking and make a phantom emergency brake at the start of a run."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -152,6 +157,13 @@ def _fused(track: _Track, n: Neighbour, settings: TrackerSettings) -> _Track | N
     return _Track(long, long_cov, lat, lat_cov, track.time_s, 0)
 
 
+def _reported_accel(track: _Track) -> float:
+    """The track's acceleration, 0 while its uncertainty exceeds
+    :data:`ACCEL_TRUST_SIGMA_MPS2`."""
+    trusted = track.long_cov[2, 2] <= ACCEL_TRUST_SIGMA_MPS2**2
+    return float(track.long[2]) if trusted else 0.0
+
+
 class Tracker:
     """The tracks of one run (build one per run; :meth:`update` once per control period,
     in time order)."""
@@ -198,7 +210,7 @@ class Tracker:
                 else:
                     track = dataclasses.replace(ahead, gated=ahead.gated + 1)
             self._tracks[n.veh_id] = track
-            seen[n.veh_id] = float(track.long[2])
+            seen[n.veh_id] = _reported_accel(track)
         for veh_id in [v for v, t in self._tracks.items()
                        if v not in seen and t.time_s < time_s - MEMORY_S - 1e-9]:
             del self._tracks[veh_id]
@@ -215,8 +227,9 @@ class Tracker:
 
     def _estimated(self, n: Neighbour) -> Neighbour:
         track = self._tracks[n.veh_id]
-        x, v, a = track.long.tolist()
-        out = dataclasses.replace(n, accel_mps2=a, lateral_speed_mps=float(track.lat[1]))
+        x, v, _ = track.long.tolist()
+        out = dataclasses.replace(n, accel_mps2=_reported_accel(track),
+                                  lateral_speed_mps=float(track.lat[1]))
         if self.settings.passthrough:
             return out
         dx = x - n.front_x_m
@@ -231,7 +244,7 @@ class Tracker:
     def acceleration_mps2(self, veh_id: str) -> float:
         """The latest acceleration estimate of ``veh_id`` [m/s^2] (0 for one not tracked)."""
         track = self._tracks.get(veh_id)
-        return float(track.long[2]) if track is not None else 0.0
+        return _reported_accel(track) if track is not None else 0.0
 
     def predicted(self, veh_id: str, time_s: float) -> tuple[float, float, float] | None:
         """(front x [m], speed [m/s], acceleration [m/s^2]) of ``veh_id``'s track predicted

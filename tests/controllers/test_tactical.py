@@ -158,6 +158,7 @@ def test_the_desired_speed_after_the_change_is_the_setting_or_the_lanes_flow():
     assert entry_speed_mps(Surroundings(None, None, None, None), W, 28.0, 20.0) == 20.0
 
 
+@pytest.mark.slow
 def test_the_closed_loop_enters_a_faster_lane_at_speed_and_keeps_its_own_speed_after(run_case):
     # traffic_dense seed 7: the change starts behind the 8.3 m/s leader into a lane flowing at
     # about 28 m/s; before, it kept 8.3-9.5 m/s through the change and after it (the IDM's

@@ -121,3 +121,11 @@ def test_noise_makes_no_phantom_emergency_brake_behind_a_steady_leader(run_case,
     assert k.monitor_emergency_brakes == 0
     assert k.outcome == Outcome.COMPLETED.value
     assert not (result.timeseries["phase"] == "emergency_brake").any()
+
+
+def test_a_young_track_reports_no_acceleration_from_its_first_noisy_speeds():
+    # seed 2 of the noise runs: 4 noisy speeds read -2 m/s^2 and braked the ego at t = 0.08 s
+    for seed in range(20):
+        est = _drive(_noisy(), lambda t: 0.0, seconds=0.5, sp=0.1, sv=0.2, seed=seed)
+        assert np.abs(est[:, 0]).max() < 1.5  # far from braking
+    assert np.all(_drive(_noisy(), lambda t: 0.0, seconds=0.1, sp=0.1, sv=0.2)[:, 0] == 0.0)
