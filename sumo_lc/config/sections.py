@@ -44,9 +44,18 @@ class EgoConfig:
     width: float = quantity(1.8, unit="m", gt=0.5, le=3.0, doc="Body width.")
     cg_to_front: float = quantity(
         2.1, unit="m", gt=0.0, le=20.0, doc="la: centre of mass to front bumper.")
+    desired_speed: float = quantity(
+        -1.0, unit="m/s", ge=-1.0, le=70.0,
+        doc="The ego's own desired speed after the lane change (the IDM's in the target "
+            "lane, and the most it accelerates to while entering); -1: the target lane's flow "
+            "(mean speed of the vehicles in it within sensor range) capped at the road's "
+            "speed limit, the limit with nobody there.")
 
     def __post_init__(self) -> None:
         validate(self)
+        if -1.0 < self.desired_speed <= 0.0:
+            raise ParameterError("desired_speed", self.desired_speed,
+                                 "-1 (the target lane's flow) or a number in (0, 70] m/s")
         if self.cg_to_front >= self.length:
             raise ParameterError(
                 "cg_to_front", self.cg_to_front, f"less than length = {self.length!r} m")
@@ -157,6 +166,12 @@ class SimulationConfig:
         10.0, unit="s", ge=0.0, le=120.0,
         doc="After completion, keep recording until the target-lane follower has passed the "
             "point where the ego entered the lane (for PET), at most this long.")
+    record_after: float = quantity(
+        5.0, unit="s", ge=0.0, le=120.0,
+        doc="After completion, keep recording at least this long (and until the PET is "
+            "known, up to pet_horizon): long enough to see how the target-lane follower "
+            "answered the change; the braking-of-others KPI covers the whole record from the "
+            "change's start.")
     controller: str = text(
         "bezier-variable",
         doc="Who drives the ego: a built-in controller, package.module:ClassName or an entry "
@@ -212,13 +227,30 @@ class MonitorConfig:
     Shammah, Shashua 2017): d_min = v_r rho + a_accel rho^2 / 2 + (v_r + rho a_accel)^2 /
     (2 b_min) - v_f^2 / (2 b_max), for a rear vehicle r behind a front vehicle f.
 
-    The defaults assume drivers who respond within 0.5 s and then brake as hard as the
-    vehicle ahead can (b_min = b_max = 6 m/s^2, within the MPC's -6 m/s^2): at equal speeds
-    the safe distance is then about 0.55 s of travel, below gap acceptance's 1 s time gaps,
-    so the monitor is the last line of defence, not a second gap acceptance. RSS's
-    worst-case calibration (b_min 4, b_max 8 m/s^2, a_accel 1-3.5 m/s^2) asks 1.9 s at
-    20 m/s and cancels most changes gap acceptance allows in dense traffic. Keys of this
-    table take effect only with planner.replan_period > 0 (given otherwise, they are
+    What the monitor is: the closed loop's one safety arbiter (no change starts, continues,
+    is cancelled or aborted along a motion it finds RSS-unsafe), not a second gap acceptance.
+    Whose parameters are whose:
+
+    * rho = ``response_time`` 0.5 s: the rear vehicle's response. SUMO's background drivers
+      decide every ``traffic.action_step_s`` (0.1 s) and the ego's MPC every period with an
+      actuator lag of a few tenths; 0.5 s covers both (RSS's own examples use 0.5-1 s).
+    * a_accel = ``max_accel`` 0.5 m/s^2: the rear vehicle's acceleration during rho; a
+      follower closing in is already at its speed, a small margin covers its speed noise.
+    * b_min = ``min_brake`` 6 m/s^2: the least braking of the rear vehicle after rho. The ego
+      as the rear vehicle brakes at it (within the MPC's ``controller.min_accel`` = -6); a
+      target-lane **follower**'s b_min is its own SUMO vType ``decel`` (4.5 m/s^2 for the
+      background traffic, read from SUMO for each vehicle) whenever that is lower: a gap the
+      monitor calls safe never asks a follower for more than its normal braking.
+    * b_max = ``max_brake`` 6 m/s^2: the strongest braking of the front vehicle (the ego's
+      own, the MPC's limit, when the ego is ahead of a follower), and the ego's braking in
+      the emergency criterion.
+
+    At equal speeds this is 22.3 m (1.1 s) behind the ego at 20 m/s and 41.7 m (1.4 s) at
+    30 m/s for a follower of decel 4.5, and 10.9 m (0.55 s) for the ego behind a vehicle at
+    20 m/s (``tests/controllers/test_monitor.py`` checks these closed forms). RSS's
+    published worst-case calibration (rho 0.5 s, a_accel 3.5, b_min 4, b_max 8 m/s^2) asks
+    2.2 s at 20 m/s; it assumes an unknown rear driver, where here the vTypes are known. Keys
+    of this table take effect only with planner.replan_period > 0 (given otherwise, they are
     refused).
     """
 
@@ -230,8 +262,8 @@ class MonitorConfig:
         doc="a_accel: worst-case acceleration of the rear vehicle during the response time.")
     min_brake: float = quantity(
         6.0, unit="m/s^2", gt=0.0, le=15.0,
-        doc="b_min: the least braking the rear vehicle applies after responding; at most "
-            "mu g of vehicle.friction.")
+        doc="b_min: the least braking the rear vehicle applies after responding (the ego's; "
+            "a follower's is its vType decel when lower); at most mu g of vehicle.friction.")
     max_brake: float = quantity(
         6.0, unit="m/s^2", gt=0.0, le=15.0,
         doc="b_max: the strongest braking of the front vehicle; at least b_min, at most mu g "

@@ -9,10 +9,12 @@ blindly. Every control period of the manoeuvre the :class:`ChangeSupervisor`
 2. acts on the verdict: EMERGENCY_BRAKE brakes on the planned path to a stop (the stop
    re-anchored on the ego every period, :func:`~sumo_lc.controllers.references.stop_on_path`);
    REPLAN_SPEED re-times the path, braking down to the speed of the vehicle ahead that is
-   too close; CANCEL plans a return to the origin lane's centre (the quintic of
-   :mod:`sumo_lc.planning.lateral_return`, continuous with the reference) and takes it if the
-   monitor finds it safe, else aborts; ABORT finishes the change (speed adapted like REPLAN_SPEED
-   when the conflict is ahead);
+   too close; CANCEL or ABORT during the change weighs the options by the monitor's predicted
+   worst margin over its horizon (:meth:`ChangeSupervisor._least_bad`): a return to the
+   origin lane's centre (the quintic of :mod:`sumo_lc.planning.lateral_return`, continuous
+   with the reference) braking firmly or hard behind the leader, finishing the change, or
+   braking to a stop on the path; finishing is never chosen while the target-lane follower
+   would need more than its vType's ``emergencyDecel`` to stay behind;
 3. otherwise re-plans the change from the current reference state every re-plan period, and
    at once when the situation departs from what the plan assumed (the leader's speed by more
    than :data:`DEPARTURE_SPEED_MPS`, another target-lane leader), keeping the re-plan only if
@@ -41,6 +43,7 @@ from sumo_lc.controllers.interface import Neighbour, Observation, Phase
 from sumo_lc.controllers.lane_change import lateral_move_end_s
 from sumo_lc.controllers.monitor import Decision, MonitorVerdict
 from sumo_lc.controllers.references import placed_at, retimed, stop_on_path
+from sumo_lc.controllers.tactical import entering
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.planning.replan import StartState
 from sumo_lc.planning.trajectory import Trajectory
@@ -50,6 +53,11 @@ DEPARTURE_SPEED_MPS = 1.0
 SPEED_ADAPTATION_DECEL_MPS2 = 3.0
 """Deceleration of a speed re-plan (REPLAN_SPEED, an abort behind a vehicle ahead) [m/s^2]:
 firm but not an emergency (SUMO's default vType decelerates at 4.5)."""
+
+
+MARGIN_TIE_M = 0.5
+"""Options whose predicted worst margins differ by less than this [m] are equally good: the
+one preferred (a cancel over an abort over an emergency brake) is taken."""
 
 
 class Mode(enum.Enum):
@@ -151,7 +159,18 @@ class ChangeSupervisor:
                  replan: Replanner, *, lane_width_m: float, step_s: float,
                  replan_period_s: float, tail_s: float, config: MonitorConfig,
                  max_brake_mps2: float, collision_avoidance_end_s: float,
-                 leader_margin_m: float, estimator: monitor.AccelerationEstimator) -> None:
+                 leader_margin_m: float, estimator: monitor.AccelerationEstimator,
+                 entry_speed: Callable[[Observation], float] | None = None,
+                 ax_max_mps2: float = 2.0, ay_max_mps2: float = 4.0) -> None:
+        """``entry_speed(obs)``: the speed to enter the target lane at
+        (:func:`~sumo_lc.controllers.tactical.entry_speed_mps`; None: the plan's own); from
+        the joint on the ego accelerates towards it at ``ax_max_mps2``, keeping the path's
+        |kappa| v^2 within ``ay_max_mps2``."""
+        self._entry_speed = entry_speed
+        self.ax_max_mps2 = ax_max_mps2
+        self.ay_max_mps2 = ay_max_mps2
+        self.collision_avoidance_end_s = collision_avoidance_end_s
+        reference = self._entering(reference, obs)
         self.reference = reference
         self.plan = plan
         self.origin_x_m = float(reference.x_m[0])
@@ -163,7 +182,6 @@ class ChangeSupervisor:
         self.tail_s = tail_s
         self.config = config
         self.max_brake_mps2 = max_brake_mps2
-        self.collision_avoidance_end_s = collision_avoidance_end_s
         self.leader_margin_m = leader_margin_m
         self._replan = replan
         self.end_s = lateral_move_end_s(reference, self.target_y_m)
@@ -209,11 +227,9 @@ class ChangeSupervisor:
                                           self.max_brake_mps2)
             self.mode = Mode.EMERGENCY
             self.note = f"emergency brake: {verdict.reason}"
-        elif verdict.decision is Decision.CANCEL and self.mode is Mode.CHANGE:
-            self._cancel_or_abort(obs, accelerations, verdict)
-        elif verdict.decision is Decision.ABORT and self.mode is Mode.CHANGE:
-            self.mode = Mode.ABORT
-            self.note = f"abort: {verdict.reason}"
+        elif (verdict.decision in (Decision.CANCEL, Decision.ABORT)
+              and self.mode is Mode.CHANGE):
+            self._least_bad(obs, accelerations, verdict)
         elif verdict.decision in (Decision.REPLAN_SPEED, Decision.ABORT, Decision.CANCEL):
             # CANCEL here: already cancelling or aborting; adapt the speed as for an abort
             escaped = (verdict.decision is Decision.REPLAN_SPEED
@@ -245,27 +261,70 @@ class ChangeSupervisor:
             self._decisions[decision.value] += 1
         self._last_decision = decision
 
-    def _cancel_or_abort(self, obs: Observation, accelerations: dict[str, float],
-                         verdict: MonitorVerdict) -> None:
+    def _least_bad(self, obs: Observation, accelerations: dict[str, float],
+                   verdict: MonitorVerdict) -> None:
+        """Cancel (return, braking firmly or hard), abort (finish the change) or brake to a
+        stop on the path: the option of the largest predicted worst margin
+        (:attr:`~sumo_lc.controllers.monitor.MonitorVerdict.margin_m`, over the monitor's
+        horizon), in the order cancel, abort, emergency brake on a tie (margins within
+        :data:`MARGIN_TIE_M`: the same conflict bounds them all); never an abort into a lane
+        whose follower would need more than its braking limit (its vType's
+        ``emergencyDecel``) to stay behind."""
+        options = self._options(obs, accelerations)
+        chosen = choose_option(options)
+        listing = ", ".join(o.describe() for o in options)
+        if chosen.mode is Mode.CANCEL:
+            self._adopt(chosen.reference, chosen.plan, 0.0, obs)
+        elif chosen.mode is Mode.EMERGENCY:
+            self._braking_path = self.reference
+            self.reference = chosen.reference
+        self.mode = chosen.mode
+        self.note = (f"{chosen.name} (by predicted margin: {listing}): {verdict.reason}")
+
+    def _options(self, obs: Observation, accelerations: dict[str, float]) -> list[ChangeOption]:
+        """The options of :meth:`_least_bad`, each checked by the monitor over its horizon."""
+        options: list[ChangeOption] = []
         candidate = self._planned(obs, 0.0, None, None)
         leader = obs.surroundings.leader
         if candidate is not None:
             returned, plan = candidate
-            # back behind the slow leader: brake to its speed on the way, firmly, else as
-            # hard as allowed; checked over the whole horizon, as the ego then follows it
-            for decel in (SPEED_ADAPTATION_DECEL_MPS2, self.max_brake_mps2):
+            for name, decel in (("cancel", SPEED_ADAPTATION_DECEL_MPS2),
+                                ("cancel braking hard", self.max_brake_mps2)):
                 reference = (retimed(returned, obs.time_s, leader.speed_mps, decel)
                              if leader is not None
                              and leader.speed_mps < float(returned.speed_mps[0]) else returned)
-                if not monitor.check(reference, obs.time_s, obs.ego, obs.surroundings,
-                                     accelerations, self.lane_width_m, self.config,
-                                     leader_margin_m=self.leader_margin_m).conflict:
-                    self._adopt(reference, plan, 0.0, obs)
-                    self.mode = Mode.CANCEL
-                    self.note = f"cancel: {verdict.reason}"
-                    return
-        self.mode = Mode.ABORT
-        self.note = f"abort (no safe return): {verdict.reason}"
+                options.append(ChangeOption(name, Mode.CANCEL, reference, plan,
+                                       self._margin(reference, obs, accelerations, math.inf)))
+        need, limit = self._follower_need(obs)
+        options.append(ChangeOption("abort", Mode.ABORT, self.reference, self.plan,
+                               self._margin(self.reference, obs, accelerations, self.end_s),
+                               need <= limit, need, limit))
+        stop = stop_on_path(self.reference, obs.time_s, obs.ego.x_m, obs.ego.speed_mps,
+                            self.max_brake_mps2)
+        options.append(ChangeOption("emergency brake", Mode.EMERGENCY, stop, None,
+                               self._margin(stop, obs, accelerations, math.inf)))
+        return options
+
+    def _margin(self, reference: Trajectory, obs: Observation,
+                accelerations: dict[str, float], end_s: float) -> float:
+        return monitor.check(reference, obs.time_s, obs.ego, obs.surroundings, accelerations,
+                             self.lane_width_m, self.config, end_s=end_s,
+                             leader_margin_m=self.leader_margin_m).margin_m
+
+    def _follower_need(self, obs: Observation) -> tuple[float, float]:
+        """The braking [m/s^2] the target-lane follower needs to stay behind the ego if it
+        finishes the change now (after its response, down to the ego's speed, 2 m behind),
+        and its limit: its vType's ``emergencyDecel`` (``monitor.max_brake`` if unknown)."""
+        follower = obs.surroundings.target_follower
+        if follower is None:
+            return 0.0, math.inf
+        limit = (follower.emergency_decel_mps2 if math.isfinite(follower.emergency_decel_mps2)
+                 else self.config.max_brake)
+        closing = follower.speed_mps - obs.ego.speed_mps
+        if closing <= 0.0:
+            return 0.0, limit
+        room = follower.gap_m - 2.0 - closing * self.config.response_time
+        return (math.inf if room <= 0.0 else closing * closing / (2.0 * room)), limit
 
     def _adapt_speed(self, obs: Observation, verdict: MonitorVerdict) -> None:
         """Brake on the same path down to the speed of the vehicle ahead that is too close."""
@@ -319,22 +378,63 @@ class ChangeSupervisor:
                               start.x_m)
         return reference, plan
 
+    def _entering(self, reference: Trajectory, obs: Observation) -> Trajectory:
+        """``reference`` accelerating from the joint towards the entry speed
+        (:func:`~sumo_lc.controllers.tactical.entering`)."""
+        if self._entry_speed is None:
+            return reference
+        return entering(reference, max(self.collision_avoidance_end_s, obs.time_s),
+                        self._entry_speed(obs), self.ax_max_mps2, self.ay_max_mps2)
+
     def _adopt(self, reference: Trajectory, plan: Manoeuvre, target_y_m: float,
                obs: Observation) -> None:
-        self.reference, self.plan = reference, plan
-        self.origin_x_m = float(reference.x_m[0])
-        self.target_y_m = target_y_m
-        self.end_s = lateral_move_end_s(reference, target_y_m)
         # the joint never moves later: re-plans that each restart the collision avoidance
         # from where the ego is would keep it before the joint, and the change would recede
         self.collision_avoidance_end_s = min(self.collision_avoidance_end_s,
                                              obs.time_s + plan.collision_avoidance_time_s)
+        if target_y_m == self.lane_width_m:
+            reference = self._entering(reference, obs)
+        self.reference, self.plan = reference, plan
+        self.origin_x_m = float(reference.x_m[0])
+        self.target_y_m = target_y_m
+        self.end_s = lateral_move_end_s(reference, target_y_m)
         self.assumed = Assumptions.of(obs)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ChangeOption:
+    """One answer to a conflict: its name, the mode it puts the supervisor in, its reference
+    (and plan), its predicted worst margin [m], whether it is allowed, and for an abort the
+    braking it asks of the target-lane follower and that follower's limit [m/s^2]."""
+
+    name: str
+    mode: Mode
+    reference: Trajectory
+    plan: Manoeuvre | None
+    margin_m: float
+    feasible: bool = True
+    follower_need_mps2: float = 0.0
+    follower_limit_mps2: float = math.inf
+
+    def describe(self) -> str:
+        text = f"{self.name} {self.margin_m:+.1f} m"
+        if not self.feasible:
+            text += (f" (follower needs {self.follower_need_mps2:.1f} > "
+                     f"{self.follower_limit_mps2:.1f} m/s^2)")
+        return text
+
+
+def choose_option(options: list[ChangeOption]) -> ChangeOption:
+    """The first of ``options`` (in their order of preference) whose predicted worst margin is
+    within :data:`MARGIN_TIE_M` of the best among the allowed ones (all of them if none is)."""
+    allowed = [o for o in options if o.feasible] or options
+    best = max(o.margin_m for o in allowed)
+    return next(o for o in allowed if o.margin_m >= best - MARGIN_TIE_M)
 
 
 def _neighbour(obs: Observation, veh_id: str) -> Neighbour | None:
     sur = obs.surroundings
-    for n in (sur.leader, sur.target_leader, sur.target_follower):
-        if n is not None and n.veh_id == veh_id:
+    for n in (*sur.slots, *sur.vehicles):
+        if n.veh_id == veh_id:
             return n
     return None

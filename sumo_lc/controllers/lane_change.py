@@ -4,14 +4,16 @@
 while the target lane is not free) until the gap to the leader falls to the trigger gap, then
 asks :meth:`~TriggeredLaneChange.plan_change` for a manoeuvre once the target lane is
 accepted, tracks it to the end of its lateral move, and then drives on along the target
-lane's centre behind its new leader (the IDM, its desired speed the plan's final one) until
-the run ends. A subclass only plans: the Bezier controllers
-(the paper's method) and the quintic baseline are both this class with another planner.
+lane's centre behind its new leader (the IDM, its desired speed ``ego.desired_speed`` or the
+lane's flow: :func:`~sumo_lc.controllers.tactical.desired_speed_mps`) until the run ends.
+A subclass only plans: the Bezier controllers (the paper's method) and the quintic baseline
+are both this class with another planner.
 Written against the public controller interface alone (:mod:`sumo_lc.controllers.interface`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import ClassVar
@@ -19,6 +21,7 @@ from typing import ClassVar
 import numpy as np
 
 from sumo_lc.controllers.decision import FollowingModel, GapThresholds, GapVerdict, accept_gap
+from sumo_lc.controllers.gaps import FitModel, alignment_accel_mps2, choose
 from sumo_lc.controllers.interface import (
     Action,
     ControllerSummary,
@@ -29,6 +32,7 @@ from sumo_lc.controllers.interface import (
     RunSetup,
 )
 from sumo_lc.controllers.references import keep_lane_reference
+from sumo_lc.controllers.tactical import desired_speed_mps
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.kpi.outcomes import Outcome
 from sumo_lc.planning.trajectory import Trajectory
@@ -79,10 +83,21 @@ class TriggeredLaneChange:
     need :data:`EARLY_DECISION_DECEL_MPS2`), accept a gap, plan, track.
 
     The settings come from the scenario at :meth:`reset`: ``[simulation]`` trigger gap, gap
-    acceptance and its thresholds; the IDM's desired speed is the ego's start speed. The first
-    planning attempt that fails ends the run as ``infeasible_plan`` (the situation at the
-    trigger admits no plan); later failures are retried every :data:`RETRY_PERIOD_S`.
+    acceptance and its thresholds; the IDM's desired speed is the ego's start speed. With
+    :attr:`gives_up_without_plan` (the paper's one-shot method) the first planning attempt
+    that fails ends the run as ``infeasible_plan`` (the situation at the trigger admits no
+    plan). Without it (the closed loop) a vehicle whose planner finds no plan is still
+    driven: it keeps its lane behind its leader (the IDM, braking up to the MPC's
+    ``controller.min_accel``), the run goes on and its outcome comes from the motion; every
+    failure is counted (:attr:`planning_failures`, the ``planning_failures`` column). Later
+    failures are retried every :data:`RETRY_PERIOD_S` either way.
     """
+
+    gives_up_without_plan: bool = True
+    """Whether the first failed planning attempt ends the run (``infeasible_plan``)."""
+    gap_selection: bool = False
+    """Whether the change waits for a gap chosen by :func:`~sumo_lc.controllers.gaps.choose`
+    and lines up with it (the closed loop), or tries whenever gap acceptance allows."""
 
     ego_model: ClassVar[EgoModel] = EgoModel.PLANT
 
@@ -94,6 +109,7 @@ class TriggeredLaneChange:
         self.thresholds = GapThresholds(sim.min_time_gap_lead, sim.min_time_gap_follow,
                                         sim.min_ttc)
         self.following = FollowingModel(desired_speed_mps=scenario.ego.speed)
+        self.desired_speed_setting_mps = scenario.ego.desired_speed
         self._change_end_s = math.inf
         # the IDM may ask for more than the MPC can brake; asking more only trades the
         # lateral error for the longitudinal one
@@ -103,6 +119,13 @@ class TriggeredLaneChange:
         self.plan_time_s = math.nan
         self.last_refusal = ""
         self._attempts = 0
+        self.planning_failures = 0
+        self.first_wish_s = math.nan
+        self._gap: str | None = None
+        self._gaps_seen: set[str] = set()
+        self.gap_rechoices = 0
+        self.fit_model = FitModel(scenario.monitor, EXPECTED_LANE_CHANGE_S,
+                                  scenario.planner.ax_max)
         self._failure: InfeasiblePlanError | None = None
         self._next_attempt_s = -math.inf
         self._triggered = False
@@ -146,9 +169,15 @@ class TriggeredLaneChange:
                 or max(-accel, following_decel_mps2(ego.speed_mps, leader))
                 >= EARLY_DECISION_DECEL_MPS2):
             self._triggered = True
+        ready = True
+        if self._triggered:
+            if math.isnan(self.first_wish_s):
+                self.first_wish_s = obs.time_s
+            if self.gap_selection:
+                accel, ready = self._line_up(obs, accel)
         keep_lane = keep_lane_reference(obs.time_s, ego.x_m, ego.speed_mps, accel,
                                         self.setup.speed_limit_mps)
-        if self._triggered and obs.time_s >= self._next_attempt_s:
+        if self._triggered and ready and obs.time_s >= self._next_attempt_s:
             verdict = (accept_gap(obs.surroundings, ego.speed_mps, self.thresholds,
                                   EXPECTED_LANE_CHANGE_S)
                        if self.gap_acceptance else GapVerdict(True, "gap acceptance off"))
@@ -160,11 +189,32 @@ class TriggeredLaneChange:
                 self.last_refusal = verdict.reason
         return Action.track(keep_lane, Phase.KEEP_LANE, self.last_refusal or "cruising")
 
+    def _line_up(self, obs: Observation, accel_mps2: float) -> tuple[float, bool]:
+        """Choose a gap (:func:`~sumo_lc.controllers.gaps.choose`) and line up with it: the
+        keep-lane acceleration (never above the IDM's ``accel_mps2`` behind the leader) and
+        whether the gap fits now (then the change may start)."""
+        choice = choose(obs.surroundings, obs.ego, self.setup.lane_width_m, self._gap,
+                        self.fit_model)
+        self._gaps_seen.update(choice.considered)
+        if choice.changed and self._gap is not None:
+            self.gap_rechoices += 1
+        self._gap = choice.chosen.gap.name if choice.chosen is not None else None
+        self.last_refusal = choice.note
+        if choice.chosen is None:
+            return accel_mps2, False
+        align = alignment_accel_mps2(choice.chosen, obs.ego, self.fit_model)
+        accel = max(min(accel_mps2, align), self.min_accel_mps2)
+        return accel, choice.chosen.align_s <= 0.0
+
     def _follow_in_target_lane(self, obs: Observation) -> Action:
         """After the manoeuvre: drive on along the target lane's centre behind its leader
-        (the IDM of :attr:`following`), until the run ends."""
+        (the IDM at the ego's own desired speed, :func:`~sumo_lc.controllers.tactical.
+        desired_speed_mps`), until the run ends."""
         ego, leader = obs.ego, obs.surroundings.target_leader
-        accel = max(self.following.acceleration(ego.speed_mps, leader), self.min_accel_mps2)
+        desired = desired_speed_mps(self.desired_speed_setting_mps, obs.surroundings,
+                                    self.setup.lane_width_m, self.setup.speed_limit_mps)
+        following = dataclasses.replace(self.following, desired_speed_mps=desired)
+        accel = max(following.acceleration(ego.speed_mps, leader), self.min_accel_mps2)
         reference = keep_lane_reference(obs.time_s, ego.x_m, ego.speed_mps, accel,
                                         self.setup.speed_limit_mps, self.setup.lane_width_m)
         return Action.track(reference, Phase.FOLLOW,
@@ -177,11 +227,13 @@ class TriggeredLaneChange:
         try:
             reference = self.plan_change(obs, leader)
         except InfeasiblePlanError as err:
-            if self._attempts == 1:  # the run ends here: its planning time is this call's
+            self.planning_failures += 1
+            if self._attempts == 1 and self.gives_up_without_plan:
+                # the run ends here: its planning time is this call's
                 self.plan_time_s = time.perf_counter() - start
                 self._failure = err
                 return Action.give_up(Outcome.INFEASIBLE_PLAN, str(err), keep_lane)
-            self.last_refusal = str(err)
+            self.last_refusal = f"no plan, keeping the lane: {err}"
             self._next_attempt_s = obs.time_s + RETRY_PERIOD_S
             return None
         elapsed_s = time.perf_counter() - start
@@ -195,10 +247,13 @@ class TriggeredLaneChange:
         self.reference = reference
         self.trigger_time_s = obs.time_s
         self._change_end_s = lateral_move_end_s(reference, self.setup.lane_width_m)
-        self.following = FollowingModel(desired_speed_mps=float(reference.speed_mps[-1]))
         return Action.track(reference, Phase.LANE_CHANGE, "plan accepted")
 
     def summary(self) -> ControllerSummary:
         return ControllerSummary(trigger_time_s=self.trigger_time_s,
                                  planned_duration_s=self.planned_duration_s(),
-                                 plan_time_s=self.plan_time_s, plan=self.plan_object())
+                                 plan_time_s=self.plan_time_s, plan=self.plan_object(),
+                                 planning_failures=self.planning_failures,
+                                 first_wish_time_s=self.first_wish_s,
+                                 gaps_considered=len(self._gaps_seen),
+                                 gap_rechoices=self.gap_rechoices)

@@ -1,5 +1,12 @@
 """The safety monitor of a closed-loop lane change: predict the others, check RSS, decide.
 
+**What the monitor is.** The closed loop's one safety arbiter: no change starts (the veto),
+continues, re-plans, is cancelled or aborted along a motion it finds RSS-unsafe against the
+vehicles it predicts; every choice between those options is made on the margins it computes.
+It is not a second gap acceptance (which judges the gaps now by time gaps and TTC) and not
+the last line of defence alone: its RSS distances use the ego's own braking and each
+follower's normal vType braking, so a gap it accepts asks no follower for more than that.
+
 Every control period while a change is in progress (``planner.replan_period`` > 0), the
 lane-change controller feeds :class:`AccelerationEstimator` with what perception sees and asks
 :func:`check` whether the rest of its reference is still safe against the leader and the
@@ -12,8 +19,12 @@ on the simulation clock. Pure functions plus the one small estimator; no SUMO, n
 What is modelled:
 
 * **Prediction.** Each other vehicle at constant acceleration (the estimator's), never
-  reversing (its speed floors at 0), keeping its lateral position (perception measures no
-  lateral speed); the ego along its reference.
+  reversing (its speed floors at 0), keeping its lateral position unless the tracker sees it
+  moving sideways (lateral speed at least :data:`CUT_IN_LATERAL_SPEED_MPS`): then it moves on
+  at that lateral speed for one lane width at most, so a cut-in is predicted from its lateral
+  motion, not only once over the line; such a vehicle in range is checked even when it is
+  none of the three neighbours (:attr:`Role.CUT_IN_AHEAD`, :attr:`Role.CUT_IN_BEHIND`); the
+  ego along its reference.
 * **Lanes.** A footprint occupies every lane its lateral extent overlaps (lane k spans
   ((k - 1/2) W, (k + 1/2) W); touching a lane line is not occupying). The ego's extent at
   each time is that of its oriented rectangle on the reference (y, heading, length, width,
@@ -25,11 +36,16 @@ What is modelled:
   leader and the target-lane leader, the front vehicle ahead of the target-lane follower.
   Ahead of the follower it is the **follower's** response that RSS assumes: it reacts within
   ``monitor.response_time``, may accelerate at ``monitor.max_accel`` until then and brakes
-  at least at ``monitor.min_brake`` after, while the ego might brake at ``monitor.max_brake``
-  (SUMO's drivers react within one action step and brake at their vType's ``decel``, 4.5
-  m/s^2 by default, up to its ``emergencyDecel``, 9 m/s^2). The leader being evaded is the
-  exception: it is held to the plan's own reserved distance (``leader_margin_m``), since the
-  manoeuvre exists because the ego is closer to it than it could follow.
+  at least at its b_min after, while the ego might brake at ``monitor.max_brake``. The
+  follower's b_min is its own normal braking, its SUMO vType's ``decel`` (4.5 m/s^2 for the
+  background traffic), capped at ``monitor.min_brake``
+  (:func:`follower_min_brake_mps2`): a gap the monitor calls safe never asks a follower for
+  more than its normal braking, let alone its ``emergencyDecel``. Behind a vehicle ahead the
+  ego is the rear vehicle: its b_min is ``monitor.min_brake`` (its own braking, within the
+  MPC's ``controller.min_accel``) and the front's b_max is ``monitor.max_brake``. The leader
+  being evaded is the exception: it is held to the plan's own reserved distance
+  (``leader_margin_m``), since the manoeuvre exists because the ego is closer to it than it
+  could follow.
 * **Decision** (:class:`Decision`), from the most severe conflict: EMERGENCY_BRAKE when the
   gap to a vehicle ahead in a lane the ego occupies is already below
   :func:`emergency_distance_m` and the planned motion does not escape it; else
@@ -62,17 +78,25 @@ and distances are smooth in time, and 0.1 s keeps an 8 s horizon at 81 samples."
 _REFERENCE_COLUMNS = ("x_m", "y_m", "heading_rad", "speed_mps")
 
 
+CUT_IN_LATERAL_SPEED_MPS = 0.6
+"""A vehicle in range whose tracked lateral speed is at least this [m/s] is predicted moving
+sideways (a cut-in), one lane width at most, and checked like the three neighbours."""
+
+
 class Role(enum.Enum):
-    """Which of the ego's neighbours a vehicle is (:class:`Surroundings`' fields)."""
+    """Which of the ego's neighbours a vehicle is (:class:`Surroundings`' fields), or a
+    vehicle moving sideways ahead of or behind the ego."""
 
     LEADER = "leader"
     TARGET_LEADER = "target-lane leader"
     TARGET_FOLLOWER = "target-lane follower"
+    CUT_IN_AHEAD = "vehicle moving in ahead"
+    CUT_IN_BEHIND = "vehicle moving in behind"
 
     @property
     def ahead(self) -> bool:
         """Whether the ego is the rear vehicle of the pair."""
-        return self is not Role.TARGET_FOLLOWER
+        return self not in (Role.TARGET_FOLLOWER, Role.CUT_IN_BEHIND)
 
 
 class Decision(enum.Enum):
@@ -134,27 +158,45 @@ class MonitorVerdict:
     decision: Decision
     conflict: Conflict | None
     reason: str
+    margin_m: float = math.inf
+    """The worst predicted margin over every neighbour and sample where it shares a lane with
+    the ego: gap minus required distance [m] (negative in a conflict; inf: nobody shares a
+    lane). What the closed loop compares its options by."""
 
 
 # ------------------------------------------------------------------------------ the maths
 
 
 def rss_safe_distance_m(rear_speed_mps: ArrayLike, front_speed_mps: ArrayLike,
-                        config: MonitorConfig) -> ArrayLike:
+                        config: MonitorConfig,
+                        rear_min_brake_mps2: ArrayLike | None = None) -> ArrayLike:
     """RSS longitudinal safe distance [m] of a rear vehicle behind a front vehicle.
 
     d_min = [v_r rho + a_accel rho^2 / 2 + (v_r + rho a_accel)^2 / (2 b_min)
     - v_f^2 / (2 b_max)]_+ (Shalev-Shwartz et al. 2017, Definition 1), with rho, a_accel,
-    b_min, b_max from ``[monitor]``. Speeds >= 0 [m/s]; arrays broadcast (a float for floats).
+    b_min, b_max from ``[monitor]``; ``rear_min_brake_mps2`` replaces b_min where given (a
+    follower's own normal braking, :func:`follower_min_brake_mps2`). Speeds >= 0 [m/s];
+    arrays broadcast (a float for floats).
     """
     rho, accel = config.response_time, config.max_accel
     v_r = np.asarray(rear_speed_mps, dtype=float)
     v_f = np.asarray(front_speed_mps, dtype=float)
+    b_min = (config.min_brake if rear_min_brake_mps2 is None
+             else np.asarray(rear_min_brake_mps2, dtype=float))
     reach = v_r + rho * accel
-    d_min = (v_r * rho + 0.5 * accel * rho * rho + reach * reach / (2.0 * config.min_brake)
+    d_min = (v_r * rho + 0.5 * accel * rho * rho + reach * reach / (2.0 * b_min)
              - v_f * v_f / (2.0 * config.max_brake))
     out = np.maximum(d_min, 0.0)
     return float(out) if out.ndim == 0 else out
+
+
+def follower_min_brake_mps2(follower: Neighbour, config: MonitorConfig) -> float:
+    """b_min of a vehicle behind the ego [m/s^2]: ``monitor.min_brake``, but never more than
+    the braking its driver applies normally (its SUMO vType's ``decel``, when known), so that a
+    gap the monitor calls safe asks no follower for more than its normal braking."""
+    decel = follower.decel_mps2
+    return min(config.min_brake, decel) if math.isfinite(decel) and decel > 0 else (
+        config.min_brake)
 
 
 def predict_speed_mps(speed_mps: ArrayLike, accel_mps2: ArrayLike,
@@ -250,6 +292,11 @@ class AccelerationEstimator:
     difference would give 7 m/s^2), and it lags a change of acceleration by about half the
     window. 0 until a vehicle has been seen twice. A vehicle not seen for longer than
     ``memory_s`` is forgotten (its history starts again when it reappears).
+
+    When the observation carries a tracker's estimates
+    (:attr:`~sumo_lc.controllers.interface.Neighbour.accel_mps2`, filled by the Kalman
+    filters of :mod:`sumo_lc.cosim.tracking` in every co-simulation), those are the
+    estimates and no slope is fitted.
     """
 
     def __init__(self, window_s: float = 0.3, memory_s: float = 0.5) -> None:
@@ -273,10 +320,16 @@ class AccelerationEstimator:
                              "before a new run")
         self._time_s = time_s
         seen: dict[str, float] = {}
-        for n in (surroundings.leader, surroundings.target_leader,
-                  surroundings.target_follower):
-            if n is not None:
-                seen[n.veh_id] = n.speed_mps
+        tracked = {n.veh_id: n.accel_mps2 for n in surroundings.tracked
+                   if math.isfinite(n.accel_mps2)}
+        for n in surroundings.slots:
+            seen[n.veh_id] = n.speed_mps
+        if tracked and all(veh_id in tracked for veh_id in seen):
+            # a tracker upstream (sumo_lc.cosim.tracking) estimated them: take its estimates
+            self._estimates = dict(tracked)
+            self._history.clear()
+            self._seen = {veh_id: tracked[veh_id] for veh_id in seen}
+            return self._seen
         for veh_id, speed in seen.items():
             samples = self._history.setdefault(veh_id, collections.deque())
             if samples and samples[-1][0] == time_s:
@@ -326,11 +379,21 @@ def _neighbours(surroundings: Surroundings) -> list[tuple[Role, Neighbour]]:
              (Role.TARGET_LEADER, surroundings.target_leader),
              (Role.TARGET_FOLLOWER, surroundings.target_follower))
     out = [(role, n) for role, n in pairs if n is not None]
+    slots = {n.veh_id for _, n in out}
+    out += [(Role.CUT_IN_AHEAD if n.ahead else Role.CUT_IN_BEHIND, n)
+            for n in surroundings.vehicles
+            if n.veh_id not in slots and _moving_sideways(n)]
     for _, n in out:
         if not all(math.isfinite(v) for v in (n.y_m, n.yaw_rad, n.length_m, n.width_m)):
             raise ValueError(f"neighbour {n.veh_id} lacks its footprint (y_m, yaw_rad, "
                              "length_m, width_m), which sumo_lc.cosim.perception fills")
     return out
+
+
+def _moving_sideways(n: Neighbour) -> bool:
+    """Whether the tracker sees ``n`` moving sideways (a cut-in to predict)."""
+    return (math.isfinite(n.lateral_speed_mps)
+            and abs(n.lateral_speed_mps) >= CUT_IN_LATERAL_SPEED_MPS)
 
 
 def _sample_times(now_s: float, end_s: float) -> np.ndarray:
@@ -364,6 +427,12 @@ class _NeighbourNow:
     gap_now_m: float
     in_target_lane: bool
     shares_lane_now: bool
+
+
+def _lateral_reach_m(n: Neighbour) -> float:
+    """Half the lateral extent of ``n``'s footprint [m]."""
+    return (0.5 * n.length_m * abs(math.sin(n.yaw_rad))
+            + 0.5 * n.width_m * abs(math.cos(n.yaw_rad)))
 
 
 def _neighbours_now(others: list[tuple[Role, Neighbour]], ego: EgoBody,
@@ -444,17 +513,27 @@ def _worst_margins(facts: list[_NeighbourNow], reference: Trajectory, ego: EgoBo
     first_e = np.floor(low / w - 0.5) + 1.0
     last_e = np.ceil(high / w + 0.5) - 1.0
     rows = [(f.role.ahead, f.neighbour.front_x_m, f.long_len_m, f.neighbour.speed_mps,
-             f.accel_mps2, f.first_lane, f.last_lane) for f in facts]
-    ahead, front0, long_len, speed0, accel, first_o, last_o = np.array(rows, dtype=float).T[
-        :, :, np.newaxis]
+             f.accel_mps2, f.neighbour.y_m, _lateral_reach_m(f.neighbour),
+             f.neighbour.lateral_speed_mps if _moving_sideways(f.neighbour) else 0.0,
+             config.min_brake if f.role.ahead else follower_min_brake_mps2(f.neighbour, config))
+            for f in facts]
+    ahead, front0, long_len, speed0, accel, y0, reach, vy, b_min = np.array(
+        rows, dtype=float).T[:, :, np.newaxis]
     after = times - now_s
+    # a vehicle moving sideways keeps moving, one lane width at most (a cut-in), the others
+    # keep their lateral position
+    with np.errstate(divide="ignore"):
+        move_s = np.where(vy != 0.0, w / np.abs(np.where(vy != 0.0, vy, 1.0)), 0.0)
+    y_o = y0 + vy * np.minimum(after, move_s)
+    first_o = np.floor((y_o - reach) / w - 0.5) + 1.0
+    last_o = np.ceil((y_o + reach) / w + 0.5) - 1.0
     travel = predict_travel_m(speed0, accel, after)
     speed_o = np.maximum(speed0 + accel * after, 0.0)
     front_o = front0 + travel
     is_ahead = ahead > 0.5
     gap = np.where(is_ahead, front_o - long_len - front_e, rear_e - front_o)
     required = rss_safe_distance_m(np.where(is_ahead, speed, speed_o),
-                                   np.where(is_ahead, speed_o, speed), config)
+                                   np.where(is_ahead, speed_o, speed), config, b_min)
     is_leader = np.array([f.role is Role.LEADER for f in facts])[:, np.newaxis]
     required = np.where(is_leader, leader_margin_m, required)
     shares = np.maximum(first_o, first_e) <= np.minimum(last_o, last_e)
@@ -593,10 +672,13 @@ def check(
     unescaped = {f.neighbour.veh_id for f, m in zip(facts, worst, strict=True)
                  if m.margin_m < 0.0}
     emergencies = [e for e in emergencies if e.conflict.veh_id in unescaped]
+    margin = min(m.margin_m for m in worst)
     if emergencies:
-        return _emergency_verdict(emergencies, ego, config)
+        return dataclasses.replace(_emergency_verdict(emergencies, ego, config),
+                                   margin_m=margin)
     crossed = ego.y_m >= 0.5 * lane_width_m
     conflicts = _rss_conflicts(facts, worst, crossed)
     if not conflicts.found:
-        return _clear_verdict(facts, conflicts.closest, float(times[-1]))
-    return _conflict_verdict(conflicts.found, crossed)
+        return dataclasses.replace(_clear_verdict(facts, conflicts.closest, float(times[-1])),
+                                   margin_m=margin)
+    return dataclasses.replace(_conflict_verdict(conflicts.found, crossed), margin_m=margin)
