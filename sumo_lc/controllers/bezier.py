@@ -16,7 +16,7 @@ import math
 from typing import ClassVar
 
 from sumo_lc.controllers import monitor
-from sumo_lc.controllers.closed_loop import ChangeSupervisor, ClosedLoopStats, Mode
+from sumo_lc.controllers.closed_loop import ChangeSupervisor, ClosedLoopStats, Manoeuvre, Mode
 from sumo_lc.controllers.interface import (
     Action,
     ControllerSummary,
@@ -36,10 +36,10 @@ from sumo_lc.controllers.tactical import (
     has_time_to_spare,
 )
 from sumo_lc.errors import InfeasiblePlanError
-from sumo_lc.planning.lateral_return import LateralReturn, lateral_return
+from sumo_lc.planning.lateral_return import lateral_return
 from sumo_lc.planning.path import Situation
-from sumo_lc.planning.planner import CurveSequence, Plan, plan_manoeuvre
-from sumo_lc.planning.replan import StartState, replan
+from sumo_lc.planning.planner import Plan, plan_manoeuvre
+from sumo_lc.planning.replan import Replan, StartState, replan
 from sumo_lc.planning.trajectory import Trajectory
 
 RETRY_AFTER_CANCEL_S = 2.0
@@ -142,7 +142,7 @@ class BezierController(TriggeredLaneChange):
         self.active_config = self._candidate_config
 
     def _replan(self, start: StartState, target_y_m: float, leader: Neighbour | None,
-                previous: CurveSequence | None) -> CurveSequence | LateralReturn:
+                previous: Manoeuvre | None) -> Manoeuvre:
         """The change re-planned from ``start`` (a Bezier re-plan), or for a cancel (target
         the origin lane) the quintic return of :mod:`sumo_lc.planning.lateral_return`: no
         curvature-continuous Bezier return exists while the path still turns left."""
@@ -151,7 +151,8 @@ class BezierController(TriggeredLaneChange):
         situation = (None if leader is None or leader.gap_m <= 0
                      or start.speed_mps <= MIN_CLOSING_SPEED_MPS
                      else self._situation(start.speed_mps, leader, target_y_m))
-        return replan(start, target_y_m, situation, self.active_config, previous)
+        continued = previous if isinstance(previous, Plan | Replan) else None
+        return replan(start, target_y_m, situation, self.active_config, continued)
 
     def step(self, observation: Observation) -> Action:
         if self.replan_period_s <= 0:
@@ -161,6 +162,7 @@ class BezierController(TriggeredLaneChange):
         if sup is None:
             action = super().step(observation)
             if self.reference is not None and action.phase is Phase.LANE_CHANGE:
+                assert self.plan is not None  # a reference is always a plan's
                 sup = self.supervisor = ChangeSupervisor(
                     self.reference, self.plan, observation, self._replan,
                     lane_width_m=self.setup.lane_width_m, step_s=self.setup.step_s,

@@ -233,6 +233,7 @@ class ChangeSupervisor:
         elif verdict.decision in (Decision.REPLAN_SPEED, Decision.ABORT, Decision.CANCEL):
             # CANCEL here: already cancelling or aborting; adapt the speed as for an abort
             escaped = (verdict.decision is Decision.REPLAN_SPEED
+                       and verdict.conflict is not None
                        and verdict.conflict.role is monitor.Role.LEADER
                        and self.mode is Mode.CHANGE
                        and self._replan_change(obs, accelerations, verdict.reason))
@@ -274,6 +275,7 @@ class ChangeSupervisor:
         chosen = choose_option(options)
         listing = ", ".join(o.describe() for o in options)
         if chosen.mode is Mode.CANCEL:
+            assert chosen.plan is not None  # a cancel carries its return
             self._adopt(chosen.reference, chosen.plan, 0.0, obs)
         elif chosen.mode is Mode.EMERGENCY:
             self._braking_path = self.reference

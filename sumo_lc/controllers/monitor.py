@@ -440,7 +440,8 @@ def _neighbours_now(others: list[tuple[Role, Neighbour]], ego: EgoBody,
                     lane_width_m: float) -> list[_NeighbourNow]:
     """The footprints, lanes and bumper gaps of the neighbours and the ego now."""
     w = lane_width_m
-    ego_first, ego_last = _lane_span(*_ego_lateral_extent(ego.y_m, ego.yaw_rad, ego), w)
+    low, high = _ego_lateral_extent(ego.y_m, ego.yaw_rad, ego)
+    ego_first, ego_last = _lane_span(float(low), float(high), w)
     out = []
     for role, n in others:
         long_len = n.length_m * math.cos(n.yaw_rad)

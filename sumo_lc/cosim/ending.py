@@ -182,8 +182,10 @@ class RunEnding:
         if self.outcome is not Outcome.COMPLETED and self.settle.done(time_s, body):
             self.outcome = Outcome.COMPLETED
             self.pet.completed(time_s)
-        return (self.outcome is Outcome.COMPLETED and self.pet.done(time_s)
-                and time_s >= self.pet.completed_s + self.record_after_s - 1e-9)
+        completed_s = self.pet.completed_s
+        return (self.outcome is Outcome.COMPLETED and completed_s is not None
+                and self.pet.done(time_s)
+                and time_s >= completed_s + self.record_after_s - 1e-9)
 
     def final(self, frame: pd.DataFrame, action: Action | None) -> Ending:
         """How the run ended, given its recorded steps ``frame`` and the controller's last

@@ -137,15 +137,16 @@ def with_braking_limits(surroundings: Surroundings,
     """``surroundings`` with every vehicle's vType braking (``decel_mps2``,
     ``emergency_decel_mps2``) from ``limits_of(veh_id)`` (the facade's, cached by the caller)."""
 
-    def braked(n: Neighbour | None) -> Neighbour | None:
-        if n is None:
-            return None
+    def braked(n: Neighbour) -> Neighbour:
         limits = limits_of(n.veh_id)
         return dataclasses.replace(n, decel_mps2=limits.decel_mps2,
                                    emergency_decel_mps2=limits.emergency_decel_mps2)
 
+    def maybe(n: Neighbour | None) -> Neighbour | None:
+        return None if n is None else braked(n)
+
     return dataclasses.replace(
-        surroundings, leader=braked(surroundings.leader),
-        target_leader=braked(surroundings.target_leader),
-        target_follower=braked(surroundings.target_follower),
+        surroundings, leader=maybe(surroundings.leader),
+        target_leader=maybe(surroundings.target_leader),
+        target_follower=maybe(surroundings.target_follower),
         vehicles=tuple(braked(n) for n in surroundings.vehicles))

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+from typing import overload
 
 import numpy as np
 
@@ -111,6 +112,7 @@ class Sensors:
         in_slot = {n.veh_id: noise for n, noise in zip(
             (sur.leader, target_leader, sur.target_follower), slots, strict=False)
             if n is not None}
+        assert self._rng_others is not None
         others = (self._rng_others.standard_normal((len(sur.vehicles), 4)) * self._sigma
                   ).tolist()
         vehicles = tuple(
@@ -130,6 +132,15 @@ class Sensors:
             plant, x_m=plant.x_m + dx, y_m=plant.y_m + dy, yaw_rad=plant.yaw_rad + dyaw,
             vx_mps=plant.vx_mps + dv)
         return SensorReport(truth.time_s, sensed_ego, sensed_sur, sensed_plant)
+
+
+@overload
+def _noisy_neighbour(n: Neighbour, noise: list[float], ego_dx_m: float,
+                     ahead: float) -> Neighbour: ...
+
+
+@overload
+def _noisy_neighbour(n: None, noise: list[float], ego_dx_m: float, ahead: float) -> None: ...
 
 
 def _noisy_neighbour(n: Neighbour | None, noise: list[float], ego_dx_m: float,
