@@ -74,7 +74,7 @@ def main() -> None:
         folder = Path(tmp) / "run"
         scenario = sumo_lc.load_scenario("traffic_dense", [
             "simulation.seed=3", f"simulation.duration={args.duration}",
-            f"simulation.settle_time={args.duration}"])
+            f"simulation.record_after={min(args.duration, 120.0)}"])
         run = run_scenario(scenario, out_dir=folder)
         simulated = float(run.timeseries["time"].iloc[-1] - run.timeseries["time"].iloc[0])
         methods = {

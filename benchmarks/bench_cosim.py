@@ -4,7 +4,7 @@ Runs paper case 1 without traffic and with dense target-lane traffic, each with 
 by planner + MPC (``bezier-variable``, ``quintic``) and, as the floor measured in the same run,
 by SUMO's own models (``sumo-sl2015``: the same world, sublane model on; ``sumo-lc2013``: no
 sublane model, a cheaper SUMO step). Every run simulates a fixed stretch (the lane change, then
-straight driving: ``settle_time`` is raised so the run does not stop at completion). The MPC's
+straight driving: ``record_after`` is raised so the run does not stop at completion). The MPC's
 QP data are compiled first (``SUMO_LC_MPC_COMPILE=now``), as every run after the first does.
 
     python benchmarks/bench_cosim.py [--repeats 3] [--duration 20]
@@ -40,7 +40,7 @@ def main() -> None:
     os.environ.setdefault("SUMO_LC_MPC_COMPILE", "now")
     cache = ControllerCache()
     overrides = [f"simulation.duration={args.duration}",
-                 f"simulation.settle_time={min(args.duration, 30.0)}"]
+                 f"simulation.record_after={min(args.duration, 120.0)}"]
     header = ("scenario", "ego driven by", "real-time factor (median)", "min", "vs floor",
               "ms/step", "beyond SUMO's step", *PARTS, "start-up [s]")
     table = []

@@ -34,7 +34,7 @@ from sumo_lc.controllers.interface import (
 )
 from sumo_lc.cosim.cut_in import CutInMotion, cut_in_start
 from sumo_lc.cosim.ending import RunEnding
-from sumo_lc.cosim.perception import perceive, with_braking_limits
+from sumo_lc.cosim.perception import perceive
 from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
 from sumo_lc.cosim.sensors import Sensors
 from sumo_lc.cosim.sumo.facade import BrakingLimits, SumoSession, SumoVehicle
@@ -321,8 +321,8 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         if seen is None:
             break
         body, in_sumo, ego_state = seen
-        sur = with_braking_limits(
-            perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID), limits_of)
+        sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID,
+                       braking_of=limits_of)
         sensed = rig.sensors.sense(body, sur, rig.plant_state, time_s=now)
         tracked = rig.tracker.tracked(sensed.surroundings, sensed.time_s)
         t1 = clock()

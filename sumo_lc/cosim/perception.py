@@ -43,9 +43,14 @@ def _in_road_frame(state: SumoVehicle, road: RoadFrame) -> _Other:
                   state.speed_mps, state.length_m, state.width_m)
 
 
-def _neighbour(o: _Other, gap_m: float, overlap: bool, ahead: bool = True) -> Neighbour:
+_UNKNOWN_BRAKING = BrakingLimits(math.nan, math.nan)
+
+
+def _neighbour(o: _Other, gap_m: float, overlap: bool, ahead: bool = True,
+               braking: BrakingLimits = _UNKNOWN_BRAKING) -> Neighbour:
     return Neighbour(o.veh_id, gap_m, o.speed, o.front_x, overlap, o.centre_x, o.y, o.yaw,
-                     o.length, o.width, ahead)
+                     o.length, o.width, ahead, decel_mps2=braking.decel_mps2,
+                     emergency_decel_mps2=braking.emergency_decel_mps2)
 
 
 def perceive(
@@ -56,9 +61,11 @@ def perceive(
     leader_id: str,
     ego_id: str,
     sensor_range_m: float = 250.0,
+    braking_of: Callable[[str], BrakingLimits] | None = None,
 ) -> Surroundings:
     """Every vehicle in range; from them the leader, the target-lane leader and follower;
-    and any overlap with the ego.
+    and any overlap with the ego. ``braking_of(veh_id)`` gives a vehicle's vType braking
+    (``decel_mps2``, ``emergency_decel_mps2`` of its :class:`Neighbour`; unknown without it).
 
     Every vehicle whose front bumper is within ``sensor_range_m`` of the ego's CoM along the
     road is in :attr:`~sumo_lc.controllers.interface.Surroundings.vehicles` (nearest first),
@@ -99,10 +106,12 @@ def perceive(
         ahead_gap, behind_gap = ((lo, -hi) if overlap
                                  else (o.rear_x - ego_front, ego_rear - o.front_x))
         is_ahead = o.centre_x >= ego.x_m
+        braking = _UNKNOWN_BRAKING if braking_of is None else braking_of(o.veh_id)
         seen.append((abs(o.front_x - ego.x_m),
-                     _neighbour(o, ahead_gap if is_ahead else behind_gap, overlap, is_ahead)))
+                     _neighbour(o, ahead_gap if is_ahead else behind_gap, overlap, is_ahead,
+                                braking)))
         if o.veh_id == leader_id and overlap and hi > 0:  # not wholly behind the ego
-            leader = _neighbour(o, ahead_gap, True)
+            leader = _neighbour(o, ahead_gap, True, True, braking)
         if math.hypot(o.centre_x - ego.x_m, o.y - ego.y_m) < ego_reach + o.length:
             touching.append(o)
     partner = None
@@ -130,23 +139,3 @@ def target_lane_slots(vehicles: tuple[Neighbour, ...],
     leader = (dataclasses.replace(alongside[0], gap_m=-1.0, ahead=True) if alongside
               else lanes.leader_in(1, lane_width_m))
     return leader, lanes.follower_in(1, lane_width_m)
-
-
-def with_braking_limits(surroundings: Surroundings,
-                        limits_of: Callable[[str], BrakingLimits]) -> Surroundings:
-    """``surroundings`` with every vehicle's vType braking (``decel_mps2``,
-    ``emergency_decel_mps2``) from ``limits_of(veh_id)`` (the facade's, cached by the caller)."""
-
-    def braked(n: Neighbour) -> Neighbour:
-        limits = limits_of(n.veh_id)
-        return dataclasses.replace(n, decel_mps2=limits.decel_mps2,
-                                   emergency_decel_mps2=limits.emergency_decel_mps2)
-
-    def maybe(n: Neighbour | None) -> Neighbour | None:
-        return None if n is None else braked(n)
-
-    return dataclasses.replace(
-        surroundings, leader=maybe(surroundings.leader),
-        target_leader=maybe(surroundings.target_leader),
-        target_follower=maybe(surroundings.target_follower),
-        vehicles=tuple(braked(n) for n in surroundings.vehicles))

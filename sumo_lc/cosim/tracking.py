@@ -103,65 +103,110 @@ def process_noise(dt_s: float, jerk_psd: float) -> np.ndarray:
                                 [t**3 / 6, t**2 / 2, t]])
 
 
-@dataclasses.dataclass
-class _Track:
-    """One vehicle's filter state: longitudinal (x, v, a) and lateral (y, v_y), covariances,
-    last update time, and gated measurements in a row."""
+class _Tracks:
+    """Every track's filter state as arrays, one row per vehicle (index ``index[veh_id]``):
+    longitudinal (x, v, a) with its 3x3 covariance, lateral (y, v_y) with its 2x2 covariance,
+    the time of the state [s] and the gated measurements in a row. The filter's steps work on
+    all rows at once (a step's cost hardly grows with the number of vehicles in range)."""
 
-    long: np.ndarray
-    long_cov: np.ndarray
-    lat: np.ndarray
-    lat_cov: np.ndarray
-    time_s: float
-    gated: int = 0
+    def __init__(self) -> None:
+        self.ids: list[str] = []
+        self.index: dict[str, int] = {}
+        self.long = np.zeros((0, 3))
+        self.long_cov = np.zeros((0, 3, 3))
+        self.lat = np.zeros((0, 2))
+        self.lat_cov = np.zeros((0, 2, 2))
+        self.time_s = np.zeros(0)
+        self.gated = np.zeros(0, dtype=int)
 
-    def predicted(self, time_s: float, settings: TrackerSettings) -> _Track:
-        """A copy predicted to ``time_s`` (the track itself untouched)."""
-        dt = max(time_s - self.time_s, 0.0)
-        f = transition(dt)
-        long = f @ self.long
-        long_cov = f @ self.long_cov @ f.T + process_noise(dt, settings.jerk_psd_m2ps5)
-        g = np.array([[1.0, dt], [0.0, 1.0]])
-        q = settings.lateral_accel_psd_m2ps3 * np.array([[dt**3 / 3, dt**2 / 2],
-                                                         [dt**2 / 2, dt]])
-        return _Track(long, long_cov, g @ self.lat, g @ self.lat_cov @ g.T + q, time_s,
-                      self.gated)
+    def add(self, veh_ids: list[str]) -> None:
+        """Rows for new vehicles (their states are set by :meth:`start`)."""
+        k = len(veh_ids)
+        for veh_id in veh_ids:
+            self.index[veh_id] = len(self.ids)
+            self.ids.append(veh_id)
+        self.long = np.concatenate([self.long, np.zeros((k, 3))])
+        self.long_cov = np.concatenate([self.long_cov, np.zeros((k, 3, 3))])
+        self.lat = np.concatenate([self.lat, np.zeros((k, 2))])
+        self.lat_cov = np.concatenate([self.lat_cov, np.zeros((k, 2, 2))])
+        self.time_s = np.concatenate([self.time_s, np.zeros(k)])
+        self.gated = np.concatenate([self.gated, np.zeros(k, dtype=int)])
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Only the tracks of ``rows`` (in order): the others are deleted."""
+        self.ids = [self.ids[k] for k in rows]
+        self.index = {veh_id: k for k, veh_id in enumerate(self.ids)}
+        self.long, self.long_cov = self.long[rows], self.long_cov[rows]
+        self.lat, self.lat_cov = self.lat[rows], self.lat_cov[rows]
+        self.time_s, self.gated = self.time_s[rows], self.gated[rows]
+
+    def start(self, rows: np.ndarray, x_m: np.ndarray, v_mps: np.ndarray, y_m: np.ndarray,
+              time_s: float, settings: TrackerSettings) -> None:
+        """Tracks ``rows`` (re)started from a measurement: acceleration unknown (3 m/s^2)."""
+        sp, sv = settings.position_sigma_m, settings.speed_sigma_mps
+        self.long[rows] = np.column_stack([x_m, v_mps, np.zeros(len(rows))])
+        self.long_cov[rows] = np.diag([sp * sp, sv * sv, 9.0])
+        self.lat[rows] = np.column_stack([np.where(np.isfinite(y_m), y_m, 0.0),
+                                          np.zeros(len(rows))])
+        self.lat_cov[rows] = np.diag([sp * sp, 1.0])
+        self.time_s[rows] = time_s
+        self.gated[rows] = 0
+
+    def reported_accel(self, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """The acceleration of tracks ``rows``, 0 while its uncertainty exceeds
+        :data:`ACCEL_TRUST_SIGMA_MPS2` [m/s^2]."""
+        trusted = self.long_cov[rows, 2, 2] <= ACCEL_TRUST_SIGMA_MPS2**2
+        return np.where(trusted, self.long[rows, 2], 0.0)
 
 
-def _start(n: Neighbour, time_s: float, settings: TrackerSettings) -> _Track:
-    sp, sv = settings.position_sigma_m, settings.speed_sigma_mps
-    y = n.y_m if math.isfinite(n.y_m) else 0.0
-    return _Track(np.array([n.front_x_m, n.speed_mps, 0.0]),
-                  np.diag([sp * sp, sv * sv, 9.0]),  # acceleration unknown: 3 m/s^2
-                  np.array([y, 0.0]), np.diag([sp * sp, 1.0]), time_s)
+def _predicted(long: np.ndarray, long_cov: np.ndarray, lat: np.ndarray, lat_cov: np.ndarray,
+               dt_s: np.ndarray, settings: TrackerSettings
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """States and covariances predicted over ``dt_s`` (one per row): x' = F x,
+    P' = F P F' + Q of the module docstring's models."""
+    dt = dt_s[:, None, None]
+    f = np.zeros((len(dt_s), 3, 3))
+    f[:, 0, 0] = f[:, 1, 1] = f[:, 2, 2] = 1.0
+    f[:, 0, 1] = f[:, 1, 2] = dt_s
+    f[:, 0, 2] = 0.5 * dt_s * dt_s
+    q = settings.jerk_psd_m2ps5 * np.array([[dt**5 / 20, dt**4 / 8, dt**3 / 6],
+                                             [dt**4 / 8, dt**3 / 3, dt**2 / 2],
+                                             [dt**3 / 6, dt**2 / 2, dt]])[..., 0, 0]
+    long = np.einsum("kij,kj->ki", f, long)
+    long_cov = f @ long_cov @ f.transpose(0, 2, 1) + q.transpose(2, 0, 1)
+    g = np.zeros((len(dt_s), 2, 2))
+    g[:, 0, 0] = g[:, 1, 1] = 1.0
+    g[:, 0, 1] = dt_s
+    q_lat = settings.lateral_accel_psd_m2ps3 * np.array([[dt**3 / 3, dt**2 / 2],
+                                                         [dt**2 / 2, dt]])[..., 0, 0]
+    lat = np.einsum("kij,kj->ki", g, lat)
+    lat_cov = g @ lat_cov @ g.transpose(0, 2, 1) + q_lat.transpose(2, 0, 1)
+    return long, long_cov, lat, lat_cov
 
 
-def _fused(track: _Track, n: Neighbour, settings: TrackerSettings) -> _Track | None:
-    """``track`` (predicted to the measurement's time) updated with ``n``; None when the
-    measurement is out of the gate."""
-    h = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    r = np.diag([settings.position_sigma_m**2, settings.speed_sigma_mps**2])
-    innovation = np.array([n.front_x_m, n.speed_mps]) - h @ track.long
-    s = h @ track.long_cov @ h.T + r
-    if float(innovation @ np.linalg.solve(s, innovation)) > GATE_CHI2:
-        return None
-    gain = track.long_cov @ h.T @ np.linalg.inv(s)
-    long = track.long + gain @ innovation
-    long_cov = (np.eye(3) - gain @ h) @ track.long_cov
-    lat, lat_cov = track.lat, track.lat_cov
-    if math.isfinite(n.y_m):
-        s_lat = lat_cov[0, 0] + settings.position_sigma_m**2
-        k = lat_cov[:, 0] / s_lat
-        lat = lat + k * (n.y_m - lat[0])
-        lat_cov = lat_cov - np.outer(k, lat_cov[0, :])
-    return _Track(long, long_cov, lat, lat_cov, track.time_s, 0)
-
-
-def _reported_accel(track: _Track) -> float:
-    """The track's acceleration, 0 while its uncertainty exceeds
-    :data:`ACCEL_TRUST_SIGMA_MPS2`."""
-    trusted = track.long_cov[2, 2] <= ACCEL_TRUST_SIGMA_MPS2**2
-    return float(track.long[2]) if trusted else 0.0
+def _fused(long: np.ndarray, long_cov: np.ndarray, lat: np.ndarray, lat_cov: np.ndarray,
+           x_m: np.ndarray, v_mps: np.ndarray, y_m: np.ndarray, settings: TrackerSettings
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The predicted rows updated with the measurements (x, v; y where finite), and which
+    measurements were inside the gate (the rows of the others are returned unchanged)."""
+    r = np.array([settings.position_sigma_m**2, settings.speed_sigma_mps**2])
+    innovation = np.column_stack([x_m, v_mps]) - long[:, :2]
+    s = long_cov[:, :2, :2] + np.diag(r)
+    det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
+    s_inv = np.stack([np.stack([s[:, 1, 1], -s[:, 0, 1]], -1),
+                      np.stack([-s[:, 1, 0], s[:, 0, 0]], -1)], 1) / det[:, None, None]
+    inside = np.einsum("ki,kij,kj->k", innovation, s_inv, innovation) <= GATE_CHI2
+    gain = long_cov[:, :, :2] @ s_inv  # P H' S^-1, (k, 3, 2)
+    long = np.where(inside[:, None], long + np.einsum("kij,kj->ki", gain, innovation), long)
+    long_cov = np.where(inside[:, None, None], long_cov - gain @ long_cov[:, :2, :], long_cov)
+    measured = inside & np.isfinite(y_m)
+    s_lat = lat_cov[:, 0, 0] + settings.position_sigma_m**2
+    k_lat = lat_cov[:, :, 0] / s_lat[:, None]
+    lat = np.where(measured[:, None],
+                   lat + k_lat * (np.nan_to_num(y_m) - lat[:, 0])[:, None], lat)
+    lat_cov = np.where(measured[:, None, None],
+                       lat_cov - k_lat[:, :, None] * lat_cov[:, None, 0, :], lat_cov)
+    return long, long_cov, lat, lat_cov, inside
 
 
 class Tracker:
@@ -174,7 +219,7 @@ class Tracker:
 
     def reset(self) -> None:
         """Forget every vehicle (a new run)."""
-        self._tracks: dict[str, _Track] = {}
+        self._tracks = _Tracks()
         self._seen: dict[str, float] = {}
         self._time_s = -math.inf
 
@@ -190,52 +235,80 @@ class Tracker:
             raise ValueError(f"time went back from {self._time_s} s to {time_s} s: reset() "
                              "before a new run")
         self._time_s = time_s
-        settings = self.settings
-        seen: dict[str, float] = {}
+        first: dict[str, Neighbour] = {}
         for n in surroundings.tracked:
-            if n.veh_id in seen:
-                continue
-            old = self._tracks.get(n.veh_id)
-            if old is None:
-                track = _start(n, time_s, settings)
-            elif old.time_s >= time_s:
-                track = old  # a late report handed out again: nothing new
-            else:
-                ahead = old.predicted(time_s, settings)
-                fused = _fused(ahead, n, settings)
-                if fused is not None:
-                    track = fused
-                elif ahead.gated + 1 >= GATE_RESETS:
-                    track = _start(n, time_s, settings)
-                else:
-                    track = dataclasses.replace(ahead, gated=ahead.gated + 1)
-            self._tracks[n.veh_id] = track
-            seen[n.veh_id] = _reported_accel(track)
-        for veh_id in [v for v, t in self._tracks.items()
-                       if v not in seen and t.time_s < time_s - MEMORY_S - 1e-9]:
-            del self._tracks[veh_id]
-        self._seen = seen
+            first.setdefault(n.veh_id, n)
+        measured = list(first.values())
+        self._fuse(measured, time_s)
+        tracks = self._tracks
+        rows = np.array([tracks.index[n.veh_id] for n in measured], dtype=int)
+        self._seen = dict(zip((n.veh_id for n in measured),
+                              tracks.reported_accel(rows).tolist(), strict=True))
+        stale = (tracks.time_s < time_s - MEMORY_S - 1e-9)
+        stale[rows] = False
+        if stale.any():
+            tracks.keep(np.flatnonzero(~stale))
+
+        accel = tracks.reported_accel()
+        lateral_speed = tracks.lat[:, 1]
 
         def estimated(n: Neighbour | None) -> Neighbour | None:
-            return None if n is None else self._estimated(n)
+            return None if n is None else self._estimated(n, accel, lateral_speed)
 
         return dataclasses.replace(
             surroundings, leader=estimated(surroundings.leader),
             target_leader=estimated(surroundings.target_leader),
             target_follower=estimated(surroundings.target_follower),
-            vehicles=tuple(self._estimated(n) for n in surroundings.vehicles))
+            vehicles=tuple(self._estimated(n, accel, lateral_speed)
+                           for n in surroundings.vehicles))
 
-    def _estimated(self, n: Neighbour) -> Neighbour:
-        track = self._tracks[n.veh_id]
-        x, v, _ = track.long.tolist()
-        out = dataclasses.replace(n, accel_mps2=_reported_accel(track),
-                                  lateral_speed_mps=float(track.lat[1]))
+    def _fuse(self, measured: list[Neighbour], time_s: float) -> None:
+        """Start, predict and update the tracks of this period's measurements (first report
+        of each id); a track already at ``time_s`` (a late report handed out again) stays."""
+        tracks, settings = self._tracks, self.settings
+        new = [n.veh_id for n in measured if n.veh_id not in tracks.index]
+        if new:
+            tracks.add(new)
+        rows = np.array([tracks.index[n.veh_id] for n in measured], dtype=int)
+        x = np.array([n.front_x_m for n in measured], dtype=float)
+        v = np.array([n.speed_mps for n in measured], dtype=float)
+        y = np.array([n.y_m for n in measured], dtype=float)
+        fresh = np.isin(rows, [tracks.index[veh_id] for veh_id in new])
+        if fresh.any():
+            tracks.start(rows[fresh], x[fresh], v[fresh], y[fresh], time_s, settings)
+        due = ~fresh & (tracks.time_s[rows] < time_s)
+        if not due.any():
+            return
+        r = rows[due]
+        dt = np.maximum(time_s - tracks.time_s[r], 0.0)
+        ahead = _predicted(tracks.long[r], tracks.long_cov[r], tracks.lat[r],
+                           tracks.lat_cov[r], dt, settings)
+        long, long_cov, lat, lat_cov, inside = _fused(*ahead, x[due], v[due], y[due],
+                                                      settings)
+        tracks.long[r], tracks.long_cov[r], tracks.lat[r], tracks.lat_cov[r] = (
+            long, long_cov, lat, lat_cov)
+        tracks.time_s[r] = time_s
+        gated = np.where(inside, 0, tracks.gated[r] + 1)
+        tracks.gated[r] = gated
+        restart = gated >= GATE_RESETS  # a new vehicle under an old id
+        if restart.any():
+            tracks.start(r[restart], x[due][restart], v[due][restart], y[due][restart],
+                         time_s, settings)
+
+    def _estimated(self, n: Neighbour, accel: np.ndarray,
+                   lateral_speed: np.ndarray) -> Neighbour:
+        """``n`` with its track's estimates (``accel``, ``lateral_speed``: of every row)."""
+        k = self._tracks.index[n.veh_id]
         if self.settings.passthrough:
-            return out
+            return dataclasses.replace(n, accel_mps2=float(accel[k]),
+                                       lateral_speed_mps=float(lateral_speed[k]))
+        x, v = self._tracks.long[k, :2].tolist()
         dx = x - n.front_x_m
         sign = 0.0 if n.gap_m <= 0 else 1.0 if n.ahead else -1.0
-        return dataclasses.replace(out, front_x_m=x, x_m=n.x_m + dx,
-                                   gap_m=n.gap_m + sign * dx, speed_mps=max(v, 0.0))
+        return dataclasses.replace(n, accel_mps2=float(accel[k]),
+                                   lateral_speed_mps=float(lateral_speed[k]), front_x_m=x,
+                                   x_m=n.x_m + dx, gap_m=n.gap_m + sign * dx,
+                                   speed_mps=max(v, 0.0))
 
     def estimates(self) -> dict[str, float]:
         """What the last :meth:`update` returned."""
@@ -243,14 +316,19 @@ class Tracker:
 
     def acceleration_mps2(self, veh_id: str) -> float:
         """The latest acceleration estimate of ``veh_id`` [m/s^2] (0 for one not tracked)."""
-        track = self._tracks.get(veh_id)
-        return _reported_accel(track) if track is not None else 0.0
+        k = self._tracks.index.get(veh_id)
+        return 0.0 if k is None else float(self._tracks.reported_accel(np.array([k]))[0])
 
     def predicted(self, veh_id: str, time_s: float) -> tuple[float, float, float] | None:
         """(front x [m], speed [m/s], acceleration [m/s^2]) of ``veh_id``'s track predicted
         to ``time_s`` on a copy (None: not tracked)."""
-        track = self._tracks.get(veh_id)
-        if track is None:
+        tracks = self._tracks
+        k = tracks.index.get(veh_id)
+        if k is None:
             return None
-        x, v, a = track.predicted(time_s, self.settings).long.tolist()
+        rows = np.array([k])
+        dt = np.maximum(time_s - tracks.time_s[rows], 0.0)
+        long, *_ = _predicted(tracks.long[rows], tracks.long_cov[rows], tracks.lat[rows],
+                              tracks.lat_cov[rows], dt, self.settings)
+        x, v, a = long[0].tolist()
         return x, v, a

@@ -129,3 +129,83 @@ def test_a_young_track_reports_no_acceleration_from_its_first_noisy_speeds():
         est = _drive(_noisy(), lambda t: 0.0, seconds=0.5, sp=0.1, sv=0.2, seed=seed)
         assert np.abs(est[:, 0]).max() < 1.5  # far from braking
     assert np.all(_drive(_noisy(), lambda t: 0.0, seconds=0.1, sp=0.1, sv=0.2)[:, 0] == 0.0)
+
+
+class _OneTrack:
+    """The filter of the module docstring for one vehicle, written out with plain matrices:
+    the oracle of the batched tracker (same model, same gate, same restarts)."""
+
+    def __init__(self, n: Neighbour, t: float, s: TrackerSettings) -> None:
+        self.s = s
+        self.start(n, t)
+
+    def start(self, n: Neighbour, t: float) -> None:
+        sp, sv = self.s.position_sigma_m, self.s.speed_sigma_mps
+        self.x = np.array([n.front_x_m, n.speed_mps, 0.0])
+        self.p = np.diag([sp * sp, sv * sv, 9.0])
+        self.y = np.array([n.y_m if np.isfinite(n.y_m) else 0.0, 0.0])
+        self.py = np.diag([sp * sp, 1.0])
+        self.t, self.gated = t, 0
+
+    def update(self, n: Neighbour, t: float) -> None:
+        if self.t >= t:
+            return
+        dt = t - self.t
+        f = transition(dt)
+        x, p = f @ self.x, f @ self.p @ f.T + process_noise(dt, self.s.jerk_psd_m2ps5)
+        g = np.array([[1.0, dt], [0.0, 1.0]])
+        y = g @ self.y
+        py = g @ self.py @ g.T + self.s.lateral_accel_psd_m2ps3 * np.array(
+            [[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+        h = np.eye(3)[:2]
+        innovation = np.array([n.front_x_m, n.speed_mps]) - h @ x
+        s = h @ p @ h.T + np.diag([self.s.position_sigma_m**2, self.s.speed_sigma_mps**2])
+        self.t = t
+        if innovation @ np.linalg.solve(s, innovation) > 18.42:
+            self.x, self.p, self.y, self.py = x, p, y, py
+            self.gated += 1
+            if self.gated >= 3:
+                self.start(n, t)
+            return
+        k = p @ h.T @ np.linalg.inv(s)
+        self.x, self.p = x + k @ innovation, (np.eye(3) - k @ h) @ p
+        if np.isfinite(n.y_m):
+            k_y = py[:, 0] / (py[0, 0] + self.s.position_sigma_m**2)
+            y, py = y + k_y * (n.y_m - y[0]), py - np.outer(k_y, py[0, :])
+        self.y, self.py, self.gated = y, py, 0
+
+    def accel(self) -> float:
+        return float(self.x[2]) if self.p[2, 2] <= 0.65**2 else 0.0
+
+
+@given(seed=st.integers(0, 2**31 - 1), noisy=st.booleans())
+@settings(max_examples=25, deadline=None)
+def test_the_batched_tracker_is_one_filter_per_vehicle(seed, noisy):
+    """Several vehicles appearing, jumping (a new car under an old id) and vanishing: the
+    batched filter gives what one filter per vehicle gives."""
+    s = (TrackerSettings.of(PerceptionConfig(position_noise=0.1, speed_noise=0.2)) if noisy
+         else TrackerSettings())
+    rng = np.random.default_rng(seed)
+    tracker, oracles = Tracker(s), {}
+    x = {f"c{i}": 20.0 * i for i in range(4)}
+    for k in range(120):
+        t = k * DT
+        seen = []
+        for veh_id in x:
+            x[veh_id] += 0.4 + (50.0 if rng.random() < 0.01 else 0.0)
+            if rng.random() < 0.9:
+                seen.append(Neighbour(veh_id, 5.0, 20.0 + 0.2 * rng.standard_normal(),
+                                      x[veh_id] + 0.1 * rng.standard_normal(), True, x[veh_id],
+                                      3.5 + 0.1 * rng.standard_normal()))
+        out = tracker.tracked(Surroundings(None, None, None, None, tuple(seen)), t)
+        for n in seen:
+            if n.veh_id not in oracles or oracles[n.veh_id].t < t - MEMORY_S - 1e-9:
+                oracles[n.veh_id] = _OneTrack(n, t, s)
+            else:
+                oracles[n.veh_id].update(n, t)
+        for n in out.vehicles:
+            oracle = oracles[n.veh_id]
+            assert n.accel_mps2 == pytest.approx(oracle.accel(), abs=1e-7)
+            assert n.lateral_speed_mps == pytest.approx(oracle.y[1], abs=1e-7)
+            assert tracker.acceleration_mps2(n.veh_id) == pytest.approx(oracle.accel(),
+                                                                        abs=1e-7)
