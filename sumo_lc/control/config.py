@@ -104,6 +104,26 @@ class MpcConfig:
     model_actuator_lag: bool = flag(
         True, doc="Include the actuators' first-order lags in the internal model."
     )
+    offset_free: bool = flag(
+        True,
+        doc="Offset-free tracking: the internal model carries a lateral and a yaw "
+        "disturbance acceleration that an observer estimates from the measured vy and yaw "
+        "rate (sumo_lc.control.disturbance); false: the plain model (a model error is not "
+        "learnt).",
+    )
+    disturbance_time_constant: float = quantity(
+        0.1, unit="s", ge=0.02, le=5.0,
+        doc="Time constant of the disturbance observer (offset_free): shorter follows a "
+        "lane change's changing model error more closely, longer averages more noise; at "
+        "least one sample_time.",
+    )
+    friction_source: str = choice(
+        "model",
+        ("model", "road"),
+        doc="The friction the MPC's braking, driving and slip limits follow: 'model' the "
+        "[vehicle] friction (what the MPC believes), 'road' the plant's plant.friction (the "
+        "study says the controller knows the road; refused when plant.friction is nominal).",
+    )
     qp_solver: str = choice(
         "daqp",
         ("daqp", "qpoases", "qrqp", "osqp"),
@@ -126,8 +146,19 @@ class MpcConfig:
         "effect) is refused.",
     ).metadata)
 
+    state_filter: bool = dataclasses.field(default=True, compare=False, metadata=flag(
+        True,
+        doc="With [perception] noise, the MPC acts on a Kalman filter's estimate of the "
+        "ego's state (sumo_lc.control.estimation), not on the noisy measurement; latency "
+        "compensation predicts that estimate forward. false with no noise (no effect) is "
+        "refused.",
+    ).metadata)
+
     def __post_init__(self) -> None:
         validate(self)
+        if self.disturbance_time_constant < self.sample_time:
+            raise ParameterError("disturbance_time_constant", self.disturbance_time_constant,
+                                 f"at least sample_time = {self.sample_time:g} s")
         if self.control_horizon > self.prediction_horizon:
             raise ParameterError(
                 "control_horizon", self.control_horizon, "at most prediction_horizon"

@@ -3,8 +3,12 @@
 Internal model: the dynamic bicycle of :mod:`sumo_lc.vehicle.plant` with LINEAR tyres (Fy = C alpha,
 alpha with atan and vx floored), state xi = [vy, vx, psi, r, Y, X] (Eq. 42), optionally
 augmented with the first-order steering and acceleration lags of the actuators (their outputs
-are measured, ``VehicleState.steering_rad`` / ``accel_mps2``). Inputs: front steering angle and
-longitudinal acceleration commands. Discretised by one RK4 step per sample period.
+are measured, ``VehicleState.steering_rad`` / ``accel_mps2``), and, with ``offset_free``, by
+the lateral and yaw disturbance of :mod:`sumo_lc.control.disturbance` (estimated each step by
+its observer, held over the horizon). The command, driving and slip bounds follow the
+friction of the vehicle the MPC is given (:mod:`sumo_lc.control.friction`). Inputs: front
+steering angle and longitudinal acceleration commands. Discretised by one RK4 step per sample
+period.
 
 Cost (Eq. 43), over the prediction horizon Np with inputs free for the first Nc moves and held
 after::
@@ -72,7 +76,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from sumo_lc.control import disturbance as _disturbance
 from sumo_lc.control.config import MpcConfig
+from sumo_lc.control.disturbance import DISTURBANCE_SIZE, DisturbanceObserver, with_disturbance
+from sumo_lc.control.friction import friction_limited
 from sumo_lc.control.solver_cache import (
     FAILED_SUFFIX,
     CompileWhen,
@@ -90,7 +97,8 @@ QP_DATA_NAME = "mpc_qp_data"
 QP_STEP_NAME = "mpc_step"
 QP_SOLVER_ONLY_FIELDS = ("qp_solver",)
 """MpcConfig fields that only :func:`qp_step_function` reads, not :func:`qp_data_function`."""
-NOT_QP_FIELDS = ("latency_compensation",)
+NOT_QP_FIELDS = ("latency_compensation", "state_filter", "friction_source",
+                 "disturbance_time_constant")
 """MpcConfig fields that neither QP function reads (what the MPC is given, not how it solves):
 left out of every cache key, so that they share one solver."""
 _WINDOW_COLUMNS = ("x_m", "y_m", "heading_rad", "speed_mps")
@@ -174,11 +182,18 @@ def steady_state_steering_rad(vehicle: VehicleParams, curvature_1pm: float,
             + vehicle.understeer_gradient_rad_per_mps2 * speed_mps**2) * curvature_1pm
 
 
+def model_state_size(cfg: MpcConfig) -> int:
+    """Entries of the internal model's state: xi (6), the actuator lags (2, with
+    ``model_actuator_lag``), the disturbance (2, with ``offset_free``)."""
+    return (8 if cfg.model_actuator_lag else 6) + (DISTURBANCE_SIZE if cfg.offset_free else 0)
+
+
 def _linear_bicycle_rk4(cfg: MpcConfig, veh: VehicleParams) -> tuple[ca.Function, int, bool]:
     """The discrete internal model x+ = F(x, u) (one RK4 step) and its state size."""
     lag = cfg.model_actuator_lag
     tau_d, tau_a = veh.steering_time_constant, veh.accel_time_constant
-    nx = 8 if lag else 6
+    nx = model_state_size(cfg)
+    n_plain = 8 if lag else 6
     x = ca.SX.sym("x", nx)
     u = ca.SX.sym("u", 2)
     m, iz = veh.mass, veh.yaw_inertia
@@ -203,6 +218,8 @@ def _linear_bicycle_rk4(cfg: MpcConfig, veh: VehicleParams) -> tuple[ca.Function
         if lag:
             rhs.append((u[0] - delta) / tau_d if tau_d > 1e-4 else 0.0 * delta)
             rhs.append((u[1] - acc) / tau_a if tau_a > 1e-4 else 0.0 * acc)
+        if cfg.offset_free:
+            rhs = with_disturbance(rhs, xs[n_plain:])
         return ca.vertcat(*rhs)
 
     h = cfg.sample_time
@@ -432,7 +449,8 @@ def data_key(config: MpcConfig, vehicle: VehicleParams) -> SolverKey:
 
 
 def _key(config_fields: dict[str, str], vehicle: VehicleParams) -> SolverKey:
-    sources = [Path(__file__), Path(inspect.getfile(MpcConfig))]
+    sources = [Path(__file__), Path(inspect.getfile(MpcConfig)),
+               Path(inspect.getfile(_disturbance))]
     return SolverKey.of({
         "config": {k: v for k, v in config_fields.items() if k not in NOT_QP_FIELDS},
         "vehicle": settings_fields(vehicle),
@@ -556,7 +574,7 @@ def _has_step_signature(step: ca.Function, config: MpcConfig) -> bool:
     """A sanity check of a deserialized (or injected) function: the inputs and outputs of a
     QP step (an entry of an older, single-output step function fails it)."""
     n_u = 2 * config.control_horizon
-    nx = 8 if config.model_actuator_lag else 6
+    nx = model_state_size(config)
     sizes = [nx, 2, n_u, 4 * config.prediction_horizon, n_u + 1]
     return (
         step.n_in() == len(sizes)
@@ -595,19 +613,25 @@ class MpcController:
         fails on purpose; ValueError if its signature differs."""
         self.config = config
         self.vehicle_params = vehicle_params
+        self.qp_config = cfg = friction_limited(config, vehicle_params)
+        """The settings the QP is built with: ``config`` with its bounds within the
+        vehicle's friction (:func:`~sumo_lc.control.friction.friction_limited`)."""
         if qp_step is not None:
-            if not _has_step_signature(qp_step, config):
+            if not _has_step_signature(qp_step, cfg):
                 raise ValueError("qp_step does not have the inputs and outputs of "
                                  "qp_step_function for this config")
             qp, self.solver_source = qp_step, SolverSource(False, False, 0.0)
         else:
             if cache is True:
                 cache = SolverCache.from_environment()
-            qp, self.solver_source = load_qp_step(config, vehicle_params, cache or None)
+            qp, self.solver_source = load_qp_step(cfg, vehicle_params, cache or None)
         self._qp = qp
-        cfg = config
+        self._observer = (DisturbanceObserver(_linear_bicycle_rk4(cfg, vehicle_params)[0],
+                                              cfg.disturbance_time_constant, cfg.sample_time)
+                          if cfg.offset_free else None)
         nc, np_ = cfg.control_horizon, cfg.prediction_horizon
         self._nx = qp.nnz_in(0)
+        self._n_plain = self._nx - (DISTURBANCE_SIZE if cfg.offset_free else 0)
         self._n_u = 2 * nc
         self._n_z = self._n_u + 1
         self._u_lo = (-cfg.max_steering_angle, cfg.min_accel)
@@ -639,7 +663,8 @@ class MpcController:
     def _warm_up(self) -> None:
         """One throw-away solve (driving straight at 10 m/s), so that the first real step does
         not pay for the solver's memory allocation."""
-        self._x0[:] = VehicleState.straight(10.0).to_array()[: self._nx]
+        self._x0[:] = 0.0
+        self._x0[: self._n_plain] = VehicleState.straight(10.0).to_array()[: self._n_plain]
         self._u_arg[:] = 0.0
         self._z0[:] = 0.0
         self._ref_rows[:] = 0.0
@@ -656,12 +681,20 @@ class MpcController:
         self._shift_left = 0
         self._fallbacks = 0
         self._qp_counts = dict.fromkeys(QpStatus, 0)
+        if self._observer is not None:
+            self._observer.reset()
 
     @property
     def qp_function(self) -> ca.Function:
         """The QP step function: (x0, u_prev, du_guess, vec(ref), z0) -> (z* = [du*; eps*],
         KKT residuals) (:func:`qp_step_function`), for benchmarks and diagnostics."""
         return self._qp
+
+    @property
+    def disturbance_estimate(self) -> tuple[float, float]:
+        """The observer's (d_vy [m/s^2], d_r [rad/s^2]) (:mod:`sumo_lc.control.disturbance`);
+        (0, 0) without ``offset_free``."""
+        return (0.0, 0.0) if self._observer is None else self._observer.estimate
 
     @property
     def fallback_count(self) -> int:
@@ -693,7 +726,8 @@ class MpcController:
         ``reference`` is the whole planned trajectory (same frame as the state's X/Y); the
         window ``reference.at(time_s + i dt)``, i = 1..Np, is what the QP tracks.
         """
-        cfg = self.config
+        cfg = self.qp_config
+        applied = self._u_prev
         if self._u_prev is None:
             measured = np.nan_to_num([state.steering_rad, state.accel_mps2], nan=0.0)
             lo, hi = self._u_lo, self._u_hi
@@ -701,7 +735,9 @@ class MpcController:
                             min(max(float(measured[1]), lo[1]), hi[1]))
         u_prev = self._u_prev
         x0 = (state.vy_mps, state.vx_mps, state.yaw_rad, state.yaw_rate_radps, state.y_m,
-              state.x_m, state.steering_rad, state.accel_mps2)[: self._nx]
+              state.x_m, state.steering_rad, state.accel_mps2)[: self._n_plain]
+        if self._observer is not None:
+            x0 = (*x0, *self._observer.update(np.array(x0), applied).tolist())
         n_u = self._n_u
 
         qp_status, solve_time = QpStatus.NOT_RUN, 0.0

@@ -17,6 +17,7 @@ import pandas as pd
 
 import sumo_lc
 from sumo_lc.config.scenario import Scenario
+from sumo_lc.control.friction import controller_vehicle
 from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import TrackingResult, track
 from sumo_lc.planning.planner import Plan
@@ -76,7 +77,8 @@ def with_velocity_mode(scenario: Scenario, mode: str) -> Scenario:
 
 def build_controller(scenario: Scenario) -> MpcController:
     """An MPC for the scenario's ``[controller]`` and ``[vehicle]`` (build once, reuse)."""
-    return MpcController(scenario.controller, scenario.vehicle)
+    return MpcController(scenario.controller, controller_vehicle(
+        scenario.vehicle, scenario.plant, scenario.controller))
 
 
 def track_plan(
@@ -93,8 +95,9 @@ def track_plan(
     moded = with_velocity_mode(scenario, mode)
     plan = sumo_lc.plan(moded)
     reference = plan.sample(moded.controller.sample_time, tail_s=tail_s)
-    result = track(reference, moded.vehicle, moded.controller, mpc=mpc,
-                   plant=plant_params(moded.vehicle, moded.plant))
+    result = track(reference, controller_vehicle(moded.vehicle, moded.plant, moded.controller),
+                   moded.controller, mpc=mpc, plant=plant_params(moded.vehicle, moded.plant),
+                   abs_brakes=moded.plant.abs_brakes)
     return PlanTracking(scenario=moded, plan=plan, reference=reference, result=result)
 
 

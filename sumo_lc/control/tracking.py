@@ -214,6 +214,7 @@ def track(
     mpc: MpcController | None = None,
     plant_substeps: int = 4,
     plant: VehicleParams | None = None,
+    abs_brakes: bool = True,
 ) -> TrackingResult:
     """Drive the plant along ``reference`` with the MPC; return the time series and KPIs.
 
@@ -230,6 +231,7 @@ def track(
         plant_substeps: RK4 sub-steps of the plant per control period.
         plant: the plant's parameters, default ``vehicle``; others make the model wrong on
             purpose (:func:`sumo_lc.vehicle.mismatch.plant_params`).
+        abs_brakes: the plant's brakes have ABS (:class:`~sumo_lc.vehicle.plant.VehiclePlant`).
     """
     t0 = float(reference.time_s[0]) if start_time_s is None else float(start_time_s)
     state = initial_state_on(reference, t0) if initial_state is None else initial_state
@@ -243,7 +245,7 @@ def track(
         raise ValueError("mpc was built for other settings than controller / vehicle")
     mpc.reset()
     vehicle_plant = VehiclePlant(vehicle if plant is None else plant, state, dt_s=dt,
-                                 substeps=plant_substeps)
+                                 substeps=plant_substeps, abs_brakes=abs_brakes)
     rows = [advance(vehicle_plant, mpc, reference, t0 + k * dt).to_row()
             for k in range(n_steps)]
     frame = pd.DataFrame(rows, columns=list(TIMESERIES_COLUMNS))

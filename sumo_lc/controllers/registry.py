@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 
 from sumo_lc.controllers.interface import Controller, EgoModel
 from sumo_lc.errors import ScenarioError, SumoLcError
+from sumo_lc.vehicle.mismatch import NOMINAL
 
 if TYPE_CHECKING:
     from sumo_lc.config.scenario import Scenario
@@ -141,6 +142,9 @@ VELOCITY_MODE_KEY = "planner.velocity_mode"
 REPLAN_KEY = "planner.replan_period"
 COMPENSATION_KEY = "controller.latency_compensation"
 LATENCY_KEY = "perception.latency_steps"
+FILTER_KEY = "controller.state_filter"
+FRICTION_KEY = "controller.friction_source"
+DISTURBANCE_KEY = "controller.disturbance_time_constant"
 
 
 def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
@@ -160,6 +164,7 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
             f"{COMPENSATION_KEY} = false has no effect with {LATENCY_KEY} = 0 (scenario "
             f"{scenario.name}: no latency to compensate): expected {LATENCY_KEY} > 0, or drop "
             "the key")
+    _refuse_unused_tracking_keys(scenario)
     if requested is None:
         ref = ControllerRef.parse(scenario.simulation.controller)
     else:
@@ -195,6 +200,30 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
 
 
 _SUMO_DRIVEN = (BuiltinController.SUMO_LC2013, BuiltinController.SUMO_SL2015)
+
+
+def _refuse_unused_tracking_keys(scenario: Scenario) -> None:
+    """A :class:`ScenarioError` for an MPC key given a value that has no effect:
+    ``controller.state_filter = false`` without sensor noise, ``controller.friction_source =
+    "road"`` on the nominal road (``plant.friction = -1``), ``controller.
+    disturbance_time_constant`` with ``controller.offset_free = false``."""
+    given, ctl, perception = scenario.given, scenario.controller, scenario.perception
+    noisy = (perception.position_noise, perception.heading_noise, perception.speed_noise)
+    if FILTER_KEY in given and not ctl.state_filter and not any(noisy):
+        raise ScenarioError(
+            f"{FILTER_KEY} = false has no effect without sensor noise (scenario "
+            f"{scenario.name}: perception.position_noise, heading_noise and speed_noise are "
+            "0): expected a perception noise > 0, or drop the key")
+    if (FRICTION_KEY in given and ctl.friction_source == "road"
+            and scenario.plant.friction == NOMINAL):
+        raise ScenarioError(
+            f"{FRICTION_KEY} = 'road' has no effect with plant.friction = -1 (scenario "
+            f"{scenario.name}: the road is the nominal vehicle.friction the MPC already "
+            "uses): expected a plant.friction, or drop the key")
+    if DISTURBANCE_KEY in given and not ctl.offset_free:
+        raise ScenarioError(
+            f"{DISTURBANCE_KEY} has no effect with controller.offset_free = false (scenario "
+            f"{scenario.name}: no disturbance observer): drop one of the keys")
 
 
 def _entry_points() -> dict[str, str]:

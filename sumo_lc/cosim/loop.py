@@ -19,6 +19,7 @@ import pandas as pd
 
 from sumo_lc.config.scenario import Scenario
 from sumo_lc.control.delay import DelayCompensator
+from sumo_lc.control.estimation import EgoStateFilter
 from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import LoopTimings, TrackingSample, advance
 from sumo_lc.controllers.interface import (
@@ -95,13 +96,18 @@ class PlantActuation:
         self.mpc = mpc
         self.plant = VehiclePlant(plant_params(scenario.vehicle, scenario.plant),
                                   PlantState.straight(scenario.ego.speed, start.x_m, 0.0),
-                                  dt_s=scenario.simulation.step_length)
+                                  dt_s=scenario.simulation.step_length,
+                                  abs_brakes=scenario.plant.abs_brakes)
         latency = scenario.perception.latency_steps
         # on the nominal vehicle: what the MPC believes, not the [plant] it drives
         self.compensator = (DelayCompensator(scenario.vehicle, scenario.simulation.step_length,
                                              latency)
                             if latency > 0 and scenario.controller.latency_compensation
                             else None)
+        perception = scenario.perception
+        noisy = (perception.position_noise, perception.heading_noise, perception.speed_noise)
+        self.estimator = (EgoStateFilter(scenario.simulation.step_length, *noisy)
+                          if any(noisy) and scenario.controller.state_filter else None)
         self._sample: TrackingSample | None = None
 
     def ego(self, states: tuple[SumoVehicle, ...]) -> tuple[EgoBody, EgoBody, SumoVehicle]:
@@ -114,17 +120,21 @@ class PlantActuation:
     def apply(self, action: Action, time_s: float, timings: LoopTimings,
               measured: PlantState | None = None) -> TrackingSample:
         """As :meth:`EgoActuation.apply`; the MPC acts on ``measured`` (what the sensors
-        report of the plant, default its true state), predicted forward to now by
-        :attr:`compensator` when the sensors are late and ``controller.latency_compensation``
-        is on (:mod:`sumo_lc.control.delay`)."""
+        report of the plant, default its true state), filtered by :attr:`estimator` when the
+        sensors are noisy and ``controller.state_filter`` is on (:mod:`sumo_lc.control.
+        estimation`), predicted forward to now by :attr:`compensator` when the sensors are
+        late and ``controller.latency_compensation`` is on (:mod:`sumo_lc.control.delay`)."""
         if action.reference is None:
             raise ScenarioError(f"the controller gave no reference at t = {time_s:g} s: "
                                 "a controller with ego_model = EgoModel.PLANT must answer "
                                 "every step with Action.track(reference, ...)")
         compensator = self.compensator
-        if compensator is not None and measured is not None:
+        if measured is not None and (compensator is not None or self.estimator is not None):
             t0 = time.perf_counter()
-            measured = compensator.predict(measured)
+            if self.estimator is not None:
+                measured = self.estimator.update(measured)
+            if compensator is not None:
+                measured = compensator.predict(measured)
             timings.mpc_s += time.perf_counter() - t0
         self._sample = advance(self.plant, self.mpc, action.reference, time_s, timings,
                                measured)

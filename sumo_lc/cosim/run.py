@@ -20,6 +20,7 @@ from pathlib import Path
 import pandas as pd
 
 from sumo_lc.config.scenario import Scenario
+from sumo_lc.control.friction import controller_vehicle
 from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import LoopTimings
 from sumo_lc.controllers.interface import Controller, ControllerSummary, EgoModel
@@ -59,9 +60,10 @@ class ControllerCache:
 
     def mpc(self, scenario: Scenario) -> MpcController:
         """The MPC for the scenario's settings, reset."""
-        key = (scenario.controller, scenario.vehicle)
+        vehicle = controller_vehicle(scenario.vehicle, scenario.plant, scenario.controller)
+        key = (scenario.controller, vehicle)
         if key not in self._mpcs:
-            self._mpcs[key] = MpcController(scenario.controller, scenario.vehicle)
+            self._mpcs[key] = MpcController(scenario.controller, vehicle)
         controller = self._mpcs[key]
         controller.reset()
         return controller

@@ -4,14 +4,15 @@ The MPC's prediction model is built on the nominal vehicle (``[vehicle]``); the 
 plant is that vehicle changed by these factors and settings, so that a robustness study can
 make the model wrong on purpose (tyres softer than the model believes, a heavier car, a slower
 steering actuator, a slippery road). Every default is the nominal vehicle: the plant then
-differs from the model only by its nonlinear (Fiala, friction-limited) tyres. Pure data.
+differs from the model only by its nonlinear (Fiala, friction-limited) tyres and its ABS.
+Pure data.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
-from sumo_lc.config.fields import quantity, validate
+from sumo_lc.config.fields import flag, quantity, validate
 from sumo_lc.errors import ParameterError
 from sumo_lc.vehicle.params import VehicleParams
 
@@ -42,6 +43,10 @@ class PlantConfig:
         NOMINAL, unit="-", ge=-1.0, le=1.5,
         doc="Tyre-road peak friction of the plant (the road: 0.3 wet ice to snow, 0.5 wet, "
             "0.85 dry); -1: the nominal vehicle.friction.")
+    abs_brakes: bool = flag(
+        True, doc="The plant's brakes have ABS: braking beyond 0.85 mu g is held there, the "
+                  "wheels keep rolling and 53 % of the lateral grip is left for steering; "
+                  "false: the wheels lock and the car does not steer while they do.")
 
     def __post_init__(self) -> None:
         validate(self)

@@ -24,8 +24,18 @@ the longitudinal force leaves on the friction circle, sqrt((mu Fz)^2 - Fx_axle^2
 "derated" Fiala model of Kritayakirana & Gerdes (Int. J. Vehicle Autonomous Systems 10(4),
 2012) and Hindiyeh & Gerdes (J. Dyn. Sys., Meas., Control 136(5), 2014), with the
 longitudinal force served first. Each axle's force thus stays within mu Fz; with a = 0 the
-model is the pure-slip Fiala tyre. Fx acts along the body axis (as the actuator's force, not
-rotated with the front wheels). Slip angles are taken in each wheel's frame,
+model is the pure-slip Fiala tyre.
+
+Brakes: without ABS a braking demand beyond mu g locks the wheels: the tyres transmit mu g of
+braking and, their friction circle spent, no lateral force (the car no longer steers). With ABS
+(``abs_brakes``, the default) the wheels keep rolling near the peak of the mu-slip curve: the
+braking the tyres transmit is held at :data:`ABS_BRAKE_SHARE` of mu g, which leaves
+sqrt(1 - 0.85^2) = 53 % of each axle's lateral capacity for steering (the reason ABS exists:
+steerability while braking, Bosch Automotive Handbook, 10th ed., 2018, "Antilock braking
+system"; Rajamani 2012, Sec. 6.2, a slip controller holding the slip at the peak). An optional
+constant side force at the CoM and yaw moment (``side_force_n``, ``yaw_moment_nm``: a steady
+crosswind, a road's cross slope) act on the body. Fx acts along the body axis (as the
+actuator's force, not rotated with the front wheels). Slip angles are taken in each wheel's frame,
 ``alpha = atan2(-v_lateral, max(v_longitudinal, min_slip_speed))`` (equal to
 ``delta - atan((vy + lf r) / vx)`` for small angles): finite at standstill, and zero there
 whatever the steering angle. Integration is classical RK4 on sub-steps of the control period,
@@ -41,6 +51,11 @@ import numpy as np
 
 from sumo_lc.units import GRAVITY_MPS2
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
+
+ABS_BRAKE_SHARE = 0.85
+"""Share of the friction limit mu g that the ABS holds the braking at when the driver (the
+MPC) asks for more [-]: the slip controller stays just below the peak of the mu-slip curve,
+where the tyre still has lateral force (53 % of its capacity on the friction circle)."""
 
 
 def fiala_lateral_force(
@@ -90,10 +105,20 @@ class VehiclePlant:
         state: VehicleState,
         dt_s: float = 0.02,
         substeps: int = 4,
+        *,
+        abs_brakes: bool = True,
+        side_force_n: float = 0.0,
+        yaw_moment_nm: float = 0.0,
     ) -> None:
+        """``abs_brakes``: the brakes have ABS (see the module docstring); ``side_force_n``
+        [N, to the left] and ``yaw_moment_nm`` [N m, counter-clockwise]: constant external
+        loads on the body."""
         if dt_s <= 0.0 or substeps < 1:
             raise ValueError("dt_s must be > 0 and substeps >= 1")
         self.params = params
+        self.abs_brakes = bool(abs_brakes)
+        self._side_accel = float(side_force_n) / params.mass
+        self._yaw_accel = float(yaw_moment_nm) / params.yaw_inertia
         self.dt_s = float(dt_s)
         self.substeps = int(substeps)
         self._x = [float(v) for v in state.to_array()]
@@ -114,6 +139,7 @@ class VehiclePlant:
             p.min_slip_speed,
             p.friction * GRAVITY_MPS2,
             1.0 / (p.friction * GRAVITY_MPS2) ** 2,
+            (ABS_BRAKE_SHARE if abs_brakes else 1.0) * p.friction * GRAVITY_MPS2,
         )
         self._front_share = p.cg_to_rear_axle / p.wheelbase_m
 
@@ -182,9 +208,10 @@ class VehiclePlant:
 
     def _tyre_accel(self, accel: float) -> float:
         """The acceleration the tyres transmit of the actuator's ``accel``: within mu g (both
-        axles' shares reach mu Fz together, the split being by static load)."""
-        grip = self._c[13]
-        return grip if accel > grip else -grip if accel < -grip else accel
+        axles' shares reach mu Fz together, the split being by static load); braking within
+        :data:`ABS_BRAKE_SHARE` mu g with ABS."""
+        grip, brake = self._c[13], self._c[15]
+        return grip if accel > grip else -brake if accel < -brake else accel
 
     def _forces(self, x: list[float], tyre_accel: float) -> tuple[float, float]:
         vy, vx, _, r = x[0], x[1], x[2], x[3]
@@ -206,15 +233,15 @@ class VehiclePlant:
         m, iz, lf, lr, *_ = self._c
         tau_s, _, rate_max, tau_a = self._c[8], self._c[9], self._c[10], self._c[11]
         vy, vx, psi, r, _, _, delta, acc = x
-        grip = self._c[13]
-        tyre_accel = grip if acc > grip else -grip if acc < -grip else acc
+        grip, brake = self._c[13], self._c[15]
+        tyre_accel = grip if acc > grip else -brake if acc < -brake else acc
         fyf, fyr = self._forces(x, tyre_accel)
         cd, sd = math.cos(delta), math.sin(delta)
         dvx = tyre_accel - fyf * sd / m + vy * r
         if vx <= 0.0 and dvx < 0.0:
             dvx = 0.0
-        dvy = (fyf * cd + fyr) / m - vx * r
-        dr = (lf * fyf * cd - lr * fyr) / iz
+        dvy = (fyf * cd + fyr) / m - vx * r + self._side_accel
+        dr = (lf * fyf * cd - lr * fyr) / iz + self._yaw_accel
         cp, sp = math.cos(psi), math.sin(psi)
         ddelta = (steer_cmd - delta) / tau_s if tau_s > 0.0 else 0.0
         ddelta = min(max(ddelta, -rate_max), rate_max)

@@ -12,7 +12,11 @@ from hypothesis import strategies as st
 from sumo_lc.units import GRAVITY_MPS2
 from sumo_lc.vehicle.mismatch import PlantConfig, plant_params
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
-from sumo_lc.vehicle.plant import VehiclePlant, friction_circle_lateral_capacity
+from sumo_lc.vehicle.plant import (
+    ABS_BRAKE_SHARE,
+    VehiclePlant,
+    friction_circle_lateral_capacity,
+)
 
 PARAMS = VehicleParams()
 DT_S = 0.02
@@ -64,7 +68,7 @@ def test_gentle_combined_slip_moves_the_path_by_less_than_a_tenth_of_a_millimetr
 def test_at_low_friction_full_braking_is_no_harder_than_mu_g() -> None:
     params = plant_params(PARAMS, PlantConfig(friction=0.3))
     mu_g = 0.3 * GRAVITY_MPS2
-    plant = VehiclePlant(params, VehicleState.straight(25.0), dt_s=DT_S)
+    plant = VehiclePlant(params, VehicleState.straight(25.0), dt_s=DT_S, abs_brakes=False)
     decelerations, body_ax = [], []
     for _ in range(150):  # 3 s at full brake: 25 m/s to about 16 m/s
         before = plant.state.vx_mps
@@ -79,7 +83,8 @@ def test_at_low_friction_full_braking_is_no_harder_than_mu_g() -> None:
 
 def test_braking_at_mu_g_leaves_no_lateral_grip() -> None:
     params = plant_params(PARAMS, PlantConfig(friction=0.3))
-    plant = VehiclePlant(params, VehicleState(0.2, 20.0, 0.0, 0.05, 0.0, 0.0, 0.05, -8.0))
+    plant = VehiclePlant(params, VehicleState(0.2, 20.0, 0.0, 0.05, 0.0, 0.0, 0.05, -8.0),
+                         abs_brakes=False)
     assert plant.lateral_axle_forces() == (0.0, 0.0)
     fxf, fxr = plant.longitudinal_axle_forces()
     assert fxf == pytest.approx(-0.3 * params.front_axle_load_n)
@@ -97,14 +102,16 @@ def test_friction_circle_capacity_closed_form() -> None:
     friction=st.floats(0.1, 1.5),
     vy=st.floats(-3.0, 3.0), vx=st.floats(0.0, 40.0), r=st.floats(-1.0, 1.0),
     delta=st.floats(-0.6, 0.6), accel=st.floats(-15.0, 15.0),
-    steer_cmd=st.floats(-1.0, 1.0), accel_cmd=st.floats(-20.0, 20.0),
+    steer_cmd=st.floats(-1.0, 1.0), accel_cmd=st.floats(-20.0, 20.0), abs_brakes=st.booleans(),
 )
 def test_each_axle_force_stays_within_its_friction_circle(
     friction: float, vy: float, vx: float, r: float, delta: float, accel: float,
-    steer_cmd: float, accel_cmd: float,
+    steer_cmd: float, accel_cmd: float, abs_brakes: bool,
 ) -> None:
     params = plant_params(PARAMS, PlantConfig(friction=friction))
-    plant = VehiclePlant(params, VehicleState(vy, vx, 0.0, r, 0.0, 0.0, delta, accel))
+    plant = VehiclePlant(params, VehicleState(vy, vx, 0.0, r, 0.0, 0.0, delta, accel),
+                         abs_brakes=abs_brakes)
+    brake_limit = (ABS_BRAKE_SHARE if abs_brakes else 1.0) * friction * GRAVITY_MPS2
     for _ in range(2):  # the given state, then one step later
         fxf, fxr = plant.longitudinal_axle_forces()
         fyf, fyr = plant.lateral_axle_forces()
@@ -113,6 +120,7 @@ def test_each_axle_force_stays_within_its_friction_circle(
             assert math.hypot(fx, fy) <= friction * load * (1.0 + 1e-9)
         tyre_accel = (fxf + fxr) / params.mass
         assert abs(tyre_accel) <= friction * GRAVITY_MPS2 * (1.0 + 1e-12)
-        if abs(plant.state.accel_mps2) <= friction * GRAVITY_MPS2:
+        assert tyre_accel >= -brake_limit * (1.0 + 1e-12)
+        if -brake_limit <= plant.state.accel_mps2 <= friction * GRAVITY_MPS2:
             assert tyre_accel == pytest.approx(plant.state.accel_mps2, rel=1e-12, abs=1e-12)
         plant.step(steer_cmd, accel_cmd)

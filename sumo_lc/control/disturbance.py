@@ -1,0 +1,119 @@
+"""Offset-free tracking: the MPC's model augmented with a lateral disturbance, and its observer.
+
+The MPC's internal model (the linear-tyre bicycle of :mod:`sumo_lc.control.mpc`) is not the
+plant: on a plant with softer tyres or more mass it believes the car turns more than it does,
+and nothing in a plain MPC learns the difference, so the tracking error follows the lateral
+acceleration. The remedy of offset-free MPC (Muske & Badgwell, J. Process Control 12, 2002;
+Pannocchia & Rawlings, AIChE J. 49(2), 2003; Maeder, Borrelli & Morari, Automatica 45(10),
+2009) is an augmented model with a disturbance d the observer estimates from the measured
+response and the prediction holds constant over the horizon:
+
+    vy' = (model's vy') + d_vy,     r' = (model's r') + d_r,     d' = 0
+
+d = [d_vy (m/s^2), d_r (rad/s^2)] is the plant's lateral and yaw acceleration that the model
+does not explain (a side force per unit mass and a yaw moment per unit inertia). Two
+disturbances for the two measured lateral states (vy and r, exact: an IMU's) make the
+augmented system observable and, at a constant disturbance, the MPC's steady state the
+plant's: a constant model error leaves no steady tracking error (Pannocchia & Rawlings,
+Prop. 3). The states themselves are measured, so the observer needs no state correction:
+each period it predicts the state of the MPC's model from the previous measured state, the
+command applied since and the current d, and integrates the prediction error of vy and r,
+
+    d(k) = d(k-1) + (x_meas(k) - F(x_meas(k-1), u(k-1), d(k-1)))_[vy, r] / tau_d,
+
+a first-order filter of the disturbance that would have explained the last period exactly
+(one period of d changes vy by d dt: the observed disturbance is d + error / dt, and
+d += (dt / tau_d) (observed - d)). ``tau_d`` (``controller.disturbance_time_constant``) is
+the observer's time constant: short enough to follow the disturbance of a lane change (the
+lateral acceleration changes sign within about 1-2 s), long enough to average the
+measurement noise. The estimate is bounded by :data:`MAX_LATERAL_DISTURBANCE_MPS2` and
+:data:`MAX_YAW_DISTURBANCE_RADPS2` (a measurement glitch cannot steer the car off).
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+DISTURBANCE_SIZE = 2
+"""Entries of the disturbance state [d_vy, d_r] appended to the MPC's model state."""
+MAX_LATERAL_DISTURBANCE_MPS2 = 4.0
+"""Largest |d_vy| the observer reports [m/s^2]: about the lateral acceleration of a lane
+change on a dry road, far above what a plausible model error leaves unexplained."""
+MAX_YAW_DISTURBANCE_RADPS2 = 4.0
+"""Largest |d_r| the observer reports [rad/s^2]."""
+_VY, _R = 0, 3
+"""Indices of vy and r in the model state [vy, vx, psi, r, Y, X, ...] (Eq. 42)."""
+
+
+def with_disturbance(rhs: list[ca.SX], disturbance: ca.SX) -> list[ca.SX]:
+    """The right-hand side [vy', vx', psi', r', Y', X', ...] of the MPC's model with the
+    disturbance [d_vy, d_r] added to vy' and r', and d' = 0 appended."""
+    out = list(rhs)
+    out[_VY] = out[_VY] + disturbance[0]
+    out[_R] = out[_R] + disturbance[1]
+    return [*out, 0.0 * disturbance[0], 0.0 * disturbance[1]]
+
+
+class DisturbanceObserver:
+    """Estimates the disturbance d of the augmented model from the measured states.
+
+    ``model`` is the MPC's discrete augmented model x+ = F(x, u), x = [model state; d], one
+    control period. Call :meth:`update` once per period with the state the MPC acts on and
+    the command applied over the previous period; :meth:`reset` starts a new run (d = 0).
+    """
+
+    def __init__(self, model: ca.Function, time_constant_s: float, dt_s: float) -> None:
+        if time_constant_s < dt_s or dt_s <= 0.0:
+            raise ValueError("the time constant must be at least one period dt_s > 0")
+        self._model = model
+        self._gain = 1.0 / float(time_constant_s)
+        self._n = model.nnz_in(0) - DISTURBANCE_SIZE
+        self._bounds = np.array([MAX_LATERAL_DISTURBANCE_MPS2, MAX_YAW_DISTURBANCE_RADPS2])
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous measurement; d = 0."""
+        self._d = np.zeros(DISTURBANCE_SIZE)
+        self._previous: np.ndarray | None = None
+
+    @property
+    def estimate(self) -> tuple[float, float]:
+        """The current estimate (d_vy [m/s^2], d_r [rad/s^2])."""
+        return float(self._d[0]), float(self._d[1])
+
+    def update(self, state: np.ndarray, applied: tuple[float, float] | None) -> np.ndarray:
+        """The estimate after the measurement ``state`` (the model state, without d) taken one
+        period after the previous one, ``applied`` (steering [rad], acceleration [m/s^2]) the
+        command held in between (None: none was, e.g. the first step). A non-finite state
+        keeps the estimate and is not remembered."""
+        x = np.asarray(state, dtype=float)[: self._n]
+        if not np.all(np.isfinite(x)):
+            return self._d.copy()
+        if self._previous is not None and applied is not None:
+            predicted = np.asarray(self._model(np.concatenate([self._previous, self._d]),
+                                               np.asarray(applied, dtype=float))).ravel()
+            error = np.array([x[_VY] - predicted[_VY], x[_R] - predicted[_R]])
+            if np.all(np.isfinite(error)):
+                self._d = np.clip(self._d + self._gain * error, -self._bounds, self._bounds)
+        self._previous = x.copy()
+        return self._d.copy()
+
+
+def steady_side_force_response(cornering_stiffness_front: float,
+                               cornering_stiffness_rear: float, cg_to_front_m: float,
+                               cg_to_rear_m: float, side_force_n: float,
+                               speed_mps: float) -> tuple[float, float]:
+    """(vy [m/s], front steering [rad]) of the linear bicycle driving straight (r = 0) at
+    ``speed_mps`` against a constant side force at the CoM (positive to the left): the axle
+    forces cancel the force and its moment, Fyf = -F lr / L, Fyr = -F lf / L, with
+    Fyr = Cr (-vy / vx) and Fyf = Cf (delta - vy / vx) (small angles). The car crabs: it holds
+    its line with a sideslip and a steering angle, the steady state offset-free tracking must
+    find (Rajamani 2012, Sec. 3.5, with the force as an input)."""
+    wheelbase = cg_to_front_m + cg_to_rear_m
+    vy = side_force_n * cg_to_front_m * speed_mps / (wheelbase * cornering_stiffness_rear)
+    delta = math.atan(vy / speed_mps) - side_force_n * cg_to_rear_m / (
+        wheelbase * cornering_stiffness_front)
+    return vy, delta
