@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import sumo_lc
+from sumo_lc.cli.track import track_on_plant
 from sumo_lc.control.config import MpcConfig
 from sumo_lc.control.disturbance import steady_side_force_response
 from sumo_lc.control.mpc import MpcController
@@ -77,3 +79,20 @@ def test_without_the_observer_the_error_stays(runs) -> None:
     assert steady > 0
     assert abs(steady) > 20 * max(abs(e) for e in with_observer[-50:])
     assert mpc.disturbance_estimate == (0.0, 0.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["case1_72kmh", "case2_36kmh"])
+def test_with_the_plant_the_model_the_paper_cases_barely_move(case: str) -> None:
+    """Plant = model (nominal tyres and mass, Fiala tyres): the observer only learns the
+    Fiala tyre's few per cent of softness at the lane change's peak lateral acceleration
+    (d_vy about -0.16 m/s^2 at 1.9 m/s^2 on case 1). Measured: RMS 0.145 -> 0.183 cm and max
+    0.325 -> 0.476 cm on case 1 (variable speed), case 2 within 0.01 cm."""
+    scenario = sumo_lc.load_scenario(case)
+    on = track_on_plant(scenario)
+    off = track_on_plant(scenario.with_overrides(("controller.offset_free=false",)))
+    for mode in on:
+        k_on, k_off = on[mode].result.kpis, off[mode].result.kpis
+        assert abs(k_on.rms_lateral_error_m - k_off.rms_lateral_error_m) < 0.001
+        assert abs(k_on.max_lateral_error_m - k_off.max_lateral_error_m) < 0.002
+        assert k_on.max_lateral_error_m < 0.005
