@@ -109,6 +109,8 @@ class PlantActuation:
         self.estimator = (EgoStateFilter(scenario.simulation.step_length, *noisy)
                           if any(noisy) and scenario.controller.state_filter else None)
         self._sample: TrackingSample | None = None
+        self._report: PlantState | None = None
+        self._estimate: PlantState | None = None
 
     def ego(self, states: tuple[SumoVehicle, ...]) -> tuple[EgoBody, EgoBody, SumoVehicle]:
         state = find(states, EGO_ID)
@@ -131,10 +133,15 @@ class PlantActuation:
         compensator = self.compensator
         if measured is not None and (compensator is not None or self.estimator is not None):
             t0 = time.perf_counter()
+            new = measured is not self._report  # a late run's first reports repeat
+            self._report = measured
             if self.estimator is not None:
-                measured = self.estimator.update(measured)
+                self._estimate = (self.estimator.update(measured) if new or self._estimate
+                                  is None else self._estimate)
+                measured = self._estimate
             if compensator is not None:
-                measured = compensator.predict(measured)
+                applied = compensator.command_before_measurement if new else None
+                measured = compensator.predict(measured, self.mpc.observe(measured, applied))
             timings.mpc_s += time.perf_counter() - t0
         self._sample = advance(self.plant, self.mpc, action.reference, time_s, timings,
                                measured)
