@@ -241,7 +241,10 @@ class LeverStep:
             measured = np.nan_to_num([state.steering_rad, state.accel_mps2], nan=0.0)
             self.u_prev = np.clip(measured, self.u_lo, self.u_hi)
         u_prev = self.u_prev
-        x0 = state.to_array()[: self.nx]
+        # the model's state; a disturbance state (offset_free) at 0: no observer here
+        x0 = np.zeros(self.nx)
+        plain = min(self.nx, 8)
+        x0[:plain] = state.to_array()[:plain]
         du_guess = np.concatenate([self.du_prev[2:], np.zeros(2)])
         z_guess = np.concatenate([du_guess, [0.0]])
         z, ok, solve_time = None, False, 0.0

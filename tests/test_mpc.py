@@ -16,6 +16,7 @@ from sumo_lc.control.mpc import (
     MpcController,
     QpStatus,
     SolveStatus,
+    model_state_size,
     steady_state_steering_rad,
     symbolic_problem,
 )
@@ -70,7 +71,8 @@ def test_internal_model_on_a_consistent_reference_has_zero_errors() -> None:
             np.full_like(times, 20.0),
         ]
     )
-    x0 = VehicleState.straight(20.0, yaw_rad=psi).to_array()
+    x0 = np.zeros(model_state_size(CONFIG))  # no disturbance (offset_free)
+    x0[:8] = VehicleState.straight(20.0, yaw_rad=psi).to_array()
     res, slips = f(x0, np.zeros(2), ref, np.zeros(2 * CONFIG.control_horizon))
     assert np.max(np.abs(np.asarray(res))) < 1e-3
     assert np.max(np.abs(np.asarray(slips))) < 1e-12

@@ -29,6 +29,7 @@ from sumo_lc.control.mpc import (
     QpStatus,
     SolveStatus,
     kkt_residuals,
+    model_state_size,
     qp_step_function,
 )
 from sumo_lc.control.tracking import initial_state_on, track
@@ -70,7 +71,8 @@ def failing_while(step: ca.Function, broken: ca.Function, x_lo_m: float,
 
 def constant_step(z: np.ndarray) -> ca.Function:
     """A QP step function that always answers ``z`` with zero KKT residuals."""
-    shape = [8, 2, 2 * CONFIG.control_horizon, 4 * CONFIG.prediction_horizon, z.size]
+    shape = [model_state_size(CONFIG), 2, 2 * CONFIG.control_horizon,
+             4 * CONFIG.prediction_horizon, z.size]
     args = [ca.MX.sym(f"a{k}", n) for k, n in enumerate(shape)]
     return ca.Function("mpc_step", args, [ca.DM(z) + 0 * args[4], ca.DM.zeros(3)])
 
