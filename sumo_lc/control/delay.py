@@ -19,11 +19,7 @@ Fiala tyres, lagged actuators, RK4) on the NOMINAL vehicle (``[vehicle]``, what 
 believes; not the ``[plant]``-changed parameters of the simulated vehicle). When the model is
 the plant and the measurement exact, x_hat(k) is the true state; otherwise the model's error
 over N periods and the measurement's noise remain (the prediction is open loop: no
-correction of past prediction errors). With ``controller.offset_free`` the MPC's disturbance
-observer (:mod:`sumo_lc.control.disturbance`) learns from the late reports themselves (the
-command held before each report is kept for it), and the replay adds its estimate to the
-model as a side force and a yaw moment: the model's error over the N periods is then mostly
-predicted too. Before N periods have passed the sensors report the
+correction of past prediction errors). Before N periods have passed the sensors report the
 first state, and exactly the commands applied since are replayed.
 """
 
@@ -37,18 +33,14 @@ from sumo_lc.vehicle.plant import VehiclePlant
 
 
 def replay(vehicle: VehicleParams, dt_s: float, state: VehicleState,
-           commands: Iterable[tuple[float, float]],
-           disturbance: tuple[float, float] = (0.0, 0.0)) -> VehicleState:
+           commands: Iterable[tuple[float, float]]) -> VehicleState:
     """``state`` advanced one period of ``dt_s`` [s] per command (steering [rad],
     acceleration [m/s^2], held over its period; oldest first) on the plant model of
-    ``vehicle`` with a constant ``disturbance`` (lateral [m/s^2], yaw [rad/s^2]
-    acceleration); ``state`` itself when there is none."""
+    ``vehicle``; ``state`` itself when there is none."""
     model: VehiclePlant | None = None
     for steering_rad, accel_mps2 in commands:
         if model is None:
-            model = VehiclePlant(vehicle, state, dt_s=dt_s,
-                                 side_force_n=disturbance[0] * vehicle.mass,
-                                 yaw_moment_nm=disturbance[1] * vehicle.yaw_inertia)
+            model = VehiclePlant(vehicle, state, dt_s=dt_s)
         model.step(steering_rad, accel_mps2)
     return state if model is None else model.state
 
@@ -70,9 +62,8 @@ class DelayCompensator:
         self.vehicle = vehicle
         self.dt_s = float(dt_s)
         self.steps = int(steps)
-        # one more than replayed: the command held before the measurement (for the observer)
         self._commands: collections.deque[tuple[float, float]] = collections.deque(
-            maxlen=self.steps + 1)
+            maxlen=self.steps)
 
     @property
     def latency_s(self) -> float:
@@ -87,19 +78,7 @@ class DelayCompensator:
         """The command applied from now to the next period (as given to the plant)."""
         self._commands.append((float(steering_rad), float(accel_mps2)))
 
-    @property
-    def command_before_measurement(self) -> tuple[float, float] | None:
-        """The command held over the period that ended when the sensors' current report was
-        measured (``steps + 1`` periods ago); None while the run is younger (the reports
-        are then its first state)."""
-        return self._commands[0] if len(self._commands) > self.steps else None
-
-    def predict(self, measured: VehicleState,
-                disturbance: tuple[float, float] = (0.0, 0.0)) -> VehicleState:
+    def predict(self, measured: VehicleState) -> VehicleState:
         """The state now, from the state the sensors report (``steps`` periods old, or as
-        old as the run when it is younger): the recorded commands replayed on it, with the
-        MPC's ``disturbance`` estimate (d_vy [m/s^2], d_r [rad/s^2],
-        :mod:`sumo_lc.control.disturbance`) acting on the model as a side force and a yaw
-        moment."""
-        commands = list(self._commands)[-self.steps:] if self.steps else []
-        return replay(self.vehicle, self.dt_s, measured, commands, disturbance)
+        old as the run when it is younger): the recorded commands replayed on it."""
+        return replay(self.vehicle, self.dt_s, measured, self._commands)

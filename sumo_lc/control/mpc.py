@@ -681,7 +681,6 @@ class MpcController:
         self._shift_left = 0
         self._fallbacks = 0
         self._qp_counts = dict.fromkeys(QpStatus, 0)
-        self._observed = False
         if self._observer is not None:
             self._observer.reset()
 
@@ -721,23 +720,6 @@ class MpcController:
         module docstring)."""
         return self._buffer.stats()
 
-    def observe(self, measured: VehicleState,
-                applied: tuple[float, float] | None) -> tuple[float, float]:
-        """Update the disturbance observer with a LATE measurement instead of the state the
-        next :meth:`step` is given: ``measured`` taken one period after the previous one
-        given here, ``applied`` the command held in between (None: unknown, the observer
-        only remembers ``measured``). For latency compensation: the observer learns from
-        the sensors' reports, and the prediction to now (:mod:`sumo_lc.control.delay`) can
-        then replay the commands with the estimate. The next :meth:`step` uses this estimate
-        and does not update it. Returns the estimate, (0, 0) without ``offset_free``."""
-        if self._observer is None:
-            return (0.0, 0.0)
-        x = (measured.vy_mps, measured.vx_mps, measured.yaw_rad, measured.yaw_rate_radps,
-             measured.y_m, measured.x_m, measured.steering_rad, measured.accel_mps2)
-        self._observer.update(np.array(x[: self._n_plain]), applied)
-        self._observed = True
-        return self._observer.estimate
-
     def step(self, state: VehicleState, reference: Trajectory, time_s: float) -> ControlOutput:
         """The command to apply from ``time_s`` for the measured ``state``.
 
@@ -755,10 +737,7 @@ class MpcController:
         x0 = (state.vy_mps, state.vx_mps, state.yaw_rad, state.yaw_rate_radps, state.y_m,
               state.x_m, state.steering_rad, state.accel_mps2)[: self._n_plain]
         if self._observer is not None:
-            d = (self._observer.estimate if self._observed
-                 else self._observer.update(np.array(x0), applied))
-            self._observed = False
-            x0 = (*x0, *d)
+            x0 = (*x0, *self._observer.update(np.array(x0), applied).tolist())
         n_u = self._n_u
 
         qp_status, solve_time = QpStatus.NOT_RUN, 0.0

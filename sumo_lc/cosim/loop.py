@@ -140,8 +140,7 @@ class PlantActuation:
                                   is None else self._estimate)
                 measured = self._estimate
             if compensator is not None:
-                applied = compensator.command_before_measurement if new else None
-                measured = compensator.predict(measured, self.mpc.observe(measured, applied))
+                measured = compensator.predict(measured)
             timings.mpc_s += time.perf_counter() - t0
         self._sample = advance(self.plant, self.mpc, action.reference, time_s, timings,
                                measured)

@@ -53,29 +53,6 @@ def test_on_the_nominal_plant_the_prediction_is_the_true_state(
         compensator.record(steering, accel)
 
 
-@settings(max_examples=20, deadline=None)
-@given(latency=st.integers(1, 6), applied=commands, side_force=st.floats(-1500.0, 1500.0))
-def test_with_the_disturbance_known_the_prediction_is_the_true_state(
-        latency: int, applied: list[tuple[float, float]], side_force: float) -> None:
-    """A plant under a constant side force: the replay with that force as the disturbance
-    estimate predicts the state now exactly, and the command held before each late report
-    is the one applied ``latency + 1`` periods ago."""
-    plant = VehiclePlant(VEHICLE, VehicleState.straight(20.0), dt_s=STEP_S,
-                         side_force_n=side_force)
-    sensors = Sensors(PerceptionConfig(latency_steps=latency), 0, STEP_S)
-    compensator = DelayCompensator(VEHICLE, STEP_S, latency)
-    done: list[tuple[float, float]] = []
-    for k, (steering, accel) in enumerate([*applied, (0.0, 0.0)]):
-        measured = sensors.sense(EGO, NOBODY, plant.state, time_s=k * STEP_S).plant
-        predicted = compensator.predict(measured, (side_force / VEHICLE.mass, 0.0))
-        assert predicted.to_array() == pytest.approx(plant.state.to_array(), abs=1e-9)
-        before = compensator.command_before_measurement
-        assert before == (done[-latency - 1] if len(done) > latency else None)
-        plant.step(steering, accel)
-        compensator.record(steering, accel)
-        done.append((float(steering), float(accel)))
-
-
 def test_without_latency_the_prediction_is_the_measurement() -> None:
     compensator = DelayCompensator(VEHICLE, STEP_S, 0)
     state = VehicleState.straight(20.0, 5.0)
