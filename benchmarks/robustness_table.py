@@ -70,10 +70,12 @@ def main() -> None:
         variants[label] = runs
     keys = ["group", *by]
     first = next(iter(variants.values()))
+    plant_grid = all(key in first for key in WORST)
     header = ["scenarios", *[k.split(".")[-1] for k in by], "runs"]
     for label in variants:
-        header += [f"{label}: worst plant [cm]", f"{label}: nominal plant [cm]",
-                   f"{label}: completed / off_road / collision / > lane", f"{label}: QP failures"]
+        header += ([f"{label}: worst plant [cm]", f"{label}: nominal plant [cm]"] if plant_grid
+                   else [f"{label}: error [cm]"])
+        header += [f"{label}: completed / off_road / collision / > lane", f"{label}: QP failures"]
     rows = []
     for values, _ in first.groupby(keys, sort=True):
         row: list[object] = list(values)
@@ -86,12 +88,14 @@ def main() -> None:
             if not counted:
                 row.append(len(part))
                 counted = True
-            row += [_error(part, WORST), _error(part, NOMINAL), _outcomes(part),
-                    int(part["mpc_qp_failures"].sum())]
+            row += [_error(part, WORST), _error(part, NOMINAL)] if plant_grid else [
+                _error(part, {})]
+            row += [_outcomes(part), int(part["mpc_qp_failures"].sum())]
         rows.append(row)
     notes = ("Errors: worst over the rows' runs of the RMS / max lateral error of the CoM from "
              "the reference [cm]; worst plant: tyre_stiffness_scale 0.7, mass_scale 1.2; "
-             "nominal plant: 1.0, 1.0 (a sweep without those keys: all its runs). Outcomes "
+             "nominal plant: 1.0, 1.0 (a sweep without those grid keys: one error column, all "
+             "its runs). Outcomes "
              "over all the rows' runs; '> lane': runs whose max lateral error exceeds "
              f"{LANE_MARGIN_M:.2f} m, (lane 3.5 m - ego 1.8 m) / 2, i.e. the ego's body left "
              "the lane its reference was in.")
