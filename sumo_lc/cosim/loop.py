@@ -21,6 +21,7 @@ import pandas as pd
 
 from sumo_lc.config.scenario import Scenario
 from sumo_lc.control.delay import DelayCompensator
+from sumo_lc.control.estimation import EgoStateFilter
 from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import LoopTimings, TrackingSample, advance
 from sumo_lc.controllers.interface import (
@@ -98,14 +99,21 @@ class PlantActuation:
         self.mpc = mpc
         self.plant = VehiclePlant(plant_params(scenario.vehicle, scenario.plant),
                                   PlantState.straight(scenario.ego.speed, start.x_m, 0.0),
-                                  dt_s=scenario.simulation.step_length)
+                                  dt_s=scenario.simulation.step_length,
+                                  abs_brakes=scenario.plant.abs_brakes)
         latency = scenario.perception.latency_steps
         # on the nominal vehicle: what the MPC believes, not the [plant] it drives
         self.compensator = (DelayCompensator(scenario.vehicle, scenario.simulation.step_length,
                                              latency)
                             if latency > 0 and scenario.controller.latency_compensation
                             else None)
+        perception = scenario.perception
+        noisy = (perception.position_noise, perception.heading_noise, perception.speed_noise)
+        self.estimator = (EgoStateFilter(scenario.simulation.step_length, *noisy)
+                          if any(noisy) and scenario.controller.state_filter else None)
         self._sample: TrackingSample | None = None
+        self._report: PlantState | None = None
+        self._estimate: PlantState | None = None
 
     def ego(self, states: tuple[SumoVehicle, ...]) -> tuple[EgoBody, EgoBody, SumoVehicle]:
         state = find(states, EGO_ID)
@@ -117,17 +125,25 @@ class PlantActuation:
     def apply(self, action: Action, time_s: float, timings: LoopTimings,
               measured: PlantState | None = None) -> TrackingSample:
         """As :meth:`EgoActuation.apply`; the MPC acts on ``measured`` (what the sensors
-        report of the plant, default its true state), predicted forward to now by
-        :attr:`compensator` when the sensors are late and ``controller.latency_compensation``
-        is on (:mod:`sumo_lc.control.delay`)."""
+        report of the plant, default its true state), filtered by :attr:`estimator` when the
+        sensors are noisy and ``controller.state_filter`` is on (:mod:`sumo_lc.control.
+        estimation`), predicted forward to now by :attr:`compensator` when the sensors are
+        late and ``controller.latency_compensation`` is on (:mod:`sumo_lc.control.delay`)."""
         if action.reference is None:
             raise ScenarioError(f"the controller gave no reference at t = {time_s:g} s: "
                                 "a controller with ego_model = EgoModel.PLANT must answer "
                                 "every step with Action.track(reference, ...)")
         compensator = self.compensator
-        if compensator is not None and measured is not None:
+        if measured is not None and (compensator is not None or self.estimator is not None):
             t0 = time.perf_counter()
-            measured = compensator.predict(measured)
+            new = measured is not self._report  # a late run's first reports repeat
+            self._report = measured
+            if self.estimator is not None:
+                self._estimate = (self.estimator.update(measured) if new or self._estimate
+                                  is None else self._estimate)
+                measured = self._estimate
+            if compensator is not None:
+                measured = compensator.predict(measured)
             timings.mpc_s += time.perf_counter() - t0
         self._sample = advance(self.plant, self.mpc, action.reference, time_s, timings,
                                measured)
