@@ -1,7 +1,7 @@
 """End-to-end speed of the co-simulation: real-time factor and where the time goes.
 
 Runs paper case 1 without traffic and with dense target-lane traffic, each with the ego driven
-by planner + MPC (``bezier-variable``, ``quintic``) and, as the floor measured in the same run,
+by planner + MPC (``bezier-variable``, ``quintic``; in traffic also the Bezier closed loop) and, as the floor measured in the same run,
 by SUMO's own models (``sumo-sl2015``: the same world, sublane model on; ``sumo-lc2013``: no
 sublane model, a cheaper SUMO step). Every run simulates a fixed stretch (the lane change, then
 straight driving: ``record_after`` is raised so the run does not stop at completion). The MPC's
@@ -29,6 +29,9 @@ from sumo_lc.cosim.run import ControllerCache, run_scenario
 CASES = (("case1_72kmh", "no traffic"), ("traffic_dense", "dense target lane, 1200 veh/h"))
 CONTROLLERS = ("bezier-variable", "quintic", "sumo-sl2015", "sumo-lc2013")
 FLOOR = "sumo-sl2015"
+CLOSED_LOOP = ("bezier-variable", "planner.replan_period=0.2")
+"""One more row in traffic: the Bezier controller's closed loop (re-planning, the monitor,
+the gap choice), against the same floor."""
 PARTS = ("sumo", "perception", "decision", "mpc", "plant", "logging")
 
 
@@ -46,11 +49,16 @@ def main() -> None:
     table = []
     for name, label in CASES:
         scenario = sumo_lc.load_scenario(name, overrides)
+        runs = [(c, c, scenario) for c in CONTROLLERS]
+        if name == "traffic_dense":
+            controller, key = CLOSED_LOOP
+            runs.append((f"{controller}, closed loop ({key})", controller,
+                         scenario.with_overrides([key])))
         rows = {}
-        for controller in CONTROLLERS:
-            run_scenario(scenario, controller=controller, cache=cache)  # warm caches
-            rows[controller] = [run_scenario(scenario, controller=controller, cache=cache)
-                                for _ in range(args.repeats)]
+        for row, controller, world in runs:
+            run_scenario(world, controller=controller, cache=cache)  # warm caches
+            rows[row] = [run_scenario(world, controller=controller, cache=cache)
+                         for _ in range(args.repeats)]
         floor = statistics.median(r.kpis.real_time_factor for r in rows[FLOOR])
         for controller, results in rows.items():
             rtf = [r.kpis.real_time_factor for r in results]
