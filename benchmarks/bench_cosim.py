@@ -1,11 +1,12 @@
 """End-to-end speed of the co-simulation: real-time factor and where the time goes.
 
 Runs paper case 1 without traffic and with dense target-lane traffic, each with the ego driven
-by planner + MPC (``bezier-variable``, ``quintic``; in traffic also the Bezier closed loop) and, as the floor measured in the same run,
-by SUMO's own models (``sumo-sl2015``: the same world, sublane model on; ``sumo-lc2013``: no
-sublane model, a cheaper SUMO step). Every run simulates a fixed stretch (the lane change, then
-straight driving: ``record_after`` is raised so the run does not stop at completion). The MPC's
-QP data are compiled first (``SUMO_LC_MPC_COMPILE=now``), as every run after the first does.
+by planner + MPC (``bezier-variable``, ``quintic``; in traffic also the Bezier closed loop)
+and, as the floor measured in the same run, by SUMO's own models (``sumo-sl2015``: the same
+world, sublane model on; ``sumo-lc2013``: no sublane model, a cheaper SUMO step). Every run
+simulates a fixed stretch (the lane change, then straight driving: ``record_after`` is raised
+so the run does not stop at completion). The MPC's QP data are compiled first
+(``SUMO_LC_MPC_COMPILE=now``), as every run after the first does.
 
     python benchmarks/bench_cosim.py [--repeats 3] [--duration 20]
 
