@@ -48,6 +48,12 @@ VETO = "veto"
 """The ``monitor_decisions`` key counting changes planned but not started (:meth:`~
 BezierController.vet`; the monitor's own decisions are :class:`~sumo_lc.controllers.monitor.
 Decision` values)."""
+START_MARGIN_M = 5.0
+"""A change starts only with this much to spare over the RSS distance of the vehicles behind
+(:attr:`~sumo_lc.controllers.monitor.MonitorVerdict.behind_margin_m`) [m]; it is cancelled
+once that margin is negative. The band between the two keeps the tracked follower's
+acceleration estimate (a few tenths of m/s^2 either way, which over a 2 s prediction moves
+its RSS distance by several metres) from cancelling a change the period after it started."""
 MIN_CLOSING_SPEED_MPS = 0.5
 """A change behind a leader the ego already matches in speed is planned as if closing this fast:
 the method needs v0 > vf, and the path depends on vf only through kd."""
@@ -115,8 +121,9 @@ class BezierController(TriggeredLaneChange):
 
     def vet(self, observation: Observation, reference: Trajectory) -> str:
         """In the closed loop, the safety monitor's refusal of a change it would cancel at
-        once (a target-lane vehicle too close for RSS before the crossing): the ego keeps its
-        lane and plans again, instead of starting and turning back."""
+        once (a target-lane vehicle too close for RSS before the crossing), or whose margin
+        over the RSS distance of the vehicles behind is under :data:`START_MARGIN_M`: the ego
+        keeps its lane and plans again, instead of starting and turning back."""
         if self.replan_period_s <= 0:
             return ""
         verdict = monitor.check(reference, observation.time_s, observation.ego,
@@ -124,10 +131,15 @@ class BezierController(TriggeredLaneChange):
                                 self.setup.lane_width_m, self.setup.scenario.monitor,
                                 end_s=lateral_move_end_s(reference, self.setup.lane_width_m),
                                 leader_margin_m=self.config.min_reserved_distance)
-        if verdict.decision is not monitor.Decision.CANCEL:
-            return ""
-        self._vetoes += 1
-        return f"not started, the monitor would cancel it: {verdict.reason}"
+        if verdict.decision is monitor.Decision.CANCEL:
+            self._vetoes += 1
+            return f"not started, the monitor would cancel it: {verdict.reason}"
+        if verdict.behind_margin_m < START_MARGIN_M:
+            self._vetoes += 1
+            return (f"not started, {verdict.behind_margin_m:.1f} m above the follower's RSS "
+                    f"distance, less than the {START_MARGIN_M:g} m a start needs: "
+                    f"{verdict.reason}")
+        return ""
 
     def _entry_speed(self, obs: Observation) -> float:
         """The speed to enter the target lane at (:func:`~sumo_lc.controllers.tactical.

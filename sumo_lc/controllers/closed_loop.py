@@ -39,7 +39,7 @@ import numpy as np
 
 from sumo_lc.config.sections import MonitorConfig
 from sumo_lc.controllers import monitor
-from sumo_lc.controllers.interface import Neighbour, Observation, Phase
+from sumo_lc.controllers.interface import Neighbour, Observation, Phase, Surroundings
 from sumo_lc.controllers.lane_change import lateral_move_end_s
 from sumo_lc.controllers.monitor import Decision, MonitorVerdict
 from sumo_lc.controllers.references import placed_at, retimed, stop_on_path
@@ -252,7 +252,9 @@ class ChangeSupervisor:
         """The monitor on ``reference`` until its move to ``target_y_m`` (default the
         current target) ends."""
         target = self.target_y_m if target_y_m is None else target_y_m
-        return monitor.check(reference, obs.time_s, obs.ego, obs.surroundings, accelerations,
+        seen = (with_origin_leader(obs.surroundings, self.lane_width_m)
+                if self.mode is Mode.CANCEL else obs.surroundings)
+        return monitor.check(reference, obs.time_s, obs.ego, seen, accelerations,
                              self.lane_width_m, self.config,
                              end_s=lateral_move_end_s(reference, target),
                              leader_margin_m=self.leader_margin_m)
@@ -287,7 +289,9 @@ class ChangeSupervisor:
         """The options of :meth:`_least_bad`, each checked by the monitor over its horizon."""
         options: list[ChangeOption] = []
         candidate = self._planned(obs, 0.0, None, None)
-        leader = obs.surroundings.leader
+        returning = dataclasses.replace(
+            obs, surroundings=with_origin_leader(obs.surroundings, self.lane_width_m))
+        leader = returning.surroundings.leader
         if candidate is not None:
             returned, plan = candidate
             for name, decel in (("cancel", SPEED_ADAPTATION_DECEL_MPS2),
@@ -296,7 +300,8 @@ class ChangeSupervisor:
                              if leader is not None
                              and leader.speed_mps < float(returned.speed_mps[0]) else returned)
                 options.append(ChangeOption(name, Mode.CANCEL, reference, plan,
-                                       self._margin(reference, obs, accelerations, math.inf)))
+                                            self._margin(reference, returning, accelerations,
+                                                         math.inf)))
         need, limit = self._follower_need(obs)
         options.append(ChangeOption("abort", Mode.ABORT, self.reference, self.plan,
                                self._margin(self.reference, obs, accelerations, self.end_s),
@@ -432,6 +437,17 @@ def choose_option(options: list[ChangeOption]) -> ChangeOption:
     allowed = [o for o in options if o.feasible] or options
     best = max(o.margin_m for o in allowed)
     return next(o for o in allowed if o.margin_m >= best - MARGIN_TIE_M)
+
+
+def with_origin_leader(surroundings: Surroundings, lane_width_m: float) -> Surroundings:
+    """``surroundings`` with the origin lane's leader in the ``leader`` slot. Perception fills
+    that slot only while the ego's footprint overlaps the leader's across the road; a return to
+    the origin lane (a cancel) goes back behind the vehicle ahead in that lane, so its speed
+    and its checks must see it even from beside it."""
+    if surroundings.leader is not None:
+        return surroundings
+    ahead = surroundings.leader_in(0, lane_width_m)
+    return surroundings if ahead is None else dataclasses.replace(surroundings, leader=ahead)
 
 
 def _neighbour(obs: Observation, veh_id: str) -> Neighbour | None:

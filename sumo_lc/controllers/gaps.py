@@ -33,9 +33,16 @@ import dataclasses
 import enum
 import math
 
+import numpy as np
+
 from sumo_lc.config.sections import MonitorConfig
 from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
-from sumo_lc.controllers.monitor import follower_min_brake_mps2, rss_safe_distance_m
+from sumo_lc.controllers.monitor import (
+    follower_min_brake_mps2,
+    responding_speed_mps,
+    rss_safe_distance_m,
+    travelled_m,
+)
 
 TARGET_LANE = 1
 HORIZON_S = 15.0
@@ -47,8 +54,12 @@ RESPONSE_S = 1.0
 """The follower's response time in the fitting distance [s] (SUMO's default tau)."""
 STANDSTILL_GAP_M = 2.5
 """The follower's standstill gap (SUMO's default minGap) [m]."""
+ENTRY_FRACTION = 1.0 / 3.0
+"""The part of a change after which the ego's footprint is in the target lane [-] (a quintic
+or Bezier move across 3.2 m by a 1.8 m wide car first touches the line at about a third)."""
 LEAD_TIME_GAP_S = 1.0
-"""The time gap the ego keeps behind the gap's leader [s]."""
+"""At least this times the closing speed is kept to the gap's leader [s]
+(:func:`leader_distance_m`)."""
 BRAKING_WEIGHT_S = 2.0
 SPEED_WEIGHT_S = 0.1
 SWITCH_MARGIN_S = 1.0
@@ -120,40 +131,71 @@ def enumerate_gaps(surroundings: Surroundings, lane_width_m: float) -> list[Gap]
 class FitModel:
     """What a gap must offer behind the ego: the monitor's RSS settings (the follower's b_min
     its vType decel, :func:`~sumo_lc.controllers.monitor.follower_min_brake_mps2`), the
-    change's expected duration [s] and the ego's acceleration while entering [m/s^2]."""
+    change's expected duration [s], the ego's acceleration while entering [m/s^2] and the
+    time gap gap acceptance asks of the gap's leader [s]."""
 
     monitor: MonitorConfig = dataclasses.field(default_factory=MonitorConfig)
     change_s: float = 4.0
     entry_accel_mps2: float = 2.0
+    lead_time_gap_s: float = 0.0
+    """The time gap at the ego's speed to keep to the gap's leader [s]: gap acceptance's
+    ``simulation.min_time_gap_lead`` when it is on (the chosen gap must pass it), else 0."""
 
 
 def follower_distance_m(follower: Neighbour, ego_speed_mps: float, model: FitModel) -> float:
-    """The gap [m] behind the ego that a start needs now so that the follower is still at the
-    monitor's RSS distance when the change ends: the RSS distance then (the ego
-    ``model.change_s`` later, faster by ``entry_accel_mps2`` times that) plus what the follower
-    gains on the ego meanwhile, and at least a comfortable stop
-    (s0 + v_f rho + (v_f - v_e)^2 / (2 b_comfort))."""
-    t, a = model.change_s, model.entry_accel_mps2
-    v_f = follower.speed_mps
-    v_end = ego_speed_mps + a * t
-    rss = rss_safe_distance_m(v_f, v_end, model.monitor,
+    """The gap [m] behind the ego that a start needs now so that the monitor accepts the
+    change against ``follower`` (its model, :func:`~sumo_lc.controllers.monitor.check`): the
+    ego accelerating at ``entry_accel_mps2`` for ``model.change_s``, its footprint in the
+    follower's lane from :data:`ENTRY_FRACTION` of the change on, the follower at constant
+    speed until ``monitor.response_time`` after that and then responding
+    (:func:`~sumo_lc.controllers.monitor.responding_speed_mps`); from the entry on it must
+    stay at the RSS distance (its b_min its vType decel) and at least
+    :data:`STANDSTILL_GAP_M`. And at least a comfortable stop behind the accelerating ego,
+    s0 + v_f rho + (v_f - v_e)^2 / (2 (b_comfort + a)), so that the follower needs no more
+    than :data:`COMFORT_DECEL_MPS2` (:func:`imposed_decel_mps2`)."""
+    t_end, a = model.change_s, model.entry_accel_mps2
+    v_f, v_e = follower.speed_mps, ego_speed_mps
+    entry_s = ENTRY_FRACTION * t_end
+    after = np.union1d(np.linspace(0.0, t_end, int(math.ceil(t_end / 0.1)) + 1), [entry_s])
+    ego_speed = v_e + a * after
+    follower_speed = responding_speed_mps(np.full_like(after, v_f), ego_speed, after,
+                                          entry_s + model.monitor.response_time)
+    closing_travel = travelled_m(follower_speed, after) - (v_e * after + 0.5 * a * after ** 2)
+    rss = rss_safe_distance_m(follower_speed, ego_speed, model.monitor,
                               follower_min_brake_mps2(follower, model.monitor))
-    gained = max((v_f - ego_speed_mps) * t - 0.5 * a * t * t, 0.0)
-    closing = max(v_f - ego_speed_mps, 0.0)
+    need = np.maximum(rss, STANDSTILL_GAP_M) + closing_travel
+    entered = after >= entry_s - 1e-9
+    closing = max(v_f - v_e, 0.0)
     comfortable = (STANDSTILL_GAP_M + v_f * RESPONSE_S
-                   + closing * closing / (2.0 * COMFORT_DECEL_MPS2))
-    return max(float(rss) + gained, comfortable)
+                   + closing * closing / (2.0 * (COMFORT_DECEL_MPS2 + a)))
+    return max(float(need[entered].max()), comfortable)
 
 
-def imposed_decel_mps2(follower_speed_mps: float, ego_speed_mps: float, gap_m: float) -> float:
+def leader_distance_m(leader: Neighbour, ego_speed_mps: float, model: FitModel) -> float:
+    """The gap [m] a start needs ahead of the ego to the gap's leader: the monitor's RSS
+    distance of the ego behind it (b_min, b_max from ``[monitor]``) at their speeds now, and
+    at least :data:`LEAD_TIME_GAP_S` times the closing speed, ``model.lead_time_gap_s`` times
+    the ego's speed and :data:`STANDSTILL_GAP_M`. Without gap acceptance a leader faster than
+    the ego pulls away and needs little: a time gap at the ego's own speed would refuse a gap
+    whose leader is leaving."""
+    rss = float(rss_safe_distance_m(ego_speed_mps, leader.speed_mps, model.monitor))
+    closing = max(ego_speed_mps - leader.speed_mps, 0.0)
+    return max(rss, LEAD_TIME_GAP_S * closing, model.lead_time_gap_s * ego_speed_mps,
+               STANDSTILL_GAP_M)
+
+
+def imposed_decel_mps2(follower_speed_mps: float, ego_speed_mps: float, gap_m: float,
+                       ego_accel_mps2: float = 0.0) -> float:
     """The constant braking [m/s^2] a follower at ``gap_m`` behind the ego needs to come down
-    to the ego's speed after its response, :data:`STANDSTILL_GAP_M` behind it (0 when not
-    closing; inf when the room is gone)."""
+    to the ego's speed after its response, :data:`STANDSTILL_GAP_M` behind it, while the ego
+    accelerates at ``ego_accel_mps2`` (0 when not closing; inf when the room is gone)."""
     closing = follower_speed_mps - ego_speed_mps
     if closing <= 0.0:
         return 0.0
     room = gap_m - STANDSTILL_GAP_M - closing * RESPONSE_S
-    return math.inf if room <= 0.0 else closing * closing / (2.0 * room)
+    if room <= 0.0:
+        return math.inf
+    return max(closing * closing / (2.0 * room) - ego_accel_mps2, 0.0)
 
 
 def _fit_interval(offset_m: float, rate_mps: float, horizon_s: float) -> tuple[float, float]:
@@ -181,7 +223,7 @@ def predict_gap(gap: Gap, ego: EgoBody, model: FitModel,
     if gap.leader is not None:
         lead = gap.leader
         rear = lead.front_x_m - lead.length_m * math.cos(lead.yaw_rad)
-        lo, hi = _fit_interval(rear - ego.front_x_m - LEAD_TIME_GAP_S * v_e,
+        lo, hi = _fit_interval(rear - ego.front_x_m - leader_distance_m(lead, v_e, model),
                                lead.speed_mps - v_e, horizon_s)
         low, high = max(low, lo), min(high, hi)
     return low if low <= high else math.inf
@@ -200,7 +242,8 @@ def option_for(gap: Gap, ego: EgoBody, model: FitModel,
     if gap.follower is not None:
         f = gap.follower
         gap_then = ego.rear_x_m - f.front_x_m + (ego.speed_mps - f.speed_mps) * align
-        imposed = imposed_decel_mps2(f.speed_mps, ego.speed_mps, gap_then)
+        imposed = imposed_decel_mps2(f.speed_mps, ego.speed_mps, gap_then,
+                                     model.entry_accel_mps2)
     if imposed > COMFORT_DECEL_MPS2 + 1e-9:
         return GapOption(gap, align, imposed, speed_change, math.inf,
                          Rejection.FOLLOWER_BRAKING)
@@ -242,7 +285,8 @@ def alignment_accel_mps2(option: GapOption, ego: EgoBody, model: FitModel) -> fl
     rear_bound = (gap.follower.front_x_m + follower_distance_m(gap.follower, ego.speed_mps,
                                                                model)
                   if gap.follower is not None else None)
-    front_bound = (gap.leader.front_x_m - gap.leader.length_m - LEAD_TIME_GAP_S * ego.speed_mps
+    front_bound = (gap.leader.front_x_m - gap.leader.length_m
+                   - leader_distance_m(gap.leader, ego.speed_mps, model)
                    if gap.leader is not None else None)
     if rear_bound is not None and front_bound is not None:
         target_x = 0.5 * (rear_bound + ego.length_m + front_bound)

@@ -125,7 +125,8 @@ class TriggeredLaneChange:
         self._gaps_seen: set[str] = set()
         self.gap_rechoices = 0
         self.fit_model = FitModel(scenario.monitor, EXPECTED_LANE_CHANGE_S,
-                                  scenario.planner.ax_max)
+                                  scenario.planner.ax_max,
+                                  sim.min_time_gap_lead if sim.gap_acceptance else 0.0)
         self._failure: InfeasiblePlanError | None = None
         self._next_attempt_s = -math.inf
         self._triggered = False

@@ -78,6 +78,25 @@ and distances are smooth in time, and 0.1 s keeps an 8 s horizon at 81 samples."
 _REFERENCE_COLUMNS = ("x_m", "y_m", "heading_rad", "speed_mps")
 
 
+FOLLOWER_RESPONSE_DECEL_MPS2 = 2.0
+"""How a vehicle behind the ego is predicted to respond once the ego is in its lane [m/s^2]:
+from ``monitor.response_time`` after it first shares a lane with the ego (now, if it already
+does) it brakes at this rate, down to the ego's speed (:func:`responding_speed_mps`). The
+new follower of a lane change adapts to the ego as MOBIL's safe-braking criterion assumes
+(its braking at most b_safe); 2 m/s^2 is SUMO's default vType ``accel`` and under the 3 m/s^2
+a chosen gap may ask of its follower. RSS is then required at every sample of that
+responding motion: at entry the follower is an RSS distance behind, and the braking it then
+applies keeps it one (so it could still stop at its b_min behind the ego braking at b_max)."""
+BEHIND_ACCEL_DEADBAND_MPS2 = 1.0
+"""A vehicle behind the ego is predicted at constant speed until it responds unless its
+tracked acceleration is at least this [m/s^2]: its braking is never counted on before its
+response (the tracker's estimate of a new track swings by more than 1 m/s^2 either way), and
+SUMO's drivers dawdle (their speed lowered at random every 0.1 s action step), so that the
+estimate of a car keeping its speed swings by about +-0.7 m/s^2; held constant over the 2 s
+before a follower responds, that would move the RSS distance of a follower at 28 m/s by
++-8 m from one period to the next and cancel a change the period after it started. RSS's
+a_accel during rho covers the follower's acceleration below the deadband; one accelerating
+harder is predicted doing so."""
 CUT_IN_LATERAL_SPEED_MPS = 0.6
 """A vehicle in range whose tracked lateral speed is at least this [m/s] is predicted moving
 sideways (a cut-in), one lane width at most, and checked like the three neighbours."""
@@ -162,6 +181,9 @@ class MonitorVerdict:
     """The worst predicted margin over every neighbour and sample where it shares a lane with
     the ego: gap minus required distance [m] (negative in a conflict; inf: nobody shares a
     lane). What the closed loop compares its options by."""
+    behind_margin_m: float = math.inf
+    """The same over the vehicles behind the ego alone (the target-lane follower, a vehicle
+    moving in behind) [m]: what a change must have to spare before it starts."""
 
 
 # ------------------------------------------------------------------------------ the maths
@@ -218,6 +240,26 @@ def predict_travel_m(speed_mps: ArrayLike, accel_mps2: ArrayLike,
         stop_s = np.where(braking, v / np.where(braking, -a, 1.0), np.inf)
     t = np.minimum(np.asarray(after_s, dtype=float), stop_s)
     return v * t + 0.5 * a * t * t
+
+
+def responding_speed_mps(free_speed_mps: ArrayLike, ego_speed_mps: ArrayLike,
+                         after_s: ArrayLike, respond_after_s: ArrayLike,
+                         decel_mps2: float = FOLLOWER_RESPONSE_DECEL_MPS2) -> np.ndarray:
+    """Speed of a vehicle behind the ego that responds to it [m/s]: its free prediction
+    ``free_speed_mps`` until ``respond_after_s``, then braking at ``decel_mps2`` but never
+    below the ego's speed then (nor above its free speed). Arrays broadcast."""
+    free = np.asarray(free_speed_mps, dtype=float)
+    braked = free - decel_mps2 * np.maximum(np.asarray(after_s, dtype=float)
+                                            - np.asarray(respond_after_s, dtype=float), 0.0)
+    return np.maximum(braked, np.minimum(free, np.asarray(ego_speed_mps, dtype=float)))
+
+
+def travelled_m(speed_mps: np.ndarray, after_s: np.ndarray) -> np.ndarray:
+    """Distance covered from ``after_s[0]`` at the sampled speeds (trapezoids along the last
+    axis) [m]."""
+    steps = 0.5 * (speed_mps[..., 1:] + speed_mps[..., :-1]) * np.diff(after_s)
+    return np.concatenate([np.zeros(speed_mps.shape[:-1] + (1,)), np.cumsum(steps, axis=-1)],
+                          axis=-1)
 
 
 def predict_front_x(neighbour: Neighbour, accel_mps2: float, after_s: ArrayLike) -> np.ndarray:
@@ -521,6 +563,9 @@ def _worst_margins(facts: list[_NeighbourNow], reference: Trajectory, ego: EgoBo
     ahead, front0, long_len, speed0, accel, y0, reach, vy, b_min = np.array(
         rows, dtype=float).T[:, :, np.newaxis]
     after = times - now_s
+    # a vehicle behind: its braking is not counted on before it responds, and one keeping its
+    # speed up to the dawdling of SUMO's drivers keeps it
+    accel = np.where((ahead < 0.5) & (accel < BEHIND_ACCEL_DEADBAND_MPS2), 0.0, accel)
     # a vehicle moving sideways keeps moving, one lane width at most (a cut-in), the others
     # keep their lateral position
     with np.errstate(divide="ignore"):
@@ -528,16 +573,23 @@ def _worst_margins(facts: list[_NeighbourNow], reference: Trajectory, ego: EgoBo
     y_o = y0 + vy * np.minimum(after, move_s)
     first_o = np.floor((y_o - reach) / w - 0.5) + 1.0
     last_o = np.ceil((y_o + reach) / w + 0.5) - 1.0
-    travel = predict_travel_m(speed0, accel, after)
-    speed_o = np.maximum(speed0 + accel * after, 0.0)
-    front_o = front0 + travel
+    shares = np.maximum(first_o, first_e) <= np.minimum(last_o, last_e)
     is_ahead = ahead > 0.5
+    speed_o = np.maximum(speed0 + accel * after, 0.0)
+    travel = predict_travel_m(speed0, accel, after)
+    # a vehicle behind responds once it shares a lane with the ego (the new follower brakes)
+    first_shared = np.where(shares.any(axis=1, keepdims=True),
+                            after[np.argmax(shares, axis=1)][:, np.newaxis], np.inf)
+    responding = responding_speed_mps(speed_o, speed, after,
+                                      first_shared + config.response_time)
+    speed_o = np.where(is_ahead, speed_o, responding)
+    travel = np.where(is_ahead, travel, travelled_m(responding, after))
+    front_o = front0 + travel
     gap = np.where(is_ahead, front_o - long_len - front_e, rear_e - front_o)
     required = rss_safe_distance_m(np.where(is_ahead, speed, speed_o),
                                    np.where(is_ahead, speed_o, speed), config, b_min)
     is_leader = np.array([f.role is Role.LEADER for f in facts])[:, np.newaxis]
     required = np.where(is_leader, leader_margin_m, required)
-    shares = np.maximum(first_o, first_e) <= np.minimum(last_o, last_e)
     margin = np.where(shares, gap - required, np.inf)
     at = np.argmin(margin, axis=1)
     worst = margin[np.arange(len(facts)), at].tolist()
@@ -673,13 +725,14 @@ def check(
     unescaped = {f.neighbour.veh_id for f, m in zip(facts, worst, strict=True)
                  if m.margin_m < 0.0}
     emergencies = [e for e in emergencies if e.conflict.veh_id in unescaped]
-    margin = min(m.margin_m for m in worst)
+    margins = {"margin_m": min(m.margin_m for m in worst),
+               "behind_margin_m": min((m.margin_m for f, m in zip(facts, worst, strict=True)
+                                       if not f.role.ahead), default=math.inf)}
     if emergencies:
-        return dataclasses.replace(_emergency_verdict(emergencies, ego, config),
-                                   margin_m=margin)
+        return dataclasses.replace(_emergency_verdict(emergencies, ego, config), **margins)
     crossed = ego.y_m >= 0.5 * lane_width_m
     conflicts = _rss_conflicts(facts, worst, crossed)
     if not conflicts.found:
         return dataclasses.replace(_clear_verdict(facts, conflicts.closest, float(times[-1])),
-                                   margin_m=margin)
-    return dataclasses.replace(_conflict_verdict(conflicts.found, crossed), margin_m=margin)
+                                   **margins)
+    return dataclasses.replace(_conflict_verdict(conflicts.found, crossed), **margins)

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from sumo_lc.config.sections import MonitorConfig
 from sumo_lc.controllers.bezier import BezierVariable
-from sumo_lc.controllers.closed_loop import ChangeSupervisor
+from sumo_lc.controllers.closed_loop import ChangeSupervisor, with_origin_leader
 from sumo_lc.controllers.interface import (
     EgoBody,
     Neighbour,
@@ -284,3 +284,21 @@ def test_the_joint_never_moves_later_when_a_replan_is_adopted():
     supervisor.step(observe(20))  # one without collision avoidance: the joint is now
     assert supervisor.stats().replans == 2
     assert supervisor.collision_avoidance_end_s == pytest.approx(0.4)
+
+
+def _car(veh_id: str, gap_m: float, y_m: float, ahead: bool = True) -> Neighbour:
+    front = 100.0 + 2.5 + gap_m + 4.6 if ahead else 100.0 - 2.1 - gap_m
+    return Neighbour(veh_id, gap_m, 8.3, front, False, front - 2.3, y_m, 0.0, 4.6, 1.8, ahead)
+
+
+def test_a_return_to_the_origin_lane_sees_its_leader_from_beside_it():
+    # the ego is beside its leader (perception leaves the leader slot empty): a cancel goes
+    # back behind it, so the return's speed and checks must see it
+    slow = _car("L", 12.0, 0.0)
+    other = _car("T", 40.0, W)
+    beside = Surroundings(None, other, None, None, (slow, other))
+    seen = with_origin_leader(beside, W)
+    assert seen.leader is slow and seen.target_leader is other
+    assert with_origin_leader(seen, W) is seen  # a leader in the slot stays
+    empty = Surroundings(None, other, None, None, (other,))
+    assert with_origin_leader(empty, W) is empty

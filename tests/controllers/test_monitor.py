@@ -22,7 +22,9 @@ from sumo_lc.controllers.monitor import (
     predict_front_x,
     predict_speed_mps,
     predict_travel_m,
+    responding_speed_mps,
     rss_safe_distance_m,
+    travelled_m,
 )
 from sumo_lc.controllers.references import keep_lane_reference, placed_at
 from sumo_lc.errors import ScenarioError
@@ -301,3 +303,59 @@ def test_a_replan_period_of_one_control_period_is_accepted() -> None:
     scenario = load_scenario("case1_72kmh", ["planner.replan_period=0.02",
                                              "monitor.max_brake=8.8"])
     assert scenario.planner.replan_period == 0.02
+
+
+# ------------------------------------------------------------------------------ the new follower
+
+
+@given(free=speeds, ego=speeds, after=st.floats(0.0, 10.0), respond=st.floats(0.0, 5.0),
+       decel=st.floats(0.5, 6.0))
+@settings(max_examples=100, deadline=None)
+def test_a_responding_follower_brakes_after_its_response_down_to_the_ego_speed(
+        free, ego, after, respond, decel) -> None:
+    speed = float(responding_speed_mps(free, ego, after, respond, decel))
+    assert min(free, ego) - 1e-9 <= speed <= free + 1e-9
+    if after <= respond:
+        assert speed == pytest.approx(free)
+    else:  # closed form: braking at decel since respond, floored at the ego's speed
+        assert speed == pytest.approx(max(free - decel * (after - respond), min(free, ego)))
+
+
+def test_travel_of_sampled_speeds_is_exact_for_constant_braking() -> None:
+    after = np.linspace(0.0, 3.0, 31)
+    speed = 30.0 - 2.0 * after
+    assert travelled_m(speed[np.newaxis, :], after)[0, -1] == pytest.approx(
+        30.0 * 3.0 - 0.5 * 2.0 * 9.0)
+
+
+def test_a_fast_follower_far_enough_at_entry_is_safe_because_it_responds() -> None:
+    # a follower at 28 m/s 110 m behind the ego at 20 m/s: held at constant speed it would be
+    # inside its RSS distance at the end of the 4 s change; it brakes once the ego is in its
+    # lane (FOLLOWER_RESPONSE_DECEL_MPS2 after its response), and RSS holds at entry and after
+    ego = ego_on(CHANGE, START_S)
+    gap_m = 110.0
+    assert gap_m - (28.0 - 20.0) * DURATION_S < rss_safe_distance_m(28.0, 20.0, CONFIG)
+    sur = Surroundings(None, None, behind(ego, "F", gap_m, 28.0), None)
+    calm = check(CHANGE, START_S, ego, sur, {}, W, CONFIG, end_s=END_S)
+    assert calm.decision is Decision.CONTINUE, calm.reason
+    assert 0.0 <= calm.behind_margin_m == calm.margin_m < math.inf
+    # too close at entry: the change is cancelled before the crossing
+    close = Surroundings(None, None, behind(ego, "F", 90.0, 28.0), None)
+    near = check(CHANGE, START_S, ego, close, {}, W, CONFIG, end_s=END_S)
+    assert near.decision is Decision.CANCEL and near.behind_margin_m < 0.0
+
+
+def test_the_follower_acceleration_estimate_below_the_deadband_is_not_extrapolated() -> None:
+    ego = ego_on(CHANGE, START_S)
+    sur = Surroundings(None, None, behind(ego, "F", 45.0, 28.0), None)
+
+    def margin(accel: float) -> float:
+        return check(CHANGE, START_S, ego, sur, {"F": accel}, W, CONFIG,
+                     end_s=END_S).behind_margin_m
+
+    steady = margin(0.0)
+    # dawdling noise either way, and braking it has not yet shown to be a response, count as 0
+    assert margin(0.7) == pytest.approx(steady) and margin(-0.7) == pytest.approx(steady)
+    assert margin(-3.0) == pytest.approx(steady)
+    # a follower really accelerating is predicted doing so
+    assert margin(2.0) < steady - 1.0

@@ -206,9 +206,28 @@ def test_a_gap_fits_exactly_when_its_follower_is_far_enough_behind(gap_m, v_f, v
             align == math.inf)
     else:
         assert align == math.inf
-    # a gap that fits never asks its follower for more than comfortable braking
+    # a gap that fits never asks its follower for more than comfortable braking behind the
+    # ego accelerating into the lane
     if align == 0.0:
-        assert gaps.imposed_decel_mps2(v_f, v_e, gap_m) <= gaps.COMFORT_DECEL_MPS2 + 1e-9
+        assert gaps.imposed_decel_mps2(v_f, v_e, gap_m, model.entry_accel_mps2) <= (
+            gaps.COMFORT_DECEL_MPS2 + 1e-9)
+
+
+@given(v_f=st.floats(5.0, 40.0), v_e=st.floats(2.0, 35.0))
+@settings(max_examples=60, deadline=None)
+def test_the_fitting_distance_holds_rss_from_the_entry_on_against_a_responding_follower(
+        v_f, v_e):
+    model = gaps.FitModel()
+    follower = _lane1("f", EGO.rear_x_m - 50.0, v_f)
+    need = gaps.follower_distance_m(follower, v_e, model)
+    # at the entry the follower, at constant speed so far, is at least its RSS distance back
+    t_in = gaps.ENTRY_FRACTION * model.change_s
+    a = model.entry_accel_mps2
+    gap_in = need - (v_f - v_e) * t_in + 0.5 * a * t_in * t_in
+    rss_in = monitor.rss_safe_distance_m(v_f, v_e + a * t_in, model.monitor,
+                                         monitor.follower_min_brake_mps2(follower,
+                                                                         model.monitor))
+    assert gap_in >= rss_in - 1e-6
 
 
 def test_the_cheapest_gap_is_chosen_kept_with_hysteresis_and_a_change_has_a_reason():
