@@ -7,14 +7,16 @@ While the ego wishes to change lane (the closed loop's Bezier controllers), ever
 2. **Predict** (:func:`predict_gap`): each vehicle at constant speed; the ego at its speed in
    its own lane. The gap *fits* the ego at time t when the ego's rear is at least the
    follower's required distance ahead of the follower's front and the ego's front at least
-   the leader's time gap behind the leader's rear; the follower's required distance
-   (:func:`follower_distance_m`) is what the monitor will ask at the end of the change (its
-   RSS distance, plus what the follower gains meanwhile), and at least a comfortable stop
-   behind the ego at :data:`COMFORT_DECEL_MPS2`. The **alignment time** is the first t in
+   the leader's required distance behind the leader's rear (:func:`leader_distance_m`: the
+   monitor's RSS distance, gap acceptance's time gap when it is on); the follower's required
+   distance (:func:`follower_distance_m`) is what the monitor will ask from the moment the
+   ego enters its lane (its RSS distance then and after, the follower braking once the ego is
+   in its lane, plus what it gains before), and at least a comfortable stop behind the ego
+   accelerating into the lane at :data:`COMFORT_DECEL_MPS2`. The **alignment time** is the first t in
    [0, :data:`HORIZON_S`] at which it fits (linear in t at constant speeds: solved exactly).
 3. **Filter** (:func:`option_for`): a gap that never fits within the horizon is rejected
    (:class:`Rejection`); so is one whose follower would need more than the comfortable
-   braking if the ego entered now at its speed while the gap is alongside.
+   braking if the ego entered now at its speed, accelerating, while the gap is alongside.
 4. **Rank** (:func:`choose`): cost = alignment time [s] + :data:`BRAKING_WEIGHT_S` times the
    braking imposed on the follower at alignment [m/s^2] + :data:`SPEED_WEIGHT_S` times the
    speed change the ego needs to match the gap; the cheapest is chosen, with hysteresis: the
@@ -156,7 +158,7 @@ def follower_distance_m(follower: Neighbour, ego_speed_mps: float, model: FitMod
     t_end, a = model.change_s, model.entry_accel_mps2
     v_f, v_e = follower.speed_mps, ego_speed_mps
     entry_s = ENTRY_FRACTION * t_end
-    after = np.union1d(np.linspace(0.0, t_end, int(math.ceil(t_end / 0.1)) + 1), [entry_s])
+    after = np.union1d(np.linspace(0.0, t_end, math.ceil(t_end / 0.1) + 1), [entry_s])
     ego_speed = v_e + a * after
     follower_speed = responding_speed_mps(np.full_like(after, v_f), ego_speed, after,
                                           entry_s + model.monitor.response_time)

@@ -19,7 +19,13 @@ on the simulation clock. Pure functions plus the one small estimator; no SUMO, n
 What is modelled:
 
 * **Prediction.** Each other vehicle at constant acceleration (the estimator's), never
-  reversing (its speed floors at 0), keeping its lateral position unless the tracker sees it
+  reversing (its speed floors at 0); a vehicle behind the ego at constant speed unless it is
+  accelerating by at least :data:`BEHIND_ACCEL_DEADBAND_MPS2`, and from
+  ``monitor.response_time`` after it first shares a lane with the ego **responding**: braking
+  at :data:`FOLLOWER_RESPONSE_DECEL_MPS2` down to the ego's speed (the new follower adapts to
+  the ego, as MOBIL's safe-braking criterion has it: :func:`responding_speed_mps`), so that
+  RSS is asked from the moment the ego enters its lane, not of a follower closing in blindly
+  to the end of the change; keeping its lateral position unless the tracker sees it
   moving sideways (lateral speed at least :data:`CUT_IN_LATERAL_SPEED_MPS`): then it moves on
   at that lateral speed for one lane width at most, so a cut-in is predicted from its lateral
   motion, not only once over the line; such a vehicle in range is checked even when it is
@@ -83,8 +89,8 @@ FOLLOWER_RESPONSE_DECEL_MPS2 = 2.0
 from ``monitor.response_time`` after it first shares a lane with the ego (now, if it already
 does) it brakes at this rate, down to the ego's speed (:func:`responding_speed_mps`). The
 new follower of a lane change adapts to the ego as MOBIL's safe-braking criterion assumes
-(its braking at most b_safe); 2 m/s^2 is SUMO's default vType ``accel`` and under the 3 m/s^2
-a chosen gap may ask of its follower. RSS is then required at every sample of that
+(its braking at most b_safe); 2 m/s^2 is well under the 3 m/s^2 a chosen gap may ask of its
+follower and the 4.5 m/s^2 of its vType's ``decel``. RSS is then required at every sample of that
 responding motion: at entry the follower is an RSS distance behind, and the braking it then
 applies keeps it one (so it could still stop at its b_min behind the ego braking at b_max)."""
 BEHIND_ACCEL_DEADBAND_MPS2 = 1.0
@@ -258,7 +264,7 @@ def travelled_m(speed_mps: np.ndarray, after_s: np.ndarray) -> np.ndarray:
     """Distance covered from ``after_s[0]`` at the sampled speeds (trapezoids along the last
     axis) [m]."""
     steps = 0.5 * (speed_mps[..., 1:] + speed_mps[..., :-1]) * np.diff(after_s)
-    return np.concatenate([np.zeros(speed_mps.shape[:-1] + (1,)), np.cumsum(steps, axis=-1)],
+    return np.concatenate([np.zeros((*speed_mps.shape[:-1], 1)), np.cumsum(steps, axis=-1)],
                           axis=-1)
 
 

@@ -302,3 +302,13 @@ def test_a_return_to_the_origin_lane_sees_its_leader_from_beside_it():
     assert with_origin_leader(seen, W) is seen  # a leader in the slot stays
     empty = Surroundings(None, other, None, None, (other,))
     assert with_origin_leader(empty, W) is empty
+
+
+@pytest.mark.slow
+def test_the_closed_loop_changes_lane_on_the_100_kmh_highway(run_case):
+    # a 28-31 m/s lane at 1200 veh/h beside a leader at 80 km/h: the closed loop finds a gap
+    # its follower keeps behind without emergency braking
+    k = run_case("highway_100kmh", "planner.replan_period=0.2", "simulation.fcd=false").kpis
+    assert k.outcome == Outcome.COMPLETED.value and k.collision_partner == ""
+    assert k.emergency_brakings_all == 0
+    assert k.max_decel_others_mps2 <= 3.0
