@@ -12,8 +12,9 @@ While the ego wishes to change lane (the closed loop's Bezier controllers), ever
    distance (:func:`follower_distance_m`) is what the monitor will ask from the moment the
    ego enters its lane (its RSS distance then and after, the follower braking once the ego is
    in its lane, plus what it gains before), and at least a comfortable stop behind the ego
-   accelerating into the lane at :data:`COMFORT_DECEL_MPS2`. The **alignment time** is the first t in
-   [0, :data:`HORIZON_S`] at which it fits (linear in t at constant speeds: solved exactly).
+   accelerating into the lane at :data:`COMFORT_DECEL_MPS2`. The **alignment time** is the
+   first t in [0, :data:`HORIZON_S`] at which it fits (linear in t at constant speeds: solved
+   exactly).
 3. **Filter** (:func:`option_for`): a gap that never fits within the horizon is rejected
    (:class:`Rejection`); so is one whose follower would need more than the comfortable
    braking if the ego entered now at its speed, accelerating, while the gap is alongside.
