@@ -100,7 +100,11 @@ def test_case_1_at_five_periods_of_latency_completes_compensated(run_case) -> No
 
 
 @pytest.mark.slow
-def test_case_1_at_five_periods_of_latency_times_out_uncompensated(run_case) -> None:
-    run = run_case("case1_72kmh", "perception.latency_steps=5",
-                   "controller.latency_compensation=false", "simulation.fcd=false")
-    assert run.kpis.outcome == "timeout"
+def test_case_1_at_five_periods_of_latency_fails_uncompensated(run_case) -> None:
+    """0.1 s of latency without compensation: the ego never settles in the target lane; it
+    swings until it leaves the road, with or without the disturbance observer."""
+    for offset_free in ("false", "true"):
+        run = run_case("case1_72kmh", "perception.latency_steps=5",
+                       "controller.latency_compensation=false", "simulation.fcd=false",
+                       f"controller.offset_free={offset_free}")
+        assert run.kpis.outcome == "off_road"

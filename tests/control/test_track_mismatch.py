@@ -1,5 +1,7 @@
 """The MPC's model is not the plant: the paper's case 1 tracked by the MPC built on the nominal
-vehicle, driving a plant with 30 % softer tyres and 20 % more mass (``sumo-lc track``'s path).
+vehicle, driving a plant with 30 % softer tyres and 20 % more mass (``sumo-lc track``'s path),
+here without the disturbance observer (``controller.offset_free = false``: the paper's MPC,
+which knows nothing of the mismatch; ``tests/control/test_offset_free.py`` has the observer).
 
 Measured (this code, both speed modes): lateral error RMS 2.38 / 2.49 cm and max 4.10 /
 4.25 cm (variable / constant speed), against 0.15 / 0.33 cm on the nominal plant; the bounds
@@ -24,7 +26,7 @@ MAX_BOUND_M = 0.07
 
 @pytest.fixture(scope="module")
 def runs() -> dict[str, dict[str, PlanTracking]]:
-    nominal = sumo_lc.load_scenario("case1_72kmh")
+    nominal = sumo_lc.load_scenario("case1_72kmh", ["controller.offset_free=false"])
     return {"nominal": track_on_plant(nominal),
             "mismatched": track_on_plant(nominal.with_overrides(MISMATCH))}
 

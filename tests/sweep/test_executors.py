@@ -126,7 +126,8 @@ def test_a_worker_that_dies_fails_its_job_only() -> None:
 
 
 SEEDS = "0-3"
-N_JOBS = 8
+N_JOBS = 12
+"""4 seeds x (the two controllers of TWO and sumo-lc2013's same-world partner, LC_PARTNER)."""
 
 
 def _cli_command(out: Path) -> list[str]:
