@@ -418,15 +418,21 @@ def main(argv: list[str] | None = None) -> int:
     ]
     logs = {}
     for name, ref in cases.items():
-        expected = None
+        # every lever gives the baseline's commands; the shipped steps, which also run the
+        # disturbance observer (controller.offset_free, on by default), give each other's
+        expected: dict[bool, list] = {}
         for label, make in levers:
             closed_loop(cfg, veh, ref, make())  # warm-up (first-call allocations)
-            log = closed_loop(cfg, veh, ref, make())
-            if expected is None:
-                expected = log.commands
+            ctrl = make()
+            log = closed_loop(cfg, veh, ref, ctrl)
+            shipped = not isinstance(ctrl, LeverStep) and cfg.offset_free
+            if not expected:
                 logs[name] = log
-            elif log.commands != expected:
-                raise AssertionError(f"{label}: other commands than the baseline ({name})")
+            if shipped not in expected:
+                expected[shipped] = log.commands
+            elif log.commands != expected[shipped]:
+                raise AssertionError(f"{label}: other commands than the "
+                                     f"{'shipped SX step' if shipped else 'baseline'} ({name})")
             rows.append(Row(f"{label}: QP call", name, log.solve))
             rows.append(Row(f"{label}: whole step()", name, log.step))
     for solver, ctrl in others.items():

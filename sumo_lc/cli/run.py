@@ -16,7 +16,6 @@ from sumo_lc.cosim.outputs import INCOMPLETE_MARKER
 from sumo_lc.cosim.run import run_scenario
 from sumo_lc.errors import InfeasiblePlanError, ScenarioError, SolverError, SumoLcError
 from sumo_lc.kpi.outcomes import Outcome
-from sumo_lc.plots.helper_process import FigureProcess
 
 RUN_FILES = ("timeseries.csv", "kpis.csv", "scenario.toml", "routes.rou.xml", "fcd.xml",
              "ssm.xml", "collisions.xml", "replay.sumocfg", "vtypes.add.xml", "sumo.log",
@@ -97,8 +96,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = args.out or _default_run_dir(scenario, controller)
     prepare_out_folder(out, keep=False)  # a file, read-only or /proc: one line, before the run
     marker = Path(out) / INCOMPLETE_MARKER
-    # imports matplotlib on the other core while the run simulates, then draws run.png
-    figure_process = None if args.no_figures else FigureProcess()
     try:
         Path(out).mkdir(parents=True, exist_ok=True)
         for name in RUN_FILES:  # a folder run into again: nothing of the last run stays
@@ -118,7 +115,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             from sumo_lc.plots.run import write_run_figures
 
             figures = write_run_figures(out, scenario, result.kpis, result.timeseries,
-                                        result.plan, beside=figure_process)
+                                        result.plan)
             print(f"figures: {', '.join(f.name for f in figures)}")
         marker.unlink()
     except OSError as err:  # a full disk, a folder removed under us
@@ -126,9 +123,6 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"{out}: cannot write the run folder ({err.strerror or err}"
             f"{': ' + str(err.filename) if err.filename else ''}); it is incomplete "
             f"({INCOMPLETE_MARKER} marks it)") from None
-    finally:
-        if figure_process is not None:
-            figure_process.close()
     if args.animate:  # matplotlib and ffmpeg only when asked for, after the numbers
         from sumo_lc.plots.animation import animate_run
 

@@ -731,14 +731,15 @@ def check(
     unescaped = {f.neighbour.veh_id for f, m in zip(facts, worst, strict=True)
                  if m.margin_m < 0.0}
     emergencies = [e for e in emergencies if e.conflict.veh_id in unescaped]
-    margins = {"margin_m": min(m.margin_m for m in worst),
-               "behind_margin_m": min((m.margin_m for f, m in zip(facts, worst, strict=True)
-                                       if not f.role.ahead), default=math.inf)}
-    if emergencies:
-        return dataclasses.replace(_emergency_verdict(emergencies, ego, config), **margins)
+    margin_m = min(m.margin_m for m in worst)
+    behind_margin_m = min((m.margin_m for f, m in zip(facts, worst, strict=True)
+                           if not f.role.ahead), default=math.inf)
     crossed = ego.y_m >= 0.5 * lane_width_m
     conflicts = _rss_conflicts(facts, worst, crossed)
-    if not conflicts.found:
-        return dataclasses.replace(_clear_verdict(facts, conflicts.closest, float(times[-1])),
-                                   **margins)
-    return dataclasses.replace(_conflict_verdict(conflicts.found, crossed), **margins)
+    if emergencies:
+        verdict = _emergency_verdict(emergencies, ego, config)
+    elif not conflicts.found:
+        verdict = _clear_verdict(facts, conflicts.closest, float(times[-1]))
+    else:
+        verdict = _conflict_verdict(conflicts.found, crossed)
+    return dataclasses.replace(verdict, margin_m=margin_m, behind_margin_m=behind_margin_m)

@@ -8,7 +8,6 @@ time panel spans the whole run and shades the lane-change phase; labels and unit
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 
 import matplotlib
@@ -26,7 +25,6 @@ from sumo_lc.controllers.interface import Phase
 from sumo_lc.kpi.labels import axis_label, label, unit
 from sumo_lc.kpi.run import RunKpis, kinematics_from_positions, r79_lateral_acceleration
 from sumo_lc.planning.planner import Plan
-from sumo_lc.plots.helper_process import FigureProcess
 from sumo_lc.plots.planning import plot_plan
 
 TTC_CEILING_S = 10.0
@@ -241,18 +239,15 @@ def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5) 
 
 
 def write_run_figures(folder: Path | str, scenario: Scenario, kpis: RunKpis,
-                      timeseries: pd.DataFrame, plan: object | None, *,
-                      beside: FigureProcess | None = None) -> list[Path]:
-    """``run.png`` (and ``plan.png`` for a Bezier plan) of a run folder; ``run.png`` drawn by
-    ``beside`` (a warmed-up second process) while this process draws ``plan.png``."""
+                      timeseries: pd.DataFrame, plan: object | None) -> list[Path]:
+    """``run.png`` (and ``plan.png`` for a Bezier plan) of a run folder."""
     folder = Path(folder)
     title = f"{scenario.name} ({kpis.controller}, seed {kpis.seed}): {kpis.outcome}"
-    draw_run = functools.partial(plot_run, timeseries, folder / "run.png", title=title,
-                                 lane_width_m=scenario.road.lane_width)
-    sent = beside is not None and beside.submit(draw_run)
-    plan_png = (plot_plan(plan, folder / "plan.png", leader_length_m=scenario.leader.length,
-                          leader_width_m=scenario.leader.width,
-                          title=f"{scenario.name}: plan at the trigger")
-                if isinstance(plan, Plan) else None)
-    run_png = beside.result(draw_run) if beside is not None and sent else draw_run()
-    return [run_png] if plan_png is None else [run_png, plan_png]
+    written = [plot_run(timeseries, folder / "run.png", title=title,
+                        lane_width_m=scenario.road.lane_width)]
+    if isinstance(plan, Plan):
+        written.append(plot_plan(plan, folder / "plan.png",
+                                 leader_length_m=scenario.leader.length,
+                                 leader_width_m=scenario.leader.width,
+                                 title=f"{scenario.name}: plan at the trigger"))
+    return written

@@ -17,7 +17,6 @@ from sumo_lc.cosim.sumo.ssm import parse_ssm
 from sumo_lc.errors import ScenarioError, SumoStartError
 from sumo_lc.kpi.limits import LimitExcess
 from sumo_lc.kpi.run import WALL_CLOCK_FIELDS
-from sumo_lc.plots.helper_process import FigureProcess
 from sumo_lc.plots.run import write_run_figures
 
 CACHE = ControllerCache()
@@ -184,15 +183,6 @@ def test_run_folder_and_replay_config(tmp_path):
                                 r.timeseries, r.plan)
     assert [f.name for f in figures] == ["run.png", "plan.png"]
     assert all(f.stat().st_size > 10_000 for f in figures)
-    beside = tmp_path / "beside"
-    beside.mkdir()
-    helper = FigureProcess()
-    try:  # run.png drawn by the helper process is the one drawn here, byte for byte
-        write_run_figures(beside, sumo_lc.load_scenario("case2_36kmh"), r.kpis, r.timeseries,
-                          r.plan, beside=helper)
-    finally:
-        helper.close()
-    assert (beside / "run.png").read_bytes() == (tmp_path / "run.png").read_bytes()
     ts = pd.read_csv(tmp_path / "timeseries.csv")
     for col in ("time", "ego_x", "ego_y", "ego_heading", "ego_speed", "ego_ax", "ego_ay",
                 "ref_x", "ref_y", "ref_heading", "ref_speed", "lateral_error", "steering",
