@@ -163,7 +163,10 @@ def nlp_baseline(
         state, t = log.states[k], log.times[k]
         win = ref.at(t + ahead)
         r = np.vstack([win.x_m, win.y_m, win.heading_rad, win.speed_mps]).ravel(order="F")
-        pk = np.concatenate([state.to_array()[: pb.x0.numel()], log.u_prevs[k], r])
+        x0 = np.zeros(pb.x0.numel())  # a disturbance state (offset_free) at 0
+        plain = min(x0.size, state.to_array().size)
+        x0[:plain] = state.to_array()[:plain]
+        pk = np.concatenate([x0, log.u_prevs[k], r])
         t0 = time.perf_counter()
         sol = solver_fn(x0=z, p=pk, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         out.append(time.perf_counter() - t0)
