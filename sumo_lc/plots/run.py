@@ -159,7 +159,7 @@ def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5) 
     # fixed margins: a constrained layout measures every tick label twice (~40 % of the time)
     fig = plt.figure(figsize=(13, 13))
     grid = fig.add_gridspec(4, 2, height_ratios=(1, 1, 1, 0.9), left=0.055, right=0.95,
-                            bottom=0.075, top=0.95, hspace=0.38, wspace=0.22)
+                            bottom=0.075, top=0.935, hspace=0.38, wspace=0.22)
     ax_a = fig.add_subplot(grid[0, 0])
     ax_b = fig.add_subplot(grid[0, 1])
     ax_c = fig.add_subplot(grid[1, 0], sharex=ax_b)
