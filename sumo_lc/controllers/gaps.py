@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 
 import numpy as np
@@ -145,6 +146,16 @@ class FitModel:
     ``simulation.min_time_gap_lead`` when it is on (the chosen gap must pass it), else 0."""
 
 
+@functools.lru_cache(maxsize=8)
+def _fit_times(change_s: float) -> tuple[np.ndarray, float]:
+    """The sample times of :func:`follower_distance_m` over a change of ``change_s`` (every
+    0.1 s and the entry), read-only, and the entry time [s]."""
+    entry_s = ENTRY_FRACTION * change_s
+    after = np.union1d(np.linspace(0.0, change_s, math.ceil(change_s / 0.1) + 1), [entry_s])
+    after.setflags(write=False)
+    return after, entry_s
+
+
 def follower_distance_m(follower: Neighbour, ego_speed_mps: float, model: FitModel) -> float:
     """The gap [m] behind the ego that a start needs now so that the monitor accepts the
     change against ``follower`` (its model, :func:`~sumo_lc.controllers.monitor.check`): the
@@ -156,10 +167,9 @@ def follower_distance_m(follower: Neighbour, ego_speed_mps: float, model: FitMod
     :data:`STANDSTILL_GAP_M`. And at least a comfortable stop behind the accelerating ego,
     s0 + v_f rho + (v_f - v_e)^2 / (2 (b_comfort + a)), so that the follower needs no more
     than :data:`COMFORT_DECEL_MPS2` (:func:`imposed_decel_mps2`)."""
-    t_end, a = model.change_s, model.entry_accel_mps2
+    a = model.entry_accel_mps2
     v_f, v_e = follower.speed_mps, ego_speed_mps
-    entry_s = ENTRY_FRACTION * t_end
-    after = np.union1d(np.linspace(0.0, t_end, math.ceil(t_end / 0.1) + 1), [entry_s])
+    after, entry_s = _fit_times(model.change_s)
     ego_speed = v_e + a * after
     follower_speed = responding_speed_mps(np.full_like(after, v_f), ego_speed, after,
                                           entry_s + model.monitor.response_time)
