@@ -16,6 +16,8 @@ import sumo
 
 from sumo_lc.cosim.outputs import REPLAY_CONFIG
 
+pytestmark = pytest.mark.slow  # SUMO replays of whole runs: pytest -m slow
+
 RUNS = {"case1_72kmh": (), "traffic_dense": ("simulation.seed=3",)}
 """A run without traffic, and the one whose replay had a phantom collision of the ego."""
 SUMO_MESSAGE = re.compile(r"^(Warning|Error)", re.MULTILINE)

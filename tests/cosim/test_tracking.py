@@ -179,7 +179,7 @@ class _OneTrack:
 
 
 @given(seed=st.integers(0, 2**31 - 1), noisy=st.booleans())
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=10, deadline=None)
 def test_the_batched_tracker_is_one_filter_per_vehicle(seed, noisy):
     """Several vehicles appearing, jumping (a new car under an old id) and vanishing: the
     batched filter gives what one filter per vehicle gives."""

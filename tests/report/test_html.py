@@ -18,6 +18,8 @@ from sumo_lc.kpi.outcomes import Outcome, RowStatus
 from sumo_lc.report.output import REPORT_HTML, write_report
 from sumo_lc.report.tables import build_report
 
+pytestmark = pytest.mark.slow  # a headless browser: pytest -m slow
+
 FLOW = "traffic.flow_lane1_vph"
 BROWSER_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu",
                  "--disable-background-networking", "--disable-component-update",

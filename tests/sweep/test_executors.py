@@ -23,6 +23,8 @@ from sumo_lc.sweep.runner import run_sweep
 from sumo_lc.sweep.spec import SweepError, SweepSpec, plan_sweep
 from sumo_lc.sweep.store import SweepStore
 
+pytestmark = pytest.mark.slow  # real sweeps of several runs each: pytest -m slow
+
 FAST = ["--set", "simulation.fcd=false"]
 """Every sweep here: no FCD files (nothing replays runs)."""
 WALL_CLOCK = ("wall_time", "solve_time", "plan_time", "real_time", "worker", "finished_at")

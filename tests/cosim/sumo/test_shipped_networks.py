@@ -28,6 +28,8 @@ from sumo_lc.geometry.lanes import StraightLane
 from sumo_lc.geometry.occupancy import LaneOccupancy, lane_of
 from sumo_lc.geometry.polyline import PolylineLane
 
+pytestmark = pytest.mark.slow  # SUMO driving traffic on every shipped network: pytest -m slow
+
 SHIPPED = ("curve", "motorway3", "on_ramp")
 CURVE_EDGES = ("approach", "left_bend", "right_bend", "exit")
 LEFT_R_M, RIGHT_R_M = 400.0, 600.0
