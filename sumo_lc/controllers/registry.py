@@ -231,11 +231,13 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
             "under the sublane model, SL2015 is one): give that world, or auto")
     mode = _VELOCITY_MODE.get(ref.builtin) if ref.builtin else None
     if ref.builtin in _SUMO_DRIVEN:
-        unused = scenario.non_default(("plant", "perception"))
+        unused = scenario.non_default(("plant", "perception")) + [
+            key for key in scenario.non_default(("controller", "ego"))
+            if key in _PLANNED_EGO_ONLY]
         if unused:
             raise ControllerError(
                 f"{unused[0]} has no effect on the controller {ref.name} (SUMO's own models "
-                "drive the ego: no plant, no sensors): drop the key or choose a controller "
+                "drive the ego: no plant, sensors or MPC): drop the key or choose a controller "
                 "sumo_lc drives")
     if (ref.builtin is not None and mode is None and scenario.planner.replan_period > 0
             and REPLAN_KEY in scenario.overridden):
@@ -255,6 +257,12 @@ def resolve(scenario: Scenario, requested: str | ControllerRef | None) -> tuple[
     resolved = scenario.with_overrides(overrides)
     return ref, dataclasses.replace(resolved, given=given, overridden=scenario.overridden)
 
+
+_PLANNED_EGO_ONLY = frozenset({
+    "controller.offset_free", "controller.disturbance_time_constant",
+    "controller.friction_source", "controller.state_filter", "ego.desired_speed"})
+"""Keys of the MPC's estimators and of the planned ego's speed after its change: SUMO's own
+models read none of them (with the plant and sensors, refused for those controllers)."""
 
 _SUMO_DRIVEN = {BuiltinController.SUMO_LC2013: EgoModel.SUMO_LC2013,
                 BuiltinController.SUMO_SL2015: EgoModel.SUMO_SL2015}
