@@ -71,35 +71,49 @@ class DisturbanceObserver:
         self._model = model
         self._gain = 1.0 / float(time_constant_s)
         self._n = model.nnz_in(0) - DISTURBANCE_SIZE
-        self._bounds = np.array([MAX_LATERAL_DISTURBANCE_MPS2, MAX_YAW_DISTURBANCE_RADPS2])
+        self._bounds = (MAX_LATERAL_DISTURBANCE_MPS2, MAX_YAW_DISTURBANCE_RADPS2)
+        # the model's arguments and result bound once to a FunctionBuffer: an update writes
+        # them in place and evaluates without CasADi's argument conversion
+        self._x_arg = np.zeros(model.nnz_in(0))
+        self._u_arg = np.zeros(model.nnz_in(1))
+        self._x_next = np.zeros(model.nnz_out(0))
+        self._buffer, self._evaluate = model.buffer()
+        self._buffer.set_arg(0, self._x_arg.data)
+        self._buffer.set_arg(1, self._u_arg.data)
+        self._buffer.set_res(0, self._x_next.data)
         self.reset()
 
     def reset(self) -> None:
         """Forget the previous measurement; d = 0."""
-        self._d = np.zeros(DISTURBANCE_SIZE)
-        self._previous: np.ndarray | None = None
+        self._d = (0.0, 0.0)
+        self._previous: list[float] | None = None
 
     @property
     def estimate(self) -> tuple[float, float]:
         """The current estimate (d_vy [m/s^2], d_r [rad/s^2])."""
-        return float(self._d[0]), float(self._d[1])
+        return self._d
 
     def update(self, state: np.ndarray, applied: tuple[float, float] | None) -> np.ndarray:
         """The estimate after the measurement ``state`` (the model state, without d) taken one
         period after the previous one, ``applied`` (steering [rad], acceleration [m/s^2]) the
         command held in between (None: none was, e.g. the first step). A non-finite state
         keeps the estimate and is not remembered."""
-        x = np.asarray(state, dtype=float)[: self._n]
-        if not np.all(np.isfinite(x)):
-            return self._d.copy()
+        x = np.asarray(state, dtype=float)[: self._n].tolist()
+        if not all(map(math.isfinite, x)):
+            return np.array(self._d)
         if self._previous is not None and applied is not None:
-            predicted = np.asarray(self._model(np.concatenate([self._previous, self._d]),
-                                               np.asarray(applied, dtype=float))).ravel()
-            error = np.array([x[_VY] - predicted[_VY], x[_R] - predicted[_R]])
-            if np.all(np.isfinite(error)):
-                self._d = np.clip(self._d + self._gain * error, -self._bounds, self._bounds)
-        self._previous = x.copy()
-        return self._d.copy()
+            n = self._n
+            self._x_arg[:n] = self._previous
+            self._x_arg[n:] = self._d
+            self._u_arg[:] = applied
+            self._evaluate()
+            error = (x[_VY] - float(self._x_next[_VY]), x[_R] - float(self._x_next[_R]))
+            if all(map(math.isfinite, error)):
+                gain, (b_vy, b_r) = self._gain, self._bounds
+                self._d = (min(max(self._d[0] + gain * error[0], -b_vy), b_vy),
+                           min(max(self._d[1] + gain * error[1], -b_r), b_r))
+        self._previous = x
+        return np.array(self._d)
 
 
 def steady_side_force_response(cornering_stiffness_front: float,

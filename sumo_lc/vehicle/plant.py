@@ -40,7 +40,7 @@ actuator's force, not rotated with the front wheels). Slip angles are taken in e
 ``delta - atan((vy + lf r) / vx)`` for small angles): finite at standstill, and zero there
 whatever the steering angle. Integration is classical RK4 on sub-steps of the control period,
 in plain Python floats (faster than numpy for eight scalars): one 0.02 s step (4 sub-steps)
-takes about 0.07 ms (the friction circle adds about 5 %).
+takes about 0.045 ms (the friction circle adds about 5 %).
 """
 
 from __future__ import annotations
@@ -184,15 +184,13 @@ class VehiclePlant:
             x[6] += min(max(ds - x[6], -step_max), step_max)
         if self._c[11] == 0.0:  # no acceleration lag
             x[7] = da
+        half, sixth = 0.5 * h, h / 6.0
         for _ in range(self.substeps):
             k1 = f(x, ds, da)
-            k2 = f([xi + 0.5 * h * ki for xi, ki in zip(x, k1, strict=True)], ds, da)
-            k3 = f([xi + 0.5 * h * ki for xi, ki in zip(x, k2, strict=True)], ds, da)
-            k4 = f([xi + h * ki for xi, ki in zip(x, k3, strict=True)], ds, da)
-            x = [
-                xi + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
-                for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True)
-            ]
+            k2 = f(_moved(x, half, k1), ds, da)
+            k3 = f(_moved(x, half, k2), ds, da)
+            k4 = f(_moved(x, h, k3), ds, da)
+            x = _rk4_sum(x, sixth, k1, k2, k3, k4)
             if x[1] < 0.0:  # brakes hold the car; no reversing
                 x[1] = 0.0
         limit = self._c[9]
@@ -230,13 +228,19 @@ class VehiclePlant:
         return _fiala(alpha_f, cf, muf * derate), _fiala(alpha_r, cr, mur * derate)
 
     def _f(self, x: list[float], steer_cmd: float, accel_cmd: float) -> list[float]:
-        m, iz, lf, lr, *_ = self._c
-        tau_s, _, rate_max, tau_a = self._c[8], self._c[9], self._c[10], self._c[11]
+        """d/dt of the state (the module docstring's equations; :meth:`_forces` inlined,
+        the same operations in the same order)."""
+        (m, iz, lf, lr, cf, cr, muf, mur, tau_s, _, rate_max, tau_a, floor, grip, inv_grip2,
+         brake) = self._c
         vy, vx, psi, r, _, _, delta, acc = x
-        grip, brake = self._c[13], self._c[15]
         tyre_accel = grip if acc > grip else -brake if acc < -brake else acc
-        fyf, fyr = self._forces(x, tyre_accel)
+        u2 = tyre_accel * tyre_accel * inv_grip2
+        derate = math.sqrt(1.0 - u2) if u2 < 1.0 else 0.0
+        vyf = vy + lf * r
         cd, sd = math.cos(delta), math.sin(delta)
+        alpha_f = math.atan2(vx * sd - vyf * cd, max(vx * cd + vyf * sd, floor))
+        alpha_r = math.atan2(lr * r - vy, max(vx, floor))
+        fyf, fyr = _fiala(alpha_f, cf, muf * derate), _fiala(alpha_r, cr, mur * derate)
         dvx = tyre_accel - fyf * sd / m + vy * r
         if vx <= 0.0 and dvx < 0.0:
             dvx = 0.0
@@ -247,6 +251,21 @@ class VehiclePlant:
         ddelta = min(max(ddelta, -rate_max), rate_max)
         dacc = (accel_cmd - acc) / tau_a if tau_a > 0.0 else 0.0
         return [dvy, dvx, r, dr, vx * sp + vy * cp, vx * cp - vy * sp, ddelta, dacc]
+
+
+def _moved(x: list[float], h: float, k: list[float]) -> list[float]:
+    """x + h k of the eight state entries (one RK4 stage's point)."""
+    x0, x1, x2, x3, x4, x5, x6, x7 = x
+    k0, k1, k2, k3, k4, k5, k6, k7 = k
+    return [x0 + h * k0, x1 + h * k1, x2 + h * k2, x3 + h * k3, x4 + h * k4, x5 + h * k5,
+            x6 + h * k6, x7 + h * k7]
+
+
+def _rk4_sum(x: list[float], sixth: float, a: list[float], b: list[float], c: list[float],
+             d: list[float]) -> list[float]:
+    """x + h/6 (a + 2 b + 2 c + d) entry by entry (``sixth`` = h/6): the RK4 update."""
+    return [xi + sixth * (ai + 2.0 * bi + 2.0 * ci + di)
+            for xi, ai, bi, ci, di in zip(x, a, b, c, d)]  # noqa: B905 (eight entries each)
 
 
 def _fiala(alpha: float, c: float, limit: float) -> float:
