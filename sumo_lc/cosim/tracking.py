@@ -35,6 +35,7 @@ perfect sensors the measurements are handed on unchanged. The tracker has the in
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -164,23 +165,32 @@ def _predicted(long: np.ndarray, long_cov: np.ndarray, lat: np.ndarray, lat_cov:
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """States and covariances predicted over ``dt_s`` (one per row): x' = F x,
     P' = F P F' + Q of the module docstring's models."""
-    dt = dt_s[:, None, None]
-    f = np.zeros((len(dt_s), 3, 3))
+    k = len(dt_s)
+    f = np.zeros((k, 3, 3))
     f[:, 0, 0] = f[:, 1, 1] = f[:, 2, 2] = 1.0
     f[:, 0, 1] = f[:, 1, 2] = dt_s
     f[:, 0, 2] = 0.5 * dt_s * dt_s
-    q = settings.jerk_psd_m2ps5 * np.array([[dt**5 / 20, dt**4 / 8, dt**3 / 6],
-                                             [dt**4 / 8, dt**3 / 3, dt**2 / 2],
-                                             [dt**3 / 6, dt**2 / 2, dt]])[..., 0, 0]
+    dt2, dt3 = dt_s**2, dt_s**3
+    q = np.empty((k, 3, 3))
+    q[:, 0, 0] = dt_s**5 / 20
+    q[:, 0, 1] = q[:, 1, 0] = dt_s**4 / 8
+    q[:, 0, 2] = q[:, 2, 0] = dt3 / 6
+    q[:, 1, 1] = dt3 / 3
+    q[:, 1, 2] = q[:, 2, 1] = dt2 / 2
+    q[:, 2, 2] = dt_s
+    q *= settings.jerk_psd_m2ps5
     long = np.einsum("kij,kj->ki", f, long)
-    long_cov = f @ long_cov @ f.transpose(0, 2, 1) + q.transpose(2, 0, 1)
-    g = np.zeros((len(dt_s), 2, 2))
+    long_cov = f @ long_cov @ f.transpose(0, 2, 1) + q
+    g = np.zeros((k, 2, 2))
     g[:, 0, 0] = g[:, 1, 1] = 1.0
     g[:, 0, 1] = dt_s
-    q_lat = settings.lateral_accel_psd_m2ps3 * np.array([[dt**3 / 3, dt**2 / 2],
-                                                         [dt**2 / 2, dt]])[..., 0, 0]
+    q_lat = np.empty((k, 2, 2))
+    q_lat[:, 0, 0] = dt3 / 3
+    q_lat[:, 0, 1] = q_lat[:, 1, 0] = dt2 / 2
+    q_lat[:, 1, 1] = dt_s
+    q_lat *= settings.lateral_accel_psd_m2ps3
     lat = np.einsum("kij,kj->ki", g, lat)
-    lat_cov = g @ lat_cov @ g.transpose(0, 2, 1) + q_lat.transpose(2, 0, 1)
+    lat_cov = g @ lat_cov @ g.transpose(0, 2, 1) + q_lat
     return long, long_cov, lat, lat_cov
 
 
@@ -189,12 +199,14 @@ def _fused(long: np.ndarray, long_cov: np.ndarray, lat: np.ndarray, lat_cov: np.
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The predicted rows updated with the measurements (x, v; y where finite), and which
     measurements were inside the gate (the rows of the others are returned unchanged)."""
-    r = np.array([settings.position_sigma_m**2, settings.speed_sigma_mps**2])
     innovation = np.column_stack([x_m, v_mps]) - long[:, :2]
-    s = long_cov[:, :2, :2] + np.diag(r)
+    s = long_cov[:, :2, :2] + _measurement_noise(settings.position_sigma_m,
+                                                 settings.speed_sigma_mps)
     det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
-    s_inv = np.stack([np.stack([s[:, 1, 1], -s[:, 0, 1]], -1),
-                      np.stack([-s[:, 1, 0], s[:, 0, 0]], -1)], 1) / det[:, None, None]
+    s_inv = np.empty_like(s)
+    s_inv[:, 0, 0], s_inv[:, 0, 1] = s[:, 1, 1], -s[:, 0, 1]
+    s_inv[:, 1, 0], s_inv[:, 1, 1] = -s[:, 1, 0], s[:, 0, 0]
+    s_inv /= det[:, None, None]
     inside = np.einsum("ki,kij,kj->k", innovation, s_inv, innovation) <= GATE_CHI2
     gain = long_cov[:, :, :2] @ s_inv  # P H' S^-1, (k, 3, 2)
     long = np.where(inside[:, None], long + np.einsum("kij,kj->ki", gain, innovation), long)
@@ -203,10 +215,30 @@ def _fused(long: np.ndarray, long_cov: np.ndarray, lat: np.ndarray, lat_cov: np.
     s_lat = lat_cov[:, 0, 0] + settings.position_sigma_m**2
     k_lat = lat_cov[:, :, 0] / s_lat[:, None]
     lat = np.where(measured[:, None],
-                   lat + k_lat * (np.nan_to_num(y_m) - lat[:, 0])[:, None], lat)
+                   lat + k_lat * (np.where(measured, y_m, 0.0) - lat[:, 0])[:, None], lat)
     lat_cov = np.where(measured[:, None, None],
                        lat_cov - k_lat[:, :, None] * lat_cov[:, None, 0, :], lat_cov)
     return long, long_cov, lat, lat_cov, inside
+
+
+@functools.cache
+def _measurement_noise(position_sigma_m: float, speed_sigma_mps: float) -> np.ndarray:
+    """R = diag(sigma_x^2, sigma_v^2) of the longitudinal measurement (read-only)."""
+    r = np.diag(np.array([position_sigma_m**2, speed_sigma_mps**2]))
+    r.setflags(write=False)
+    return r
+
+
+def with_fields(n: Neighbour, **changes: float) -> Neighbour:
+    """``dataclasses.replace(n, **changes)`` without its per-field work (it is called for
+    every vehicle in range every step): a copy of ``n``'s fields with ``changes``. Neighbour
+    is a plain frozen dataclass (no ``__post_init__``, no slots), so the copy is the
+    dataclass ``replace`` makes."""
+    new = object.__new__(Neighbour)
+    fields = new.__dict__
+    fields.update(n.__dict__)
+    fields.update(changes)
+    return new
 
 
 class Tracker:
@@ -249,8 +281,8 @@ class Tracker:
         if stale.any():
             tracks.keep(np.flatnonzero(~stale))
 
-        accel = tracks.reported_accel()
-        lateral_speed = tracks.lat[:, 1]
+        accel = tracks.reported_accel().tolist()
+        lateral_speed = tracks.lat[:, 1].tolist()
 
         def estimated(n: Neighbour | None) -> Neighbour | None:
             return None if n is None else self._estimated(n, accel, lateral_speed)
@@ -273,7 +305,8 @@ class Tracker:
         x = np.array([n.front_x_m for n in measured], dtype=float)
         v = np.array([n.speed_mps for n in measured], dtype=float)
         y = np.array([n.y_m for n in measured], dtype=float)
-        fresh = np.isin(rows, [tracks.index[veh_id] for veh_id in new])
+        started = set(new)
+        fresh = np.array([n.veh_id in started for n in measured], dtype=bool)
         if fresh.any():
             tracks.start(rows[fresh], x[fresh], v[fresh], y[fresh], time_s, settings)
         due = ~fresh & (tracks.time_s[rows] < time_s)
@@ -295,20 +328,18 @@ class Tracker:
             tracks.start(r[restart], x[due][restart], v[due][restart], y[due][restart],
                          time_s, settings)
 
-    def _estimated(self, n: Neighbour, accel: np.ndarray,
-                   lateral_speed: np.ndarray) -> Neighbour:
+    def _estimated(self, n: Neighbour, accel: list[float],
+                   lateral_speed: list[float]) -> Neighbour:
         """``n`` with its track's estimates (``accel``, ``lateral_speed``: of every row)."""
         k = self._tracks.index[n.veh_id]
         if self.settings.passthrough:
-            return dataclasses.replace(n, accel_mps2=float(accel[k]),
-                                       lateral_speed_mps=float(lateral_speed[k]))
+            return with_fields(n, accel_mps2=accel[k], lateral_speed_mps=lateral_speed[k])
         x, v = self._tracks.long[k, :2].tolist()
         dx = x - n.front_x_m
         sign = 0.0 if n.gap_m <= 0 else 1.0 if n.ahead else -1.0
-        return dataclasses.replace(n, accel_mps2=float(accel[k]),
-                                   lateral_speed_mps=float(lateral_speed[k]), front_x_m=x,
-                                   x_m=n.x_m + dx, gap_m=n.gap_m + sign * dx,
-                                   speed_mps=max(v, 0.0))
+        return with_fields(n, accel_mps2=accel[k], lateral_speed_mps=lateral_speed[k],
+                           front_x_m=x, x_m=n.x_m + dx, gap_m=n.gap_m + sign * dx,
+                           speed_mps=max(v, 0.0))
 
     def estimates(self) -> dict[str, float]:
         """What the last :meth:`update` returned."""
