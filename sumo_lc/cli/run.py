@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
 
@@ -111,11 +113,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"run written to {out}/ (timeseries.csv, kpis.csv, scenario.toml, "
               "replay.sumocfg)", flush=True)
         if not args.no_figures:
-            # matplotlib only now, after the numbers are written and printed
-            from sumo_lc.plots.run import write_run_figures
+            with _heap_frozen():
+                # matplotlib only now, after the numbers are written and printed
+                from sumo_lc.plots.run import write_run_figures
 
-            figures = write_run_figures(out, scenario, result.kpis, result.timeseries,
-                                        result.plan)
+                figures = write_run_figures(out, scenario, result.kpis, result.timeseries,
+                                            result.plan)
             print(f"figures: {', '.join(f.name for f in figures)}")
         marker.unlink()
     except OSError as err:  # a full disk, a folder removed under us
@@ -131,6 +134,20 @@ def cmd_run(args: argparse.Namespace) -> int:
     if code:
         print(f"sumo-lc: {result.kpis.outcome}: {result.kpis.outcome_detail}", file=sys.stderr)
     return code
+
+
+@contextmanager
+def _heap_frozen() -> Iterator[None]:
+    """Leave the objects alive now (the run's: its tables, SUMO's and CasADi's wrappers) out
+    of the garbage collector's passes while the block runs: matplotlib makes tens of
+    thousands of small objects for the figures, which set off a full pass over the run's
+    heap (about 140,000 objects after case 1: 0.2 s and more of a loaded machine's wall
+    time); :func:`gc.freeze`, undone after the block."""
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def _folder_word(controller: ControllerRef) -> str:

@@ -27,6 +27,12 @@ from sumo_lc.planning.path import Situation, lane_change_points
 from sumo_lc.planning.planner import Plan, plan_manoeuvre
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
+TITLE_Y = 1.0
+"""A 2-D panel's title sits on its top edge, placed so explicitly (matplotlib would measure
+the panel's tick labels on every draw to find that nothing is above it)."""
+PNG_OPTIONS = {"dpi": 110, "pil_kwargs": {"compress_level": 1}}
+"""How the figures are written: 110 dpi, PNG compressed at zlib level 1 (a few per cent
+larger than the default level 6, in a third of its time)."""
 
 
 def _curve_xyz(plan: Plan, n: int = 200) -> list[np.ndarray]:
@@ -72,7 +78,7 @@ def _draw_path(ax: plt.Axes, plan: Plan, xyz: list[np.ndarray], annotate: bool) 
 
 def _save(fig: plt.Figure, path: Path | str) -> Path:
     path = Path(path)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, **PNG_OPTIONS)
     plt.close(fig)
     return path
 
@@ -104,7 +110,7 @@ def plan_figure(plan: Plan, *, leader_length_m: float = 4.6, leader_width_m: flo
     ax3.set_ylabel("Y [m]")
     ax3.set_zlabel("Z = speed [m/s]", labelpad=8)
     ax3.set_box_aspect(None, zoom=0.85)  # room for the z label inside the panel
-    ax3.set_title("Fig. 1: cubic 3-D Bezier curve")
+    ax3.set_title("Fig. 1: cubic 3-D Bezier curve")  # matplotlib places a 3-D title
     ax3.legend(loc="upper left")
 
     axz = fig.add_subplot(grid[0, 1])
@@ -112,7 +118,7 @@ def plan_figure(plan: Plan, *, leader_length_m: float = 4.6, leader_width_m: flo
         axz.plot(pts[:, 0], pts[:, 2], color=_COLOURS[k], lw=2, label=f"Z{k + 1}")
     axz.set_xlabel("X [m]")
     axz.set_ylabel("speed [m/s]")
-    axz.set_title("Fig. 3: speed in the XZ plane")
+    axz.set_title("Fig. 3: speed in the XZ plane", y=TITLE_Y)
     axz.grid(alpha=0.3)
     axz.legend()
 
@@ -125,7 +131,7 @@ def plan_figure(plan: Plan, *, leader_length_m: float = 4.6, leader_width_m: flo
     _draw_path(ax, plan, xyz, annotate=True)
     ax.set_xlabel("X [m]")
     ax.set_ylabel("Y [m]")
-    ax.set_title("Fig. 2: path in the XY plane (equal scale)")
+    ax.set_title("Fig. 2: path in the XY plane (equal scale)", y=TITLE_Y)
     ax.set_ylim(-w / 2 - 0.5, 1.5 * w + 0.5)
     ax.set_aspect("equal", adjustable="box")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0)
@@ -146,7 +152,7 @@ def plan_figure(plan: Plan, *, leader_length_m: float = 4.6, leader_width_m: flo
     zoom.set_aspect("equal", adjustable="box")
     zoom.set_xlabel("X [m]")
     zoom.set_ylabel("Y [m]")
-    zoom.set_title("Fig. 2, close-up at the safety circle (equal scale)")
+    zoom.set_title("Fig. 2, close-up at the safety circle (equal scale)", y=TITLE_Y)
     for a in (ax, zoom):
         a.grid(alpha=0.3)
     summary = (f"T = {plan.lane_change_time_s:.2f} s (P2), manoeuvre {plan.manoeuvre_time_s:.2f} s,"

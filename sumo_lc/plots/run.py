@@ -33,6 +33,13 @@ CLIP_FACTOR = 3.0
 """The a_y panel is zoomed onto the filtered and planned a_y when the raw peaks exceed them by
 more than this factor (a jump of SUMO's lane-change model); the raw peak is then written."""
 _PHASE_COLOUR = "tab:olive"
+TITLE_Y = 1.0
+"""Every panel's title sits on its top edge, placed so explicitly: where matplotlib places it
+itself it measures the tick labels of the panel and its twin on every draw (a fifth of the
+figure's drawing) to find that nothing is above the panel."""
+PNG_OPTIONS = {"dpi": 100, "pil_kwargs": {"compress_level": 1}}
+"""How the figure is written: 100 dpi (1300 px square), PNG compressed at zlib level 1 (a
+fifth larger than the default level 6, in a third of its time)."""
 TARGET_LEADER_COLOUR, TARGET_FOLLOWER_COLOUR = "tab:green", "tab:brown"
 
 
@@ -46,7 +53,7 @@ def _panel(ax: plt.Axes, x, actual, reference, label: str, xlabel: str, ylabel: 
         ax.plot(x, extra[1], color=extra[2], lw=1, label=extra[0])
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    ax.set_title(title)
+    ax.set_title(title, y=TITLE_Y)
     ax.legend(fontsize=8)
 
 
@@ -95,11 +102,28 @@ def _segments_by_id(ids: pd.Series) -> list[tuple[str, np.ndarray]]:
     return out
 
 
+def _apart(stretches: list[np.ndarray]) -> np.ndarray:
+    """The row indices of ``stretches`` in order, -1 between two stretches (one line per
+    series, broken where one vehicle's stretch ends: one artist instead of one per vehicle)."""
+    pieces = [stretches[0]]
+    for rows in stretches[1:]:
+        pieces += [np.array([-1]), rows]
+    return np.concatenate(pieces)
+
+
+def _take(values: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """``values[rows]`` as floats, NaN where ``rows`` is -1 (see :func:`_apart`)."""
+    out = values[rows].astype(float)
+    out[rows < 0] = np.nan
+    return out
+
+
 def _gap_ttc_panel(ax: plt.Axes, t: np.ndarray, lines: list[tuple[str, pd.Series, pd.Series,
                    str, pd.Series | None]], title: str) -> plt.Axes:
     """Gaps [m] on the left axis, TTCs [s] on a twin right axis; one colour per vehicle role.
-    With ids, each vehicle's stretch is its own line (no line joins two vehicles) and its id
-    is written where it first appears. A negative gap: the two are side by side."""
+    With ids, each vehicle's stretch is its own piece of the role's line (a NaN between two
+    vehicles: no line joins them) and its id is written where it first appears. A negative
+    gap: the two are side by side."""
     twin = ax.twinx()
     handles = []
     lowest = 0.0
@@ -107,13 +131,15 @@ def _gap_ttc_panel(ax: plt.Axes, t: np.ndarray, lines: list[tuple[str, pd.Series
         g, c = gap.to_numpy(float), _ttc(ttc)
         stretches = (_segments_by_id(ids) if ids is not None
                      else [("", np.arange(len(t)))])
-        for k, (vid, rows) in enumerate(stretches):
-            (h_gap,) = ax.plot(t[rows], g[rows], color=colour, lw=2,
-                               label=f"gap, {name}" if k == 0 else None)
-            (h_ttc,) = twin.plot(t[rows], c[rows], color=colour, lw=1.2, ls="--",
-                                 label=f"TTC, {name}" if k == 0 else None)
-            if k == 0:
-                handles += [h_gap, h_ttc]
+        if not stretches:
+            continue
+        rows_apart = _apart([rows for _, rows in stretches])
+        (h_gap,) = ax.plot(_take(t, rows_apart), _take(g, rows_apart), color=colour, lw=2,
+                           label=f"gap, {name}")
+        (h_ttc,) = twin.plot(_take(t, rows_apart), _take(c, rows_apart), color=colour,
+                             lw=1.2, ls="--", label=f"TTC, {name}")
+        handles += [h_gap, h_ttc]
+        for vid, rows in stretches:
             seen = rows[np.isfinite(g[rows])]
             if vid and seen.size:
                 ax.annotate(vid, (t[seen[0]], g[seen[0]]), textcoords="offset points",
@@ -124,7 +150,7 @@ def _gap_ttc_panel(ax: plt.Axes, t: np.ndarray, lines: list[tuple[str, pd.Series
     twin.set_ylim(0.0, TTC_CEILING_S)
     ax.set_ylabel("gap [m]")
     twin.set_ylabel(axis_label("ttc_leader").replace("TTC to the leader", "TTC"))
-    ax.set_title(title)
+    ax.set_title(title, y=TITLE_Y)
     if any(np.isfinite(gap.to_numpy(float)).any() for _, gap, *_ in lines):
         ax.legend(handles=handles, fontsize=7, loc="upper right")
     else:
@@ -138,7 +164,7 @@ def plot_run(ts: pd.DataFrame, path: Path | str, *, title: str = "",
     """Write :func:`run_figure` to ``path``; returns it."""
     path = Path(path)
     fig = run_figure(ts, title=title, lane_width_m=lane_width_m)
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, **PNG_OPTIONS)
     plt.close(fig)
     return path
 
@@ -194,7 +220,7 @@ def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5) 
                   transform=ax_c.transAxes, fontsize=8, color="tab:blue")
     ax_c.set_xlabel(time_label)
     ax_c.set_ylabel(axis_label("ay_from_positions"))
-    ax_c.set_title("(c) lateral acceleration")
+    ax_c.set_title("(c) lateral acceleration", y=TITLE_Y)
     ax_c.legend(fontsize=8, loc="upper right")
 
     _panel(ax_d, t, ts["ego_speed"], ts["ref_speed"] if has_ref else None, "ego",

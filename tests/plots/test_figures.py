@@ -19,7 +19,7 @@ from sumo_lc.config.scenario import load_scenario
 from sumo_lc.kpi.outcomes import Outcome, RowStatus
 from sumo_lc.planning.planner import plan_manoeuvre
 from sumo_lc.plots.planning import family_figure, plan_figure
-from sumo_lc.plots.run import run_figure
+from sumo_lc.plots.run import _apart, _segments_by_id, _take, run_figure
 from sumo_lc.plots.tracking import tracking_figure
 from sumo_lc.report import plots as report_plots
 from sumo_lc.report.frames import main_kpis
@@ -105,6 +105,7 @@ def test_the_run_figure(short_runs, figures):
     assert "gap, target-lane follower (behind)" in names
     drawn = [line for line in g.lines if np.isfinite(line.get_ydata()).any()]
     assert drawn, "no target-lane vehicle drawn"
+    assert len(g.lines) == 2  # one line per role, broken between two vehicles
     seen = set(ts["target_leader_id"].dropna()) | set(ts["target_follower_id"].dropna())
     assert seen and {t.get_text() for t in g.texts} == seen  # each one's id, written once
     ay = [t.get_text() for t in titles["(c)"].get_legend().get_texts()]
@@ -242,3 +243,12 @@ def test_the_animation_labels_its_overview_and_keeps_ids_inside(short_runs):
         assert offset[0] + extent.x1 <= view.ax.bbox.x1 + 0.5
     finally:
         plt.close(fig.fig)
+
+
+def test_a_role_line_is_broken_between_two_vehicles() -> None:
+    ids = pd.Series(["a", "a", None, "b", "b", "c"])
+    stretches = [rows for _, rows in _segments_by_id(ids)]
+    rows = _apart(stretches)
+    assert rows.tolist() == [0, 1, -1, 3, 4, -1, 5]
+    y = _take(np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]), rows)
+    assert np.array_equal(y, [1.0, 2.0, np.nan, 4.0, 5.0, np.nan, 6.0], equal_nan=True)
