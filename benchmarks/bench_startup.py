@@ -6,7 +6,8 @@ started once untimed (warm caches: the OS page cache, ``__pycache__``), then tim
 ``--repeats`` times, the commands taking turns repeat by repeat so that load elsewhere on the
 machine hits all of them alike. Writes one markdown table to ``docs/results/startup.md``
 (:func:`doc_table.write_table`): median, p90 and min [s] per command, against the goals
-(``--help``/``list`` < 0.4 s, a whole run < 1.5 s).
+(``--help``/``list`` < 0.4 s, a whole run < 1.5 s, its figures within 1 s of its numbers: the
+time from the printed KPIs to the end of ``sumo-lc run``, measured in the same processes).
 
 Timed, each in a new process started with :func:`subprocess.run`:
 
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 import platform
 import shutil
@@ -43,8 +45,12 @@ from pathlib import Path
 from doc_table import options_note, write_table
 
 SCENARIO = "case1_72kmh"
+AFTER_NUMBERS = "sumo-lc run: the figures after the numbers"
+"""The row of the wait for the figures: from the line ``run written to`` (the KPIs are
+printed above it) to the end of ``sumo-lc run``, in the same processes as its row."""
+NUMBERS_LINE = "run written to"
 GOALS_S = {"sumo-lc --help": 0.4, "sumo-lc list": 0.4, "sumo-lc run": 1.5,
-           "sumo-lc run --no-figures": 1.5}
+           "sumo-lc run --no-figures": 1.5, AFTER_NUMBERS: 1.0}
 """Wall-time goals [s] of the commands that have one (the README quotes them)."""
 
 
@@ -56,6 +62,7 @@ class Command:
     argv: tuple[str, ...]
     baseline: bool = False
     heavy: bool = False  # repeated --run-repeats times instead of --repeats
+    after_numbers: bool = False  # also times the figures after the numbers (AFTER_NUMBERS)
     cold_cache: bool = False  # an empty solver cache each time (built, not compiled, in it)
 
 
@@ -103,7 +110,7 @@ def commands(python: Path, sumo_lc: Path) -> list[Command]:
         Command(f"sumo-lc plan --scenario {SCENARIO} --json",
                 (cli, "plan", "--scenario", SCENARIO, "--json")),
         Command("sumo-lc run", (cli, "run", "--scenario", SCENARIO, "--out", "{out}"),
-                heavy=True),
+                heavy=True, after_numbers=True),
         Command("sumo-lc run --no-figures", (cli, "run", "--scenario", SCENARIO, "--out",
                                              "{out}", "--no-figures"), heavy=True),
         Command("sumo-lc run --no-figures, cold solver cache",
@@ -120,25 +127,35 @@ def _env(cold_cache: Path | None = None) -> dict[str, str]:
     return env
 
 
-def time_once(command: Command, workdir: Path, index: int) -> tuple[float, str]:
-    """Wall time [s] of one fresh process of ``command``, and its error ('' when it passed)."""
+def time_once(command: Command, workdir: Path, index: int) -> tuple[float, float, str]:
+    """Wall time [s] of one fresh process of ``command``, the time from its line
+    :data:`NUMBERS_LINE` to its end [s] (NaN when it prints none), and its error ('' when
+    it passed)."""
     out = workdir / f"run_{index:03d}"
     argv = [a.replace("{out}", str(out)) for a in command.argv]
-    start = time.perf_counter()
     cold = workdir / f"cache_{index:03d}" if command.cold_cache else None
-    proc = subprocess.run(argv, cwd=workdir, env=_env(cold), stdout=subprocess.DEVNULL,
-                          stderr=subprocess.PIPE, text=True, check=False)
-    elapsed = time.perf_counter() - start
+    numbers = math.nan
+    with tempfile.TemporaryFile("w+") as stderr:
+        start = time.perf_counter()
+        with subprocess.Popen(argv, cwd=workdir, env=_env(cold), stdout=subprocess.PIPE,
+                              stderr=stderr, text=True) as proc:
+            assert proc.stdout is not None
+            for line in proc.stdout:  # read as printed: the time of the numbers' last line
+                if line.startswith(NUMBERS_LINE):
+                    numbers = time.perf_counter()
+        end = time.perf_counter()
+        stderr.seek(0)
+        lines = stderr.read().strip().splitlines()
     if proc.returncode != 0:
-        lines = proc.stderr.strip().splitlines()
-        return elapsed, f"exit {proc.returncode}: {lines[-1] if lines else ''}"
-    return elapsed, ""
+        return end - start, math.nan, f"exit {proc.returncode}: {lines[-1] if lines else ''}"
+    return end - start, end - numbers, ""
 
 
 def measure(cmds: Sequence[Command], repeats: int, run_repeats: int,
             workdir: Path) -> list[Timing]:
     """Warm up each command once, then time them in turns (see the module docstring)."""
     seconds: dict[str, list[float]] = {c.label: [] for c in cmds}
+    after: dict[str, list[float]] = {c.label: [] for c in cmds}
     errors: dict[str, str] = {}
     counter = 0
     for rep in range(max(repeats, run_repeats) + 1):  # repeat 0 is the untimed warm-up
@@ -146,13 +163,21 @@ def measure(cmds: Sequence[Command], repeats: int, run_repeats: int,
             if rep > (run_repeats if c.heavy else repeats) or c.label in errors:
                 continue
             counter += 1
-            elapsed, error = time_once(c, workdir, counter)
+            elapsed, after_numbers, error = time_once(c, workdir, counter)
             if error:
                 errors[c.label] = error
             elif rep > 0:
                 seconds[c.label].append(elapsed)
-    return [Timing(c, tuple(seconds[c.label]) or (float("nan"),), errors.get(c.label, ""))
-            for c in cmds]
+                after[c.label].append(after_numbers)
+    timings = []
+    for c in cmds:
+        timings.append(Timing(c, tuple(seconds[c.label]) or (math.nan,),
+                              errors.get(c.label, "")))
+        if c.after_numbers:
+            timings.append(Timing(Command(AFTER_NUMBERS, c.argv, heavy=True),
+                                  tuple(after[c.label]) or (math.nan,),
+                                  errors.get(c.label, "")))
+    return timings
 
 
 TABLE_HEADER = ("command", "median [s]", "p90 [s]", "min [s]", "n", "goal [s]", "status")
@@ -172,7 +197,9 @@ def table_rows(timings: Sequence[Timing]) -> list[list[str]]:
         else:
             status = "ok" if t.median < goal else "over goal"
         n = 0 if t.error else len(t.seconds)
-        rows.append([f"`{t.command.label}`", f"{t.median:.3f}", f"{t.p90:.3f}",
+        name = ("`sumo-lc run`: the figures after the numbers"
+                if t.command.label == AFTER_NUMBERS else f"`{t.command.label}`")
+        rows.append([name, f"{t.median:.3f}", f"{t.p90:.3f}",
                      f"{min(t.seconds):.3f}", str(n), "" if goal is None else str(goal),
                      status])
     return rows
