@@ -19,7 +19,7 @@ import threading
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from sumo_lc.errors import SumoLcError
 
@@ -290,6 +290,9 @@ def _main(argv: Sequence[str] | None) -> int:
     except _Terminated:
         print("sumo-lc: terminated (SIGTERM)", file=sys.stderr)
         return 143
+    except BrokenPipeError:  # the reader went away (sumo-lc list | head): not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as err:
         if err.errno != errno.ENAMETOOLONG:
             raise
@@ -298,9 +301,25 @@ def _main(argv: Sequence[str] | None) -> int:
               f"folder name is too long ({err.strerror}): at most 255 bytes a name",
               file=sys.stderr)
         return 2
-    except BrokenPipeError:  # the reader went away (sumo-lc list | head): not an error
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+
+
+def console() -> NoReturn:
+    """The ``sumo-lc`` console script: :func:`main`, then the process ends at once with its
+    exit code, without Python's teardown. Everything a command writes is closed when it
+    returns (the run folder, SUMO's outputs, the sweep's store; its workers are joined, a
+    solver compiling in the background is a detached process); what is left is freeing the
+    interpreter's objects one by one: libsumo's, CasADi's, pandas' and matplotlib's, a few
+    tenths of a second after a run with figures, all of it after the figures are written."""
+    try:
+        code = main()
+    except SystemExit as stop:  # argparse's --help and usage errors
+        code = stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 2)
+        if stop.code is not None and not isinstance(stop.code, int):
+            print(stop.code, file=sys.stderr)
+    with contextlib.suppress(BrokenPipeError):  # the reader went away after the last line
+        sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 if __name__ == "__main__":
