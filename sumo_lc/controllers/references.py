@@ -34,7 +34,7 @@ def keep_lane_reference(time_s: float, x_m: float, speed_mps: float, accel_mps2:
     rows[5] = speed
     rows[6, :-1] = np.diff(speed) / np.diff(tau)
     rows[6, -1] = rows[6, -2]
-    return Trajectory.from_rows(rows)
+    return Trajectory.from_rows(rows, level=True)  # heading row: zeros
 
 
 def placed_at(trajectory: Trajectory, start_time_s: float, origin_x_m: float) -> Trajectory:

@@ -140,16 +140,21 @@ class Trajectory:
         return np.vstack(rows)
 
     @classmethod
-    def from_rows(cls, values: np.ndarray) -> Trajectory:
+    def from_rows(cls, values: np.ndarray, *, level: bool = False) -> Trajectory:
         """A trajectory from an (8, n) float array whose rows are :data:`COLUMNS`, in order.
 
         For per-step code: it skips the checks of ``__init__``, so the caller guarantees them
         (strictly increasing ``time_s``, finite values). The array becomes read-only.
+        ``level``: the caller also guarantees a heading of 0 throughout (a straight reference
+        along the road), which needs no unwrapping: ``values`` is then the interpolation's
+        table itself (the table :attr:`_table` would build from it, the same floats).
         """
         values.setflags(write=False)  # its rows are views: read-only with it
         obj = object.__new__(cls)
         for name, row in zip(COLUMNS, values, strict=True):
             object.__setattr__(obj, name, row)
+        if level:
+            obj.__dict__["_table"] = values  # what the cached property would hold
         return obj
 
     @cached_property
