@@ -130,12 +130,17 @@ class Neighbour:
         """The lanes its footprint occupies: lane k (0 the ego's, 1 the target lane) spans
         ((k - 1/2) W, (k + 1/2) W); any part of the footprint in it counts (a car moving in
         counts from its first centimetre over the lane line)."""
+        known = self.__dict__.get("_lanes")  # asked every step by perception and decisions
+        if known is not None and known[0] == lane_width_m:
+            return known[1]
         reach = 0.5 * (self.length_m * abs(math.sin(self.yaw_rad))
                        + self.width_m * abs(math.cos(self.yaw_rad)))
         low, high = self.y_m - reach, self.y_m + reach
         # k > low / W - 1/2 and k < high / W + 1/2 (touching a lane line is not occupying)
-        return range(math.floor(low / lane_width_m - 0.5) + 1,
-                     math.ceil(high / lane_width_m + 0.5))
+        lanes = range(math.floor(low / lane_width_m - 0.5) + 1,
+                      math.ceil(high / lane_width_m + 0.5))
+        self.__dict__["_lanes"] = (lane_width_m, lanes)  # frozen: its fields never change
+        return lanes
 
 
 @dataclasses.dataclass(frozen=True)

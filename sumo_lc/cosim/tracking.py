@@ -233,10 +233,11 @@ def with_fields(n: Neighbour, **changes: float) -> Neighbour:
     """``dataclasses.replace(n, **changes)`` without its per-field work (it is called for
     every vehicle in range every step): a copy of ``n``'s fields with ``changes``. Neighbour
     is a plain frozen dataclass (no ``__post_init__``, no slots), so the copy is the
-    dataclass ``replace`` makes."""
+    dataclass ``replace`` makes (without the cache of :meth:`Neighbour.lanes`)."""
     new = object.__new__(Neighbour)
     fields = new.__dict__
     fields.update(n.__dict__)
+    fields.pop("_lanes", None)  # a cache of Neighbour.lanes, not a field
     fields.update(changes)
     return new
 

@@ -88,7 +88,18 @@ def test_with_fields_is_dataclasses_replace() -> None:
                   decel_mps2=4.5, emergency_decel_mps2=9.0)
     changes = {"accel_mps2": -1.25, "lateral_speed_mps": 0.5, "front_x_m": 100.5,
                "gap_m": 13.0}
+    assert n.lanes(3.5) == range(1, 2)  # cached in n: not copied
     copy = with_fields(n, **changes)
     assert copy == dataclasses.replace(n, **changes)
     assert copy is not n and n.accel_mps2 != n.accel_mps2  # n itself unchanged (NaN)
     assert vars(copy).keys() == {f.name for f in dataclasses.fields(Neighbour)}
+
+
+def test_the_lanes_cache_answers_for_its_lane_width_and_its_neighbour_only() -> None:
+    n = Neighbour("car", 5.0, 20.0, 100.0, True, 97.5, 1.6, 0.0, 4.5, 1.8)
+    assert n.lanes(3.5) == range(0, 2)  # reaches over the line at 1.75 m
+    assert n.lanes(3.5) is n.lanes(3.5)
+    assert n.lanes(6.0) == range(0, 1)  # another width: computed again
+    moved = dataclasses.replace(n, y_m=3.5)
+    assert moved.lanes(3.5) == range(1, 2) and n.lanes(3.5) == range(0, 2)
+    assert moved == dataclasses.replace(n, y_m=3.5)  # the cache is no field
