@@ -30,9 +30,11 @@ _COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
 TITLE_Y = 1.0
 """A 2-D panel's title sits on its top edge, placed so explicitly (matplotlib would measure
 the panel's tick labels on every draw to find that nothing is above it)."""
-PNG_OPTIONS = {"dpi": 110, "pil_kwargs": {"compress_level": 1}}
-"""How the figures are written: 110 dpi, PNG compressed at zlib level 1 (a few per cent
-larger than the default level 6, in a third of its time)."""
+PNG_DPI = 110
+"""Resolution of the figures' PNGs."""
+PNG_COMPRESSION = {"compress_level": 1}
+"""PIL's PNG options: zlib level 1 (a tenth larger than the default level 6, in two thirds of
+its time)."""
 
 
 def _curve_xyz(plan: Plan, n: int = 200) -> list[np.ndarray]:
@@ -78,7 +80,7 @@ def _draw_path(ax: plt.Axes, plan: Plan, xyz: list[np.ndarray], annotate: bool) 
 
 def _save(fig: plt.Figure, path: Path | str) -> Path:
     path = Path(path)
-    fig.savefig(path, **PNG_OPTIONS)
+    fig.savefig(path, dpi=PNG_DPI, pil_kwargs=PNG_COMPRESSION)
     plt.close(fig)
     return path
 

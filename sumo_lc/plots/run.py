@@ -37,9 +37,11 @@ TITLE_Y = 1.0
 """Every panel's title sits on its top edge, placed so explicitly: where matplotlib places it
 itself it measures the tick labels of the panel and its twin on every draw (a fifth of the
 figure's drawing) to find that nothing is above the panel."""
-PNG_OPTIONS = {"dpi": 100, "pil_kwargs": {"compress_level": 1}}
-"""How the figure is written: 100 dpi (1300 px square), PNG compressed at zlib level 1 (a
-fifth larger than the default level 6, in a third of its time)."""
+PNG_DPI = 100
+"""Resolution of the figure's PNG (1300 px square)."""
+PNG_COMPRESSION = {"compress_level": 1}
+"""PIL's PNG options: zlib level 1 (a tenth larger than the default level 6, in two thirds of
+its time)."""
 TARGET_LEADER_COLOUR, TARGET_FOLLOWER_COLOUR = "tab:green", "tab:brown"
 
 
@@ -164,7 +166,7 @@ def plot_run(ts: pd.DataFrame, path: Path | str, *, title: str = "",
     """Write :func:`run_figure` to ``path``; returns it."""
     path = Path(path)
     fig = run_figure(ts, title=title, lane_width_m=lane_width_m)
-    fig.savefig(path, **PNG_OPTIONS)
+    fig.savefig(path, dpi=PNG_DPI, pil_kwargs=PNG_COMPRESSION)
     plt.close(fig)
     return path
 
