@@ -83,6 +83,13 @@ class TrackerSettings:
     passthrough: bool = True
     """Hand the measured x, speed and y on unchanged (perfect sensors)."""
 
+    @functools.cached_property
+    def measurement_noise(self) -> np.ndarray:
+        """R = diag(sigma_x^2, sigma_v^2) of the longitudinal measurement (read-only)."""
+        r = np.diag(np.array([self.position_sigma_m**2, self.speed_sigma_mps**2]))
+        r.setflags(write=False)
+        return r
+
     @classmethod
     def of(cls, perception: PerceptionConfig) -> TrackerSettings:
         """The settings for the sensors of ``[perception]``."""
@@ -200,8 +207,7 @@ def _fused(long: np.ndarray, long_cov: np.ndarray, lat: np.ndarray, lat_cov: np.
     """The predicted rows updated with the measurements (x, v; y where finite), and which
     measurements were inside the gate (the rows of the others are returned unchanged)."""
     innovation = np.column_stack([x_m, v_mps]) - long[:, :2]
-    s = long_cov[:, :2, :2] + _measurement_noise(settings.position_sigma_m,
-                                                 settings.speed_sigma_mps)
+    s = long_cov[:, :2, :2] + settings.measurement_noise
     det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
     s_inv = np.empty_like(s)
     s_inv[:, 0, 0], s_inv[:, 0, 1] = s[:, 1, 1], -s[:, 0, 1]
@@ -219,14 +225,6 @@ def _fused(long: np.ndarray, long_cov: np.ndarray, lat: np.ndarray, lat_cov: np.
     lat_cov = np.where(measured[:, None, None],
                        lat_cov - k_lat[:, :, None] * lat_cov[:, None, 0, :], lat_cov)
     return long, long_cov, lat, lat_cov, inside
-
-
-@functools.cache
-def _measurement_noise(position_sigma_m: float, speed_sigma_mps: float) -> np.ndarray:
-    """R = diag(sigma_x^2, sigma_v^2) of the longitudinal measurement (read-only)."""
-    r = np.diag(np.array([position_sigma_m**2, speed_sigma_mps**2]))
-    r.setflags(write=False)
-    return r
 
 
 def with_fields(n: Neighbour, **changes: float) -> Neighbour:
