@@ -6,7 +6,9 @@ and, as the floor measured in the same run, by SUMO's own models (``sumo-sl2015`
 world, sublane model on; ``sumo-lc2013``: no sublane model, a cheaper SUMO step). Every run
 simulates a fixed stretch (the lane change, then straight driving: ``record_after`` is raised
 so the run does not stop at completion). The MPC's QP data are compiled first
-(``SUMO_LC_MPC_COMPILE=now``), as every run after the first does.
+(``SUMO_LC_MPC_COMPILE=now``), as every run after the first does. Each row is run once
+untimed (warm caches), then the rows of a scenario take turns, repeat by repeat, so that
+load elsewhere on the machine hits them alike.
 
     python benchmarks/bench_cosim.py [--repeats 3] [--duration 20]
 
@@ -55,11 +57,12 @@ def main() -> None:
             controller, key = CLOSED_LOOP
             runs.append((f"{controller}, closed loop ({key})", controller,
                          scenario.with_overrides([key])))
-        rows = {}
-        for row, controller, world in runs:
+        rows: dict[str, list] = {row: [] for row, _, _ in runs}
+        for _, controller, world in runs:
             run_scenario(world, controller=controller, cache=cache)  # warm caches
-            rows[row] = [run_scenario(world, controller=controller, cache=cache)
-                         for _ in range(args.repeats)]
+        for _ in range(args.repeats):  # the rows take turns: load elsewhere hits them alike
+            for row, controller, world in runs:
+                rows[row].append(run_scenario(world, controller=controller, cache=cache))
         floor = statistics.median(r.kpis.real_time_factor for r in rows[FLOOR])
         for controller, results in rows.items():
             rtf = [r.kpis.real_time_factor for r in results]
