@@ -29,10 +29,12 @@ from sumo_lc.controllers.lane_change import TriggeredLaneChange, lateral_move_en
 from sumo_lc.controllers.monitor import AccelerationEstimator
 from sumo_lc.controllers.references import placed_at
 from sumo_lc.controllers.tactical import (
+    closing_on,
     comfort_config,
     desired_speed_mps,
     entering,
     entry_speed_mps,
+    follower_closing_fast,
     has_time_to_spare,
 )
 from sumo_lc.errors import InfeasiblePlanError
@@ -72,6 +74,8 @@ class BezierController(TriggeredLaneChange):
             scenario.planner, velocity_mode=self.velocity_mode).resolved(setup.speed_limit_mps)
         self.plan: Plan | None = None
         self._candidate: Plan | None = None
+        self._accelerate_from_s: float | None = None
+        """When the candidate change accelerates towards the entry speed (None: the joint)."""
         self._vetoes = 0
         self.replan_period_s = scenario.planner.replan_period
         # the closed loop plans within comfort limits when there is time to spare
@@ -99,7 +103,9 @@ class BezierController(TriggeredLaneChange):
         situation = self._situation(ego.speed_mps, leader, self.setup.lane_width_m)
         config = self.config
         comfortable = self.comfort_config
-        if comfortable is not None and has_time_to_spare(ego.speed_mps, leader):
+        if (comfortable is not None and has_time_to_spare(ego.speed_mps, leader)
+                and not follower_closing_fast(observation.surroundings, ego.speed_mps,
+                                              self.setup.lane_width_m)):
             try:  # time to spare: a comfortable change, the evasive limits only if none
                 plan = plan_manoeuvre(situation, comfortable)
                 config = comfortable
@@ -115,7 +121,12 @@ class BezierController(TriggeredLaneChange):
         if self.replan_period_s <= 0:
             return reference  # the paper's plan, as planned
         # the closed loop enters at the lane's speed: what the monitor vets is what it drives
-        return entering(reference, observation.time_s + plan.collision_avoidance_time_s,
+        # towards the entry speed from the end of the collision avoidance, or at once when
+        # the ego is not closing on its leader (then it has nothing to evade by braking)
+        self._accelerate_from_s = (
+            observation.time_s if not closing_on(ego.speed_mps, leader)
+            else observation.time_s + plan.collision_avoidance_time_s)
+        return entering(reference, self._accelerate_from_s,
                         self._entry_speed(observation), self.config.ax_max,
                         self.config.lateral_accel_limit_mps2)
 
@@ -187,6 +198,7 @@ class BezierController(TriggeredLaneChange):
                     + self.plan.collision_avoidance_time_s,
                     leader_margin_m=self.config.min_reserved_distance,
                     estimator=self.estimator, entry_speed=self._entry_speed,
+                    accelerate_from_s=self._accelerate_from_s,
                     ax_max_mps2=self.config.ax_max,
                     ay_max_mps2=self.config.lateral_accel_limit_mps2)
             return action

@@ -161,12 +161,16 @@ class ChangeSupervisor:
                  max_brake_mps2: float, collision_avoidance_end_s: float,
                  leader_margin_m: float, estimator: monitor.AccelerationEstimator,
                  entry_speed: Callable[[Observation], float] | None = None,
+                 accelerate_from_s: float | None = None,
                  ax_max_mps2: float = 2.0, ay_max_mps2: float = 4.0) -> None:
         """``entry_speed(obs)``: the speed to enter the target lane at
         (:func:`~sumo_lc.controllers.tactical.entry_speed_mps`; None: the plan's own); from
-        the joint on the ego accelerates towards it at ``ax_max_mps2``, keeping the path's
-        |kappa| v^2 within ``ay_max_mps2``."""
+        ``accelerate_from_s`` on (None: the joint, the end of the collision avoidance) the
+        ego accelerates towards it at ``ax_max_mps2``, keeping the path's |kappa| v^2 within
+        ``ay_max_mps2``; every re-plan keeps that time."""
         self._entry_speed = entry_speed
+        self._accelerate_from_s = (collision_avoidance_end_s if accelerate_from_s is None
+                                   else min(accelerate_from_s, collision_avoidance_end_s))
         self.ax_max_mps2 = ax_max_mps2
         self.ay_max_mps2 = ay_max_mps2
         self.collision_avoidance_end_s = collision_avoidance_end_s
@@ -390,7 +394,8 @@ class ChangeSupervisor:
         (:func:`~sumo_lc.controllers.tactical.entering`)."""
         if self._entry_speed is None:
             return reference
-        return entering(reference, max(self.collision_avoidance_end_s, obs.time_s),
+        return entering(reference, max(min(self._accelerate_from_s,
+                                           self.collision_avoidance_end_s), obs.time_s),
                         self._entry_speed(obs), self.ax_max_mps2, self.ay_max_mps2)
 
     def _adopt(self, reference: Trajectory, plan: Manoeuvre, target_y_m: float,

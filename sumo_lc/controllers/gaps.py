@@ -28,6 +28,9 @@ The ego then adjusts its speed in its own lane to line up with the chosen gap
 (:func:`alignment_accel_mps2`, capped by its IDM behind its own leader by the caller, so it never
 closes below a safe distance) and asks the monitor to start the change once the gap fits.
 Pure functions of the step's :class:`~sumo_lc.controllers.interface.Surroundings`.
+:func:`choose` runs stages 2-4 for every gap at once (:func:`options_for`: numpy over the gaps
+and the change's sample times); :func:`option_for` is the same for one gap, the readable
+definition the vectorised one is tested against.
 """
 
 from __future__ import annotations
@@ -105,6 +108,10 @@ class GapOption:
     speed_change_mps: float
     cost: float
     rejection: Rejection | None
+    follower_need_m: float = math.nan
+    """:func:`follower_distance_m` of its follower (NaN: none, or not computed) [m]."""
+    leader_need_m: float = math.nan
+    """:func:`leader_distance_m` of its leader (NaN: none, or not computed) [m]."""
 
     def describe(self) -> str:
         if self.rejection is not None:
@@ -264,12 +271,127 @@ def option_for(gap: Gap, ego: EgoBody, model: FitModel,
     return GapOption(gap, align, imposed, speed_change, cost, None)
 
 
+def follower_distances_m(followers: list[Neighbour], ego_speed_mps: float,
+                         model: FitModel) -> np.ndarray:
+    """:func:`follower_distance_m` of every vehicle of ``followers`` at once [m]: followers
+    along axis 0, the change's sample times along axis 1."""
+    if not followers:
+        return np.zeros(0)
+    a = model.entry_accel_mps2
+    v_e = ego_speed_mps
+    v_f = np.array([f.speed_mps for f in followers])
+    b_min = np.array([follower_min_brake_mps2(f, model.monitor) for f in followers])
+    after, entry_s = _fit_times(model.change_s)
+    ego_speed = v_e + a * after
+    follower_speed = responding_speed_mps(np.repeat(v_f[:, np.newaxis], after.size, axis=1),
+                                          ego_speed, after,
+                                          entry_s + model.monitor.response_time)
+    closing_travel = (travelled_m(follower_speed, after)
+                      - (v_e * after + 0.5 * a * after ** 2))
+    rss = rss_safe_distance_m(follower_speed, ego_speed, model.monitor,
+                              b_min[:, np.newaxis])
+    need = np.maximum(rss, STANDSTILL_GAP_M) + closing_travel
+    entered = after >= entry_s - 1e-9
+    closing = np.maximum(v_f - v_e, 0.0)
+    comfortable = (STANDSTILL_GAP_M + v_f * RESPONSE_S
+                   + closing * closing / (2.0 * (COMFORT_DECEL_MPS2 + a)))
+    return np.maximum(need[:, entered].max(axis=1), comfortable)
+
+
+def leader_distances_m(leaders: list[Neighbour], ego_speed_mps: float,
+                       model: FitModel) -> np.ndarray:
+    """:func:`leader_distance_m` of every vehicle of ``leaders`` at once [m]."""
+    v_l = np.array([n.speed_mps for n in leaders], dtype=float)
+    rss = np.asarray(rss_safe_distance_m(ego_speed_mps, v_l, model.monitor), dtype=float)
+    closing = np.maximum(ego_speed_mps - v_l, 0.0)
+    return np.maximum.reduce([rss, LEAD_TIME_GAP_S * closing,
+                              np.full_like(v_l, model.lead_time_gap_s * ego_speed_mps),
+                              np.full_like(v_l, STANDSTILL_GAP_M)])
+
+
+def _fit_intervals(offset_m: np.ndarray, rate_mps: np.ndarray,
+                   horizon_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_fit_interval` of every element at once: the lower and upper ends."""
+    still = rate_mps == 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0 = np.where(still, 0.0, -offset_m / np.where(still, 1.0, rate_mps))
+    rising = rate_mps > 0.0
+    ok = np.where(still, offset_m >= 0.0, np.where(rising, t0 <= horizon_s, t0 >= 0.0))
+    low = np.where(still | ~rising, 0.0, np.maximum(t0, 0.0))
+    high = np.where(still | rising, horizon_s, np.minimum(t0, horizon_s))
+    return np.where(ok, low, math.inf), np.where(ok, high, -math.inf)
+
+
+def options_for(candidates: list[Gap], ego: EgoBody, model: FitModel,
+                horizon_s: float = HORIZON_S) -> list[GapOption]:
+    """:func:`option_for` of every gap at once (stages 2-4 as numpy over the gaps and the
+    change's sample times): the same options, one array operation per stage instead of one
+    per gap."""
+    n = len(candidates)
+    if n == 0:
+        return []
+    v_e = ego.speed_mps
+    nan = np.full(n, math.nan)
+    low, high = np.zeros(n), np.full(n, horizon_s)
+    has_f = np.array([g.follower is not None for g in candidates])
+    has_l = np.array([g.leader is not None for g in candidates])
+    followers = [g.follower for g in candidates if g.follower is not None]
+    leaders = [g.leader for g in candidates if g.leader is not None]
+    f_need, l_need = nan.copy(), nan.copy()
+    f_speed, f_front = nan.copy(), nan.copy()
+    if followers:
+        f_need[has_f] = follower_distances_m(followers, v_e, model)
+        f_speed[has_f] = [f.speed_mps for f in followers]
+        f_front[has_f] = [f.front_x_m for f in followers]
+        lo, hi = _fit_intervals(ego.rear_x_m - f_front[has_f] - f_need[has_f],
+                                v_e - f_speed[has_f], horizon_s)
+        low[has_f], high[has_f] = np.maximum(low[has_f], lo), np.minimum(high[has_f], hi)
+    l_speed = nan.copy()
+    if leaders:
+        l_need[has_l] = leader_distances_m(leaders, v_e, model)
+        l_speed[has_l] = [n.speed_mps for n in leaders]
+        rear = np.array([n.front_x_m - n.length_m * math.cos(n.yaw_rad) for n in leaders])
+        lo, hi = _fit_intervals(rear - ego.front_x_m - l_need[has_l], l_speed[has_l] - v_e,
+                                horizon_s)
+        low[has_l], high[has_l] = np.maximum(low[has_l], lo), np.minimum(high[has_l], hi)
+    align = np.where(low <= high, low, math.inf)
+    fits = np.isfinite(align)
+    matched = np.where(has_l, l_speed, np.where(has_f, f_speed, v_e))
+    speed_change = matched - v_e
+    # the braking imposed on the follower at alignment (imposed_decel_mps2 as arrays)
+    imposed = np.zeros(n)
+    judged = fits & has_f
+    closing = f_speed - v_e
+    gap_then = ego.rear_x_m - f_front + (v_e - f_speed) * np.where(judged, align, 0.0)
+    room = gap_then - STANDSTILL_GAP_M - closing * RESPONSE_S
+    with np.errstate(divide="ignore", invalid="ignore"):
+        braking = np.maximum(closing * closing / (2.0 * room) - model.entry_accel_mps2, 0.0)
+    braking = np.where(room <= 0.0, math.inf, braking)
+    imposed = np.where(judged & (closing > 0.0), braking, imposed)
+    imposed = np.where(fits, imposed, math.nan)
+    too_hard = fits & (imposed > COMFORT_DECEL_MPS2 + 1e-9)
+    cost = align + BRAKING_WEIGHT_S * imposed + SPEED_WEIGHT_S * np.abs(speed_change)
+    options = []
+    for i, gap in enumerate(candidates):
+        if not fits[i]:
+            rejection: Rejection | None = Rejection.NEVER_FITS
+        elif too_hard[i]:
+            rejection = Rejection.FOLLOWER_BRAKING
+        else:
+            rejection = None
+        options.append(GapOption(
+            gap, float(align[i]), float(imposed[i]), float(speed_change[i]),
+            math.inf if rejection is not None else float(cost[i]), rejection,
+            float(f_need[i]), float(l_need[i])))
+    return options
+
+
 def choose(surroundings: Surroundings, ego: EgoBody, lane_width_m: float,
            previous: str | None, model: FitModel | None = None) -> GapChoice:
     """The whole pipeline for one period; ``previous`` is the name of the last choice (None:
     none), kept unless rejected or dearer than the best by :data:`SWITCH_MARGIN_S`."""
     model = model or FitModel()
-    options = [option_for(g, ego, model) for g in enumerate_gaps(surroundings, lane_width_m)]
+    options = options_for(enumerate_gaps(surroundings, lane_width_m), ego, model)
     names = tuple(o.gap.name for o in options)
     valid = [o for o in options if o.rejection is None]
     if not valid:
@@ -295,11 +417,14 @@ def alignment_accel_mps2(option: GapOption, ego: EgoBody, model: FitModel) -> fl
     spring towards the middle of the gap's fitting span and a damper towards its speed,
     within :data:`ALIGN_ACCEL_MPS2`. The caller caps it by the IDM behind the ego's leader."""
     gap = option.gap
-    rear_bound = (gap.follower.front_x_m + follower_distance_m(gap.follower, ego.speed_mps,
-                                                               model)
-                  if gap.follower is not None else None)
-    front_bound = (gap.leader.front_x_m - gap.leader.length_m
-                   - leader_distance_m(gap.leader, ego.speed_mps, model)
+    f_need = (option.follower_need_m if math.isfinite(option.follower_need_m)
+              else follower_distance_m(gap.follower, ego.speed_mps, model)
+              if gap.follower is not None else math.nan)
+    l_need = (option.leader_need_m if math.isfinite(option.leader_need_m)
+              else leader_distance_m(gap.leader, ego.speed_mps, model)
+              if gap.leader is not None else math.nan)
+    rear_bound = gap.follower.front_x_m + f_need if gap.follower is not None else None
+    front_bound = (gap.leader.front_x_m - gap.leader.length_m - l_need
                    if gap.leader is not None else None)
     if rear_bound is not None and front_bound is not None:
         target_x = 0.5 * (rear_bound + ego.length_m + front_bound)

@@ -14,11 +14,19 @@ vehicle in range, sorted by lane) and the scenario's settings.
 * **Urgency** (:func:`has_time_to_spare`, :func:`comfort_config`): a change whose TTC to
   the leader leaves :data:`TIME_TO_SPARE_FACTOR` times :data:`COMFORT_CHANGE_S` is planned
   with the lateral acceleration limited to :data:`COMFORT_AY_MPS2` (and ``planner.ax_max``
-  kept), the evasive ``planner.ay_max`` only when no comfortable plan exists or the TTC is
-  short. The paper's cases (TTC 2.6 s at 72 km/h behind 30 km/h from 30 m) stay evasive.
+  kept), the evasive ``planner.ay_max`` only when no comfortable plan exists, the TTC is
+  short, or the target lane's nearest follower closes on the ego by at least
+  :data:`FAST_FOLLOWER_CLOSING_MPS` (:func:`follower_closing_fast`): SUMO's followers respond
+  to a vehicle driven by position once its centre is in their lane, so every second spent
+  moving across costs the gap the closing speed times a second. The paper's cases (TTC
+  2.6 s at 72 km/h behind 30 km/h from 30 m) stay evasive.
 * **The entry speed** (:func:`entry_speed_mps`): during the change the ego accelerates (at most
   at ``planner.ax_max``) towards the speed of the gap it enters: the target-lane leader's
-  speed if there is one, else the desired speed; never above the plan's ``v_max``.
+  speed if there is one, else the desired speed; never above the plan's ``v_max``. It
+  accelerates from the end of the plan's collision avoidance when it is closing on its
+  leader (:func:`closing_on`), else from the change's start: behind a leader at its own
+  speed there is nothing to evade by waiting, and a slow ego entering a fast lane needs
+  every m/s before the follower sees it.
 """
 
 from __future__ import annotations
@@ -108,3 +116,30 @@ def has_time_to_spare(ego_speed_mps: float, leader: Neighbour) -> bool:
 def comfort_config(config: PlannerConfig) -> PlannerConfig:
     """``config`` with ``ay_max`` at most :data:`COMFORT_AY_MPS2`."""
     return dataclasses.replace(config, ay_max=min(config.ay_max, COMFORT_AY_MPS2))
+
+
+FAST_FOLLOWER_CLOSING_MPS = 8.0
+"""A change into a lane whose follower closes on the ego by at least this [m/s] is planned
+with the evasive limits: every second the ego spends moving across before the follower sees
+it in its lane costs that many metres of the gap."""
+LEADER_CLOSING_MPS = 0.5
+"""The ego closes on its leader when faster than it by more than this [m/s]."""
+
+
+def follower_closing_fast(surroundings: Surroundings, ego_speed_mps: float,
+                          lane_width_m: float) -> bool:
+    """Whether the nearest vehicle behind the ego in the target lane closes on it by at least
+    :data:`FAST_FOLLOWER_CLOSING_MPS`."""
+    behind = [n for n in surroundings.in_lane(TARGET_LANE, lane_width_m) if not n.ahead]
+    if surroundings.target_follower is not None:
+        behind.append(surroundings.target_follower)
+    if not behind:
+        return False
+    nearest = max(behind, key=lambda n: n.front_x_m)
+    return nearest.speed_mps - ego_speed_mps >= FAST_FOLLOWER_CLOSING_MPS
+
+
+def closing_on(ego_speed_mps: float, leader: Neighbour) -> bool:
+    """Whether the ego is faster than its leader by more than :data:`LEADER_CLOSING_MPS`:
+    then it accelerates into the target lane only from the end of its collision avoidance."""
+    return ego_speed_mps > leader.speed_mps + LEADER_CLOSING_MPS

@@ -209,24 +209,24 @@ def test_the_change_is_decided_before_the_trigger_gap_once_following_would_brake
     assert action.phase is Phase.LANE_CHANGE
 
 
-def test_the_closed_loop_does_not_start_a_change_its_monitor_would_cancel(run_case):
-    # traffic_dense seed 3: gap acceptance takes the target-lane gaps, the monitor's RSS check
-    # of the follower does not; before, the change started and was cancelled twice
+@pytest.mark.slow
+def test_the_closed_loop_waits_for_a_gap_and_takes_it_without_cancel_or_abort(run_case):
+    # traffic_dense seed 3 (gap acceptance on): before, the change started into a gap the
+    # monitor then cancelled twice; now the ego waits behind its leader for the gap its
+    # choice predicts, starts once the monitor accepts it, accelerates from the start (it is
+    # not closing on its leader) and enters without a cancel or an abort
     result = run_case("traffic_dense", "simulation.seed=3", "planner.replan_period=0.2",
-                      "simulation.duration=10", "simulation.fcd=false")
-    # now the gap choice waits for a gap that will still be RSS-safe at the end of the
-    # change, and asks the monitor only then
-    phases = set(result.timeseries["phase"])
-    assert Phase.CANCEL.value not in phases and Phase.LANE_CHANGE.value not in phases
-    notes = result.timeseries["note"]
-    waited = (notes.str.startswith("not started, the monitor would cancel it")
-              | notes.str.startswith("chose gap") | notes.str.startswith("no gap fits"))
-    assert waited.all()
-    k = result.kpis
-    assert k.outcome == Outcome.NO_GAP.value
-    assert k.monitor_cancels == 0 and k.gaps_considered >= 2
-    # a refused plan is never the run's plan: no manoeuvre planned, none drawn
-    assert result.summary.plan is None and math.isnan(k.planned_manoeuvre_time_s)
+                      "simulation.duration=14", "simulation.fcd=false")
+    ts, k = result.timeseries, result.kpis
+    assert k.outcome == Outcome.COMPLETED.value
+    assert k.monitor_cancels == 0 and k.monitor_aborts == 0 and k.gaps_considered >= 2
+    waiting = ts[(ts["phase"] == Phase.KEEP_LANE.value) & (ts["time"] < k.lane_change_start_s)]
+    notes = waiting["note"]
+    assert (notes.str.startswith("not started, the monitor would cancel it")
+            | notes.str.startswith("chose gap") | notes.str.startswith("no gap fits")).all()
+    change = ts[ts["phase"] == Phase.LANE_CHANGE.value]
+    assert change["ref_speed"].iloc[-1] > change["ref_speed"].iloc[0] + 4.0
+    assert k.max_decel_others_mps2 <= 3.0
 
 
 def test_a_change_the_follower_closes_on_is_cancelled_and_tried_again(run_case):

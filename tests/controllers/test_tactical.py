@@ -349,3 +349,76 @@ def test_equal_margins_prefer_a_cancel_to_an_emergency_brake():
     options = [option("abort", Mode.ABORT, 30.0, feasible=False),
                option("emergency brake", Mode.EMERGENCY, -3.0)]
     assert choose_option(options).name == "emergency brake"
+
+
+@st.composite
+def _target_lanes(draw):
+    """A target lane of 0-8 vehicles around the ego (speeds, vType decel known or not, a yaw)
+    and the ego's speed and the fit model's settings: the gap choice's representative inputs."""
+    count = draw(st.integers(0, 8))
+    cars = []
+    for i in range(count):
+        front = draw(st.floats(-250.0, 250.0))
+        speed = draw(st.floats(0.0, 50.0))
+        decel = draw(st.sampled_from([4.5, 3.0, 7.5, math.nan]))
+        yaw = draw(st.floats(-0.1, 0.1))
+        car = _lane1(f"c{i}", EGO.x_m + front, speed)
+        cars.append(dataclasses.replace(car, decel_mps2=decel, yaw_rad=yaw))
+    ego = dataclasses.replace(EGO, speed_mps=draw(st.floats(0.0, 40.0)))
+    model = gaps.FitModel(change_s=draw(st.sampled_from([3.0, 4.0, 6.5])),
+                          entry_accel_mps2=draw(st.floats(0.0, 3.0)),
+                          lead_time_gap_s=draw(st.sampled_from([0.0, 1.0])))
+    return Surroundings(None, None, None, None, tuple(cars)), ego, model
+
+
+@given(_target_lanes())
+@settings(max_examples=200, deadline=None)
+def test_the_vectorised_gap_options_are_the_gap_by_gap_ones(case):
+    sur, ego, model = case
+    candidates = gaps.enumerate_gaps(sur, W)
+    fast = gaps.options_for(candidates, ego, model)
+    slow = [gaps.option_for(g, ego, model) for g in candidates]
+    assert [o.gap.name for o in fast] == [o.gap.name for o in slow]
+    for a, b in zip(fast, slow, strict=True):
+        assert a.rejection is b.rejection, (a, b)
+        for name in ("align_s", "imposed_decel_mps2", "speed_change_mps", "cost"):
+            x, y = getattr(a, name), getattr(b, name)
+            assert (math.isnan(x) and math.isnan(y)) or x == pytest.approx(y, rel=1e-9,
+                                                                        abs=1e-9), name
+        if a.gap.follower is not None:
+            assert a.follower_need_m == pytest.approx(
+                gaps.follower_distance_m(a.gap.follower, ego.speed_mps, model), rel=1e-12)
+        if a.gap.leader is not None:
+            assert a.leader_need_m == pytest.approx(
+                gaps.leader_distance_m(a.gap.leader, ego.speed_mps, model), rel=1e-12)
+    # and so the choice: the same gap, with the same note
+    def by_gap(previous):
+        options = slow
+        valid = [o for o in options if o.rejection is None]
+        if not valid:
+            return None
+        best = min(valid, key=lambda o: o.cost)
+        kept = next((o for o in valid if o.gap.name == previous), None)
+        return (kept if kept is not None and kept.cost <= best.cost + gaps.SWITCH_MARGIN_S
+                else best).gap.name
+    for previous in (None, *(o.gap.name for o in slow[:2])):
+        chosen = gaps.choose(sur, ego, W, previous, model).chosen
+        assert (chosen.gap.name if chosen is not None else None) == by_gap(previous)
+
+
+def test_a_fast_follower_and_a_leader_not_closed_on():
+    ego_speed = 8.3
+    fast = _lane1("f", EGO.rear_x_m - 100.0, ego_speed + tactical.FAST_FOLLOWER_CLOSING_MPS)
+    slow = _lane1("s", EGO.rear_x_m - 100.0, ego_speed + 2.0)
+    ahead = _lane1("a", EGO.front_x_m + 20.0, 40.0)  # ahead: never the follower
+    assert tactical.follower_closing_fast(Surroundings(None, None, None, None, (fast, ahead)),
+                                          ego_speed, W)
+    assert not tactical.follower_closing_fast(
+        Surroundings(None, None, None, None, (slow, ahead)), ego_speed, W)
+    # the nearest vehicle behind decides: a slow one between the ego and a fast one
+    nearer = _lane1("n", EGO.rear_x_m - 30.0, ego_speed)
+    assert not tactical.follower_closing_fast(
+        Surroundings(None, None, None, None, (fast, nearer)), ego_speed, W)
+    assert not tactical.follower_closing_fast(Surroundings(None, None, None, None), 8.3, W)
+    assert tactical.closing_on(20.0, _leader(30.0))  # the paper's case 1: evade first
+    assert not tactical.closing_on(8.333, _leader(14.0))  # behind it at its speed
