@@ -1,16 +1,18 @@
 """The closed loop on the braking-leader grid and on noisy sensors: docs/results tables.
 
-Runs ``leader_brakes`` with ``planner.replan_period=0.2`` over a grid of gaps, leader
-decelerations and brake times at ego speeds 20 and 30 m/s (the leader 11.7 m/s slower), and
+Runs ``leader_brakes`` with ``planner.replan_period=0.2`` over the grid of gaps 15-40 m (every
+5 m), leader decelerations 3, 6 and 9 m/s^2 and brake times 0, 1, 2 and 3.5 s at ego speeds
+20 and 30 m/s (the leader 11.7 m/s slower; 144 runs), and
 the leader-never-brakes case on noisy sensors (0.2 m/s, 0.1 m; latency 0 and 3 periods) over
 six seeds, one process, and writes ``docs/results/closed_loop_leader_brakes.md`` and
 ``docs/results/closed_loop_noise.md``::
 
     python benchmarks/closed_loop_cases.py
 
-The stopping column is a kinematic bound, not a simulation: the ego (at its start speed until
-the leader brakes, then responding after 0.3 s and braking at 6 m/s^2, the MPC's limit) stops
-in its lane behind the leader when gap + the leader's travel to rest >= the ego's.
+The stopping columns are a kinematic bound, not a simulation: the ego's stopping distance is
+its travel from the leader's braking to rest (responding after 0.3 s, then braking at
+6 m/s^2, the MPC's limit); it stops in its lane behind the leader (at its start speed until
+the leader brakes) when gap + the leader's travel to rest >= the ego's (the margin).
 """
 
 from __future__ import annotations
@@ -26,6 +28,10 @@ from sumo_lc.config.scenario import load_scenario
 from sumo_lc.cosim.run import ControllerCache, run_scenario
 
 CLOSED = ("planner.replan_period=0.2", "simulation.fcd=false")
+SPEEDS = (20.0, 30.0)
+GAPS = (15.0, 20.0, 25.0, 30.0, 35.0, 40.0)
+DECELS = (3.0, 6.0, 9.0)
+BRAKE_TIMES = (0.0, 1.0, 2.0, 3.5)
 RESPONSE_S = 0.3
 BRAKE_MPS2 = 6.0
 
@@ -38,10 +44,14 @@ def stopping_margin_m(gap_m: float, ego_mps: float, leader_mps: float, decel_mps
     return gap_m + leader - ego
 
 
+def stopping_distance_m(ego_mps: float) -> float:
+    """The ego's travel from the leader's braking to rest [m]: 0.3 s response, then 6 m/s^2."""
+    return ego_mps * RESPONSE_S + ego_mps**2 / (2.0 * BRAKE_MPS2)
+
+
 def leader_grid(cache: ControllerCache) -> list[list[object]]:
     rows = []
-    for ego, gap, decel, brake in itertools.product((20.0, 30.0), (15.0, 25.0, 40.0),
-                                                    (3.0, 9.0), (0.0, 2.0)):
+    for ego, gap, decel, brake in itertools.product(SPEEDS, GAPS, DECELS, BRAKE_TIMES):
         leader = ego - 11.667
         scenario = load_scenario("leader_brakes", [
             *CLOSED, f"ego.speed={ego}", f"leader.speed={leader}", f"leader.gap={gap}",
@@ -49,7 +59,8 @@ def leader_grid(cache: ControllerCache) -> list[list[object]]:
             "simulation.duration=20"])
         k = run_scenario(scenario, cache=cache).kpis
         margin = stopping_margin_m(gap, ego, leader, decel, brake)
-        rows.append([f"{ego:g}", f"{gap:g}", f"{decel:g}", f"{brake:g}", f"{margin:+.1f}",
+        rows.append([f"{ego:g}", f"{gap:g}", f"{decel:g}", f"{brake:g}",
+                     f"{stopping_distance_m(ego):.1f}", f"{margin:+.1f}",
                      "yes" if margin >= 0 else "no", k.outcome, f"{k.simulated_time_s:.1f}",
                      f"{k.min_gap_m:.1f}", k.planning_failures, k.monitor_emergency_brakes])
     return rows
@@ -73,7 +84,8 @@ def main() -> None:
     write_table(
         "closed_loop_leader_brakes",
         ["ego speed [m/s]", "gap [m]", "leader decel [m/s^2]", "brake time [s]",
-         "in-lane stopping margin [m]", "in-lane stop possible", "outcome",
+         "ego's stopping distance [m]", "in-lane stopping margin [m]",
+         "in-lane stop possible", "outcome",
          "simulated [s]", "min gap [m]", "planning failures", "monitor emergency brakes"],
         leader_grid(cache),
         notes="`leader_brakes`, closed loop (`planner.replan_period=0.2`), 20 s runs; the "

@@ -313,12 +313,11 @@ def _fit_intervals(offset_m: np.ndarray, rate_mps: np.ndarray,
                    horizon_s: float) -> tuple[np.ndarray, np.ndarray]:
     """:func:`_fit_interval` of every element at once: the lower and upper ends."""
     still = rate_mps == 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t0 = np.where(still, 0.0, -offset_m / np.where(still, 1.0, rate_mps))
+    t0 = -offset_m / np.where(still, 1.0, rate_mps)  # where still: unused
     rising = rate_mps > 0.0
     ok = np.where(still, offset_m >= 0.0, np.where(rising, t0 <= horizon_s, t0 >= 0.0))
-    low = np.where(still | ~rising, 0.0, np.maximum(t0, 0.0))
-    high = np.where(still | rising, horizon_s, np.minimum(t0, horizon_s))
+    low = np.where(rising, np.maximum(t0, 0.0), 0.0)
+    high = np.where(rising | still, horizon_s, np.minimum(t0, horizon_s))
     return np.where(ok, low, math.inf), np.where(ok, high, -math.inf)
 
 
@@ -332,28 +331,34 @@ def options_for(candidates: list[Gap], ego: EgoBody, model: FitModel,
         return []
     v_e = ego.speed_mps
     nan = np.full(n, math.nan)
-    low, high = np.zeros(n), np.full(n, horizon_s)
     has_f = np.array([g.follower is not None for g in candidates])
     has_l = np.array([g.leader is not None for g in candidates])
     followers = [g.follower for g in candidates if g.follower is not None]
     leaders = [g.leader for g in candidates if g.leader is not None]
     f_need, l_need = nan.copy(), nan.copy()
-    f_speed, f_front = nan.copy(), nan.copy()
+    f_speed, f_front, l_speed = nan.copy(), nan.copy(), nan.copy()
+    offsets, rates, bounded = [], [], []
     if followers:
         f_need[has_f] = follower_distances_m(followers, v_e, model)
         f_speed[has_f] = [f.speed_mps for f in followers]
         f_front[has_f] = [f.front_x_m for f in followers]
-        lo, hi = _fit_intervals(ego.rear_x_m - f_front[has_f] - f_need[has_f],
-                                v_e - f_speed[has_f], horizon_s)
-        low[has_f], high[has_f] = np.maximum(low[has_f], lo), np.minimum(high[has_f], hi)
-    l_speed = nan.copy()
+        # ego rear - follower front - need >= 0, linear in t
+        offsets.append(ego.rear_x_m - f_front[has_f] - f_need[has_f])
+        rates.append(v_e - f_speed[has_f])
+        bounded.append(np.flatnonzero(has_f))
     if leaders:
         l_need[has_l] = leader_distances_m(leaders, v_e, model)
         l_speed[has_l] = [n.speed_mps for n in leaders]
         rear = np.array([n.front_x_m - n.length_m * math.cos(n.yaw_rad) for n in leaders])
-        lo, hi = _fit_intervals(rear - ego.front_x_m - l_need[has_l], l_speed[has_l] - v_e,
-                                horizon_s)
-        low[has_l], high[has_l] = np.maximum(low[has_l], lo), np.minimum(high[has_l], hi)
+        offsets.append(rear - ego.front_x_m - l_need[has_l])
+        rates.append(l_speed[has_l] - v_e)
+        bounded.append(np.flatnonzero(has_l))
+    low, high = np.zeros(n), np.full(n, horizon_s)
+    if offsets:  # the follower's and the leader's bounds in one operation
+        lo, hi = _fit_intervals(np.concatenate(offsets), np.concatenate(rates), horizon_s)
+        at = np.concatenate(bounded)
+        np.maximum.at(low, at, lo)
+        np.minimum.at(high, at, hi)
     align = np.where(low <= high, low, math.inf)
     fits = np.isfinite(align)
     matched = np.where(has_l, l_speed, np.where(has_f, f_speed, v_e))
@@ -364,9 +369,9 @@ def options_for(candidates: list[Gap], ego: EgoBody, model: FitModel,
     closing = f_speed - v_e
     gap_then = ego.rear_x_m - f_front + (v_e - f_speed) * np.where(judged, align, 0.0)
     room = gap_then - STANDSTILL_GAP_M - closing * RESPONSE_S
-    with np.errstate(divide="ignore", invalid="ignore"):
-        braking = np.maximum(closing * closing / (2.0 * room) - model.entry_accel_mps2, 0.0)
-    braking = np.where(room <= 0.0, math.inf, braking)
+    braking = np.maximum(closing * closing / (2.0 * np.where(room > 0.0, room, 1.0))
+                         - model.entry_accel_mps2, 0.0)
+    braking = np.where(room > 0.0, braking, math.inf)
     imposed = np.where(judged & (closing > 0.0), braking, imposed)
     imposed = np.where(fits, imposed, math.nan)
     too_hard = fits & (imposed > COMFORT_DECEL_MPS2 + 1e-9)
