@@ -4,15 +4,22 @@ Reads two finished sweep folders of ``traffic_dense`` (the closed loop's, gap ac
 and on, and SUMO's SL2015 and LC2013 on the same seeds) and writes
 ``docs/results/closed_loop_dense.md`` (outcomes, what the ego did to others, gap choice) and
 ``docs/results/closed_loop_dense_paired.md`` (paired differences against SL2015, which runs in
-the same traffic world, with percentile-bootstrap intervals over the seeds)::
+the same traffic world, with percentile-bootstrap intervals over the seeds). The closed loop's
+seeds may come in several folders (all are read)::
 
-    sumo-lc sweep --scenario traffic_dense --seeds 0-29 --controller bezier-variable \\
-        --set planner.replan_period=0.2 --grid simulation.gap_acceptance=false,true \\
-        --jobs 2 --out results/sweeps/i17_dense_closed
-    sumo-lc sweep --scenario traffic_dense --seeds 0-29 --controller sumo-sl2015 \\
+    sumo-lc sweep --scenario traffic_dense --seeds 0-29 --controller bezier-variable \
+        --set planner.replan_period=0.2 --grid simulation.gap_acceptance=false,true \
+        --jobs 2 --out results/sweeps/i17_dense_closed_0_29
+    sumo-lc sweep --scenario traffic_dense --seeds 30-59 --controller bezier-variable \
+        --set planner.replan_period=0.2 --grid simulation.gap_acceptance=false,true \
+        --jobs 2 --out results/sweeps/i17_dense_closed_30_59
+    sumo-lc sweep --scenario traffic_dense --seeds 0-59 --controller sumo-sl2015 \
         --controller sumo-lc2013 --jobs 2 --out results/sweeps/i17_dense_sumo
-    python benchmarks/closed_loop_dense.py results/sweeps/i17_dense_closed \\
-        results/sweeps/i17_dense_sumo
+    python benchmarks/closed_loop_dense.py results/sweeps/i17_dense_closed_0_29 \
+        results/sweeps/i17_dense_closed_30_59 results/sweeps/i17_dense_sumo
+
+The issue's 200 seeds: ``--seeds 0-199`` in one closed-loop folder and the SUMO one (800 runs,
+about 1.5 h with --jobs 2 on this shared machine).
 """
 
 from __future__ import annotations

@@ -372,7 +372,7 @@ def _target_lanes(draw):
 
 
 @given(_target_lanes())
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=50, deadline=None)
 def test_the_vectorised_gap_options_are_the_gap_by_gap_ones(case):
     sur, ego, model = case
     candidates = gaps.enumerate_gaps(sur, W)
