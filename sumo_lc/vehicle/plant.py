@@ -26,13 +26,20 @@ the longitudinal force leaves on the friction circle, sqrt((mu Fz)^2 - Fx_axle^2
 longitudinal force served first. Each axle's force thus stays within mu Fz; with a = 0 the
 model is the pure-slip Fiala tyre.
 
-Brakes: without ABS a braking demand beyond mu g locks the wheels: the tyres transmit mu g of
-braking and, their friction circle spent, no lateral force (the car no longer steers). With ABS
-(``abs_brakes``, the default) the wheels keep rolling near the peak of the mu-slip curve: the
-braking the tyres transmit is held at :data:`ABS_BRAKE_SHARE` of mu g, which leaves
-sqrt(1 - 0.85^2) = 53 % of each axle's lateral capacity for steering (the reason ABS exists:
-steerability while braking, Bosch Automotive Handbook, 10th ed., 2018, "Antilock braking
-system"; Rajamani 2012, Sec. 6.2, a slip controller holding the slip at the peak). An optional
+Brakes: mu is the PEAK of the tyre's mu-slip curve; a locked (fully sliding) tyre transmits
+the lower sliding friction, :data:`SLIDING_FRICTION_SHARE` of it (Wong, "Theory of Ground
+Vehicles", 4th ed., 2008, Table 1.3, peak / sliding adhesion: dry asphalt 0.8-0.9 / 0.75, wet
+asphalt 0.5-0.7 / 0.45-0.6, packed snow 0.2 / 0.15, ice 0.1 / 0.07: sliding at 70-90 % of
+peak). Without ABS a braking demand beyond mu g locks the wheels: the tyres slide, transmit
+:data:`SLIDING_FRICTION_SHARE` mu g of braking and no lateral force (the car no longer
+steers). With ABS (``abs_brakes``, the default) the slip controller keeps the wheels rolling
+near the peak of the mu-slip curve: the braking the tyres transmit is held at
+:data:`ABS_BRAKE_SHARE` of mu g when more is asked (ABS cycles the slip around the peak; its
+mean braking is commonly put at 90-95 % of the peak, the low end taken here), which leaves
+sqrt(1 - 0.9^2) = 44 % of each axle's lateral capacity for steering (the reason ABS exists:
+steerability while braking, with a shorter stop than locked wheels: Bosch Automotive
+Handbook, 10th ed., 2018, "Antilock braking system"; Rajamani 2012, Sec. 6.2, a slip
+controller holding the slip at the peak). An optional
 constant side force at the CoM and yaw moment (``side_force_n``, ``yaw_moment_nm``: a steady
 crosswind, a road's cross slope) act on the body. Fx acts along the body axis (as the
 actuator's force, not rotated with the front wheels). Slip angles are taken in each wheel's frame,
@@ -52,10 +59,14 @@ import numpy as np
 from sumo_lc.units import GRAVITY_MPS2
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
 
-ABS_BRAKE_SHARE = 0.85
-"""Share of the friction limit mu g that the ABS holds the braking at when the driver (the
-MPC) asks for more [-]: the slip controller stays just below the peak of the mu-slip curve,
-where the tyre still has lateral force (53 % of its capacity on the friction circle)."""
+ABS_BRAKE_SHARE = 0.9
+"""Share of the peak friction limit mu g that the ABS holds the braking at when the driver
+(the MPC) asks for more [-]: the slip controller cycles the slip around the peak of the
+mu-slip curve (90-95 % of the peak on average; the low end), where the tyre still has
+lateral force (44 % of its capacity on the friction circle)."""
+SLIDING_FRICTION_SHARE = 0.8
+"""Sliding (locked-wheel) friction as a share of the peak friction mu [-] (Wong 2008,
+Table 1.3: 0.7-0.9; see the module docstring)."""
 
 
 def fiala_lateral_force(
@@ -140,6 +151,7 @@ class VehiclePlant:
             p.friction * GRAVITY_MPS2,
             1.0 / (p.friction * GRAVITY_MPS2) ** 2,
             (ABS_BRAKE_SHARE if abs_brakes else 1.0) * p.friction * GRAVITY_MPS2,
+            SLIDING_FRICTION_SHARE * p.friction * GRAVITY_MPS2,
         )
         self._front_share = p.cg_to_rear_axle / p.wheelbase_m
 
@@ -165,12 +177,12 @@ class VehiclePlant:
 
     def lateral_axle_forces(self) -> tuple[float, float]:
         """(Fyf, Fyr): front and rear lateral axle forces at the current state [N]."""
-        return self._forces(self._x, self._tyre_accel(self._x[7]))
+        return self._forces(self._x, self._tyre_accel(self._x[7])[1])
 
     def longitudinal_axle_forces(self) -> tuple[float, float]:
         """(Fxf, Fxr): front and rear longitudinal axle forces at the current state [N]: the
         actuator's ``m a`` split by static axle load, each within ``mu Fz``."""
-        fx = self._c[0] * self._tyre_accel(self._x[7])
+        fx = self._c[0] * self._tyre_accel(self._x[7])[0]
         return fx * self._front_share, fx * (1.0 - self._front_share)
 
     def step(self, steering_cmd_rad: float, accel_cmd_mps2: float) -> VehicleState:
@@ -206,22 +218,29 @@ class VehiclePlant:
         a = min(max(float(accel), -p.max_brake_decel), p.max_drive_accel)
         return s, a
 
-    def _tyre_accel(self, accel: float) -> float:
-        """The acceleration the tyres transmit of the actuator's ``accel``: within mu g (both
-        axles' shares reach mu Fz together, the split being by static load); braking within
-        :data:`ABS_BRAKE_SHARE` mu g with ABS."""
-        grip, brake = self._c[13], self._c[15]
-        return grip if accel > grip else -brake if accel < -brake else accel
+    def _tyre_accel(self, accel: float) -> tuple[float, float]:
+        """(the acceleration the tyres transmit of the actuator's ``accel``, the share of the
+        axles' friction limit left for lateral force): within mu g, rolling, the share
+        sqrt(1 - (a / mu g)^2) of the friction circle (both axles' shares reach mu Fz
+        together, the split being by static load); braking beyond mu g locks the wheels
+        without ABS (:data:`SLIDING_FRICTION_SHARE` mu g, no lateral force); with ABS braking
+        is held at :data:`ABS_BRAKE_SHARE` mu g."""
+        grip, inv_grip2, brake, sliding = self._c[13], self._c[14], self._c[15], self._c[16]
+        if accel > grip:
+            return grip, 0.0
+        if accel < -brake:
+            if brake >= grip:  # no ABS: the wheels lock and slide
+                return -sliding, 0.0
+            accel = -brake
+        u2 = accel * accel * inv_grip2
+        return accel, (math.sqrt(1.0 - u2) if u2 < 1.0 else 0.0)
 
-    def _forces(self, x: list[float], tyre_accel: float) -> tuple[float, float]:
+    def _forces(self, x: list[float], derate: float) -> tuple[float, float]:
+        """(Fyf, Fyr) [N] at ``x`` with ``derate`` of each axle's friction limit left."""
         vy, vx, _, r = x[0], x[1], x[2], x[3]
         delta = x[6]
         _, _, lf, lr, cf, cr, muf, mur, *_ = self._c
         floor = self._c[12]
-        # friction circle: with Fx split by static load, sqrt((mu Fz)^2 - Fx^2) is
-        # mu Fz sqrt(1 - u^2) on both axles, u = Fx / (mu m g); exactly mu Fz when a = 0
-        u2 = tyre_accel * tyre_accel * self._c[14]
-        derate = math.sqrt(1.0 - u2) if u2 < 1.0 else 0.0
         vyf = vy + lf * r
         cd, sd = math.cos(delta), math.sin(delta)
         # slip in the wheel frame: zero at rest whatever the steering angle
@@ -233,9 +252,8 @@ class VehiclePlant:
         m, iz, lf, lr, *_ = self._c
         tau_s, _, rate_max, tau_a = self._c[8], self._c[9], self._c[10], self._c[11]
         vy, vx, psi, r, _, _, delta, acc = x
-        grip, brake = self._c[13], self._c[15]
-        tyre_accel = grip if acc > grip else -brake if acc < -brake else acc
-        fyf, fyr = self._forces(x, tyre_accel)
+        tyre_accel, derate = self._tyre_accel(acc)
+        fyf, fyr = self._forces(x, derate)
         cd, sd = math.cos(delta), math.sin(delta)
         dvx = tyre_accel - fyf * sd / m + vy * r
         if vx <= 0.0 and dvx < 0.0:

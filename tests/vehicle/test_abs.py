@@ -1,5 +1,6 @@
-"""ABS in the plant: braking beyond what the road gives is held at 0.85 mu g, the wheels keep
-rolling and the car keeps steering; without ABS the wheels lock and it goes straight on."""
+"""ABS in the plant: braking beyond what the road gives is held at 0.9 mu g, the wheels keep
+rolling and the car keeps steering; without ABS the wheels lock, slide at the sliding
+friction (0.8 mu g) and it goes straight on."""
 
 from __future__ import annotations
 
@@ -11,13 +12,13 @@ from sumo_lc.control.mpc import steady_state_steering_rad
 from sumo_lc.units import GRAVITY_MPS2
 from sumo_lc.vehicle.mismatch import PlantConfig, plant_params
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
-from sumo_lc.vehicle.plant import ABS_BRAKE_SHARE, VehiclePlant
+from sumo_lc.vehicle.plant import ABS_BRAKE_SHARE, SLIDING_FRICTION_SHARE, VehiclePlant
 
 NOMINAL = VehicleParams()
 SNOW = plant_params(NOMINAL, PlantConfig(friction=0.3))
 RADIUS_M = 400.0
-"""The curve braked on: at 20 m/s 1.0 m/s^2 of lateral acceleration, within the 53 % of
-mu g = 2.94 m/s^2 that ABS braking leaves (1.56 m/s^2)."""
+"""The curve braked on: at 20 m/s 1.0 m/s^2 of lateral acceleration, within the 44 % of
+mu g = 2.94 m/s^2 that ABS braking leaves (1.28 m/s^2)."""
 
 
 def _brake_on_the_curve(abs_brakes: bool, duration_s: float = 3.0) -> tuple[float, float]:
@@ -47,7 +48,7 @@ def test_abs_holds_the_braking_below_the_road_limit_and_leaves_lateral_grip() ->
     fxf, fxr = plant.longitudinal_axle_forces()
     mu = SNOW.friction
     assert fxf + fxr == pytest.approx(-ABS_BRAKE_SHARE * mu * GRAVITY_MPS2 * SNOW.mass)
-    # the friction circle's remainder, sqrt(1 - 0.85^2) mu Fz, caps the lateral force
+    # the friction circle's remainder, sqrt(1 - 0.9^2) mu Fz, caps the lateral force
     capacity = math.sqrt(1.0 - ABS_BRAKE_SHARE**2) * mu * SNOW.front_axle_load_n
     fyf, _ = plant.lateral_axle_forces()
     assert 0.0 < fyf <= capacity * (1 + 1e-12)
@@ -60,7 +61,8 @@ def test_braking_on_snow_with_abs_keeps_steering_authority() -> None:
     off_locked, decel_locked = _brake_on_the_curve(abs_brakes=False)
     mu_g = SNOW.friction * GRAVITY_MPS2
     assert decel_abs == pytest.approx(ABS_BRAKE_SHARE * mu_g, rel=0.02)
-    assert decel_locked == pytest.approx(mu_g, rel=0.03)
+    assert decel_locked == pytest.approx(SLIDING_FRICTION_SHARE * mu_g, rel=0.03)
+    assert decel_abs > decel_locked  # ABS also stops shorter: near peak, not sliding
     assert off_abs < 0.05  # follows the curve while braking
     # locked wheels: no lateral force, it slides straight on, s^2 / (2 R) = 1 m after 3 s
     assert off_locked > 0.5

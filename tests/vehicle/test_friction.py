@@ -14,6 +14,7 @@ from sumo_lc.vehicle.mismatch import PlantConfig, plant_params
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
 from sumo_lc.vehicle.plant import (
     ABS_BRAKE_SHARE,
+    SLIDING_FRICTION_SHARE,
     VehiclePlant,
     friction_circle_lateral_capacity,
 )
@@ -77,18 +78,20 @@ def test_at_low_friction_full_braking_is_no_harder_than_mu_g() -> None:
         body_ax.append(plant.body_accelerations()[0])
     assert max(decelerations) <= mu_g + 1e-9
     assert min(body_ax) >= -mu_g - 1e-9
-    assert max(decelerations) > 0.999 * mu_g  # the brakes do reach the road's limit
+    assert max(decelerations) > 1.05 * SLIDING_FRICTION_SHARE * mu_g  # rolling, above sliding
+    # ... then lock the wheels, which slide at the sliding friction
+    assert decelerations[-1] == pytest.approx(SLIDING_FRICTION_SHARE * mu_g, rel=1e-9)
     assert plant.state.accel_mps2 < -0.99 * params.max_brake_decel  # they ask for more
 
 
-def test_braking_at_mu_g_leaves_no_lateral_grip() -> None:
+def test_locked_wheels_slide_at_the_sliding_friction_and_leave_no_lateral_grip() -> None:
     params = plant_params(PARAMS, PlantConfig(friction=0.3))
     plant = VehiclePlant(params, VehicleState(0.2, 20.0, 0.0, 0.05, 0.0, 0.0, 0.05, -8.0),
                          abs_brakes=False)
     assert plant.lateral_axle_forces() == (0.0, 0.0)
     fxf, fxr = plant.longitudinal_axle_forces()
-    assert fxf == pytest.approx(-0.3 * params.front_axle_load_n)
-    assert fxr == pytest.approx(-0.3 * params.rear_axle_load_n)
+    assert fxf == pytest.approx(-SLIDING_FRICTION_SHARE * 0.3 * params.front_axle_load_n)
+    assert fxr == pytest.approx(-SLIDING_FRICTION_SHARE * 0.3 * params.rear_axle_load_n)
 
 
 def test_friction_circle_capacity_closed_form() -> None:
