@@ -18,9 +18,18 @@ with F one control period of the plant model (:class:`~sumo_lc.vehicle.plant.Veh
 Fiala tyres, lagged actuators, RK4) on the NOMINAL vehicle (``[vehicle]``, what the MPC
 believes; not the ``[plant]``-changed parameters of the simulated vehicle). When the model is
 the plant and the measurement exact, x_hat(k) is the true state; otherwise the model's error
-over N periods and the measurement's noise remain (the prediction is open loop: no
-correction of past prediction errors). Before N periods have passed the sensors report the
-first state, and exactly the commands applied since are replayed.
+over N periods and the measurement's noise remain. Before N periods have passed the sensors
+report the first state, and exactly the commands applied since are replayed.
+
+With offset-free tracking (``controller.offset_free``) the compensator owns the disturbance
+observer (:class:`~sumo_lc.control.disturbance.DisturbanceObserver`) and runs it on the late
+reports themselves: each report is one period after the previous one, and the command
+applied between them is the oldest the compensator remembers, so the observer sees the
+plant's response to the commands that caused it (no prediction in its loop). Its estimate d
+then acts in the replay (a side force m d_vy and a yaw moment Iz d_r on the nominal plant),
+so the prediction over the latency carries the model error the observer has learnt, and the
+MPC is given that d (:meth:`DelayCompensator.disturbance`) instead of running its own
+observer on predicted states.
 """
 
 from __future__ import annotations
@@ -28,6 +37,7 @@ from __future__ import annotations
 import collections
 from collections.abc import Iterable
 
+from sumo_lc.control.disturbance import DisturbanceObserver
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
 from sumo_lc.vehicle.plant import VehiclePlant
 
@@ -53,26 +63,41 @@ class DelayCompensator:
     :meth:`record` with the command applied after it; :meth:`reset` starts a new run.
     """
 
-    def __init__(self, vehicle: VehicleParams, dt_s: float, steps: int) -> None:
+    def __init__(self, vehicle: VehicleParams, dt_s: float, steps: int,
+                 observer: DisturbanceObserver | None = None) -> None:
         """``vehicle``: the nominal vehicle (the MPC's model); ``dt_s``: the control period
         [s]; ``steps``: the sensors' latency in periods (0: :meth:`predict` is the
-        identity)."""
+        identity); ``observer``: the disturbance observer run on the reports (offset-free
+        tracking; its vehicle and period must be these)."""
         if dt_s <= 0.0 or steps < 0:
             raise ValueError("dt_s must be > 0 and steps >= 0")
+        if observer is not None and (observer.vehicle != vehicle or observer.dt_s != dt_s):
+            raise ValueError("the observer must predict with this vehicle and period")
         self.vehicle = vehicle
         self.dt_s = float(dt_s)
         self.steps = int(steps)
+        self.observer = observer
+        # the last ``steps`` commands are replayed; the one before them is the command
+        # applied between the previous report and this one (the observer's)
         self._commands: collections.deque[tuple[float, float]] = collections.deque(
-            maxlen=self.steps)
+            maxlen=self.steps + 1)
 
     @property
     def latency_s(self) -> float:
         """The delay compensated [s]."""
         return self.steps * self.dt_s
 
+    @property
+    def disturbance(self) -> tuple[float, float] | None:
+        """The observer's estimate (d_vy [m/s^2], d_r [rad/s^2]); None without one."""
+        return None if self.observer is None else self.observer.estimate
+
     def reset(self) -> None:
-        """Forget the commands (a new run: its first measurement is the state now)."""
+        """Forget the commands and the observer's estimate (a new run: its first
+        measurement is the state now)."""
         self._commands.clear()
+        if self.observer is not None:
+            self.observer.reset()
 
     def record(self, steering_rad: float, accel_mps2: float) -> None:
         """The command applied from now to the next period (as given to the plant)."""
@@ -80,5 +105,14 @@ class DelayCompensator:
 
     def predict(self, measured: VehicleState) -> VehicleState:
         """The state now, from the state the sensors report (``steps`` periods old, or as
-        old as the run when it is younger): the recorded commands replayed on it."""
-        return replay(self.vehicle, self.dt_s, measured, self._commands)
+        old as the run when it is younger): the recorded commands replayed on it, with the
+        observer's disturbance when there is one (which first learns from ``measured``:
+        call once per period, each report one period after the previous, the run's first
+        reports, repeated while it is younger than the latency, excepted)."""
+        commands = list(self._commands)
+        replayed = commands[len(commands) - self.steps:] if len(commands) > self.steps else commands
+        if self.observer is None:
+            return replay(self.vehicle, self.dt_s, measured, replayed)
+        applied = commands[0] if len(commands) > self.steps else None
+        self.observer.update(measured, applied)
+        return self.observer.predict(measured, replayed)

@@ -16,8 +16,10 @@ disturbances for the two measured lateral states (vy and r, exact: an IMU's) mak
 augmented system observable and, at a constant disturbance, the MPC's steady state the
 plant's: a constant model error leaves no steady tracking error (Pannocchia & Rawlings,
 Prop. 3). The states themselves are measured, so the observer needs no state correction:
-each period it predicts the state of the MPC's model from the previous measured state, the
-command applied since and the current d, and integrates the prediction error of vy and r,
+each period it predicts the state from the previous measured state, the command applied
+since and the current d on the NOMINAL PLANT model F (the vehicle the MPC is built on, with
+its Fiala tyres: :class:`~sumo_lc.vehicle.plant.VehiclePlant`), and integrates the
+prediction error of vy and r,
 
     d(k) = d(k-1) + (x_meas(k) - F(x_meas(k-1), u(k-1), d(k-1)))_[vy, r] / tau_d,
 
@@ -33,9 +35,13 @@ measurement noise. The estimate is bounded by :data:`MAX_LATERAL_DISTURBANCE_MPS
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 import casadi as ca
 import numpy as np
+
+from sumo_lc.vehicle.params import VehicleParams, VehicleState
+from sumo_lc.vehicle.plant import VehiclePlant
 
 DISTURBANCE_SIZE = 2
 """Entries of the disturbance state [d_vy, d_r] appended to the MPC's model state."""
@@ -58,47 +64,67 @@ def with_disturbance(rhs: list[ca.SX], disturbance: ca.SX) -> list[ca.SX]:
 
 
 class DisturbanceObserver:
-    """Estimates the disturbance d of the augmented model from the measured states.
+    """Estimates the disturbance d from the measured states, on the nominal plant model.
 
-    ``model`` is the MPC's discrete augmented model x+ = F(x, u), x = [model state; d], one
-    control period. Call :meth:`update` once per period with the state the MPC acts on and
-    the command applied over the previous period; :meth:`reset` starts a new run (d = 0).
+    The observer predicts each period with :class:`~sumo_lc.vehicle.plant.VehiclePlant` on
+    ``vehicle`` (the vehicle the MPC is built on: Fiala tyres, friction circle, lagged
+    actuators, ABS), the current d acting as a side force m d_vy and a yaw moment Iz d_r.
+    When the plant is that vehicle the prediction is exact and d stays 0: the observer
+    learns only what the nominal vehicle does not explain (softer tyres, more mass, a
+    slippery road, a crosswind), and the MPC is the plain MPC on the nominal plant. The
+    linear tyre of the MPC's own prediction is the same in both. Call :meth:`update` once per
+    period with the measured state and the command applied over the previous period;
+    :meth:`reset` starts a new run (d = 0).
     """
 
-    def __init__(self, model: ca.Function, time_constant_s: float, dt_s: float) -> None:
+    def __init__(self, vehicle: VehicleParams, time_constant_s: float, dt_s: float) -> None:
         if time_constant_s < dt_s or dt_s <= 0.0:
             raise ValueError("the time constant must be at least one period dt_s > 0")
-        self._model = model
+        self.vehicle = vehicle
+        self.dt_s = float(dt_s)
         self._gain = 1.0 / float(time_constant_s)
-        self._n = model.nnz_in(0) - DISTURBANCE_SIZE
         self._bounds = np.array([MAX_LATERAL_DISTURBANCE_MPS2, MAX_YAW_DISTURBANCE_RADPS2])
         self.reset()
 
     def reset(self) -> None:
         """Forget the previous measurement; d = 0."""
         self._d = np.zeros(DISTURBANCE_SIZE)
-        self._previous: np.ndarray | None = None
+        self._previous: VehicleState | None = None
 
     @property
     def estimate(self) -> tuple[float, float]:
         """The current estimate (d_vy [m/s^2], d_r [rad/s^2])."""
         return float(self._d[0]), float(self._d[1])
 
-    def update(self, state: np.ndarray, applied: tuple[float, float] | None) -> np.ndarray:
-        """The estimate after the measurement ``state`` (the model state, without d) taken one
-        period after the previous one, ``applied`` (steering [rad], acceleration [m/s^2]) the
-        command held in between (None: none was, e.g. the first step). A non-finite state
-        keeps the estimate and is not remembered."""
-        x = np.asarray(state, dtype=float)[: self._n]
-        if not np.all(np.isfinite(x)):
+    def predict(self, state: VehicleState, commands: Iterable[tuple[float, float]],
+                disturbance: tuple[float, float] | None = None) -> VehicleState:
+        """``state`` advanced one period per command (steering [rad], acceleration [m/s^2];
+        oldest first) on the nominal plant with ``disturbance`` (default the estimate) acting;
+        ``state`` itself when there is none."""
+        d_vy, d_r = self.estimate if disturbance is None else disturbance
+        model: VehiclePlant | None = None
+        for steering_rad, accel_mps2 in commands:
+            if model is None:
+                model = VehiclePlant(self.vehicle, state, dt_s=self.dt_s,
+                                     side_force_n=d_vy * self.vehicle.mass,
+                                     yaw_moment_nm=d_r * self.vehicle.yaw_inertia)
+            model.step(steering_rad, accel_mps2)
+        return state if model is None else model.state
+
+    def update(self, state: VehicleState, applied: tuple[float, float] | None) -> np.ndarray:
+        """The estimate after the measurement ``state`` taken one period after the previous
+        one, ``applied`` (steering [rad], acceleration [m/s^2]) the command held in between
+        (None: none was, e.g. the first step). A non-finite state keeps the estimate and is
+        not remembered."""
+        if not all(map(math.isfinite, state.to_array().tolist())):
             return self._d.copy()
         if self._previous is not None and applied is not None:
-            predicted = np.asarray(self._model(np.concatenate([self._previous, self._d]),
-                                               np.asarray(applied, dtype=float))).ravel()
-            error = np.array([x[_VY] - predicted[_VY], x[_R] - predicted[_R]])
+            predicted = self.predict(self._previous, (applied,))
+            error = np.array([state.vy_mps - predicted.vy_mps,
+                              state.yaw_rate_radps - predicted.yaw_rate_radps])
             if np.all(np.isfinite(error)):
                 self._d = np.clip(self._d + self._gain * error, -self._bounds, self._bounds)
-        self._previous = x.copy()
+        self._previous = state
         return self._d.copy()
 
 

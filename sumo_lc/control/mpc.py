@@ -629,8 +629,8 @@ class MpcController:
                 cache = SolverCache.from_environment()
             qp, self.solver_source = load_qp_step(cfg, vehicle_params, cache or None)
         self._qp = qp
-        self._observer = (DisturbanceObserver(_linear_bicycle_rk4(cfg, vehicle_params)[0],
-                                              cfg.disturbance_time_constant, cfg.sample_time)
+        self._observer = (DisturbanceObserver(vehicle_params, cfg.disturbance_time_constant,
+                                              cfg.sample_time)
                           if cfg.offset_free else None)
         nc, np_ = cfg.control_horizon, cfg.prediction_horizon
         self._nx = qp.nnz_in(0)
@@ -684,6 +684,7 @@ class MpcController:
         self._shift_left = 0
         self._fallbacks = 0
         self._qp_counts = dict.fromkeys(QpStatus, 0)
+        self._disturbance: tuple[float, float] = (0.0, 0.0)
         if self._observer is not None:
             self._observer.reset()
 
@@ -695,9 +696,10 @@ class MpcController:
 
     @property
     def disturbance_estimate(self) -> tuple[float, float]:
-        """The observer's (d_vy [m/s^2], d_r [rad/s^2]) (:mod:`sumo_lc.control.disturbance`);
-        (0, 0) without ``offset_free``."""
-        return (0.0, 0.0) if self._observer is None else self._observer.estimate
+        """The disturbance (d_vy [m/s^2], d_r [rad/s^2]) of the last step
+        (:mod:`sumo_lc.control.disturbance`); (0, 0) without ``offset_free`` or before a
+        step."""
+        return self._disturbance
 
     @property
     def fallback_count(self) -> int:
@@ -723,11 +725,16 @@ class MpcController:
         module docstring)."""
         return self._buffer.stats()
 
-    def step(self, state: VehicleState, reference: Trajectory, time_s: float) -> ControlOutput:
+    def step(self, state: VehicleState, reference: Trajectory, time_s: float, *,
+             disturbance: tuple[float, float] | None = None) -> ControlOutput:
         """The command to apply from ``time_s`` for the measured ``state``.
 
         ``reference`` is the whole planned trajectory (same frame as the state's X/Y); the
         window ``reference.at(time_s + i dt)``, i = 1..Np, is what the QP tracks.
+        ``disturbance`` (d_vy [m/s^2], d_r [rad/s^2]), with ``offset_free``: an estimate
+        made outside (the latency compensation's observer on the late reports,
+        :mod:`sumo_lc.control.delay`) used instead of this controller's own observer, which
+        then does not run.
         """
         cfg = self.qp_config
         applied = self._u_prev
@@ -740,7 +747,11 @@ class MpcController:
         x0 = (state.vy_mps, state.vx_mps, state.yaw_rad, state.yaw_rate_radps, state.y_m,
               state.x_m, state.steering_rad, state.accel_mps2)[: self._n_plain]
         if self._observer is not None:
-            x0 = (*x0, *self._observer.update(np.array(x0), applied).tolist())
+            if disturbance is None:
+                d_vy, d_r = self._observer.update(state, applied).tolist()
+                disturbance = (d_vy, d_r)
+            self._disturbance = disturbance
+            x0 = (*x0, *disturbance)
         n_u = self._n_u
 
         qp_status, solve_time = QpStatus.NOT_RUN, 0.0

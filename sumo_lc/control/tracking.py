@@ -176,17 +176,21 @@ def initial_state_on(reference: Trajectory, time_s: float | None = None) -> Vehi
 def advance(
     plant: VehiclePlant, controller: MpcController, reference: Trajectory, time_s: float,
     timings: LoopTimings | None = None, measured: VehicleState | None = None,
+    disturbance: tuple[float, float] | None = None,
 ) -> TrackingSample:
     """One control period from ``time_s``: MPC step on the plant's state, then plant step.
 
     ``timings``, if given, accumulates the wall time spent in the controller and the plant.
     ``measured``, if given, is the state the MPC acts on instead of the plant's (what noisy or
     late sensors report, :mod:`sumo_lc.cosim.sensors`); the sample keeps the true state.
+    ``disturbance``, if given, is the offset-free MPC's disturbance estimated outside it
+    (:meth:`MpcController.step`).
     """
     state = plant.state
     ax, ay = plant.body_accelerations()
     t0 = time.perf_counter()
-    command = controller.step(state if measured is None else measured, reference, time_s)
+    command = controller.step(state if measured is None else measured, reference, time_s,
+                              disturbance=disturbance)
     t1 = time.perf_counter()
     next_state = plant.step(command.steering_rad, command.accel_mps2)
     if timings is not None:

@@ -21,6 +21,7 @@ import pandas as pd
 
 from sumo_lc.config.scenario import Scenario
 from sumo_lc.control.delay import DelayCompensator
+from sumo_lc.control.disturbance import DisturbanceObserver
 from sumo_lc.control.estimation import EgoStateFilter
 from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import LoopTimings, TrackingSample, advance
@@ -102,9 +103,12 @@ class PlantActuation:
                                   dt_s=scenario.simulation.step_length,
                                   abs_brakes=scenario.plant.abs_brakes)
         latency = scenario.perception.latency_steps
-        # on the nominal vehicle: what the MPC believes, not the [plant] it drives
-        self.compensator = (DelayCompensator(scenario.vehicle, scenario.simulation.step_length,
-                                             latency)
+        step = scenario.simulation.step_length
+        # on the MPC's vehicle: what it believes, not the [plant] it drives
+        observer = (DisturbanceObserver(mpc.vehicle_params,
+                                        mpc.config.disturbance_time_constant, step)
+                    if mpc.config.offset_free else None)
+        self.compensator = (DelayCompensator(mpc.vehicle_params, step, latency, observer)
                             if latency > 0 and scenario.controller.latency_compensation
                             else None)
         perception = scenario.perception
@@ -146,7 +150,8 @@ class PlantActuation:
                 measured = compensator.predict(measured)
             timings.mpc_s += time.perf_counter() - t0
         self._sample = advance(self.plant, self.mpc, action.reference, time_s, timings,
-                               measured)
+                               measured, None if compensator is None else
+                               compensator.disturbance)
         if compensator is not None:
             command = self._sample.command
             compensator.record(command.steering_rad, command.accel_mps2)
