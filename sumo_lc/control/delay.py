@@ -29,7 +29,8 @@ plant's response to the commands that caused it (no prediction in its loop). Its
 then acts in the replay (a side force m d_vy and a yaw moment Iz d_r on the nominal plant),
 so the prediction over the latency carries the model error the observer has learnt, and the
 MPC is given that d (:meth:`DelayCompensator.disturbance`) instead of running its own
-observer on predicted states.
+observer on predicted states. A large d_vy (saturated tyres) fades out of the replay
+(:func:`replay_share`).
 """
 
 from __future__ import annotations
@@ -53,6 +54,27 @@ def replay(vehicle: VehicleParams, dt_s: float, state: VehicleState,
             model = VehiclePlant(vehicle, state, dt_s=dt_s)
         model.step(steering_rad, accel_mps2)
     return state if model is None else model.state
+
+
+REPLAY_FADE_MPS2 = (2.0, 3.0)
+"""|d_vy| [m/s^2] from which the replay's lateral disturbance fades out, and at which it is
+gone (:func:`replay_share`)."""
+
+
+def replay_share(d_vy_mps2: float) -> float:
+    """Share of the observer's lateral disturbance ``d_vy_mps2`` the replay applies: 1 up
+    to :data:`REPLAY_FADE_MPS2` [0], 0 from [1], linear between.
+
+    A lateral acceleration of 2-3 m/s^2 that the nominal vehicle does not explain means the
+    plant's tyres transmit far less than the model's: they are saturated (a road more
+    slippery than the model believes). A saturated plant barely answers a change of
+    steering, the nominal model with a constant side force answers it with the nominal
+    cornering stiffness, and replaying that over the latency destabilises the loop
+    (measured: case3_gap25 on the worst plant of the robustness sweep, mu 0.3, 5 periods of
+    latency, leaves the road with the whole d_vy replayed; completes with the fade). The yaw
+    disturbance is replayed whole."""
+    lo, hi = REPLAY_FADE_MPS2
+    return min(max((hi - abs(d_vy_mps2)) / (hi - lo), 0.0), 1.0)
 
 
 class DelayCompensator:
@@ -110,9 +132,11 @@ class DelayCompensator:
         call once per period, each report one period after the previous, the run's first
         reports, repeated while it is younger than the latency, excepted)."""
         commands = list(self._commands)
-        replayed = commands[len(commands) - self.steps:] if len(commands) > self.steps else commands
+        replayed = commands[1:] if len(commands) > self.steps else commands  # the last steps
         if self.observer is None:
             return replay(self.vehicle, self.dt_s, measured, replayed)
         applied = commands[0] if len(commands) > self.steps else None
         self.observer.update(measured, applied)
-        return self.observer.predict(measured, replayed)
+        d_vy, d_r = self.observer.estimate
+        return self.observer.predict(measured, replayed,
+                                     (replay_share(d_vy) * d_vy, d_r))

@@ -10,6 +10,7 @@ compensated at every N <= 5 with the RMS of N = 0, 0.16 cm (max 0.33 cm).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import pytest
 from hypothesis import given, settings
@@ -17,7 +18,8 @@ from hypothesis import strategies as st
 
 from sumo_lc.config.sections import PerceptionConfig
 from sumo_lc.control.config import MpcConfig
-from sumo_lc.control.delay import DelayCompensator, replay
+from sumo_lc.control.delay import REPLAY_FADE_MPS2, DelayCompensator, replay, replay_share
+from sumo_lc.control.disturbance import DisturbanceObserver
 from sumo_lc.control.mpc import data_key, solver_key
 from sumo_lc.controllers.interface import EgoBody, Surroundings
 from sumo_lc.controllers.registry import resolve
@@ -108,3 +110,58 @@ def test_case_1_at_five_periods_of_latency_fails_uncompensated(run_case) -> None
                        "controller.latency_compensation=false", "simulation.fcd=false",
                        f"controller.offset_free={offset_free}")
         assert run.kpis.outcome == "off_road"
+
+
+def _observer(vehicle: VehicleParams = VEHICLE) -> DisturbanceObserver:
+    return DisturbanceObserver(vehicle, 0.1, STEP_S)
+
+
+@settings(max_examples=20, deadline=None)
+@given(latency=st.integers(1, 6), applied=commands, speed=st.floats(3.0, 35.0))
+def test_with_the_observer_on_the_nominal_plant_d_stays_zero_and_the_prediction_exact(
+        latency: int, applied: list[tuple[float, float]], speed: float) -> None:
+    """The observer on the late reports predicts with the nominal plant: when the plant is
+    that vehicle it explains every report exactly, d = 0, and the replay is the true state."""
+    plant = VehiclePlant(VEHICLE, VehicleState(0.05, speed, 0.01, 0.02, 0.3, 10.0, 0.01, 0.4),
+                         dt_s=STEP_S)
+    sensors = Sensors(PerceptionConfig(latency_steps=latency), 0, STEP_S)
+    compensator = DelayCompensator(VEHICLE, STEP_S, latency, _observer())
+    for k, (steering, accel) in enumerate([*applied, (0.0, 0.0)]):
+        measured = sensors.sense(EGO, NOBODY, plant.state, time_s=k * STEP_S).plant
+        predicted = compensator.predict(measured)
+        assert compensator.disturbance == pytest.approx((0.0, 0.0), abs=1e-9)
+        assert predicted.to_array() == pytest.approx(plant.state.to_array(), abs=1e-9)
+        plant.step(steering, accel)
+        compensator.record(steering, accel)
+
+
+def test_a_constant_side_force_is_learnt_from_the_late_reports_and_replayed() -> None:
+    """Closed form: against a constant side force F on the plant, the observer on the
+    reports 5 periods late converges to d_vy = F / m, d_r = 0 (the plant is the nominal
+    vehicle plus F), and the replay with that d is the true state now; without the
+    observer the prediction misses F's push over the latency (about a millimetre)."""
+    force_n, latency = 400.0, 5
+    start = VehicleState(0.0, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    plant = VehiclePlant(VEHICLE, start, dt_s=STEP_S, side_force_n=force_n)
+    sensors = Sensors(PerceptionConfig(latency_steps=latency), 0, STEP_S)
+    with_d = DelayCompensator(VEHICLE, STEP_S, latency, _observer())
+    without = DelayCompensator(VEHICLE, STEP_S, latency)
+    for k in range(150):  # 3 s, 30 observer time constants
+        measured = sensors.sense(EGO, NOBODY, plant.state, time_s=k * STEP_S).plant
+        predicted, plain, truth = with_d.predict(measured), without.predict(measured), plant.state
+        steering = 0.002 * math.sin(k / 10.0)  # the plant keeps moving
+        plant.step(steering, 0.0)
+        with_d.record(steering, 0.0)
+        without.record(steering, 0.0)
+    d_vy, d_r = with_d.disturbance or (math.nan, math.nan)
+    assert d_vy == pytest.approx(force_n / VEHICLE.mass, rel=1e-6)
+    assert d_r == pytest.approx(0.0, abs=1e-6)
+    assert predicted.to_array() == pytest.approx(truth.to_array(), abs=1e-7)
+    assert abs(plain.y_m - truth.y_m) > 5e-4
+
+
+def test_the_replay_share_fades_between_its_bounds() -> None:
+    lo, hi = REPLAY_FADE_MPS2
+    assert replay_share(0.0) == replay_share(-lo) == 1.0
+    assert replay_share(hi) == replay_share(-2 * hi) == 0.0
+    assert replay_share(0.5 * (lo + hi)) == pytest.approx(0.5)

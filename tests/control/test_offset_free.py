@@ -10,6 +10,8 @@ stays.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -81,18 +83,37 @@ def test_without_the_observer_the_error_stays(runs) -> None:
     assert mpc.disturbance_estimate == (0.0, 0.0)
 
 
+def test_on_the_nominal_plant_the_observer_learns_nothing() -> None:
+    """Plant = model (the nominal vehicle, Fiala tyres): the observer predicts with that
+    plant, so d stays 0 while the car swerves back onto its line from 0.5 m off, and the
+    offset-free MPC drives it as the plain MPC does (the augmented QP with d = 0)."""
+    reference = _straight(3.0)
+    paths = {}
+    for flag in (True, False):
+        mpc = MpcController(MpcConfig(offset_free=flag), VEHICLE)
+        start = dataclasses.replace(initial_state_on(reference), y_m=0.5)
+        plant = VehiclePlant(VEHICLE, start, dt_s=0.02)
+        ys, ds = [], []
+        for k in range(100):
+            ys.append(advance(plant, mpc, reference, 0.02 * k).next_state.y_m)
+            ds.append(max(map(abs, mpc.disturbance_estimate)))
+        paths[flag] = np.array(ys)
+        assert max(ds) < 1e-9
+    assert abs(paths[True][-1]) < 0.05  # it did swerve back
+    assert np.max(np.abs(paths[True] - paths[False])) < 1e-5
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["case1_72kmh", "case2_36kmh"])
-def test_with_the_plant_the_model_the_paper_cases_barely_move(case: str) -> None:
-    """Plant = model (nominal tyres and mass, Fiala tyres): the observer only learns the
-    Fiala tyre's few per cent of softness at the lane change's peak lateral acceleration
-    (d_vy about -0.16 m/s^2 at 1.9 m/s^2 on case 1). Measured: RMS 0.145 -> 0.183 cm and max
-    0.325 -> 0.476 cm on case 1 (variable speed), case 2 within 0.01 cm."""
+def test_with_the_plant_the_model_the_paper_cases_do_not_move(case: str) -> None:
+    """Plant = model (nominal tyres and mass, Fiala tyres): the observer predicts with that
+    plant and learns d = 0, so the paper's cases track as with the plain MPC (measured: case
+    1 0.145 / 0.325 cm RMS / max in both, case 2 0.039 / 0.160)."""
     scenario = sumo_lc.load_scenario(case)
     on = track_on_plant(scenario)
     off = track_on_plant(scenario.with_overrides(("controller.offset_free=false",)))
     for mode in on:
         k_on, k_off = on[mode].result.kpis, off[mode].result.kpis
-        assert abs(k_on.rms_lateral_error_m - k_off.rms_lateral_error_m) < 0.001
-        assert abs(k_on.max_lateral_error_m - k_off.max_lateral_error_m) < 0.002
+        assert abs(k_on.rms_lateral_error_m - k_off.rms_lateral_error_m) < 1e-5
+        assert abs(k_on.max_lateral_error_m - k_off.max_lateral_error_m) < 1e-5
         assert k_on.max_lateral_error_m < 0.005
