@@ -7,7 +7,7 @@ axle's friction circle on braking and leaves no lateral force to steer with. The
 therefore bounds its commands by the friction mu of the vehicle it is given:
 
 * acceleration within +-:data:`~sumo_lc.vehicle.plant.ABS_BRAKE_SHARE` mu g, the braking an
-  ABS holds near the peak of the mu-slip curve, which leaves 53 % of the lateral capacity for
+  ABS holds near the peak of the mu-slip curve, which leaves 44 % of the lateral capacity for
   steering (:mod:`sumo_lc.vehicle.plant`);
 * each axle's slip angle within :data:`SLIP_SHARE` of the angle at which the Fiala tyre slides
   entirely, atan(3 mu Fz / C) (Pacejka 2012, Sec. 3.2.2): where the linear tyre of the MPC's
@@ -16,7 +16,7 @@ therefore bounds its commands by the friction mu of the vehicle it is given:
 The friction is the ``[vehicle]``'s (``controller.friction_source = "model"``, what the MPC
 believes) or the road's ``plant.friction`` (``"road"``: the study says the controller knows
 the road; :func:`controller_vehicle`). On the nominal dry vehicle (mu 0.9) neither bound
-moves: 7.5 m/s^2 > 6, and 0.053 rad > 0.04 on the rear axle.
+moves: 7.9 m/s^2 > 6, and 0.053 rad > 0.04 on the rear axle.
 """
 
 from __future__ import annotations

@@ -44,9 +44,10 @@ class PlantConfig:
         doc="Tyre-road peak friction of the plant (the road: 0.3 wet ice to snow, 0.5 wet, "
             "0.85 dry); -1: the nominal vehicle.friction.")
     abs_brakes: bool = flag(
-        True, doc="The plant's brakes have ABS: braking beyond 0.85 mu g is held there, the "
-                  "wheels keep rolling and 53 % of the lateral grip is left for steering; "
-                  "false: the wheels lock and the car does not steer while they do.")
+        True, doc="The plant's brakes have ABS: braking beyond 0.9 mu g is held there, the "
+                  "wheels keep rolling and 44 % of the lateral grip is left for steering; "
+                  "false: beyond mu g the wheels lock, slide at 0.8 mu g and the car does not "
+                  "steer while they do.")
 
     def __post_init__(self) -> None:
         validate(self)
