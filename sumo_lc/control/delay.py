@@ -18,9 +18,19 @@ with F one control period of the plant model (:class:`~sumo_lc.vehicle.plant.Veh
 Fiala tyres, lagged actuators, RK4) on the NOMINAL vehicle (``[vehicle]``, what the MPC
 believes; not the ``[plant]``-changed parameters of the simulated vehicle). When the model is
 the plant and the measurement exact, x_hat(k) is the true state; otherwise the model's error
-over N periods and the measurement's noise remain (the prediction is open loop: no
-correction of past prediction errors). Before N periods have passed the sensors report the
-first state, and exactly the commands applied since are replayed.
+over N periods and the measurement's noise remain. Before N periods have passed the sensors
+report the first state, and exactly the commands applied since are replayed.
+
+With offset-free tracking (``controller.offset_free``) the compensator owns the disturbance
+observer (:class:`~sumo_lc.control.disturbance.DisturbanceObserver`) and runs it on the late
+reports themselves: each report is one period after the previous one, and the command
+applied between them is the oldest the compensator remembers, so the observer sees the
+plant's response to the commands that caused it (no prediction in its loop). Its estimate d
+then acts in the replay (a side force m d_vy and a yaw moment Iz d_r on the nominal plant),
+so the prediction over the latency carries the model error the observer has learnt, and the
+MPC is given that d (:meth:`DelayCompensator.disturbance`) instead of running its own
+observer on predicted states. A large d_vy (saturated tyres) fades out of the replay
+(:func:`replay_share`).
 """
 
 from __future__ import annotations
@@ -28,6 +38,7 @@ from __future__ import annotations
 import collections
 from collections.abc import Iterable
 
+from sumo_lc.control.disturbance import DisturbanceObserver
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
 from sumo_lc.vehicle.plant import VehiclePlant
 
@@ -45,6 +56,27 @@ def replay(vehicle: VehicleParams, dt_s: float, state: VehicleState,
     return state if model is None else model.state
 
 
+REPLAY_FADE_MPS2 = (2.0, 3.0)
+"""|d_vy| [m/s^2] from which the replay's lateral disturbance fades out, and at which it is
+gone (:func:`replay_share`)."""
+
+
+def replay_share(d_vy_mps2: float) -> float:
+    """Share of the observer's lateral disturbance ``d_vy_mps2`` the replay applies: 1 up
+    to :data:`REPLAY_FADE_MPS2` [0], 0 from [1], linear between.
+
+    A lateral acceleration of 2-3 m/s^2 that the nominal vehicle does not explain means the
+    plant's tyres transmit far less than the model's: they are saturated (a road more
+    slippery than the model believes). A saturated plant barely answers a change of
+    steering, the nominal model with a constant side force answers it with the nominal
+    cornering stiffness, and replaying that over the latency destabilises the loop
+    (measured: case3_gap25 on the worst plant of the robustness sweep, mu 0.3, 5 periods of
+    latency, leaves the road with the whole d_vy replayed; completes with the fade). The yaw
+    disturbance is replayed whole."""
+    lo, hi = REPLAY_FADE_MPS2
+    return min(max((hi - abs(d_vy_mps2)) / (hi - lo), 0.0), 1.0)
+
+
 class DelayCompensator:
     """The MPC's latency compensation for one run: remembers the last ``steps`` commands and
     predicts a measurement ``steps`` periods old forward to now (:func:`replay`).
@@ -53,26 +85,41 @@ class DelayCompensator:
     :meth:`record` with the command applied after it; :meth:`reset` starts a new run.
     """
 
-    def __init__(self, vehicle: VehicleParams, dt_s: float, steps: int) -> None:
+    def __init__(self, vehicle: VehicleParams, dt_s: float, steps: int,
+                 observer: DisturbanceObserver | None = None) -> None:
         """``vehicle``: the nominal vehicle (the MPC's model); ``dt_s``: the control period
         [s]; ``steps``: the sensors' latency in periods (0: :meth:`predict` is the
-        identity)."""
+        identity); ``observer``: the disturbance observer run on the reports (offset-free
+        tracking; its vehicle and period must be these)."""
         if dt_s <= 0.0 or steps < 0:
             raise ValueError("dt_s must be > 0 and steps >= 0")
+        if observer is not None and (observer.vehicle != vehicle or observer.dt_s != dt_s):
+            raise ValueError("the observer must predict with this vehicle and period")
         self.vehicle = vehicle
         self.dt_s = float(dt_s)
         self.steps = int(steps)
+        self.observer = observer
+        # the last ``steps`` commands are replayed; the one before them is the command
+        # applied between the previous report and this one (the observer's)
         self._commands: collections.deque[tuple[float, float]] = collections.deque(
-            maxlen=self.steps)
+            maxlen=self.steps + 1)
 
     @property
     def latency_s(self) -> float:
         """The delay compensated [s]."""
         return self.steps * self.dt_s
 
+    @property
+    def disturbance(self) -> tuple[float, float] | None:
+        """The observer's estimate (d_vy [m/s^2], d_r [rad/s^2]); None without one."""
+        return None if self.observer is None else self.observer.estimate
+
     def reset(self) -> None:
-        """Forget the commands (a new run: its first measurement is the state now)."""
+        """Forget the commands and the observer's estimate (a new run: its first
+        measurement is the state now)."""
         self._commands.clear()
+        if self.observer is not None:
+            self.observer.reset()
 
     def record(self, steering_rad: float, accel_mps2: float) -> None:
         """The command applied from now to the next period (as given to the plant)."""
@@ -80,5 +127,16 @@ class DelayCompensator:
 
     def predict(self, measured: VehicleState) -> VehicleState:
         """The state now, from the state the sensors report (``steps`` periods old, or as
-        old as the run when it is younger): the recorded commands replayed on it."""
-        return replay(self.vehicle, self.dt_s, measured, self._commands)
+        old as the run when it is younger): the recorded commands replayed on it, with the
+        observer's disturbance when there is one (which first learns from ``measured``:
+        call once per period, each report one period after the previous, the run's first
+        reports, repeated while it is younger than the latency, excepted)."""
+        commands = list(self._commands)
+        replayed = commands[1:] if len(commands) > self.steps else commands  # the last steps
+        if self.observer is None:
+            return replay(self.vehicle, self.dt_s, measured, replayed)
+        applied = commands[0] if len(commands) > self.steps else None
+        self.observer.update(measured, applied)
+        d_vy, d_r = self.observer.estimate
+        return self.observer.predict(measured, replayed,
+                                     (replay_share(d_vy) * d_vy, d_r))
