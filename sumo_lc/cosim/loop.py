@@ -14,6 +14,7 @@ is the same for every controller.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from typing import Protocol
 
@@ -34,19 +35,22 @@ from sumo_lc.controllers.interface import (
     RunSetup,
 )
 from sumo_lc.cosim.cut_in import CutInMotion, cut_in_start
+from sumo_lc.cosim.ego_road import EgoRoad, road_along_route, steady_cornering, straight_road
 from sumo_lc.cosim.ending import RunEnding
 from sumo_lc.cosim.perception import perceive
 from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
 from sumo_lc.cosim.sensors import Sensors
 from sumo_lc.cosim.sumo.facade import BrakingLimits, SumoSession, SumoVehicle
-from sumo_lc.cosim.sumo.network import RoadGeometry, ego_frame_at
+from sumo_lc.cosim.sumo.network import RoadGeometry
 from sumo_lc.cosim.sumo.routes import CUT_IN_ID, EGO_ID, LEADER_ID
 from sumo_lc.cosim.tracking import Tracker, TrackerSettings
 from sumo_lc.errors import ScenarioError
 from sumo_lc.geometry.frames import RoadFrame
+from sumo_lc.geometry.lane_frame import LaneFrame
 from sumo_lc.kpi.outcomes import CollisionCheck, Outcome
 from sumo_lc.planning.trajectory import Trajectory
 from sumo_lc.vehicle.mismatch import plant_params
+from sumo_lc.vehicle.params import VehicleParams
 from sumo_lc.vehicle.params import VehicleState as PlantState
 from sumo_lc.vehicle.plant import VehiclePlant
 
@@ -92,13 +96,14 @@ class EgoActuation(Protocol):
 class PlantActuation:
     """sumo_lc drives: the MPC tracks the reference on the plant, whose pose goes into SUMO."""
 
-    def __init__(self, scenario: Scenario, road: RoadFrame, mpc: MpcController,
-                 start: EgoBody) -> None:
+    def __init__(self, scenario: Scenario, road: EgoRoad, mpc: MpcController,
+                 start: EgoBody, start_network: SumoVehicle | None = None) -> None:
         self.scenario = scenario
         self.road = road
         self.mpc = mpc
-        self.plant = VehiclePlant(plant_params(scenario.vehicle, scenario.plant),
-                                  PlantState.straight(scenario.ego.speed, start.x_m, 0.0),
+        params = plant_params(scenario.vehicle, scenario.plant)
+        self.plant = VehiclePlant(params, _start_state(road, scenario, params, start,
+                                                       start_network),
                                   dt_s=scenario.simulation.step_length,
                                   abs_brakes=scenario.plant.abs_brakes)
         latency = scenario.perception.latency_steps
@@ -119,7 +124,9 @@ class PlantActuation:
         state = find(states, EGO_ID)
         if state is None:
             raise ScenarioError(f"vehicle '{EGO_ID}' left the simulation unexpectedly")
-        in_sumo = ego_body_from_sumo(state, self.road, self.scenario.ego.cg_to_front)
+        in_sumo = ego_body_from_sumo(state, self.road.frame, self.scenario.ego.cg_to_front)
+        if self.road.curved:
+            return self.road.body_from_plant(self.plant.state, self.scenario.ego), in_sumo, state
         return plant_body(self.plant.state, self.scenario.ego), in_sumo, state
 
     def apply(self, action: Action, time_s: float, timings: LoopTimings,
@@ -145,8 +152,8 @@ class PlantActuation:
             if compensator is not None:
                 measured = compensator.predict(measured)
             timings.mpc_s += time.perf_counter() - t0
-        self._sample = advance(self.plant, self.mpc, action.reference, time_s, timings,
-                               measured)
+        reference = self.road.plant_reference(action.reference)
+        self._sample = advance(self.plant, self.mpc, reference, time_s, timings, measured)
         if compensator is not None:
             command = self._sample.command
             compensator.record(command.steering_rad, command.accel_mps2)
@@ -156,14 +163,31 @@ class PlantActuation:
         if self._sample is None:
             raise RuntimeError("write_back before the first actuation step")
         nxt = self._sample.next_state
-        x, y, yaw = self.road.pose_to_network(nxt.x_m, nxt.y_m, nxt.yaw_rad)
+        x, y, yaw = self.road.plant_frame.pose_to_network(nxt.x_m, nxt.y_m, nxt.yaw_rad)
         sumo.set_pose(EGO_ID, x, y, yaw, nxt.speed_mps)
+
+
+def _start_state(road: EgoRoad, scenario: Scenario, params: VehicleParams, start: EgoBody,
+                 start_network: SumoVehicle | None) -> PlantState:
+    """The plant at the takeover: straight along the lane at the ego's speed on a straight
+    road; on a bent one in steady cornering on the lane's curvature where SUMO has the ego,
+    its course along SUMO's heading."""
+    if not road.curved or start_network is None:
+        return PlantState.straight(scenario.ego.speed, start.x_m, 0.0)
+    la = scenario.ego.cg_to_front
+    cx = start_network.front_x_m - la * math.cos(start_network.yaw_rad)
+    cy = start_network.front_y_m - la * math.sin(start_network.yaw_rad)
+    x, y, course = road.plant_frame.pose_to_road(cx, cy, start_network.yaw_rad)
+    v = scenario.ego.speed
+    state = steady_cornering(params, v, road.lane_curvature_at(start.x_m), x, y, course)
+    return dataclasses.replace(state, yaw_rad=course - math.atan2(state.vy_mps,
+                                                                  state.vx_mps))
 
 
 class SumoActuation:
     """SUMO's own models drive the ego; the loop only watches."""
 
-    def __init__(self, scenario: Scenario, road: RoadFrame) -> None:
+    def __init__(self, scenario: Scenario, road: RoadFrame | LaneFrame) -> None:
         self.cg_to_front_m = scenario.ego.cg_to_front
         self.road = road
 
@@ -205,7 +229,7 @@ def _drive_leader(sumo: SumoSession, scenario: Scenario, time_s: float) -> None:
     sumo.hold_constant_speed(LEADER_ID, speed)
 
 
-def _drive_cut_in(sumo: SumoSession, motion: CutInMotion | None, road: RoadFrame,
+def _drive_cut_in(sumo: SumoSession, motion: CutInMotion | None, road: RoadFrame | LaneFrame,
                   time_s: float) -> None:
     """The cut-in car's pose for the step to ``time_s``: SUMO holds its speed in the ego's
     lane until ``cut_in.time``, then it follows its scripted move (:mod:`sumo_lc.cosim.
@@ -222,7 +246,8 @@ class _Rig:
     actuation, the cut-in car's scripted move, the sensors and the step recorder."""
 
     scenario: Scenario
-    frame_road: RoadFrame
+    frame_road: RoadFrame | LaneFrame
+    ego_road: EgoRoad
     lane_width_m: float
     end_time_s: float
     actuation: EgoActuation
@@ -263,7 +288,8 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
     leader's and the cut-in car's speeds, reset the controller for the run and watch the
     vehicles around the ego."""
     sim, ego = scenario.simulation, scenario.ego
-    frame_road = ego_frame_at(road, 0.0)
+    ego_road = _ego_road(sumo, scenario, road, mpc)
+    frame_road = ego_road.frame
     lane_width = road.lane_centre_spacing_m
     actuation: EgoActuation
     on_plant: PlantActuation | None = None
@@ -274,7 +300,7 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
         if ego_now is None:
             raise RuntimeError("the ego is not in the simulation at the takeover")
         start = ego_body_from_sumo(ego_now, frame_road, ego.cg_to_front)
-        actuation = on_plant = PlantActuation(scenario, frame_road, mpc, start)
+        actuation = on_plant = PlantActuation(scenario, ego_road, mpc, start, ego_now)
     else:
         sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
         actuation = SumoActuation(scenario, frame_road)
@@ -287,7 +313,7 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
     controller.reset(RunSetup(scenario=scenario, step_s=sim.step_length,
                               start_time_s=sumo.time_s, end_time_s=t_end,
                               lane_width_m=lane_width, speed_limit_mps=road.speed_limit_mps))
-    rig = _Rig(scenario, frame_road, lane_width, t_end, actuation, on_plant, motion,
+    rig = _Rig(scenario, frame_road, ego_road, lane_width, t_end, actuation, on_plant, motion,
                Sensors(scenario.perception, sim.seed, sim.step_length),
                Tracker(TrackerSettings.of(scenario.perception)),
                StepRecorder(frame_road, lane_width))
@@ -295,7 +321,21 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
     return rig
 
 
-def _draw_plan(sumo: SumoSession, road: RoadFrame, action: Action,
+def _ego_road(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
+              mpc: MpcController | None) -> EgoRoad:
+    """The ego's road for the run (:mod:`sumo_lc.cosim.ego_road`): the rigid frame of a
+    straight one-edge road, else the ego lane's chain along the route from where SUMO has
+    the ego now."""
+    if road.straight:
+        return straight_road(road)
+    ego_now = find(sumo.vehicle_states(), EGO_ID)
+    if ego_now is None:
+        raise RuntimeError("the ego is not in the simulation at the takeover")
+    horizon_s = (scenario.controller.prediction_horizon + 5) * scenario.controller.sample_time
+    return road_along_route(road, ego_now, scenario.ego.cg_to_front, max(1.0, horizon_s))
+
+
+def _draw_plan(sumo: SumoSession, road: RoadFrame | LaneFrame, action: Action,
                drawn: Trajectory | None) -> Trajectory | None:
     """In the GUI, draw a lane change's reference when it is new; the reference now drawn."""
     if (sumo.gui and action.phase is Phase.LANE_CHANGE and action.reference is not None
@@ -352,7 +392,8 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         t2 = clock()
         rig.recorder.record(now, action.phase.value, in_sumo, ego_state, sur,
                             find(states, LEADER_ID),
-                            tracking_columns(sample, frame_road) if sample else None,
+                            tracking_columns(sample, rig.ego_road.plant_frame)
+                            if sample else None,
                             body if sample else None,
                             tuple(s for s in states if s.veh_id not in (EGO_ID, LEADER_ID)),
                             action.note)

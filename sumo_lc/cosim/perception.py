@@ -17,6 +17,7 @@ from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
 from sumo_lc.cosim.sumo.facade import BrakingLimits, SumoVehicle
 from sumo_lc.geometry import boxes as geometry
 from sumo_lc.geometry.frames import RoadFrame
+from sumo_lc.geometry.lane_frame import LaneFrame
 from sumo_lc.kpi import safety
 
 
@@ -35,7 +36,7 @@ class _Other:
     width: float
 
 
-def _in_road_frame(state: SumoVehicle, road: RoadFrame) -> _Other:
+def _in_road_frame(state: SumoVehicle, road: RoadFrame | LaneFrame) -> _Other:
     fx, fy, yaw = road.pose_to_road(state.front_x_m, state.front_y_m, state.yaw_rad)
     half = 0.5 * state.length_m
     cx, cy = fx - half * math.cos(yaw), fy - half * math.sin(yaw)
@@ -56,7 +57,7 @@ def _neighbour(o: _Other, gap_m: float, overlap: bool, ahead: bool = True,
 def perceive(
     ego: EgoBody,
     states: Sequence[SumoVehicle],
-    road: RoadFrame,
+    road: RoadFrame | LaneFrame,
     lane_width_m: float,
     leader_id: str,
     ego_id: str,

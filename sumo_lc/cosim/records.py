@@ -18,6 +18,7 @@ from sumo_lc.control.tracking import TIMESERIES_COLUMNS, TrackingSample
 from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
 from sumo_lc.cosim.sumo.facade import SumoVehicle
 from sumo_lc.geometry.frames import RoadFrame
+from sumo_lc.geometry.lane_frame import LaneFrame
 from sumo_lc.kpi import safety
 from sumo_lc.vehicle.params import VehicleState as PlantState
 
@@ -25,7 +26,7 @@ from sumo_lc.vehicle.params import VehicleState as PlantState
 class StepRecorder:
     """Per-step records; one dict per step, a DataFrame at the end."""
 
-    def __init__(self, road: RoadFrame, lane_width_m: float) -> None:
+    def __init__(self, road: RoadFrame | LaneFrame, lane_width_m: float) -> None:
         self.road = road
         self.lane_width_m = lane_width_m
         self.rows: list[dict[str, object]] = []
@@ -102,8 +103,17 @@ class StepRecorder:
         return pd.DataFrame(self.rows)
 
 
-def ego_body_from_sumo(state: SumoVehicle, road: RoadFrame, cg_to_front_m: float) -> EgoBody:
-    """SUMO's ego (front bumper) as its CoM in the road frame."""
+def ego_body_from_sumo(state: SumoVehicle, road: RoadFrame | LaneFrame,
+                       cg_to_front_m: float) -> EgoBody:
+    """SUMO's ego (front bumper) as its CoM in the road frame (on a lane's frame the CoM is
+    found in network coordinates, then projected)."""
+    if isinstance(road, LaneFrame):
+        x, y, yaw = road.pose_to_road(
+            state.front_x_m - cg_to_front_m * math.cos(state.yaw_rad),
+            state.front_y_m - cg_to_front_m * math.sin(state.yaw_rad), state.yaw_rad)
+        return EgoBody(x_m=x, y_m=y, yaw_rad=yaw, speed_mps=state.speed_mps,
+                       length_m=state.length_m, width_m=state.width_m,
+                       cg_to_front_m=cg_to_front_m)
     fx, fy, yaw = road.pose_to_road(state.front_x_m, state.front_y_m, state.yaw_rad)
     return EgoBody(
         x_m=fx - cg_to_front_m * math.cos(yaw),
@@ -119,7 +129,8 @@ def plant_body(state: PlantState, ego: EgoConfig) -> EgoBody:
 
 
 def tracking_columns(sample: TrackingSample, road: RoadFrame) -> dict[str, object]:
-    """The tracking row (tracking.TIMESERIES_COLUMNS) with positions in network coordinates."""
+    """The tracking row (tracking.TIMESERIES_COLUMNS) with positions in network coordinates
+    (``road``: the plant's frame)."""
     sampled = sample.to_row()
     row: dict[str, object] = dict(sampled)
     for prefix in ("ego", "ref"):

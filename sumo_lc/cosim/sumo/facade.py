@@ -290,11 +290,12 @@ class SumoSession:
                 lane = self._api.vehicle.getLaneIndex(veh_id)
                 pos = self._api.vehicle.getLanePosition(veh_id)
                 speed = self._api.vehicle.getSpeed(veh_id)
-            if (lane != want.lane_index or abs(pos - want.front_pos_m) > tol_m
+            want_pos = self.road.locate(want.front_pos_m)[1]  # on the edge it departs on
+            if (lane != want.lane_index or abs(pos - want_pos) > tol_m
                     or abs(speed - want.speed_mps) > tol_mps):
                 raise SumoStartError(
                     f"vehicle {veh_id!r} inserted at lane {lane}, {pos:g} m, {speed:g} m/s; "
-                    f"asked lane {want.lane_index}, {want.front_pos_m:g} m, "
+                    f"asked lane {want.lane_index}, {want_pos:g} m, "
                     f"{want.speed_mps:g} m/s")
 
     # -- control -------------------------------------------------------------------------------

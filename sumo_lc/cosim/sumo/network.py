@@ -5,10 +5,11 @@ The network is kept as netconvert plain-XML sources (``networks/two_lane.nod.xml
 is the ego's lane, lane 1 (left) the target lane; SUMO drives on the right, so the ego changes
 to the left, which is +y in the ego frame of docs/METHOD.md.
 
-Geometry is always read from the ``.net.xml`` with sumolib, never hard-coded. The ego frame
-(origin on the ego lane's centre line, x along the lane, y to the left) is related to network
-coordinates by a rigid transform taken from the lane's direction at the origin: exact on a
-straight road, which is what the project's network is.
+Geometry is always read from the ``.net.xml`` with sumolib, never hard-coded. On a straight
+one-edge road the ego frame (origin on the ego lane's centre line, x along the lane, y to the
+left) is a rigid transform of network coordinates taken from the lane's direction
+(:func:`ego_frame_at`); on a road of several edges or with bends it is the ego lane's (s, d)
+frame along the route (:mod:`sumo_lc.cosim.ego_road`).
 
 Rebuild the network with ``python -m sumo_lc.cosim.sumo.network build``
 (see ``networks/README.md``).
@@ -121,19 +122,48 @@ class LaneGeometry:
 
 @dataclasses.dataclass(frozen=True)
 class RoadGeometry:
-    """The straight multi-lane road the manoeuvre happens on, as read from a ``.net.xml``.
+    """The multi-lane road the manoeuvre happens on, as read from a ``.net.xml``: one edge,
+    or several joined into one road (:attr:`route`).
 
     Attributes:
         net_path: the network file it was read from.
-        edge_id: the SUMO edge carrying the lanes.
-        length_m: edge length [m].
-        lanes: lanes by index, rightmost (index 0, the ego's lane) first.
+        edge_id: the SUMO edge carrying the lanes (the route's first).
+        length_m: length of the road, the sum of its edges' SUMO lengths [m].
+        lanes: lanes by index of ``edge_id``, rightmost (index 0, the ego's lane) first.
     """
 
     net_path: Path
     edge_id: str
     length_m: float
     lanes: tuple[LaneGeometry, ...]
+    route: tuple[str, ...] = ()
+    """The edges every vehicle drives, in order (empty: ``edge_id`` alone)."""
+    edge_lengths_m: tuple[float, ...] = ()
+    """SUMO's length of each edge of :attr:`route` [m] (empty: ``length_m``)."""
+
+    @property
+    def route_edges(self) -> tuple[str, ...]:
+        """The edges of the vehicles' route, in driving order (the first is ``edge_id``)."""
+        return self.route or (self.edge_id,)
+
+    @property
+    def straight(self) -> bool:
+        """Whether the road is one straight edge: every lane's shape one segment (the ego
+        frame is then the rigid :class:`~sumo_lc.geometry.frames.RoadFrame`)."""
+        return len(self.route_edges) == 1 and all(len(ln.shape_m) == 2 for ln in self.lanes)
+
+    def locate(self, route_pos_m: float) -> tuple[int, float]:
+        """(index in :attr:`route_edges`, position on that edge [m]) of a position along the
+        route counted in SUMO's edge lengths from the first edge's start: what SUMO's
+        ``departEdge`` and ``departPos`` take. A position on the boundary of two edges is on
+        the earlier one."""
+        lengths = self.edge_lengths_m or (self.length_m,)
+        pos = route_pos_m
+        for index, length in enumerate(lengths):
+            if pos <= length or index == len(lengths) - 1:
+                return index, pos
+            pos -= length
+        raise AssertionError("unreachable")
 
     @property
     def ego_lane(self) -> LaneGeometry:
@@ -183,18 +213,20 @@ def ego_frame_at(road: RoadGeometry, lane_pos_m: float, lane_index: int = EGO_LA
 def load_road(net_path: Path | str | None = None, edge_id: str | None = None) -> RoadGeometry:
     """Read the road geometry from a ``.net.xml`` with sumolib (default: the shipped network).
 
-    ``edge_id`` may be omitted when the network has exactly one normal edge. Raises
+    ``edge_id`` may be omitted when the network has one normal edge, or several that form
+    one road without a choice (each leading to one next edge, as the shipped curve's): then
+    :attr:`RoadGeometry.route` lists them and ``lanes`` are the first edge's. Raises
     :class:`SumoStartError` naming the path when the file is missing or unreadable, or when
     the edge has fewer than two lanes.
     """
     path = default_network() if net_path is None else Path(net_path)
     net = _read_net(path)
     edges = [e for e in net.getEdges() if e.getFunction() != "internal"]
+    route: tuple[Any, ...] = ()
     if edge_id is None:
         if len(edges) != 1:
-            ids = ", ".join(sorted(e.getID() for e in edges)) or "none"
-            raise SumoStartError(f"network {path} has edges {ids}: name the road's edge")
-        edge = edges[0]
+            route = _through_route(path, edges)
+        edge = route[0] if route else edges[0]
     elif net.hasEdge(edge_id):
         edge = net.getEdge(edge_id)
     else:
@@ -214,9 +246,45 @@ def load_road(net_path: Path | str | None = None, edge_id: str | None = None) ->
         raise SumoStartError(
             f"network {path}: edge {edge.getID()!r} has {len(lanes)} lane(s), need 2"
         )
-    return RoadGeometry(
-        net_path=path, edge_id=edge.getID(), length_m=float(edge.getLength()), lanes=lanes
-    )
+    if not route:
+        return RoadGeometry(
+            net_path=path, edge_id=edge.getID(), length_m=float(edge.getLength()), lanes=lanes
+        )
+    lengths = tuple(float(e.getLength()) for e in route)
+    return RoadGeometry(net_path=path, edge_id=edge.getID(), length_m=sum(lengths),
+                        lanes=lanes, route=tuple(e.getID() for e in route),
+                        edge_lengths_m=lengths)
+
+
+def _through_route(path: Path, edges: list[Any]) -> tuple[Any, ...]:
+    """The one route through every normal edge of a network of several: from the one edge
+    nobody drives onto, each edge leading to exactly one next edge. :class:`SumoStartError`
+    naming the edges when the network is not such a chain (a junction with a choice, an
+    on-ramp, two roads)."""
+    ids = {e.getID() for e in edges}
+
+    def following(edge: Any) -> list[Any]:
+        return sorted({e for e in edge.getOutgoing() if e.getID() in ids},
+                      key=lambda e: e.getID())
+
+    entered = {n.getID() for e in edges for n in following(e)}
+    starts = sorted(e.getID() for e in edges if e.getID() not in entered)
+    if len(starts) != 1:
+        names = ", ".join(starts) or "none (a loop)"
+        raise SumoStartError(f"network {path}: the edges do not form one road without a "
+                             f"choice (roads start at {names}): name the road's edge")
+    by_id = {e.getID(): e for e in edges}
+    route = [by_id[starts[0]]]
+    while nxt := following(route[-1]):
+        if len(nxt) != 1 or len(route) > len(edges):
+            names = ", ".join(e.getID() for e in nxt)
+            raise SumoStartError(f"network {path}: edge {route[-1].getID()!r} leads to "
+                                 f"{names}: the edges do not form one road without a choice")
+        route.append(nxt[0])
+    if len(route) != len(edges):
+        raise SumoStartError(f"network {path}: edges off the road from {starts[0]!r}: "
+                             f"the edges do not form one road without a choice")
+    return tuple(route)
 
 
 def _read_net(path: Path) -> Any:

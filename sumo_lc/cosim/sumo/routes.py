@@ -8,7 +8,8 @@ speed factors drawn from ``normc(...)``, driver imperfection) is drawn by SUMO f
 seed here, so one seed governs a run.
 
 Departure positions are SUMO lane positions of the *front bumper* [m] from the start of the
-edge, as SUMO's ``departPos`` is.
+road's route (its edges' SUMO lengths added up), written as SUMO's ``departPos`` on the edge
+they fall on (with ``departEdge`` past the route's first edge).
 """
 
 from __future__ import annotations
@@ -130,15 +131,15 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
              laneChangeModel=background_lane_change_model,
              **({"actionStepLength": traffic.action_step_s} if traffic.action_step_s else {}),
              **({} if traffic.lane_changes else {"lcKeepRight": 0, "lcSpeedGain": 0})),
-        "    " + _tag("route", id=ROUTE_ID, edges=road.edge_id),
+        "    " + _tag("route", id=ROUTE_ID, edges=" ".join(road.route_edges)),
     ]
     # (depart, kind, order within kind, element): SUMO inserts in file order
     items: list[tuple[float, int, float, str]] = [
-        (depart_s, 0, 0.0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s)),
-        (depart_s, 1, 0.0, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s)),
+        (depart_s, 0, 0.0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s, road)),
+        (depart_s, 1, 0.0, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s, road)),
     ]
     if cut_in is not None:
-        items.append((depart_s, 0, -1.0, _vehicle(CUT_IN_ID, CUT_IN_TYPE, cut_in, depart_s)))
+        items.append((depart_s, 0, -1.0, _vehicle(CUT_IN_ID, CUT_IN_TYPE, cut_in, depart_s, road)))
     clear = (ego.front_pos_m - ego.length_m - safe_distance_behind_m(traffic, road, ego),
              max(leader.front_pos_m, cut_in.front_pos_m if cut_in else 0.0) + 10.0)
     for lane, flow in ((0, traffic.flow_lane0_vph), (1, traffic.flow_lane1_vph)):
@@ -154,7 +155,8 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
             for k, pos in reversed(list(enumerate(positions))):
                 items.append((depart_s, 2 + lane, -pos, _tag(
                     "vehicle", id=f"pre_lane{lane}.{k}", type=BACKGROUND_TYPE, route=ROUTE_ID,
-                    depart=depart_s, departLane=lane, departPos=pos, departSpeed="desired",
+                    depart=depart_s, departLane=lane, **_depart_at(road, pos),
+                    departSpeed="desired",
                     insertionChecks="collision")))
         rate = (
             {"period": f"exp({_num(flow / 3600.0)})"}
@@ -192,10 +194,18 @@ def _controlled_vtype(type_id: str, start: VehicleStart, color: str,
                          speedFactor=1, color=color, **extra)
 
 
-def _vehicle(veh_id: str, type_id: str, start: VehicleStart, depart_s: float) -> str:
+def _vehicle(veh_id: str, type_id: str, start: VehicleStart, depart_s: float,
+             road: RoadGeometry) -> str:
     return _tag("vehicle", id=veh_id, type=type_id, route=ROUTE_ID, depart=depart_s,
-                departLane=start.lane_index, departPos=start.front_pos_m,
+                departLane=start.lane_index, **_depart_at(road, start.front_pos_m),
                 departSpeed=start.speed_mps, insertionChecks="none")
+
+
+def _depart_at(road: RoadGeometry, route_pos_m: float) -> dict[str, object]:
+    """SUMO's ``departPos`` (and ``departEdge``, the index of the route's edge, past its
+    first edge) of a front bumper ``route_pos_m`` along the route."""
+    index, pos = road.locate(route_pos_m)
+    return {"departPos": pos} if index == 0 else {"departEdge": index, "departPos": pos}
 
 
 def _tag(name: str, **attrs: object) -> str:

@@ -1,0 +1,177 @@
+"""The ego's road in a run: the frame the ego sees the road in, the frame its plant moves in,
+and the mapping of a controller's reference from the one to the other.
+
+Perception, the controller, the records and the run's ending work in the *road frame*: x
+along the ego's lane from its start, y to the left of its centre line (the target lane's
+centre at y = W). The plant (and with it the MPC) works in a Cartesian frame, since a vehicle
+model integrated in a curvilinear frame drives as if the road were straight
+(:mod:`sumo_lc.geometry.lane_frame`).
+
+- On a straight one-edge road both are one rigid
+  :class:`~sumo_lc.geometry.frames.RoadFrame` (:func:`straight_road`): a controller's
+  reference goes to the MPC as it is, and every number is what it is without this module.
+- On a road of several edges or with bends (:func:`road_along_route`), the road frame is the
+  (s, d) frame of the ego lane's chain along the route
+  (:class:`~sumo_lc.geometry.lane_frame.LaneFrame` over the smoothed
+  :class:`~sumo_lc.geometry.polyline.PolylineLane` of the route's lanes), and the plant's frame
+  is the rigid frame tangent to that lane at the ego's foot point at the takeover, with its x
+  equal to the lane's s there. A controller plans in the road frame as on a straight road;
+  :meth:`EgoRoad.plant_reference` lays the reference along the lane
+  (:func:`~sumo_lc.geometry.frenet.lay_along`: the plan's (x, y) become (s, d), its curvature
+  adds to the road's) and hands the MPC that path, with the road's curvature, in the plant's
+  frame.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from sumo_lc.config.sections import EgoConfig
+from sumo_lc.controllers.interface import EgoBody
+from sumo_lc.cosim.sumo.facade import SumoVehicle
+from sumo_lc.cosim.sumo.network import RoadGeometry, ego_frame_at, route_lane_chains
+from sumo_lc.geometry.frames import RoadFrame
+from sumo_lc.geometry.frenet import CartesianState, lay_along
+from sumo_lc.geometry.lane_frame import LaneFrame
+from sumo_lc.geometry.lanes import Lane, StraightLane
+from sumo_lc.planning.trajectory import COLUMNS, Trajectory
+from sumo_lc.vehicle.params import VehicleParams
+from sumo_lc.vehicle.params import VehicleState as PlantState
+
+EXTENSION_STEP_S = 0.1
+"""Sample spacing of the straight continuation :meth:`EgoRoad.plant_reference` appends in
+the road frame past a reference's end [s]."""
+
+
+@dataclasses.dataclass(eq=False)
+class EgoRoad:
+    """The ego's road frame, its plant's frame and the lanes side by side.
+
+    Attributes:
+        frame: the road frame (a ``RoadFrame`` on a straight road, else a ``LaneFrame``).
+        plant_frame: the plant's Cartesian frame in network coordinates.
+        lanes: the lanes side by side along the ego's route, rightmost first, as lanes of
+            :mod:`sumo_lc.geometry.lanes` (the argument of
+            :func:`~sumo_lc.geometry.occupancy.lane_of`).
+        extension_s: how long past its end a reference is continued straight in the road
+            frame before it is laid along the lane [s] (at least the MPC's horizon).
+    """
+
+    frame: RoadFrame | LaneFrame
+    plant_frame: RoadFrame
+    lanes: tuple[Lane, ...]
+    extension_s: float = 1.0
+    _mapped: tuple[Trajectory, Trajectory] | None = dataclasses.field(default=None,
+                                                                       repr=False)
+
+    @property
+    def curved(self) -> bool:
+        """Whether the road frame is a lane's (s, d) frame (else the plant's own frame)."""
+        return isinstance(self.frame, LaneFrame)
+
+    def lane_curvature_at(self, x_m: float) -> float:
+        """Curvature of the ego lane's centre line at road x ``x_m`` [1/m] (0 when straight)."""
+        if not isinstance(self.frame, LaneFrame):
+            return 0.0
+        return float(self.frame.lane.curvature_at(x_m + self.frame.origin_s_m))
+
+    def body_from_plant(self, state: PlantState, ego: EgoConfig) -> EgoBody:
+        """The plant's state as the ego's body in the road frame."""
+        x, y, yaw = state.x_m, state.y_m, state.yaw_rad
+        if self.curved:
+            x, y, yaw = self.frame.pose_to_road(*self.plant_frame.pose_to_network(x, y, yaw))
+        return EgoBody(x, y, yaw, state.speed_mps, ego.length, ego.width, ego.cg_to_front)
+
+    def plant_reference(self, reference: Trajectory) -> Trajectory:
+        """A controller's reference (road frame) as the path the MPC tracks (plant frame).
+
+        On a straight road it is ``reference`` itself. Otherwise the reference, continued
+        straight in the road frame for :attr:`extension_s` past its end, is laid along the
+        ego lane (:func:`~sumo_lc.geometry.frenet.lay_along`) and put in the plant's frame;
+        a_y is v^2 kappa of the laid path. The last reference mapped is kept, so a plan handed
+        over every period is mapped once."""
+        if not isinstance(self.frame, LaneFrame):
+            return reference
+        if self._mapped is not None and self._mapped[0] is reference:
+            return self._mapped[1]
+        mapped = _laid_along(extended(reference, self.extension_s), self.frame,
+                             self.plant_frame)
+        self._mapped = (reference, mapped)
+        return mapped
+
+
+def extended(reference: Trajectory, duration_s: float,
+             step_s: float = EXTENSION_STEP_S) -> Trajectory:
+    """``reference`` with samples appended every ``step_s`` for ``duration_s`` past its end,
+    on the straight line :meth:`~sumo_lc.planning.trajectory.Trajectory.at` extends it along
+    (the last speed and heading, no curvature, no acceleration)."""
+    n = max(1, math.ceil(duration_s / step_s))
+    tau = step_s * np.arange(1, n + 1)
+    v, psi = float(reference.speed_mps[-1]), float(reference.heading_rad[-1])
+    tail = {
+        "time_s": reference.time_s[-1] + tau,
+        "x_m": reference.x_m[-1] + v * math.cos(psi) * tau,
+        "y_m": reference.y_m[-1] + v * math.sin(psi) * tau,
+        "heading_rad": np.full(n, psi), "curvature_1pm": np.zeros(n),
+        "speed_mps": np.full(n, v), "ax_mps2": np.zeros(n), "ay_mps2": np.zeros(n),
+    }
+    return Trajectory(**{name: np.concatenate([getattr(reference, name), tail[name]])
+                         for name in COLUMNS})
+
+
+def _laid_along(reference: Trajectory, frame: LaneFrame, plant_frame: RoadFrame) -> Trajectory:
+    laid = lay_along(frame.lane, CartesianState(
+        reference.x_m, reference.y_m, reference.heading_rad, reference.speed_mps,
+        reference.ax_mps2, reference.curvature_1pm), frame.origin_s_m, frame.origin_d_m)
+    xy = plant_frame.to_road(np.asarray(laid.x_m), np.asarray(laid.y_m))
+    heading = np.unwrap(plant_frame.yaw_to_road(laid.yaw_rad))
+    speed, kappa = np.asarray(laid.speed_mps), np.asarray(laid.curvature_1pm)
+    return Trajectory(time_s=reference.time_s, x_m=xy[:, 0], y_m=xy[:, 1],
+                      heading_rad=heading, curvature_1pm=kappa, speed_mps=speed,
+                      ax_mps2=np.asarray(laid.accel_mps2), ay_mps2=speed**2 * kappa)
+
+
+def straight_road(road: RoadGeometry) -> EgoRoad:
+    """The one rigid frame of a straight one-edge road (origin at the ego lane's start)."""
+    frame = ego_frame_at(road, 0.0)
+    lanes = tuple(StraightLane.from_points(lane.shape_m[0], lane.shape_m[-1], lane.width_m)
+                  for lane in road.lanes)
+    return EgoRoad(frame, frame, lanes)
+
+
+def road_along_route(road: RoadGeometry, ego: SumoVehicle, cg_to_front_m: float,
+                     extension_s: float) -> EgoRoad:
+    """The road frame of the ego's lane chain along the road's route, as SUMO has the ego
+    at the takeover (its lane index on the route's first edge picks the chain), and the
+    plant's frame tangent to that lane at the ego's CoM's foot point."""
+    chains = [c for c in route_lane_chains(road.net_path, road.route_edges)
+              if c.first_edge == 0]
+    lanes = tuple(c.lane for c in chains)
+    lane = lanes[ego.lane_index if 0 <= ego.lane_index < len(lanes) else 0]
+    frame = LaneFrame(lane, 0.0, 0.0)
+    cx = ego.front_x_m - cg_to_front_m * math.cos(ego.yaw_rad)
+    cy = ego.front_y_m - cg_to_front_m * math.sin(ego.yaw_rad)
+    s0 = float(lane.local_coordinates(np.array((cx, cy)))[0])
+    heading = float(lane.heading_at(s0))
+    p = lane.position(s0, 0.0)
+    plant_frame = RoadFrame(float(p[0]) - s0 * math.cos(heading),
+                            float(p[1]) - s0 * math.sin(heading), heading)
+    return EgoRoad(frame, plant_frame, lanes, extension_s)
+
+
+def steady_cornering(params: VehicleParams, speed_mps: float, curvature_1pm: float,
+                     x_m: float, y_m: float, yaw_rad: float) -> PlantState:
+    """The single-track plant driving a circle of curvature ``curvature_1pm`` at
+    ``speed_mps`` in steady state (yaw rate v kappa; lateral forces from the axles' linear
+    cornering stiffnesses sharing m v r in the ratio that balances the yaw moment), at the
+    given pose: the state of a car that has been following a bend."""
+    r = speed_mps * curvature_1pm
+    lf, lr = params.cg_to_front_axle, params.cg_to_rear_axle
+    force = params.mass * speed_mps * r
+    fyf, fyr = force * lr / (lf + lr), force * lf / (lf + lr)
+    vy = lr * r - speed_mps * math.tan(fyr / params.cornering_stiffness_rear)
+    steering = fyf / params.cornering_stiffness_front + math.atan((vy + lf * r) / speed_mps)
+    return PlantState(vy, speed_mps, yaw_rad, r, y_m, x_m, steering_rad=steering)

@@ -1,0 +1,43 @@
+"""On the straight one-edge roads every run is what it was before the ego's road could be a
+lane's (s, d) frame (:mod:`sumo_lc.cosim.ego_road`): the per-step records of a paper case, a
+cut-in and a dense-traffic run hash to the values of the code without that layer (commit
+6719390), every column but the MPC's measured solve time."""
+
+import hashlib
+
+import pandas as pd
+import pytest
+
+import sumo_lc
+from sumo_lc.cosim.run import ControllerCache, run_scenario
+
+pytestmark = pytest.mark.slow  # three whole runs in SUMO
+
+UNCHANGED = {
+    "case1_72kmh": "65d0d11fb45afc12b6a965ae57b2706b675916af4853fc74a60349fc0a055daf",
+    "cut_in": "e5e8971cf157b7467b8760717d3fdaf8600a974f4957bbab4855f950295f6a21",
+    "traffic_dense": "8fa83f631947c75adac42841bd9cc4ab360f5414910704e351b5a7eedbc8c4dd",
+}
+"""SHA-256 of each run's ``timeseries`` (:func:`records_digest`) made by commit 6719390
+(``python -m tests.cosim.test_straight_road_unchanged`` prints them; the numbers are this
+machine's build of SUMO, CasADi and numpy: another build may differ in the last bits)."""
+
+
+def records_digest(frame: pd.DataFrame) -> str:
+    """SHA-256 of a run's per-step table without its wall-clock column, as CSV."""
+    return hashlib.sha256(frame.drop(columns=["solve_time_s"]).to_csv().encode()).hexdigest()
+
+
+def digests() -> dict[str, str]:
+    cache = ControllerCache()
+    return {name: records_digest(run_scenario(sumo_lc.load_scenario(name),
+                                              cache=cache).timeseries)
+            for name in UNCHANGED}
+
+
+def test_straight_road_runs_are_bit_identical_to_the_rigid_frame_code() -> None:
+    assert digests() == UNCHANGED
+
+
+if __name__ == "__main__":
+    print(digests())
