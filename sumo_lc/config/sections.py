@@ -139,7 +139,9 @@ class SimulationConfig:
     duration: float = quantity(
         40.0, unit="s", gt=0.0, le=3600.0, doc="Longest simulated time before 'timeout'.")
     ego_start: float = quantity(
-        200.0, unit="m", ge=0.0, doc="Ego front bumper position along its lane at insertion.")
+        200.0, unit="m", ge=0.0,
+        doc="Ego front bumper position along its lane at insertion, from the road's start "
+            "(on a road of several edges, their SUMO lengths added up).")
     warmup: float = quantity(
         0.0, unit="s", ge=0.0, le=600.0,
         doc="Time the background traffic runs before ego and leader are inserted.")

@@ -78,6 +78,25 @@ class EgoRoad:
             return 0.0
         return float(self.frame.lane.curvature_at(x_m + self.frame.origin_s_m))
 
+    def road_ay(self, speed_mps: float, x_m: float, y_m: float) -> float:
+        """The road's part of a lateral acceleration at road-frame point (x, y) and speed
+        ``speed_mps``: what keeping that offset takes, v^2 kappa_r / (1 - kappa_r d)
+        [m/s^2] (:func:`~sumo_lc.geometry.frenet.lateral_accel_parts`; 0 when straight)."""
+        if not isinstance(self.frame, LaneFrame):
+            return 0.0
+        kappa = self.lane_curvature_at(x_m)
+        return speed_mps**2 * kappa / (1.0 - kappa * (y_m + self.frame.origin_d_m))
+
+    def reference_manoeuvre_ay(self, reference: Trajectory, tracked: Trajectory) -> float:
+        """The manoeuvre's own part of the tracked reference point's a_y [m/s^2]: its a_y
+        (``tracked``, the one-sample reference the MPC had, in the plant's frame) less the
+        road's part where that point is in the road frame (``reference``, the controller's)."""
+        ay = float(tracked.ay_mps2[0])
+        if not self.curved:
+            return ay
+        x, y = reference.columns_at(float(tracked.time_s[0]), ("x_m", "y_m"))[:, 0]
+        return ay - self.road_ay(float(tracked.speed_mps[0]), float(x), float(y))
+
     def body_from_plant(self, state: PlantState, ego: EgoConfig) -> EgoBody:
         """The plant's state as the ego's body in the road frame."""
         x, y, yaw = state.x_m, state.y_m, state.yaw_rad
@@ -164,14 +183,31 @@ def road_along_route(road: RoadGeometry, ego: SumoVehicle, cg_to_front_m: float,
 
 def steady_cornering(params: VehicleParams, speed_mps: float, curvature_1pm: float,
                      x_m: float, y_m: float, yaw_rad: float) -> PlantState:
-    """The single-track plant driving a circle of curvature ``curvature_1pm`` at
-    ``speed_mps`` in steady state (yaw rate v kappa; lateral forces from the axles' linear
-    cornering stiffnesses sharing m v r in the ratio that balances the yaw moment), at the
-    given pose: the state of a car that has been following a bend."""
+    """The plant (:mod:`sumo_lc.vehicle.plant`: single track, Fiala tyres) driving a circle
+    of curvature ``curvature_1pm`` at ``speed_mps`` in steady state, at the given pose: yaw
+    rate r = v kappa, the axles' lateral forces sharing m v r in the ratio that balances the
+    yaw moment, each axle's slip the Fiala force's inverse (fixed-point iteration from the
+    linear tyre). The state of a car that has been following a bend."""
     r = speed_mps * curvature_1pm
     lf, lr = params.cg_to_front_axle, params.cg_to_rear_axle
     force = params.mass * speed_mps * r
     fyf, fyr = force * lr / (lf + lr), force * lf / (lf + lr)
-    vy = lr * r - speed_mps * math.tan(fyr / params.cornering_stiffness_rear)
-    steering = fyf / params.cornering_stiffness_front + math.atan((vy + lf * r) / speed_mps)
+    slip_r = _fiala_slip(fyr, params.cornering_stiffness_rear,
+                         params.friction * params.rear_axle_load_n)
+    vy = lr * r - speed_mps * math.tan(slip_r)  # alpha_r = atan((lr r - vy) / vx)
+    steering = 0.0
+    for _ in range(5):  # the front force acts through cos(delta)
+        slip_f = _fiala_slip(fyf / math.cos(steering), params.cornering_stiffness_front,
+                             params.friction * params.front_axle_load_n)
+        steering = slip_f + math.atan((vy + lf * r) / speed_mps)
     return PlantState(vy, speed_mps, yaw_rad, r, y_m, x_m, steering_rad=steering)
+
+
+def _fiala_slip(force_n: float, stiffness: float, limit_n: float) -> float:
+    """The slip angle [rad] at which the Fiala tyre gives ``force_n`` (below saturation):
+    Fy = C z (1 - C |z| / (3 mu Fz) + C^2 z^2 / (27 mu^2 Fz^2)), z = tan(alpha)."""
+    z = force_n / stiffness
+    for _ in range(30):
+        q = stiffness * abs(z) / limit_n
+        z = force_n / (stiffness * (1.0 - q / 3.0 + q * q / 27.0))
+    return math.atan(z)

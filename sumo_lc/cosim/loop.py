@@ -396,7 +396,10 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
                             if sample else None,
                             body if sample else None,
                             tuple(s for s in states if s.veh_id not in (EGO_ID, LEADER_ID)),
-                            action.note)
+                            action.note,
+                            rig.ego_road.reference_manoeuvre_ay(action.reference,
+                                                                sample.reference)
+                            if sample and action.reference is not None else math.nan)
         timings.logging_s += clock() - t2
         timings.steps += 1
         if watch.stops(now, body, in_sumo, sur, _sumo_collision(sumo), action, sample):

@@ -34,11 +34,12 @@ class StepRecorder:
     def record(self, time_s: float, phase: str, ego_sumo: EgoBody, ego_state: SumoVehicle,
                sur: Surroundings, leader: SumoVehicle | None, tracking: dict | None,
                plant: EgoBody | None, others: tuple[SumoVehicle, ...] = (),
-               note: str = "") -> None:
+               note: str = "", ref_manoeuvre_ay: float = math.nan) -> None:
         """One step: the ego where SUMO has it (``ego_sumo``), SUMO's record of it, what it
         perceives, SUMO's leader record, the tracking row (None when SUMO drives) and the
         plant's body; ``others``: every other vehicle within sensor range; ``note``: the
-        controller's one line on what it does and why (its decisions)."""
+        controller's one line on what it does and why (its decisions); ``ref_manoeuvre_ay``:
+        the manoeuvre's own part of the reference's a_y (NaN without a reference)."""
         net_x, net_y, net_yaw = self.road.pose_to_network(ego_sumo.x_m, ego_sumo.y_m,
                                                           ego_sumo.yaw_rad)
         lead = sur.leader
@@ -82,6 +83,8 @@ class StepRecorder:
                               if plant is not None else 0.0),
             road_x=ego_sumo.x_m, road_y=ego_sumo.y_m, road_yaw=ego_sumo.yaw_rad,
             ego_lane_offset=ego_sumo.y_m, target_lane_offset=ego_sumo.y_m - self.lane_width_m,
+            lane_curvature=self._curvature_at(ego_sumo.x_m),
+            ref_manoeuvre_ay=ref_manoeuvre_ay,
             ego_rear_road_x=ego_sumo.rear_x_m,
             **_neighbour_columns("target_leader", t_lead),
             ttc_target_leader=safety.conflict_measures(t_lead.gap_m, ego_v, t_lead.speed_mps)[0]
@@ -101,6 +104,12 @@ class StepRecorder:
 
     def frame(self) -> pd.DataFrame:
         return pd.DataFrame(self.rows)
+
+    def _curvature_at(self, x_m: float) -> float:
+        """Curvature of the ego lane's centre line at road x ``x_m`` [1/m] (0 when straight)."""
+        if isinstance(self.road, LaneFrame):
+            return float(self.road.lane.curvature_at(x_m + self.road.origin_s_m))
+        return 0.0
 
 
 def ego_body_from_sumo(state: SumoVehicle, road: RoadFrame | LaneFrame,

@@ -147,6 +147,19 @@ class RunKpis:
     max_abs_longitudinal_jerk_mps3: float
     max_abs_lateral_jerk_r79_mps3: float
     """UN R79: the 500 ms moving average of the derivative of the R79-filtered a_y."""
+    max_abs_manoeuvre_ay_mps2: float
+    """The manoeuvre's own part of the driven a_y: a_y (of the CoM's path, including the
+    road's curvature, as ``max_abs_ay_mps2``) less what keeping the same offset from the
+    ego lane's centre at the same speed takes, v^2 kappa_r / (1 - kappa_r d)
+    (:func:`road_lateral_accel`); on a straight road the same as ``max_abs_ay_mps2``."""
+    max_abs_manoeuvre_ay_r79_mps2: float
+    """The same through the R79 low-pass."""
+    max_abs_plan_ay_mps2: float
+    """The largest |a_y| of the reference the MPC tracked during the manoeuvre (the plan
+    laid along the road: the road's curvature included)."""
+    max_abs_plan_manoeuvre_ay_mps2: float
+    """Its manoeuvre's own part (``ref_manoeuvre_ay``: the road's part at the reference
+    point taken off)."""
     ax_excess_time_s: float
     """How long the driven |a_x| (from positions, as ``max_abs_ax_mps2``) exceeded
     ``planner.ax_max`` (:mod:`sumo_lc.kpi.limits`), over the whole run."""
@@ -375,10 +388,28 @@ def _pet(ts: pd.DataFrame, phases: LaneChangePhases) -> tuple[float, bool]:
     return pet, math.isinf(pet)
 
 
+def cartesian_path(ts: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """Where the ego's CoM was, in a Cartesian frame: the road frame (``road_x``,
+    ``road_y``) when the road is straight (``lane_curvature`` 0 throughout, or not
+    recorded), where it is one; else SUMO's network coordinates (``sumo_ego_x``,
+    ``sumo_ego_y``), since on a bend the road frame's (s, d) are not Cartesian."""
+    if "lane_curvature" not in ts or not np.any(_col(ts, "lane_curvature")):
+        return _col(ts, "road_x"), _col(ts, "road_y")
+    return _col(ts, "sumo_ego_x"), _col(ts, "sumo_ego_y")
+
+
+def road_lateral_accel(speed_mps: np.ndarray, lane_curvature_1pm: np.ndarray,
+                       offset_m: np.ndarray) -> np.ndarray:
+    """The road's part of a lateral acceleration: keeping offset d from a centre line of
+    curvature kappa_r at speed v takes v^2 kappa_r / (1 - kappa_r d) [m/s^2]
+    (:func:`sumo_lc.geometry.frenet.lateral_accel_parts`)."""
+    return speed_mps**2 * lane_curvature_1pm / (1.0 - lane_curvature_1pm * offset_m)
+
+
 def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
     """All KPIs of a run from its ``timeseries`` and the loop's :class:`RunFacts`."""
     t = _col(ts, "time")
-    kin = kinematics_from_positions(t, _col(ts, "road_x"), _col(ts, "road_y"))
+    kin = kinematics_from_positions(t, *cartesian_path(ts))
     phases = lane_change_phases(t, _col(ts, "road_y"), _col(ts, "road_yaw"), facts.lane_width_m,
                                 facts.settle_time_s)
     made = phases.made
@@ -389,6 +420,10 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         distance = math.nan
     ay = np.nan_to_num(kin.ay_mps2)
     ay_r79 = r79_lateral_acceleration(t, ay)
+    curvature = (_col(ts, "lane_curvature") if "lane_curvature" in ts
+                 else np.zeros(t.size))
+    own_ay = ay - np.nan_to_num(road_lateral_accel(kin.speed_mps, curvature,
+                                                   _col(ts, "road_y")))
     jerk_r79 = r79_lateral_jerk(t, ay)
     after_start = np.zeros(t.size, dtype=bool)
     if made:
@@ -430,6 +465,12 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         max_abs_lateral_jerk_mps3=manoeuvre(max_abs(kin.jerk_y_mps3)),
         max_abs_longitudinal_jerk_mps3=max_abs(kin.jerk_x_mps3),
         max_abs_lateral_jerk_r79_mps3=manoeuvre(max_abs(jerk_r79)),
+        max_abs_manoeuvre_ay_mps2=manoeuvre(max_abs(own_ay)),
+        max_abs_manoeuvre_ay_r79_mps2=manoeuvre(max_abs(r79_lateral_acceleration(t, own_ay))),
+        max_abs_plan_ay_mps2=manoeuvre(max_abs(_col(ts, "ref_ay")[after_start])),
+        max_abs_plan_manoeuvre_ay_mps2=manoeuvre(max_abs(
+            _col(ts, "ref_manoeuvre_ay")[after_start] if "ref_manoeuvre_ay" in ts
+            else _col(ts, "ref_ay")[after_start])),
         **driven.kpi_fields(),
         **planned.kpi_fields("plan_"),
         rms_lateral_error_m=_rms(_col(ts, "lateral_error")),

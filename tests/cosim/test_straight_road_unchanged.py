@@ -23,9 +23,15 @@ UNCHANGED = {
 machine's build of SUMO, CasADi and numpy: another build may differ in the last bits)."""
 
 
+ADDED = ("lane_curvature", "ref_manoeuvre_ay")
+"""Columns recorded since that commit (0 and the reference's a_y on a straight road)."""
+
+
 def records_digest(frame: pd.DataFrame) -> str:
-    """SHA-256 of a run's per-step table without its wall-clock column, as CSV."""
-    return hashlib.sha256(frame.drop(columns=["solve_time_s"]).to_csv().encode()).hexdigest()
+    """SHA-256 of a run's per-step table without its wall-clock column and the columns
+    added since (:data:`ADDED`), as CSV."""
+    kept = frame.drop(columns=["solve_time_s", *(c for c in ADDED if c in frame)])
+    return hashlib.sha256(kept.to_csv().encode()).hexdigest()
 
 
 def digests() -> dict[str, str]:
@@ -37,6 +43,12 @@ def digests() -> dict[str, str]:
 
 def test_straight_road_runs_are_bit_identical_to_the_rigid_frame_code() -> None:
     assert digests() == UNCHANGED
+
+
+def test_on_a_straight_road_the_added_columns_are_zero_curvature_and_the_reference_ay() -> None:
+    frame = run_scenario(sumo_lc.load_scenario("case1_72kmh")).timeseries
+    assert (frame["lane_curvature"] == 0.0).all()
+    assert frame["ref_manoeuvre_ay"].equals(frame["ref_ay"])
 
 
 if __name__ == "__main__":
