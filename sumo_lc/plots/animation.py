@@ -61,9 +61,11 @@ from matplotlib.transforms import Affine2D, IdentityTransform
 
 from sumo_lc.config.scenario import Scenario, load_scenario
 from sumo_lc.cosim.outputs import INCOMPLETE_MARKER
+from sumo_lc.cosim.sumo.network import load_road, route_lane_chains
 from sumo_lc.errors import SumoLcError
+from sumo_lc.geometry.lanes import Lane
 from sumo_lc.kpi.labels import axis_label, unit
-from sumo_lc.kpi.run import kinematics_from_positions
+from sumo_lc.kpi.run import cartesian_path, kinematics_from_positions
 from sumo_lc.planning.planner import Plan, plan_manoeuvre
 
 EGO_ID = "ego"
@@ -211,7 +213,11 @@ class RunData:
     ``lane0_y_m`` is the network y of the ego lane's centre [m] (lateral positions are drawn
     from it), ``n_lanes`` the lanes drawn; the FCD step of timeseries row ``i`` is the step
     whose time is the row's, plus ``step_offset`` (SUMO labels a step by its start, the
-    timeseries by its end); ``plan`` the rebuilt Bezier plan, if any.
+    timeseries by its end); ``plan`` the rebuilt Bezier plan, if any. On a bent road
+    (:func:`is_bent`) ``lanes`` are the lanes along the route side by side (rightmost first)
+    and ``road_trace`` the trace in the ego lane's (s, d) frame: the overview draws the road
+    straightened (x = s, y = d), the close-up as it is, turned to the road's heading at the
+    ego; on a straight road both are None and both views draw network coordinates.
     """
 
     folder: Path
@@ -223,6 +229,24 @@ class RunData:
     n_lanes: int
     step_offset: int
     plan: PlanOverlay | None
+    lanes: tuple[Lane, ...] | None = None
+    road_trace: Trace | None = None
+
+
+def is_bent(ts: pd.DataFrame) -> bool:
+    """Whether the run's road bends (its record has a nonzero ``lane_curvature``)."""
+    return "lane_curvature" in ts and bool(np.any(ts["lane_curvature"].to_numpy(float)))
+
+
+def _road_trace(trace: Trace, lane: Lane) -> Trace:
+    """``trace`` in ``lane``'s (s, d) frame: x = s, y = d, yaw relative to the lane."""
+    ok = np.isfinite(trace.x_m)
+    x, y, yaw = (np.full(trace.x_m.shape, np.nan) for _ in range(3))
+    sd = lane.project(np.stack((trace.x_m[ok], trace.y_m[ok]), -1))
+    x[ok], y[ok] = sd.s_m, sd.d_m
+    yaw[ok] = trace.yaw_rad[ok] - lane.heading_at(np.clip(sd.s_m, lane.start_s_m,
+                                                          lane.end_s_m))
+    return dataclasses.replace(trace, x_m=x, y_m=y, yaw_rad=yaw)
 
 
 def _read_kpis(folder: Path) -> dict[str, Any]:
@@ -324,16 +348,26 @@ def load_run(folder: Path | str) -> RunData:
     if ts_t[-1] < trace_end - 1.5 * dt:
         raise AnimationError(f"{folder}: timeseries.csv ends at {ts_t[-1]:g} s, fcd.xml at "
                              f"{trace_end:g} s: the record is cut short")
-    first = int(np.flatnonzero(np.isfinite(trace.y_m[:, ego]))[0])
+    lanes = road_trace = None
+    if is_bent(ts):
+        road = load_road(scenario.network_path)
+        lanes = tuple(c.lane for c in route_lane_chains(road.net_path, road.route_edges)
+                      if c.first_edge == 0)
+        road_trace = _road_trace(trace, lanes[0])
+    lateral = (trace if road_trace is None else road_trace).y_m
+    first = int(np.flatnonzero(np.isfinite(lateral[:, ego]))[0])
     lane_index = int(ts["lane_index"].iloc[0]) if "lane_index" in ts else 0
-    lane0_y = float(trace.y_m[first, ego]) - lane_index * w
-    finite_y = trace.y_m[np.isfinite(trace.y_m)]
+    lane0_y = float(lateral[first, ego]) - lane_index * w if road_trace is None else 0.0
+    finite_y = lateral[np.isfinite(lateral)]
     n_lanes = max(2, int(np.floor((finite_y.max() - lane0_y) / w + 0.5)) + 1)
-    plan = _rebuild_plan(scenario, kpis, ts, trace, lane0_y)
+    if lanes is not None:
+        n_lanes = min(n_lanes, len(lanes))
+    plan = _rebuild_plan(scenario, kpis, ts, trace, lane0_y) if lanes is None else None
     name = kpis.get("scenario", scenario.name)
     title = (f"{name} - {kpis.get('controller', '?')}, seed {kpis.get('seed', '?')}: "
              f"{kpis.get('outcome', '?')}")
-    return RunData(folder, scenario, title, ts, trace, lane0_y, n_lanes, step_offset, plan)
+    return RunData(folder, scenario, title, ts, trace, lane0_y, n_lanes, step_offset, plan,
+                   lanes, road_trace)
 
 
 def frame_rows(ts: pd.DataFrame, fps: float = DEFAULT_FPS, speed: float = 1.0) -> np.ndarray:
@@ -494,9 +528,12 @@ def _draw_road(ax: plt.Axes, n_lanes: int, w: float, x_min: float, x_max: float)
 
 
 def _view(ax: plt.Axes, data: RunData, x_min: float, x_max: float, y_pad: float,
-          label_size: float) -> _View:
+          label_size: float, shaped: bool = False) -> _View:
+    """One bird's-eye view; ``shaped``: its road is drawn each frame as it bends (the edges
+    and markings with the dashes), not as a static straight strip."""
     w = data.scenario.road.lane_width
-    _draw_road(ax, data.n_lanes, w, x_min, x_max)
+    if not shaped:
+        _draw_road(ax, data.n_lanes, w, x_min, x_max)
     ax.set_xlim(x_min, x_max)
     ax.set_ylim(-w / 2 - y_pad, (data.n_lanes - 0.5) * w + y_pad)
     dashes = LineCollection([], colors="0.25", linewidths=1.0, zorder=1, animated=True)
@@ -519,7 +556,8 @@ def build_figure(data: RunData, *, blit: bool = True) -> AnimationFigure:
     overview = _view(ov, data, -VIEW_RANGE_M, VIEW_RANGE_M, 1.0, 6.5)
     ov_h_m = (data.n_lanes * w + 2.0)
     stretch = (2 * VIEW_RANGE_M / ((right - left) * width_px)) / (ov_h_m / (0.165 * height_px))
-    ov.set_title(f"every vehicle within {VIEW_RANGE_M:g} m (lateral scale x{stretch:.1f}); "
+    ov.set_title(f"every vehicle within {VIEW_RANGE_M:g} m (lateral scale x{stretch:.1f}"
+                 f"{'; the road straightened: x along it, y across' if data.lanes else ''}); "
                  "the box: the close-up's window", fontsize=8, loc="left")
     ov.set_ylabel(axis_label("road_y"), fontsize=7)
     ov.set_xlabel("x relative to the ego [m]", fontsize=7, labelpad=0)
@@ -533,7 +571,7 @@ def build_figure(data: RunData, *, blit: bool = True) -> AnimationFigure:
     cu_h_m = cu_w_m * (0.19 * height_px) / ((right - left) * width_px)
     road_h = data.n_lanes * w
     close_up = _view(cu, data, -CLOSE_UP_BEHIND_M, CLOSE_UP_AHEAD_M,
-                     max(0.5, (cu_h_m - road_h) / 2), 7.5)
+                     max(0.5, (cu_h_m - road_h) / 2), 7.5, shaped=data.lanes is not None)
     cu.set_aspect("equal", adjustable="datalim")
     cu.set_xlabel("x relative to the ego [m]", fontsize=8, labelpad=1)
     cu.set_ylabel(axis_label("road_y"), fontsize=7)
@@ -581,8 +619,7 @@ def _strips(fig: plt.Figure, data: RunData, left: float, right: float, blit: boo
     """a_y, speed and gaps against time (static curves), a cursor and dots (animated)."""
     ts = data.ts
     t = ts["time"].to_numpy(float)
-    kin = kinematics_from_positions(t, ts["road_x"].to_numpy(float),
-                                    ts["road_y"].to_numpy(float))
+    kin = kinematics_from_positions(t, *cartesian_path(ts))  # as the KPIs: a Cartesian path
     panels = (
         ("lateral acceleration", axis_label("ay_from_positions"),
          [("ego (from positions)", kin.ay_mps2, "tab:red"),
@@ -659,6 +696,45 @@ def _lane_dashes(view: _View, data: RunData, ego_x: float) -> list[np.ndarray]:
     return segs
 
 
+def _close_up_frame(lane: Lane, s_m: float) -> Any:
+    """Network points to the close-up's frame at arc length ``s_m`` of ``lane``: origin on
+    its centre line there, x along its heading (a rigid turn: shapes as they are)."""
+    p = lane.position(s_m, 0.0)
+    heading = float(lane.heading_at(s_m))
+    c, s = math.cos(heading), math.sin(heading)
+
+    def to_local(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        dx, dy = np.asarray(x, dtype=float) - p[0], np.asarray(y, dtype=float) - p[1]
+        return c * dx + s * dy, -s * dx + c * dy
+
+    return to_local
+
+
+def _shaped_road(view: _View, data: RunData, ego_s_m: float, to_local: Any
+                 ) -> list[np.ndarray]:
+    """The road's edges (solid, every 2 m) and the markings between lanes (3 m dash, 9 m gap,
+    fixed on the road) around arc length ``ego_s_m``, in the close-up's frame."""
+    assert data.lanes is not None
+    lane0 = data.lanes[0]
+    w = data.scenario.road.lane_width
+    lo = max(lane0.start_s_m, ego_s_m + view.x_min - 10.0)
+    hi = min(lane0.end_s_m, ego_s_m + view.x_max + 10.0)
+    s_edge = np.arange(lo, hi, 2.0)
+    segs = []
+    for d in (-0.5 * w, (data.n_lanes - 0.5) * w):
+        ex, ey = to_local(*lane0.position(s_edge, d).T)
+        segs.append(np.column_stack((ex, ey)))
+    period, dash = 12.0, 3.0
+    starts = np.arange(math.floor(lo / period) * period, hi - dash, period)
+    starts = starts[starts >= lo]
+    for lane in range(1, data.n_lanes):
+        d = (lane - 0.5) * w
+        a = np.column_stack(to_local(*lane0.position(starts, d).T))
+        b = np.column_stack(to_local(*lane0.position(starts + dash, d).T))
+        segs += [np.array([p, q]) for p, q in zip(a, b, strict=True)]
+    return segs
+
+
 def _update_view(view: _View, verts: np.ndarray, colours: np.ndarray, ids: Sequence[str],
                  cx_rel: np.ndarray, cy_rel: np.ndarray, half_w: np.ndarray,
                  dashes: list[np.ndarray]) -> None:
@@ -685,7 +761,8 @@ def draw_frame(fig: AnimationFigure, data: RunData, row: int) -> None:
     ts, trace = data.ts, data.trace
     step = int(np.clip(np.searchsorted(trace.time_s, ts["time"].iloc[row] - 1e-6)
                        + data.step_offset, 0, trace.time_s.size - 1))
-    x, y = trace.x_m[step], trace.y_m[step]
+    drawn = trace if data.road_trace is None else data.road_trace  # the overview's
+    x, y = drawn.x_m[step], drawn.y_m[step]
     ego = trace.ids.index(EGO_ID)
     ego_x = float(x[ego])
     present = np.isfinite(x) & (np.abs(x - ego_x) <= VIEW_RANGE_M)
@@ -693,21 +770,33 @@ def draw_frame(fig: AnimationFigure, data: RunData, row: int) -> None:
     ids = [trace.ids[k] for k in idx]
     cx_rel = x[idx] - ego_x
     cy_rel = y[idx] - data.lane0_y_m
-    verts = _box_vertices(cx_rel, cy_rel, trace.yaw_rad[step, idx], trace.length_m[idx],
+    verts = _box_vertices(cx_rel, cy_rel, drawn.yaw_rad[step, idx], trace.length_m[idx],
                           trace.width_m[idx])
     colours = _RGBA[_roles(data, row, ids, cy_rel)]
     half_w = 0.5 * trace.width_m[idx]
-    for view in (fig.overview, fig.close_up):
-        _update_view(view, verts, colours, ids, cx_rel, cy_rel, half_w,
-                     _lane_dashes(view, data, ego_x))
+    _update_view(fig.overview, verts, colours, ids, cx_rel, cy_rel, half_w,
+                 _lane_dashes(fig.overview, data, ego_x))
     t = ts["time"].to_numpy(float)
     dt = float(np.median(np.diff(t))) if t.size > 1 else 0.02
     past = slice(max(0, row - int(TRAIL_S / dt)), row + 1)
-    ego_rows = ts["sumo_ego_x"].to_numpy(float), ts["sumo_ego_y"].to_numpy(float)
-    fig.trail.set_data(ego_rows[0][past] - ego_x, ego_rows[1][past] - data.lane0_y_m)
     ahead = slice(row, row + int(REFERENCE_AHEAD_S / dt) + 1)
-    fig.reference.set_data(ts["ref_x"].to_numpy(float)[ahead] - ego_x,
-                           ts["ref_y"].to_numpy(float)[ahead] - data.lane0_y_m)
+    trail = ts["sumo_ego_x"].to_numpy(float)[past], ts["sumo_ego_y"].to_numpy(float)[past]
+    ref = ts["ref_x"].to_numpy(float)[ahead], ts["ref_y"].to_numpy(float)[ahead]
+    if data.lanes is None:
+        _update_view(fig.close_up, verts, colours, ids, cx_rel, cy_rel, half_w,
+                     _lane_dashes(fig.close_up, data, ego_x))
+        fig.trail.set_data(trail[0] - ego_x, trail[1] - data.lane0_y_m)
+        fig.reference.set_data(ref[0] - ego_x, ref[1] - data.lane0_y_m)
+    else:  # the close-up as the road is, turned to its heading at the ego's foot point
+        to_local = _close_up_frame(data.lanes[0], ego_x)
+        lx, ly = to_local(trace.x_m[step, idx], trace.y_m[step, idx])
+        heading = float(data.lanes[0].heading_at(ego_x))
+        local_verts = _box_vertices(lx, ly, trace.yaw_rad[step, idx] - heading,
+                                    trace.length_m[idx], trace.width_m[idx])
+        _update_view(fig.close_up, local_verts, colours, ids, lx, ly, half_w,
+                     _shaped_road(fig.close_up, data, ego_x, to_local))
+        fig.trail.set_data(*to_local(*trail))
+        fig.reference.set_data(*to_local(*ref))
     if data.plan is not None and fig.plan_line is not None and fig.circle is not None:
         visible = t[row] >= data.plan.start_s - 1e-9
         fig.plan_line.set_data(data.plan.x_m - ego_x, data.plan.y_m - data.lane0_y_m)

@@ -18,8 +18,9 @@ from sumo_lc.cosim.outputs import REPLAY_CONFIG
 
 pytestmark = pytest.mark.slow  # SUMO replays of whole runs: pytest -m slow
 
-RUNS = {"case1_72kmh": (), "traffic_dense": ("simulation.seed=3",)}
-"""A run without traffic, and the one whose replay had a phantom collision of the ego."""
+RUNS = {"case1_72kmh": (), "traffic_dense": ("simulation.seed=3",), "curve_left_case1": ()}
+"""A run without traffic, the one whose replay had a phantom collision of the ego, and a
+run on the curve (a road of four edges)."""
 SUMO_MESSAGE = re.compile(r"^(Warning|Error)", re.MULTILINE)
 """How SUMO starts a warning or an error line (sumo-gui under Xvfb may add the system's
 fontconfig complaints, which are not SUMO's)."""

@@ -199,3 +199,31 @@ def test_more_frames_than_steps_are_refused(short_runs, capsys):
     assert main(["animate", str(short_runs["case1"]), "--fps", "100000"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "at most --fps 50" in err
+
+
+@pytest.mark.slow  # a run on the curve, then its scene
+def test_on_the_curve_the_close_up_follows_the_bend_and_the_overview_straightens_it(
+        run_case, tmp_path):
+    folder = tmp_path / "curve"
+    run_case("curve_left_case1", "simulation.duration=3", out_dir=folder)
+    data = load_run(folder)
+    assert data.lanes is not None and data.road_trace is not None and data.plan is None
+    ego = data.trace.ids.index(EGO_ID)
+    assert np.nanmax(np.abs(data.road_trace.y_m[:, ego])) < 4.0  # (s, d): across the road
+    assert np.nanmax(data.trace.y_m[:, ego]) > 10.0  # network y: the bend climbs
+    fig = build_figure(data)
+    try:
+        draw_frame(fig, data, len(data.ts) // 2)
+        edges = fig.close_up.dashes.get_segments()[:2]  # right edge, left edge
+        for edge in edges:
+            near, far = edge[np.argmin(np.abs(edge[:, 0]))], edge[np.argmax(edge[:, 0])]
+            # a left bend of radius about 400 m: the edge rises x^2 / 2R ahead of the ego
+            rise = far[1] - near[1]
+            assert rise == pytest.approx(far[0] ** 2 / (2 * 400.0), rel=0.15)
+        boxes = fig.close_up.boxes.get_paths()
+        assert len(boxes) == 2  # ego and leader, between the edges
+        right_y, left_y = (edge[np.argmin(np.abs(edge[:, 0])), 1] for edge in edges)
+        for box in boxes:
+            assert right_y < box.vertices[:, 1].min() and box.vertices[:, 1].max() < left_y
+    finally:
+        animation.plt.close(fig.fig)
