@@ -104,6 +104,28 @@ class EgoRoad:
             x, y, yaw = self.frame.pose_to_road(*self.plant_frame.pose_to_network(x, y, yaw))
         return EgoBody(x, y, yaw, state.speed_mps, ego.length, ego.width, ego.cg_to_front)
 
+    def bodies(self, state: PlantState, in_sumo: SumoVehicle,
+               ego: EgoConfig) -> tuple[EgoBody, EgoBody]:
+        """The plant's body and SUMO's ego (its front bumper moved back to the CoM along its
+        heading) in the road frame, projected together (the loop's per-step ego on a bent
+        road)."""
+        la = ego.cg_to_front
+        px, py, pyaw = self.plant_frame.pose_to_network(state.x_m, state.y_m, state.yaw_rad)
+        sx = in_sumo.front_x_m - la * math.cos(in_sumo.yaw_rad)
+        sy = in_sumo.front_y_m - la * math.sin(in_sumo.yaw_rad)
+        if isinstance(self.frame, LaneFrame):
+            x, y, yaw = self.frame.poses_to_road(np.array((px, sx)), np.array((py, sy)),
+                                                 np.array((pyaw, in_sumo.yaw_rad)))
+        else:
+            poses = (self.frame.pose_to_road(px, py, pyaw),
+                     self.frame.pose_to_road(sx, sy, in_sumo.yaw_rad))
+            x, y, yaw = (np.array(v) for v in zip(*poses, strict=True))
+        plant = EgoBody(float(x[0]), float(y[0]), float(yaw[0]), state.speed_mps, ego.length,
+                        ego.width, la)
+        sumo = EgoBody(float(x[1]), float(y[1]), float(yaw[1]), in_sumo.speed_mps,
+                       in_sumo.length_m, in_sumo.width_m, la)
+        return plant, sumo
+
     def plant_reference(self, reference: Trajectory) -> Trajectory:
         """A controller's reference (road frame) as the path the MPC tracks (plant frame).
 

@@ -124,9 +124,10 @@ class PlantActuation:
         state = find(states, EGO_ID)
         if state is None:
             raise ScenarioError(f"vehicle '{EGO_ID}' left the simulation unexpectedly")
+        if self.road.curved:  # both poses with one projection
+            body, in_sumo = self.road.bodies(self.plant.state, state, self.scenario.ego)
+            return body, in_sumo, state
         in_sumo = ego_body_from_sumo(state, self.road.frame, self.scenario.ego.cg_to_front)
-        if self.road.curved:
-            return self.road.body_from_plant(self.plant.state, self.scenario.ego), in_sumo, state
         return plant_body(self.plant.state, self.scenario.ego), in_sumo, state
 
     def apply(self, action: Action, time_s: float, timings: LoopTimings,

@@ -36,8 +36,11 @@ class _Other:
     width: float
 
 
-def _in_road_frame(state: SumoVehicle, road: RoadFrame | LaneFrame) -> _Other:
-    fx, fy, yaw = road.pose_to_road(state.front_x_m, state.front_y_m, state.yaw_rad)
+def _in_road_frame(state: SumoVehicle, road: RoadFrame | LaneFrame,
+                   front: tuple[float, float, float] | None = None) -> _Other:
+    """``state`` in the road frame; ``front``: its front bumper's road pose, if known."""
+    fx, fy, yaw = (road.pose_to_road(state.front_x_m, state.front_y_m, state.yaw_rad)
+                   if front is None else front)
     half = 0.5 * state.length_m
     cx, cy = fx - half * math.cos(yaw), fy - half * math.sin(yaw)
     return _Other(state.veh_id, fx, fx - state.length_m * math.cos(yaw), cx, cy, yaw,
@@ -94,10 +97,11 @@ def perceive(
     leader = None
     touching: list[_Other] = []
     seen: list[tuple[float, Neighbour]] = []
+    fronts = _fronts_along(states, road)
     for state in states:
         if state.veh_id == ego_id:
             continue
-        o = _in_road_frame(state, road)
+        o = _in_road_frame(state, road, fronts.get(state.veh_id))
         if abs(o.front_x - ego.x_m) >= sensor_range_m:
             continue
         lo, hi = safety.footprint_shifts_m(ego_cx, ego_cy, ego.yaw_rad, ego.length_m,
@@ -128,6 +132,19 @@ def perceive(
     seen.sort(key=lambda pair: pair[0])
     vehicles = tuple(n for _, n in seen)
     return Surroundings(leader, *target_lane_slots(vehicles, lane_width_m), partner, vehicles)
+
+
+def _fronts_along(states: Sequence[SumoVehicle],
+                  road: RoadFrame | LaneFrame) -> dict[str, tuple[float, float, float]]:
+    """Every vehicle's front-bumper pose in a lane's frame, with one projection for all
+    (empty on a rigid frame, where each pose is a few float operations)."""
+    if not isinstance(road, LaneFrame) or not states:
+        return {}
+    x, y, yaw = road.poses_to_road(np.array([v.front_x_m for v in states]),
+                                   np.array([v.front_y_m for v in states]),
+                                   np.array([v.yaw_rad for v in states]))
+    return {v.veh_id: (float(a), float(b), float(c))
+            for v, a, b, c in zip(states, x, y, yaw, strict=True)}
 
 
 def target_lane_slots(vehicles: tuple[Neighbour, ...],

@@ -56,7 +56,11 @@ class StepRecorder:
         t_lead, t_follow = sur.target_leader, sur.target_follower
         ttc, time_gap, drac = (safety.conflict_measures(gap, ego_v, lead.speed_mps) if lead
                                else (math.inf, math.inf, 0.0))
-        if leader is not None:
+        seen = (next((n for n in sur.vehicles if n.veh_id == leader.veh_id), None)
+                if leader is not None and isinstance(self.road, LaneFrame) else None)
+        if seen is not None:  # perception has its centre in the lane's frame: no projection
+            lx, ly, lyaw = seen.x_m, seen.y_m, seen.yaw_rad
+        elif leader is not None:
             lx, ly, lyaw = self.road.pose_to_road(leader.front_x_m, leader.front_y_m,
                                                   leader.yaw_rad)
             half = 0.5 * leader.length_m

@@ -19,7 +19,7 @@ import dataclasses
 
 import numpy as np
 
-from sumo_lc.geometry.frames import wrap_scalar
+from sumo_lc.geometry.frames import wrap_angle, wrap_scalar
 from sumo_lc.geometry.lanes import Lane
 
 
@@ -60,6 +60,16 @@ class LaneFrame:
         heading = float(self.lane.heading_at(s))
         return (float(s - self.origin_s_m), float(d - self.origin_d_m),
                 wrap_scalar(yaw_rad - heading))
+
+    def poses_to_road(self, x_m: np.ndarray, y_m: np.ndarray,
+                      yaw_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`pose_to_road` of many network poses at once (1-D arrays; one projection
+        for all): road x, y [m] and yaw relative to the lane [rad] in (-pi, pi]."""
+        sd = self.lane.local_coordinates(np.stack((np.asarray(x_m, dtype=float),
+                                                   np.asarray(y_m, dtype=float)), -1))
+        heading = np.asarray(self.lane.heading_at(sd[..., 0]), dtype=float)
+        return (sd[..., 0] - self.origin_s_m, sd[..., 1] - self.origin_d_m,
+                wrap_angle(np.asarray(yaw_rad, dtype=float) - heading))
 
     def pose_to_network(self, x_m: float, y_m: float,
                         yaw_rad: float) -> tuple[float, float, float]:

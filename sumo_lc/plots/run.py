@@ -23,7 +23,13 @@ from matplotlib.patches import Patch
 from sumo_lc.config.scenario import Scenario
 from sumo_lc.controllers.interface import Phase
 from sumo_lc.kpi.labels import axis_label, label, unit
-from sumo_lc.kpi.run import RunKpis, kinematics_from_positions, r79_lateral_acceleration
+from sumo_lc.kpi.run import (
+    RunKpis,
+    cartesian_path,
+    kinematics_from_positions,
+    r79_lateral_acceleration,
+    road_lateral_accel,
+)
 from sumo_lc.planning.planner import Plan
 from sumo_lc.plots.planning import plot_plan
 
@@ -151,8 +157,9 @@ def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5) 
     x0 = float(ts["road_x"].iloc[0])
     road_x = ts["road_x"].to_numpy(float) - x0
     road_y = ts["road_y"].to_numpy(float)
-    kin = kinematics_from_positions(t, ts["road_x"].to_numpy(float), road_y)
+    kin = kinematics_from_positions(t, *cartesian_path(ts))  # as the KPIs: a Cartesian path
     ay_r79 = r79_lateral_acceleration(t, np.nan_to_num(kin.ay_mps2))
+    bent = "lane_curvature" in ts and bool(np.any(ts["lane_curvature"].to_numpy(float)))
     has_ref = "ref_y" in ts and ts["ref_y"].notna().any()
     # the reference in the road frame: the actual position minus the cross-track error
     ref_y = road_y - ts["lateral_error"].to_numpy(float) if has_ref else None
@@ -185,6 +192,14 @@ def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5) 
     ax_c.plot(t, ay_r79, color="tab:blue", lw=2.2, label="ego, R79 filter (0.5 Hz)")
     if ref_ay is not None:
         ax_c.plot(t, ref_ay, color="tab:orange", ls="--", lw=1.5, label="reference")
+    if bent:  # on a bend: the manoeuvre's own part beside the vehicle's a_y
+        own = np.nan_to_num(kin.ay_mps2) - np.nan_to_num(road_lateral_accel(
+            kin.speed_mps, ts["lane_curvature"].to_numpy(float), road_y))
+        ax_c.plot(t, r79_lateral_acceleration(t, own), color="tab:green", lw=1.6,
+                  label="ego, the manoeuvre's part (R79)")
+        if has_ref and "ref_manoeuvre_ay" in ts:
+            ax_c.plot(t, ts["ref_manoeuvre_ay"], color="tab:green", ls="--", lw=1.2,
+                      label="reference, the manoeuvre's part")
     raw_peak = float(np.nanmax(np.abs(kin.ay_mps2))) if np.isfinite(kin.ay_mps2).any() else 0.0
     shown = max(float(np.nanmax(np.abs(ay_r79))),
                 float(np.nanmax(np.abs(ref_ay))) if ref_ay is not None else 0.0, 0.1)
