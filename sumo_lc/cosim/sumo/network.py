@@ -272,7 +272,8 @@ def _through_route(path: Path, edges: list[Any]) -> tuple[Any, ...]:
     if len(starts) != 1:
         names = ", ".join(starts) or "none (a loop)"
         raise SumoStartError(f"network {path}: the edges do not form one road without a "
-                             f"choice (roads start at {names}): name the road's edge")
+                             f"choice (roads start at {names}); sumo_lc runs on one road "
+                             f"(one edge, or edges each leading to one next edge)")
     by_id = {e.getID(): e for e in edges}
     route = [by_id[starts[0]]]
     while nxt := following(route[-1]):

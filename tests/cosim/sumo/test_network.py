@@ -120,3 +120,23 @@ def test_missing_or_broken_network(tmp_path: Path) -> None:
         load_road(DEFAULT_NETWORK, edge_id="other")
     with pytest.raises(SumoStartError, match="network source not found"):
         build_network(tmp_path)
+
+
+def test_the_curves_edges_are_joined_into_one_road_and_positions_located_on_them() -> None:
+    road = load_road(NETWORKS_DIR / "curve.net.xml")
+    assert road.route_edges == ("approach", "left_bend", "right_bend", "exit")
+    assert road.edge_id == "approach" and not road.straight
+    assert road.length_m == pytest.approx(sum(road.edge_lengths_m))
+    first = road.edge_lengths_m[0]
+    assert road.locate(100.0) == (0, 100.0)
+    assert road.locate(first) == (0, first)  # a boundary is on the earlier edge
+    index, pos = road.locate(first + 50.0)
+    assert index == 1 and pos == pytest.approx(50.0)
+    straight = load_road(DEFAULT_NETWORK)
+    assert straight.straight and straight.route_edges == (straight.edge_id,)
+    assert straight.locate(123.0) == (0, 123.0)
+
+
+def test_a_network_that_forks_is_refused_naming_its_roads() -> None:
+    with pytest.raises(SumoStartError, match="roads start at main_in, ramp"):
+        load_road(NETWORKS_DIR / "on_ramp.net.xml")

@@ -17,7 +17,13 @@ from sumo_lc.cosim.sumo.facade import (
     navigation_angle_deg,
     yaw_from_navigation,
 )
-from sumo_lc.cosim.sumo.network import DEFAULT_NETWORK, RoadGeometry, ego_frame_at
+from sumo_lc.cosim.sumo.network import (
+    DEFAULT_NETWORK,
+    NETWORKS_DIR,
+    RoadGeometry,
+    ego_frame_at,
+    load_road,
+)
 from sumo_lc.cosim.sumo.routes import EGO_ID, LEADER_ID, VehicleStart, routes_xml, write_routes
 from sumo_lc.cosim.sumo.ssm import parse_ssm
 from sumo_lc.errors import ParameterError, SumoStartError
@@ -323,3 +329,16 @@ def test_braking_limits_are_read_from_each_vehicles_vtype(tmp_path: Path,
         limits = sim.braking_limits(background[0])
         assert limits.decel_mps2 == pytest.approx(3.7)
         assert limits.emergency_decel_mps2 == pytest.approx(9.0)  # SUMO's passenger default
+
+
+def test_on_a_road_of_several_edges_vehicles_depart_on_the_edge_their_position_is_on() -> None:
+    road = load_road(NETWORKS_DIR / "curve.net.xml")
+    first = road.edge_lengths_m[0]
+    ego = VehicleStart(front_pos_m=first + 50.0, speed_mps=20.0, length_m=LENGTH,
+                       width_m=WIDTH)
+    root = ET.fromstring(routes_xml(TrafficConfig(), road, LEADER, ego))
+    assert next(root.iter("route")).get("edges") == "approach left_bend right_bend exit"
+    vehicles = {v.get("id"): v for v in root.iter("vehicle")}
+    assert vehicles[EGO_ID].get("departEdge") == "1"
+    assert float(vehicles[EGO_ID].get("departPos")) == pytest.approx(50.0)
+    assert vehicles[LEADER_ID].get("departEdge") is None  # on the first edge: as before
