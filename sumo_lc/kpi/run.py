@@ -398,6 +398,23 @@ def cartesian_path(ts: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     return _col(ts, "sumo_ego_x"), _col(ts, "sumo_ego_y")
 
 
+def path_kinematics(t_s: np.ndarray, ts: pd.DataFrame) -> Kinematics:
+    """:func:`kinematics_from_positions` of the CoM's Cartesian path (:func:`cartesian_path`).
+
+    On a bent road the accelerations of the record's first two and last two samples are
+    their inner neighbour's: the one-sided differences there read a fraction of the bend's
+    v^2 kappa (half at the ends), which would start the R79 filter from a wrong value; the
+    jerks follow from the mended accelerations. A straight road's path is taken as it is.
+    """
+    kin = kinematics_from_positions(t_s, *cartesian_path(ts))
+    if t_s.size < 6 or "lane_curvature" not in ts or not np.any(_col(ts, "lane_curvature")):
+        return kin
+    ax, ay = kin.ax_mps2.copy(), kin.ay_mps2.copy()
+    for values in (ax, ay):
+        values[:2], values[-2:] = values[2], values[-3]
+    return Kinematics(kin.speed_mps, ax, ay, np.gradient(ax, t_s), np.gradient(ay, t_s))
+
+
 def road_lateral_accel(speed_mps: np.ndarray, lane_curvature_1pm: np.ndarray,
                        offset_m: np.ndarray) -> np.ndarray:
     """The road's part of a lateral acceleration: keeping offset d from a centre line of
@@ -409,7 +426,7 @@ def road_lateral_accel(speed_mps: np.ndarray, lane_curvature_1pm: np.ndarray,
 def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
     """All KPIs of a run from its ``timeseries`` and the loop's :class:`RunFacts`."""
     t = _col(ts, "time")
-    kin = kinematics_from_positions(t, *cartesian_path(ts))
+    kin = path_kinematics(t, ts)
     phases = lane_change_phases(t, _col(ts, "road_y"), _col(ts, "road_yaw"), facts.lane_width_m,
                                 facts.settle_time_s)
     made = phases.made

@@ -65,7 +65,7 @@ from sumo_lc.cosim.sumo.network import load_road, route_lane_chains
 from sumo_lc.errors import SumoLcError
 from sumo_lc.geometry.lanes import Lane
 from sumo_lc.kpi.labels import axis_label, unit
-from sumo_lc.kpi.run import cartesian_path, kinematics_from_positions
+from sumo_lc.kpi.run import path_kinematics
 from sumo_lc.planning.planner import Plan, plan_manoeuvre
 
 EGO_ID = "ego"
@@ -619,7 +619,7 @@ def _strips(fig: plt.Figure, data: RunData, left: float, right: float, blit: boo
     """a_y, speed and gaps against time (static curves), a cursor and dots (animated)."""
     ts = data.ts
     t = ts["time"].to_numpy(float)
-    kin = kinematics_from_positions(t, *cartesian_path(ts))  # as the KPIs: a Cartesian path
+    kin = path_kinematics(t, ts)  # as the KPIs: the Cartesian path
     panels = (
         ("lateral acceleration", axis_label("ay_from_positions"),
          [("ego (from positions)", kin.ay_mps2, "tab:red"),

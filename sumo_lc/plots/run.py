@@ -25,8 +25,7 @@ from sumo_lc.controllers.interface import Phase
 from sumo_lc.kpi.labels import axis_label, label, unit
 from sumo_lc.kpi.run import (
     RunKpis,
-    cartesian_path,
-    kinematics_from_positions,
+    path_kinematics,
     r79_lateral_acceleration,
     road_lateral_accel,
 )
@@ -157,7 +156,7 @@ def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5) 
     x0 = float(ts["road_x"].iloc[0])
     road_x = ts["road_x"].to_numpy(float) - x0
     road_y = ts["road_y"].to_numpy(float)
-    kin = kinematics_from_positions(t, *cartesian_path(ts))  # as the KPIs: a Cartesian path
+    kin = path_kinematics(t, ts)  # as the KPIs: the Cartesian path
     ay_r79 = r79_lateral_acceleration(t, np.nan_to_num(kin.ay_mps2))
     bent = "lane_curvature" in ts and bool(np.any(ts["lane_curvature"].to_numpy(float)))
     has_ref = "ref_y" in ts and ts["ref_y"].notna().any()
