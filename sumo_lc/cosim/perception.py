@@ -16,7 +16,7 @@ import numpy as np
 from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
 from sumo_lc.cosim.sumo.facade import BrakingLimits, SumoVehicle
 from sumo_lc.geometry import boxes as geometry
-from sumo_lc.geometry.frames import RoadFrame
+from sumo_lc.geometry.frames import RoadFrame, wrap_angle
 from sumo_lc.geometry.lane_frame import LaneFrame
 from sumo_lc.kpi import safety
 
@@ -99,9 +99,9 @@ def perceive(
     seen: list[tuple[float, Neighbour]] = []
     fronts = _fronts_along(states, road)
     for state in states:
-        if state.veh_id == ego_id:
-            continue
-        o = _in_road_frame(state, road, fronts.get(state.veh_id))
+        if state.veh_id == ego_id or (fronts is not None and state.veh_id not in fronts):
+            continue  # the ego, or a vehicle off the ego lane's frame (not on its road)
+        o = _in_road_frame(state, road, None if fronts is None else fronts[state.veh_id])
         if abs(o.front_x - ego.x_m) >= sensor_range_m:
             continue
         lo, hi = safety.footprint_shifts_m(ego_cx, ego_cy, ego.yaw_rad, ego.length_m,
@@ -134,17 +134,25 @@ def perceive(
     return Surroundings(leader, *target_lane_slots(vehicles, lane_width_m), partner, vehicles)
 
 
-def _fronts_along(states: Sequence[SumoVehicle],
-                  road: RoadFrame | LaneFrame) -> dict[str, tuple[float, float, float]]:
-    """Every vehicle's front-bumper pose in a lane's frame, with one projection for all
-    (empty on a rigid frame, where each pose is a few float operations)."""
-    if not isinstance(road, LaneFrame) or not states:
+def _fronts_along(states: Sequence[SumoVehicle], road: RoadFrame | LaneFrame
+                  ) -> dict[str, tuple[float, float, float]] | None:
+    """Every vehicle's front-bumper pose in a lane's frame, with one projection for all,
+    for those inside the lane's projection domain (None on a rigid frame, where each pose
+    is a few float operations)."""
+    if not isinstance(road, LaneFrame):
+        return None
+    if not states:
         return {}
-    x, y, yaw = road.poses_to_road(np.array([v.front_x_m for v in states]),
-                                   np.array([v.front_y_m for v in states]),
-                                   np.array([v.yaw_rad for v in states]))
-    return {v.veh_id: (float(a), float(b), float(c))
-            for v, a, b, c in zip(states, x, y, yaw, strict=True)}
+    proj = road.lane.project(np.array([(v.front_x_m, v.front_y_m) for v in states]))
+    inside = [int(k) for k in np.flatnonzero(proj.inside)]
+    if not inside:
+        return {}
+    s = proj.s_m[inside]
+    yaw = wrap_angle(np.array([states[k].yaw_rad for k in inside])
+                     - np.asarray(road.lane.heading_at(s), dtype=float))
+    x, y = s - road.origin_s_m, proj.d_m[inside] - road.origin_d_m
+    return {states[k].veh_id: (float(a), float(b), float(c))
+            for k, a, b, c in zip(inside, x, y, yaw, strict=True)}
 
 
 def target_lane_slots(vehicles: tuple[Neighbour, ...],

@@ -4,6 +4,7 @@ keeping with the MPC on a circle of radius R reads a_y = v^2 / R from the record
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -12,8 +13,11 @@ import pytest
 from sumo_lc.control.config import MpcConfig
 from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import advance
+from sumo_lc.controllers.interface import EgoBody
 from sumo_lc.controllers.references import keep_lane_reference
 from sumo_lc.cosim.ego_road import EgoRoad, extended, steady_cornering
+from sumo_lc.cosim.perception import perceive
+from sumo_lc.cosim.sumo.facade import SumoVehicle
 from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.geometry.frenet import CartesianState, to_frenet
 from sumo_lc.geometry.lane_frame import LaneFrame
@@ -131,3 +135,30 @@ class _Ego:
 
 
 _EGO = _Ego()  # type: ignore[assignment]
+
+
+def test_perception_on_a_bend_sees_cars_in_the_lanes_frame_and_none_off_it() -> None:
+    """Perception in a lane's frame: a car one lane to the left, 30 m ahead along the arc,
+    is the target lane's leader at its arc-length gap; a car past the lane's end is not
+    perceived (it is on no road of the ego's)."""
+    road = _road(R_M)
+    assert isinstance(road.frame, LaneFrame)
+    lane = road.frame.lane
+    ego = EgoBody(100.0, 0.0, 0.0, 20.0, 4.6, 1.8, 2.1)
+
+    def car(veh_id: str, s: float, d: float) -> SumoVehicle:
+        p = lane.position(s, d)
+        return SumoVehicle(veh_id, float(p[0]), float(p[1]), float(lane.heading_at(s)), 20.0,
+                           0.0, 4.6, 1.8, 1, 0.0, 0.0)
+
+    ahead = car("ahead", 100.0 + 2.1 + 30.0 + 4.6, 3.5)  # its rear 30 m ahead of the front
+    beyond = car("beyond", 1499.0, 0.0)
+    p = lane.position(1500.0, 0.0) + 40.0 * np.array(
+        [math.cos(float(lane.heading_at(1500.0))), math.sin(float(lane.heading_at(1500.0)))])
+    beyond = dataclasses.replace(beyond, front_x_m=float(p[0]), front_y_m=float(p[1]))
+    sur = perceive(ego, [ahead, beyond], road.frame, 3.5, "leader", "ego",
+                   sensor_range_m=2000.0)
+    assert [n.veh_id for n in sur.vehicles] == ["ahead"]
+    assert sur.target_leader is not None
+    assert sur.target_leader.gap_m == pytest.approx(30.0, abs=1e-6)
+    assert sur.target_leader.y_m == pytest.approx(3.5, abs=1e-6)

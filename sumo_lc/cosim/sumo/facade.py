@@ -395,14 +395,18 @@ class SumoSession:
         """Every vehicle's state after the last step, sorted by id (one query per vehicle and
         variable: for occasional use, not every step; see :meth:`states_around`)."""
         with self._calls("vehicle states"):
-            v = self._api.vehicle
-            getters = {_C.VAR_POSITION: v.getPosition, _C.VAR_ANGLE: v.getAngle,
-                       _C.VAR_SPEED: v.getSpeed, _C.VAR_ACCELERATION: v.getAcceleration,
-                       _C.VAR_LENGTH: v.getLength, _C.VAR_WIDTH: v.getWidth,
-                       _C.VAR_LANE_INDEX: v.getLaneIndex, _C.VAR_LANEPOSITION: v.getLanePosition,
-                       _C.VAR_LANEPOSITION_LAT: v.getLateralLanePosition}
-            return tuple(_state(veh_id, {var: get(veh_id) for var, get in getters.items()})
-                         for veh_id in sorted(v.getIDList()))
+            return tuple(self._read_state(veh_id)
+                         for veh_id in sorted(self._api.vehicle.getIDList()))
+
+    def _read_state(self, veh_id: str) -> SumoVehicle:
+        """One vehicle's state, read variable by variable."""
+        v = self._api.vehicle
+        getters = {_C.VAR_POSITION: v.getPosition, _C.VAR_ANGLE: v.getAngle,
+                   _C.VAR_SPEED: v.getSpeed, _C.VAR_ACCELERATION: v.getAcceleration,
+                   _C.VAR_LENGTH: v.getLength, _C.VAR_WIDTH: v.getWidth,
+                   _C.VAR_LANE_INDEX: v.getLaneIndex, _C.VAR_LANEPOSITION: v.getLanePosition,
+                   _C.VAR_LANEPOSITION_LAT: v.getLateralLanePosition}
+        return _state(veh_id, {var: get(veh_id) for var, get in getters.items()})
 
     def watch_around(self, veh_id: str, range_m: float) -> None:
         """Subscribe to the vehicles within ``range_m`` of ``veh_id`` (a context subscription):
@@ -416,7 +420,12 @@ class SumoSession:
         by id (empty if ``veh_id`` has left the simulation)."""
         with self._calls(f"getContextSubscriptionResults({veh_id})"):
             results = self._api.vehicle.getContextSubscriptionResults(veh_id)
-        return tuple(_state(v, r) for v, r in sorted(results.items()) if r)
+            states = [_state(v, r) for v, r in sorted(results.items()) if r]
+            if veh_id not in results and veh_id in self._api.vehicle.getIDList():
+                # moved by moveToXY into a junction of a network without internal lanes,
+                # the vehicle is on no lane for a step: the context leaves it out
+                states = sorted([*states, self._read_state(veh_id)], key=lambda s: s.veh_id)
+        return tuple(states)
 
     def braking_limits(self, veh_id: str) -> BrakingLimits:
         """``veh_id``'s braking from its vType (:class:`BrakingLimits`)."""
