@@ -99,3 +99,17 @@ def test_lane_keeping_in_the_bend_reads_the_roads_v_squared_kappa(runs, name):
     radius_lane1 = (1.0 / kappa - centre).mean()  # the parallel's radius at d
     expected = 400.0 + 1.75 if "left" in name else -(600.0 - 1.75)
     assert radius_lane1 == pytest.approx(expected, rel=0.03)
+
+
+def test_the_ego_drives_on_across_the_bends_junction_tracked(runs):
+    """Recording on after the change, the ego drives out of the left bend into the right one
+    (across a junction without internal lanes, where SUMO has it on no lane for a step): the
+    lane's curvature changes sign under it, the run stays completed and tracked within 5 cm."""
+    result = run_scenario(sumo_lc.load_scenario("curve_left_case1",
+                                                ["simulation.record_after=20"]), cache=CACHE)
+    ts = result.timeseries
+    kappa = ts["lane_curvature"].to_numpy()
+    assert kappa.max() > 1.0 / 450.0 and kappa.min() < -1.0 / 650.0
+    assert result.kpis.outcome == "completed"
+    assert result.kpis.max_lateral_error_m <= 0.05
+    assert np.abs(ts["road_y"].to_numpy()[ts["time"].to_numpy() > 5.0] - 3.5).max() < 0.05
