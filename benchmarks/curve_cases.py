@@ -2,8 +2,10 @@
 
 Runs ``curve_left_case1``, ``curve_right_case1``, ``curve_left_case2``,
 ``curve_right_case2`` and the straight ``case1_72kmh``, ``case2_36kmh`` with the Bezier
-(variable speed) and the quintic controllers, one process, and writes
-``docs/results/curve_cases.md``::
+(variable speed) and the quintic controllers, and ``traffic_dense`` on the straight road and
+on the curve (the ego starting 50 m into the left bend) over ``--seeds`` seeds with the Bezier
+controller, one process, and writes ``docs/results/curve_cases.md`` and
+``docs/results/curve_traffic.md``::
 
     python benchmarks/curve_cases.py
 
@@ -17,6 +19,7 @@ low-pass) and planned (the reference the MPC tracked, as laid along the road).
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -24,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from doc_table import write_table
+from doc_table import options_note, write_table
 
 from sumo_lc.config.scenario import Scenario, load_scenario
 from sumo_lc.cosim.run import ControllerCache, run_scenario
@@ -55,7 +58,32 @@ def edge_clearance_m(scenario: Scenario, ts: pd.DataFrame) -> float:
                      (half - left.local_coordinates(corners)[..., 1]).min()))
 
 
+CURVE_TRAFFIC = ("road.network=curve.net.xml", "simulation.ego_start=850")
+"""traffic_dense moved onto the curve: the ego 50 m into the left bend."""
+
+
+def traffic_rows(cache: ControllerCache, seeds: int) -> list[list[object]]:
+    rows = []
+    for road, extra in (("straight", ()), ("curve, left bend", CURVE_TRAFFIC)):
+        kpis = [run_scenario(load_scenario("traffic_dense", [*extra, "simulation.fcd=false",
+                                                             f"simulation.seed={seed}"]),
+                             cache=cache).kpis for seed in range(seeds)]
+        errors = np.array([k.max_lateral_error_m for k in kpis])
+        ay = np.array([k.max_abs_ay_r79_mps2 for k in kpis])
+        own = np.array([k.max_abs_manoeuvre_ay_r79_mps2 for k in kpis])
+        rows.append([road, seeds, sum(k.outcome == "completed" for k in kpis),
+                     sum(k.collision_partner != "" for k in kpis),
+                     f"{100 * np.median(errors):.1f} / {100 * errors.max():.1f}",
+                     f"{np.nanmedian(ay):.2f} / {np.nanmax(ay):.2f}",
+                     f"{np.nanmedian(own):.2f} / {np.nanmax(own):.2f}"])
+    return rows
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=8,
+                        help="traffic_dense seeds 0..N-1 on each road (default 8)")
+    args = parser.parse_args()
     cache = ControllerCache()
     rows = []
     for name, bend in CASES:
@@ -83,6 +111,14 @@ def main() -> None:
               "tracked. The edge clearance is the footprint's corners' distance inside the "
               "road's outer edges. Real-time factor: simulated over loop wall time, on a "
               "shared 2-core machine.")
+    write_table(
+        "curve_traffic",
+        ["road", "seeds", "completed", "collisions", "max lateral error [cm], median / max",
+         "max a_y (R79) [m/s^2], median / max", "manoeuvre's (R79) [m/s^2], median / max"],
+        traffic_rows(cache, args.seeds),
+        notes="traffic_dense (1200 veh/h in the target lane at 30 +- 3 m/s, the case-1 ego "
+              "and leader), bezier-variable, the same seeds on both roads. "
+              + options_note(parser, args))
 
 
 if __name__ == "__main__":

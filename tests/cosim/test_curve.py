@@ -51,6 +51,9 @@ def test_paper_cases_on_the_curve_complete_tracked_and_on_the_road(runs, name):
     k = result.kpis
     assert k.outcome == "completed"
     assert k.max_lateral_error_m <= 0.05
+    ts = result.timeseries
+    # SUMO's chord polyline lies up to 2 cm inside the smoothed centre line: gone in a second
+    assert ts["lateral_error"].abs()[ts["time"] > ts["time"].iloc[0] + 1.0].max() < 0.01
     road = load_road(scenario.network_path)
     right, left = (c.lane for c in route_lane_chains(road.net_path, road.route_edges)
                    if c.first_edge == 0)
