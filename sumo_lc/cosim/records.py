@@ -18,6 +18,7 @@ from sumo_lc.control.tracking import TIMESERIES_COLUMNS, TrackingSample
 from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
 from sumo_lc.cosim.sumo.facade import SumoVehicle
 from sumo_lc.geometry.frames import RoadFrame
+from sumo_lc.geometry.lane_frame import LaneFrame
 from sumo_lc.kpi import safety
 from sumo_lc.vehicle.params import VehicleState as PlantState
 
@@ -25,7 +26,7 @@ from sumo_lc.vehicle.params import VehicleState as PlantState
 class StepRecorder:
     """Per-step records; one dict per step, a DataFrame at the end."""
 
-    def __init__(self, road: RoadFrame, lane_width_m: float) -> None:
+    def __init__(self, road: RoadFrame | LaneFrame, lane_width_m: float) -> None:
         self.road = road
         self.lane_width_m = lane_width_m
         self.rows: list[dict[str, object]] = []
@@ -33,11 +34,12 @@ class StepRecorder:
     def record(self, time_s: float, phase: str, ego_sumo: EgoBody, ego_state: SumoVehicle,
                sur: Surroundings, leader: SumoVehicle | None, tracking: dict | None,
                plant: EgoBody | None, others: tuple[SumoVehicle, ...] = (),
-               note: str = "") -> None:
+               note: str = "", ref_manoeuvre_ay: float = math.nan) -> None:
         """One step: the ego where SUMO has it (``ego_sumo``), SUMO's record of it, what it
         perceives, SUMO's leader record, the tracking row (None when SUMO drives) and the
         plant's body; ``others``: every other vehicle within sensor range; ``note``: the
-        controller's one line on what it does and why (its decisions)."""
+        controller's one line on what it does and why (its decisions); ``ref_manoeuvre_ay``:
+        the manoeuvre's own part of the reference's a_y (NaN without a reference)."""
         net_x, net_y, net_yaw = self.road.pose_to_network(ego_sumo.x_m, ego_sumo.y_m,
                                                           ego_sumo.yaw_rad)
         lead = sur.leader
@@ -54,7 +56,11 @@ class StepRecorder:
         t_lead, t_follow = sur.target_leader, sur.target_follower
         ttc, time_gap, drac = (safety.conflict_measures(gap, ego_v, lead.speed_mps) if lead
                                else (math.inf, math.inf, 0.0))
-        if leader is not None:
+        seen = (next((n for n in sur.vehicles if n.veh_id == leader.veh_id), None)
+                if leader is not None and isinstance(self.road, LaneFrame) else None)
+        if seen is not None:  # perception has its centre in the lane's frame: no projection
+            lx, ly, lyaw = seen.x_m, seen.y_m, seen.yaw_rad
+        elif leader is not None:
             lx, ly, lyaw = self.road.pose_to_road(leader.front_x_m, leader.front_y_m,
                                                   leader.yaw_rad)
             half = 0.5 * leader.length_m
@@ -81,6 +87,8 @@ class StepRecorder:
                               if plant is not None else 0.0),
             road_x=ego_sumo.x_m, road_y=ego_sumo.y_m, road_yaw=ego_sumo.yaw_rad,
             ego_lane_offset=ego_sumo.y_m, target_lane_offset=ego_sumo.y_m - self.lane_width_m,
+            lane_curvature=self._curvature_at(ego_sumo.x_m),
+            ref_manoeuvre_ay=ref_manoeuvre_ay,
             ego_rear_road_x=ego_sumo.rear_x_m,
             **_neighbour_columns("target_leader", t_lead),
             ttc_target_leader=safety.conflict_measures(t_lead.gap_m, ego_v, t_lead.speed_mps)[0]
@@ -101,9 +109,24 @@ class StepRecorder:
     def frame(self) -> pd.DataFrame:
         return pd.DataFrame(self.rows)
 
+    def _curvature_at(self, x_m: float) -> float:
+        """Curvature of the ego lane's centre line at road x ``x_m`` [1/m] (0 when straight)."""
+        if isinstance(self.road, LaneFrame):
+            return float(self.road.lane.curvature_at(x_m + self.road.origin_s_m))
+        return 0.0
 
-def ego_body_from_sumo(state: SumoVehicle, road: RoadFrame, cg_to_front_m: float) -> EgoBody:
-    """SUMO's ego (front bumper) as its CoM in the road frame."""
+
+def ego_body_from_sumo(state: SumoVehicle, road: RoadFrame | LaneFrame,
+                       cg_to_front_m: float) -> EgoBody:
+    """SUMO's ego (front bumper) as its CoM in the road frame (on a lane's frame the CoM is
+    found in network coordinates, then projected)."""
+    if isinstance(road, LaneFrame):
+        x, y, yaw = road.pose_to_road(
+            state.front_x_m - cg_to_front_m * math.cos(state.yaw_rad),
+            state.front_y_m - cg_to_front_m * math.sin(state.yaw_rad), state.yaw_rad)
+        return EgoBody(x_m=x, y_m=y, yaw_rad=yaw, speed_mps=state.speed_mps,
+                       length_m=state.length_m, width_m=state.width_m,
+                       cg_to_front_m=cg_to_front_m)
     fx, fy, yaw = road.pose_to_road(state.front_x_m, state.front_y_m, state.yaw_rad)
     return EgoBody(
         x_m=fx - cg_to_front_m * math.cos(yaw),
@@ -119,7 +142,8 @@ def plant_body(state: PlantState, ego: EgoConfig) -> EgoBody:
 
 
 def tracking_columns(sample: TrackingSample, road: RoadFrame) -> dict[str, object]:
-    """The tracking row (tracking.TIMESERIES_COLUMNS) with positions in network coordinates."""
+    """The tracking row (tracking.TIMESERIES_COLUMNS) with positions in network coordinates
+    (``road``: the plant's frame)."""
     sampled = sample.to_row()
     row: dict[str, object] = dict(sampled)
     for prefix in ("ego", "ref"):
