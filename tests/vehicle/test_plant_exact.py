@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
-from sumo_lc.vehicle.plant import VehiclePlant, fiala_lateral_force
+from sumo_lc.units import GRAVITY_MPS2
+from sumo_lc.vehicle.plant import SLIDING_FRICTION_SHARE, VehiclePlant, fiala_lateral_force
 
 PARAMS = VehicleParams()
 
@@ -19,11 +20,16 @@ def _derivative(plant: VehiclePlant, x: list[float], steer: float, accel: float)
     """The module docstring's right-hand side, term by term through the public tyre model."""
     p = plant.params
     vy, vx, psi, r, _, _, delta, acc = x
-    grip = plant._c[13]
-    brake = plant._c[15]
-    tyre = grip if acc > grip else -brake if acc < -brake else acc
-    u2 = tyre * tyre * plant._c[14]
-    derate = math.sqrt(1.0 - u2) if u2 < 1.0 else 0.0
+    grip, brake = p.friction * GRAVITY_MPS2, plant._c[15]
+    locks = brake >= grip  # without ABS
+    if acc > grip:
+        tyre, derate = grip, 0.0
+    elif acc < -brake and locks:  # locked wheels slide: no lateral force
+        tyre, derate = -SLIDING_FRICTION_SHARE * p.friction * GRAVITY_MPS2, 0.0
+    else:
+        tyre = max(acc, -brake)
+        u2 = tyre * tyre * plant._c[14]
+        derate = math.sqrt(1.0 - u2) if u2 < 1.0 else 0.0
     floor = p.min_slip_speed
     vyf = vy + p.cg_to_front_axle * r
     cd, sd = math.cos(delta), math.sin(delta)
