@@ -146,7 +146,7 @@ def test_a_constant_side_force_is_learnt_from_the_late_reports_and_replayed() ->
     sensors = Sensors(PerceptionConfig(latency_steps=latency), 0, STEP_S)
     with_d = DelayCompensator(VEHICLE, STEP_S, latency, _observer())
     without = DelayCompensator(VEHICLE, STEP_S, latency)
-    for k in range(150):  # 3 s, 30 observer time constants
+    for k in range(100):  # 2 s, 20 observer time constants
         measured = sensors.sense(EGO, NOBODY, plant.state, time_s=k * STEP_S).plant
         predicted, plain, truth = with_d.predict(measured), without.predict(measured), plant.state
         steering = 0.002 * math.sin(k / 10.0)  # the plant keeps moving

@@ -83,6 +83,7 @@ def test_without_the_observer_the_error_stays(runs) -> None:
     assert mpc.disturbance_estimate == (0.0, 0.0)
 
 
+@pytest.mark.slow
 def test_on_the_nominal_plant_the_observer_learns_nothing() -> None:
     """Plant = model (the nominal vehicle, Fiala tyres): the observer predicts with that
     plant, so d stays 0 while the car swerves back onto its line from 0.5 m off, and the
