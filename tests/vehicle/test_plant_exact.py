@@ -9,8 +9,8 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sumo_lc.vehicle.params import VehicleParams, VehicleState
 from sumo_lc.units import GRAVITY_MPS2
+from sumo_lc.vehicle.params import VehicleParams, VehicleState
 from sumo_lc.vehicle.plant import SLIDING_FRICTION_SHARE, VehiclePlant, fiala_lateral_force
 
 PARAMS = VehicleParams()
