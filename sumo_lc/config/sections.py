@@ -30,9 +30,22 @@ class RoadConfig:
     network: str = text(
         "two_lane.net.xml",
         doc="SUMO network file, relative to networks/ (or absolute).")
+    ego_lane: int = quantity(
+        0, unit="-", ge=0, le=15, integer=True,
+        doc="SUMO lane index (0 = rightmost) the ego and the leader start in.")
+    target_lane: int = quantity(
+        -1, unit="-", ge=-1, le=15, integer=True,
+        doc="SUMO lane index the ego changes into, a neighbour of ego_lane (one to the left "
+            "or to the right); -1: chosen at the takeover by the lane-choice rule (a faster "
+            "lane on the left, else keeping right; docs/roads.md).")
 
     def __post_init__(self) -> None:
         validate(self)
+        if self.target_lane >= 0 and abs(self.target_lane - self.ego_lane) != 1:
+            raise ParameterError(
+                "target_lane", self.target_lane,
+                f"-1 (chosen) or a neighbour of ego_lane = {self.ego_lane}: "
+                f"{' or '.join(str(k) for k in (self.ego_lane - 1, self.ego_lane + 1) if k >= 0)}")
 
 
 @dataclasses.dataclass(frozen=True)

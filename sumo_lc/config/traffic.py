@@ -14,10 +14,16 @@ class TrafficConfig:
 
     flow_lane0_vph: float = quantity(
         0.0, unit="veh/h", ge=0.0, le=4000.0,
-        doc="background flow entering the ego's lane (lane 0) at the road start; 0 = none")
+        doc="background flow entering SUMO lane 0 (the rightmost; the ego's by default) at "
+            "the road start; 0 = none")
     flow_lane1_vph: float = quantity(
         0.0, unit="veh/h", ge=0.0, le=4000.0,
-        doc="background flow entering the target lane (lane 1) at the road start; 0 = none")
+        doc="background flow entering SUMO lane 1 (the target lane by default) at the road "
+            "start; 0 = none")
+    flow_lane2_vph: float = quantity(
+        0.0, unit="veh/h", ge=0.0, le=4000.0,
+        doc="background flow entering SUMO lane 2 at the road start (roads of three or more "
+            "lanes); 0 = none")
     arrivals: str = choice(
         "poisson", ("poisson", "regular"),
         doc="departure process: 'poisson' = exponential headways (period=\"exp(rate)\"), "
@@ -52,6 +58,11 @@ class TrafficConfig:
         False, doc="let background vehicles change lanes (SUMO's keep-right and speed-gain "
                    "motives); false keeps each flow in the lane it entered, so a target-lane "
                    "stream stays in the target lane")
+    overtake_right: bool = flag(
+        False, doc="let background vehicles pass slower vehicles on their left (SUMO's "
+                   "lcOvertakeRight = 1, as where keeping right is not the rule); false (SUMO's "
+                   "default): a car never passes one in the lane to its left, it slows down "
+                   "beside or behind it")
     prefill: bool = flag(
         True, doc="place background vehicles along the whole road when ego and leader enter "
                   "(spacings drawn for the flow's density and speed, seeded), so no warm-up "
@@ -71,6 +82,11 @@ class TrafficConfig:
             raise ParameterError(
                 "end_s", self.end_s, f"after first_depart_s ({self.first_depart_s:g} s)")
 
+    @property
+    def flows_vph(self) -> tuple[float, float, float]:
+        """The background flows by SUMO lane index (lanes 0, 1, 2) [veh/h]."""
+        return (self.flow_lane0_vph, self.flow_lane1_vph, self.flow_lane2_vph)
+
     def mean_speed_mps(self, speed_limit_mps: float) -> float:
         """Mean desired speed of background vehicles [m/s]."""
         return self.speed_mean * (speed_limit_mps if self.speed_basis == "limit_factor" else 1.0)
@@ -78,7 +94,7 @@ class TrafficConfig:
     @property
     def random_elements(self) -> tuple[str, ...]:
         """What the seed draws in this traffic (empty: every seed gives the same run)."""
-        if self.flow_lane0_vph <= 0 and self.flow_lane1_vph <= 0:
+        if not any(f > 0 for f in self.flows_vph):
             return ()
         found = []
         if self.arrivals == "poisson":

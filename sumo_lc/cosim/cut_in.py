@@ -35,13 +35,14 @@ def lateral_fraction(u: float) -> tuple[float, float]:
 
 
 def cut_in_start(scenario: Scenario) -> VehicleStart | None:
-    """Where the cut-in car enters (lane 0, front bumper lane position [m]); None without
-    one (``cut_in.time`` = -1)."""
+    """Where the cut-in car enters (the ego's lane ``road.ego_lane``, front bumper lane
+    position [m]); None without one (``cut_in.time`` = -1)."""
     cut = scenario.cut_in
     if not cut.enabled:
         return None
     return VehicleStart(front_pos_m=scenario.simulation.ego_start + cut.gap + cut.length,
-                        speed_mps=cut.speed, length_m=cut.length, width_m=cut.width)
+                        speed_mps=cut.speed, length_m=cut.length, width_m=cut.width,
+                        lane_index=scenario.road.ego_lane)
 
 
 def check_cut_in(scenario: Scenario, road_length_m: float) -> None:

@@ -33,6 +33,12 @@ from sumo_lc.controllers.interface import (
     Phase,
     RunSetup,
 )
+from sumo_lc.controllers.lane_choice import (
+    LaneChoice,
+    choose_target_lane,
+    fixed_choice,
+    lanes_ahead,
+)
 from sumo_lc.cosim.cut_in import CutInMotion, cut_in_start
 from sumo_lc.cosim.ending import RunEnding
 from sumo_lc.cosim.perception import perceive
@@ -70,6 +76,10 @@ class LoopResult:
     summary: ControllerSummary
     timings: LoopTimings
     loop_wall_time_s: float
+    lanes: LaneChoice
+    """The change's origin and target lanes (SUMO's indices) and why that target."""
+    lane_width_m: float
+    """W: the distance between the origin and target lanes' centre lines [m]."""
 
 
 class EgoActuation(Protocol):
@@ -224,6 +234,7 @@ class _Rig:
     scenario: Scenario
     frame_road: RoadFrame
     lane_width_m: float
+    lanes: LaneChoice
     end_time_s: float
     actuation: EgoActuation
     on_plant: PlantActuation | None
@@ -263,8 +274,9 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
     leader's and the cut-in car's speeds, reset the controller for the run and watch the
     vehicles around the ego."""
     sim, ego = scenario.simulation, scenario.ego
-    frame_road = ego_frame_at(road, 0.0)
-    lane_width = road.lane_centre_spacing_m
+    lanes = choose_lanes(sumo.vehicle_states(), scenario, road)
+    frame_road = ego_frame_at(road, 0.0, lanes.origin, side=lanes.direction.side)
+    lane_width = road.spacing_m(lanes.origin, lanes.target)
     actuation: EgoActuation
     on_plant: PlantActuation | None = None
     if mpc is not None:
@@ -286,13 +298,34 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
     t_end = sumo.time_s + sim.duration
     controller.reset(RunSetup(scenario=scenario, step_s=sim.step_length,
                               start_time_s=sumo.time_s, end_time_s=t_end,
-                              lane_width_m=lane_width, speed_limit_mps=road.speed_limit_mps))
-    rig = _Rig(scenario, frame_road, lane_width, t_end, actuation, on_plant, motion,
+                              lane_width_m=lane_width,
+                              speed_limit_mps=road.lanes[lanes.origin].speed_limit_mps))
+    rig = _Rig(scenario, frame_road, lane_width, lanes, t_end, actuation, on_plant, motion,
                Sensors(scenario.perception, sim.seed, sim.step_length),
                Tracker(TrackerSettings.of(scenario.perception)),
                StepRecorder(frame_road, lane_width))
     sumo.watch_around(EGO_ID, SENSOR_RANGE_M)
     return rig
+
+
+def choose_lanes(states: tuple[SumoVehicle, ...], scenario: Scenario,
+                 road: RoadGeometry) -> LaneChoice:
+    """The change's origin and target lanes at the takeover: ``road.target_lane`` when
+    given, else the lane-choice rule (:func:`~sumo_lc.controllers.lane_choice.
+    choose_target_lane`) on what is seen ahead in each lane (every vehicle but the ego, by
+    SUMO's lane, along the one straight edge) at the ego's desired speed (``ego.desired_speed``
+    or the origin lane's limit)."""
+    origin, count = scenario.road.ego_lane, len(road.lanes)
+    if scenario.road.target_lane >= 0:
+        return fixed_choice(origin, scenario.road.target_lane, count)
+    ego = find(states, EGO_ID)
+    if ego is None:
+        raise RuntimeError("the ego is not in the simulation at the takeover")
+    desired = (scenario.ego.desired_speed if scenario.ego.desired_speed > 0
+               else road.lanes[origin].speed_limit_mps)
+    seen = lanes_ahead(ego.lane_pos_m, [(s.lane_index, s.lane_pos_m - s.length_m, s.speed_mps)
+                                        for s in states if s.veh_id != EGO_ID])
+    return choose_target_lane(origin, seen, count, desired)
 
 
 def _draw_plan(sumo: SumoSession, road: RoadFrame, action: Action,
@@ -323,7 +356,8 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         return braking[veh_id]
 
     frame_road, lane_width = rig.frame_road, rig.lane_width_m
-    watch = RunEnding(lane_width, scenario.simulation, road.edges)
+    watch = RunEnding(lane_width, scenario.simulation,
+                      road.edges_from(rig.lanes.origin, rig.lanes.direction.side))
     step, drawn = 0, None
     action: Action | None = None
     timings = LoopTimings()
@@ -370,4 +404,5 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
                       collision_partner=end.collision_partner,
                       collision_check=end.collision_check, detail=end.detail,
                       summary=controller.summary(), timings=timings,
-                      loop_wall_time_s=clock() - loop_start)
+                      loop_wall_time_s=clock() - loop_start, lanes=rig.lanes,
+                      lane_width_m=rig.lane_width_m)

@@ -101,7 +101,21 @@ class RunResult:
 
 
 def _validate(scenario: Scenario, road: RoadGeometry) -> None:
-    check_lane_width(road, scenario.road.lane_width)
+    origin, target = scenario.road.ego_lane, scenario.road.target_lane
+    count = len(road.lanes)
+    for key, lane in (("road.ego_lane", origin), ("road.target_lane", target)):
+        if lane >= count:
+            raise ScenarioError(
+                f"{scenario.name}: {key} = {lane}: network {road.net_path.name} (edge "
+                f"{road.edge_id!r}) has lanes 0 to {count - 1}")
+    for lane, flow in enumerate(scenario.traffic.flows_vph):
+        if flow > 0 and lane >= count:
+            raise ScenarioError(
+                f"{scenario.name}: traffic.flow_lane{lane}_vph = {flow!r}: network "
+                f"{road.net_path.name} has no lane {lane} (lanes 0 to {count - 1}): expected 0")
+    neighbours = (target,) if target >= 0 else tuple(
+        k for k in (origin - 1, origin + 1) if 0 <= k < count)
+    check_lane_width(road, scenario.road.lane_width, lanes=(origin, *neighbours))
     try:
         scenario.planner.resolved(road.speed_limit_mps)
     except ParameterError as err:
@@ -124,13 +138,14 @@ def _validate(scenario: Scenario, road: RoadGeometry) -> None:
 
 def _starts(scenario: Scenario, ego_model: EgoModel) -> tuple[VehicleStart, VehicleStart]:
     sim, ego, leader = scenario.simulation, scenario.ego, scenario.leader
+    lane = scenario.road.ego_lane
     ego_start = VehicleStart(
         front_pos_m=sim.ego_start, speed_mps=ego.speed, length_m=ego.length,
-        width_m=ego.width,
+        width_m=ego.width, lane_index=lane,
         max_speed_mps=70.0 if ego_model is EgoModel.PLANT else ego.speed)
     leader_start = VehicleStart(
         front_pos_m=sim.ego_start + leader.gap + leader.length, speed_mps=leader.speed,
-        length_m=leader.length, width_m=leader.width)
+        length_m=leader.length, width_m=leader.width, lane_index=lane)
     return leader_start, ego_start
 
 
@@ -217,7 +232,9 @@ def run_scenario(
             outcome_detail=loop.detail,
             trigger_time_s=loop.summary.trigger_time_s,
             planned_duration_s=loop.summary.planned_duration_s,
-            lane_width_m=road.lane_centre_spacing_m,
+            lane_width_m=loop.lane_width_m,
+            origin_lane=loop.lanes.origin, target_lane=loop.lanes.target,
+            lane_choice=loop.lanes.reason.value,
             settle_time_s=scenario.simulation.settle_time, ego_length_m=scenario.ego.length,
             ego_width_m=scenario.ego.width, ego_cg_to_front_m=scenario.ego.cg_to_front,
             ax_limit_mps2=scenario.planner.ax_max,

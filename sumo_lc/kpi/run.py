@@ -124,6 +124,14 @@ class RunKpis:
     """Which check fired: ``overlap`` (sumo_lc's oriented rectangles, the stricter), ``sumo``
     (SUMO's own collision detection), ``both``; empty without a collision."""
     outcome_detail: str
+    origin_lane: int
+    """SUMO's index of the lane the change starts from (0 = rightmost)."""
+    target_lane: int
+    """SUMO's index of the lane it goes to (origin + 1: left, origin - 1: right)."""
+    lane_choice: str
+    """Why that target (:class:`~sumo_lc.controllers.lane_choice.Reason`): ``fixed``
+    (``road.target_lane``), ``overtake_left``, ``keep_right``, ``only_choice``,
+    ``mandatory``. The lateral KPIs are signed towards the target lane either way."""
     """Why the run ended so, in one line (the planner's reason for infeasible_plan, the
     collision partner, ...); empty for completed."""
     trigger_time_s: float
@@ -266,6 +274,9 @@ class RunFacts:
     collision_partner: str
     collision_check: str
     outcome_detail: str
+    origin_lane: int
+    target_lane: int
+    lane_choice: str
     trigger_time_s: float
     planned_duration_s: float
     lane_width_m: float
@@ -416,6 +427,9 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         collision_partner=facts.collision_partner,
         collision_check=facts.collision_check,
         outcome_detail=facts.outcome_detail,
+        origin_lane=facts.origin_lane,
+        target_lane=facts.target_lane,
+        lane_choice=facts.lane_choice,
         trigger_time_s=facts.trigger_time_s,
         lane_change_start_s=phases.start_s,
         lane_change_crossing_s=phases.crossing_s,

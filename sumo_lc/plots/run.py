@@ -243,6 +243,9 @@ def write_run_figures(folder: Path | str, scenario: Scenario, kpis: RunKpis,
     """``run.png`` (and ``plan.png`` for a Bezier plan) of a run folder."""
     folder = Path(folder)
     title = f"{scenario.name} ({kpis.controller}, seed {kpis.seed}): {kpis.outcome}"
+    if (kpis.origin_lane, kpis.target_lane) != (0, 1):  # Y is towards the target lane
+        side = "left" if kpis.target_lane > kpis.origin_lane else "right"
+        title += f", lane {kpis.origin_lane} -> {kpis.target_lane} ({side})"
     written = [plot_run(timeseries, folder / "run.png", title=title,
                         lane_width_m=scenario.road.lane_width)]
     if isinstance(plan, Plan):

@@ -10,6 +10,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from sumo_lc.geometry.boxes import OrientedBox, boxes_overlap
+from sumo_lc.geometry.frames import RoadFrame
 
 coord = st.floats(-100.0, 100.0)
 angle = st.floats(-math.pi, math.pi)
@@ -134,3 +135,29 @@ def test_margin_inflates() -> None:
     assert not _overlap(a, b)
     assert not _overlap(a, b, 0.49)
     assert _overlap(a, b, 0.5)  # touching counts
+
+
+@given(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3), st.floats(-math.pi, math.pi),
+       st.floats(-500.0, 500.0), st.floats(-20.0, 20.0), st.floats(-3.0, 3.0))
+def test_the_mirrored_road_frame_is_the_reflection_of_the_frame_and_inverts(
+        ox: float, oy: float, heading: float, x: float, y: float, yaw: float) -> None:
+    """A change to the right works in the frame mirrored about the lane's centre line: road
+    point (x, y) of the mirrored frame is (x, -y) of the unmirrored one, yaws flip, and each
+    frame's two directions invert each other."""
+    left, right = RoadFrame(ox, oy, heading), RoadFrame(ox, oy, heading, side=-1)
+    assert np.allclose(right.to_network(x, y), left.to_network(x, -y), atol=1e-9)
+    assert np.allclose(right.to_network(np.array([x]), np.array([y]))[0],
+                       left.to_network(x, -y), atol=1e-9)
+    net = right.pose_to_network(x, y, yaw)
+    back = right.pose_to_road(*net)
+    assert np.allclose(back[:2], (x, y), atol=1e-7)
+    assert abs(math.remainder(back[2] - yaw, 2 * math.pi)) < 1e-9
+    assert np.allclose(right.to_road(*right.to_network(x, y)), (x, y), atol=1e-7)
+    assert np.allclose(right.to_road(np.array([net[0]]), np.array([net[1]]))[0], (x, y),
+                       atol=1e-7)
+    assert abs(math.remainder(float(right.yaw_to_road(right.yaw_to_network(yaw))) - yaw,
+                              2 * math.pi)) < 1e-9
+    assert abs(math.remainder(float(right.yaw_to_network(yaw)) - (heading - yaw),
+                              2 * math.pi)) < 1e-9
+    with pytest.raises(ValueError, match="side"):
+        RoadFrame(ox, oy, heading, side=0)

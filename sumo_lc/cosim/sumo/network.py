@@ -157,18 +157,42 @@ class RoadGeometry:
         right = -0.5 * self.ego_lane.width_m
         return RoadEdges(right, right + sum(lane.width_m for lane in self.lanes))
 
+    def edges_from(self, origin: int, side: int = 1) -> RoadEdges:
+        """The road's outer edge lines in the road frame of a change from lane ``origin``
+        (y = 0 on its centre line, y to the left for ``side`` = 1, to the right for -1)."""
+        if origin == EGO_LANE_INDEX and side == 1:
+            return self.edges
+        below = 0.5 * self.lanes[origin].width_m + sum(ln.width_m for ln in self.lanes[:origin])
+        above = 0.5 * self.lanes[origin].width_m + sum(
+            ln.width_m for ln in self.lanes[origin + 1:])
+        return RoadEdges(-below, above) if side == 1 else RoadEdges(-above, below)
+
     @property
     def lane_centre_spacing_m(self) -> float:
         """Distance between the ego lane's and the target lane's centre lines [m] (W)."""
         return 0.5 * (self.ego_lane.width_m + self.target_lane.width_m)
 
+    def spacing_m(self, origin: int, target: int) -> float:
+        """Distance between the centre lines of lanes ``origin`` and ``target`` (neighbours)
+        [m]: W of a change between them."""
+        return 0.5 * (self.lanes[origin].width_m + self.lanes[target].width_m)
+
+    def lane_index_of(self, index: int) -> LaneGeometry:
+        """Lane ``index`` (SUMO's, 0 = rightmost); :class:`ScenarioError` naming the network
+        and its lanes when there is no such lane."""
+        if not 0 <= index < len(self.lanes):
+            raise ScenarioError(f"network {self.net_path.name}: edge {self.edge_id!r} has "
+                                f"lanes 0 to {len(self.lanes) - 1}, no lane {index}")
+        return self.lanes[index]
+
 
 def ego_frame_at(road: RoadGeometry, lane_pos_m: float, lane_index: int = EGO_LANE_INDEX,
-                 lateral_offset_m: float = 0.0) -> RoadFrame:
+                 lateral_offset_m: float = 0.0, side: int = 1) -> RoadFrame:
     """The ego frame with its origin ``lane_pos_m`` along lane ``lane_index``'s centre line.
 
     ``lateral_offset_m`` shifts the origin to the left of the centre line [m] (0 for the
-    paper's start state). x points along the lane, y to its left.
+    paper's start state). x points along the lane, y to its left (``side`` = 1, a change to
+    the left) or to its right (``side`` = -1, a change to the right: the mirrored frame).
     """
     lane = road.lanes[lane_index]
     heading = lane.heading_at(lane_pos_m)
@@ -176,7 +200,7 @@ def ego_frame_at(road: RoadGeometry, lane_pos_m: float, lane_index: int = EGO_LA
     return RoadFrame(
         origin_x_m=float(p[0] - math.sin(heading) * lateral_offset_m),
         origin_y_m=float(p[1] + math.cos(heading) * lateral_offset_m),
-        heading_rad=heading,
+        heading_rad=heading, side=side,
     )
 
 
@@ -381,9 +405,11 @@ def _sumo_lane(net: Any, path: Path, lane_id: str) -> Any:
     raise SumoStartError(f"network {path} has no lane {lane_id!r}")
 
 
-def check_lane_width(road: RoadGeometry, lane_width_m: float, tol_m: float = 1e-6) -> None:
-    """Raise :class:`ScenarioError` unless the ego and target lanes are ``lane_width_m`` wide."""
-    for lane in (road.ego_lane, road.target_lane):
+def check_lane_width(road: RoadGeometry, lane_width_m: float, tol_m: float = 1e-6,
+                     lanes: Sequence[int] = (EGO_LANE_INDEX, TARGET_LANE_INDEX)) -> None:
+    """Raise :class:`ScenarioError` unless lanes ``lanes`` (default: 0 and 1; SUMO's indices)
+    are ``lane_width_m`` wide."""
+    for lane in (road.lane_index_of(k) for k in lanes):
         if abs(lane.width_m - lane_width_m) > tol_m:
             raise ScenarioError(
                 f"scenario lane width {lane_width_m:g} m disagrees with network "

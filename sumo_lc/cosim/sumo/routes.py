@@ -100,8 +100,8 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
     Leader, ego and the cut-in car (``cut_in``, the scripted car of ``[cut_in]``; None: no
     such car) depart at ``depart_s`` [s] exactly where and how fast their starts say, with
     ``insertionChecks="none"`` (SUMO would otherwise delay an unsafe insertion
-    silently). Background flows enter lanes 0 and 1 at the road start with their desired
-    speed. Elements are written in departure order. ``ego_lane_change_model`` (e.g.
+    silently). Background flows enter lanes 0, 1 and 2 (where given) at the road start with
+    their desired speed. Elements are written in departure order. ``ego_lane_change_model`` (e.g.
     ``"LC2013"``, ``"SL2015"``) sets the ego type's SUMO lane-change model, for baselines in
     which SUMO drives the ego. With ``traffic.prefill`` the road is already populated at
     ``depart_s`` (:func:`prefill_positions`, drawn with ``seed``) up to ``prefill_end_m``.
@@ -129,11 +129,12 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
              speedFactor=speed_factor_spec(traffic, road.speed_limit_mps),
              laneChangeModel=background_lane_change_model,
              **({"actionStepLength": traffic.action_step_s} if traffic.action_step_s else {}),
-             **({} if traffic.lane_changes else {"lcKeepRight": 0, "lcSpeedGain": 0})),
+             **({} if traffic.lane_changes else {"lcKeepRight": 0, "lcSpeedGain": 0}),
+             **({"lcOvertakeRight": 1} if traffic.overtake_right else {})),
         "    " + _tag("route", id=ROUTE_ID, edges=road.edge_id),
     ]
     # (depart, kind, order within kind, element): SUMO inserts in file order
-    items: list[tuple[float, int, float, str]] = [
+    items: list[tuple[float, float, float, str]] = [
         (depart_s, 0, 0.0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s)),
         (depart_s, 1, 0.0, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s)),
     ]
@@ -141,9 +142,11 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
         items.append((depart_s, 0, -1.0, _vehicle(CUT_IN_ID, CUT_IN_TYPE, cut_in, depart_s)))
     clear = (ego.front_pos_m - ego.length_m - safe_distance_behind_m(traffic, road, ego),
              max(leader.front_pos_m, cut_in.front_pos_m if cut_in else 0.0) + 10.0)
-    for lane, flow in ((0, traffic.flow_lane0_vph), (1, traffic.flow_lane1_vph)):
+    for lane, flow in enumerate(traffic.flows_vph):
         if flow <= 0:
             continue
+        if lane >= len(road.lanes):
+            raise ValueError(f"a background flow on lane {lane}, not on edge {road.edge_id}")
         if traffic.prefill:
             keep_clear = clear if lane == ego.lane_index else None
             # front to back, and only a collision check: the spacings are already safe for the
@@ -152,7 +155,7 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
             positions = prefill_positions(traffic, road, lane, flow, seed, keep_clear,
                                           prefill_end_m)
             for k, pos in reversed(list(enumerate(positions))):
-                items.append((depart_s, 2 + lane, -pos, _tag(
+                items.append((depart_s, 2 + 0.5 * lane, -pos, _tag(
                     "vehicle", id=f"pre_lane{lane}.{k}", type=BACKGROUND_TYPE, route=ROUTE_ID,
                     depart=depart_s, departLane=lane, departPos=pos, departSpeed="desired",
                     insertionChecks="collision")))

@@ -120,3 +120,22 @@ def test_missing_or_broken_network(tmp_path: Path) -> None:
         load_road(DEFAULT_NETWORK, edge_id="other")
     with pytest.raises(SumoStartError, match="network source not found"):
         build_network(tmp_path)
+
+
+def test_the_frames_of_every_change_on_the_three_lane_motorway() -> None:
+    """From any lane, to the left or to the right: y = W of the change's frame lands on the
+    target lane's centre line, and the road's edges lie where the lanes end, seen from it."""
+    road = load_road(NETWORKS_DIR / "motorway3.net.xml")
+    w = 3.5
+    for origin, target in ((0, 1), (1, 2), (1, 0), (2, 1)):
+        side = 1 if target > origin else -1
+        frame = ego_frame_at(road, 100.0, origin, side=side)
+        np.testing.assert_allclose(frame.to_network(50.0, road.spacing_m(origin, target)),
+                                   road.lanes[target].point_at(150.0), atol=1e-9)
+        edges = road.edges_from(origin, side)
+        lanes_towards = (2 - origin) if side == 1 else origin  # lanes beyond, towards the target
+        assert edges.left_y_m == pytest.approx(w / 2 + lanes_towards * w)
+        assert edges.right_y_m == pytest.approx(-(w / 2 + (2 - lanes_towards) * w))
+    assert road.edges_from(0, 1) == road.edges
+    with pytest.raises(ScenarioError, match="no lane 3"):
+        road.lane_index_of(3)
