@@ -10,7 +10,7 @@ the scenario: the loader importing them would close an import cycle.
 
 from __future__ import annotations
 
-from sumo_lc.config.sections import EgoConfig, MonitorConfig, SimulationConfig
+from sumo_lc.config.sections import EgoConfig, MonitorConfig, RoadConfig, SimulationConfig
 from sumo_lc.config.traffic import TrafficConfig
 from sumo_lc.errors import ParameterError, ScenarioError
 from sumo_lc.planning.config import PlannerConfig
@@ -130,3 +130,23 @@ def _check_body(origin: str, vehicle: VehicleParams, ego: EgoConfig) -> None:
             f"the body (ego.length = {ego.length!r} m, ego.cg_to_front = {ego.cg_to_front!r} m): "
             "expected cg_to_front_axle <= ego.cg_to_front and cg_to_rear_axle <= ego.length - "
             "ego.cg_to_front")
+
+
+def check_road_keys(origin: str, given: frozenset[str], road: RoadConfig,
+                    simulation: SimulationConfig) -> None:
+    """Refuse what ``road.trigger`` makes meaningless: ``[leader]`` keys given while no
+    scripted leader is inserted (a trigger other than ``leader``), and a trigger gap that
+    would be the scripted leader's (``simulation.trigger_gap`` = -1) without one."""
+    if road.trigger == "leader":
+        return
+    leader_keys = sorted(k for k in given if k.startswith("leader."))
+    if leader_keys:
+        raise ScenarioError(
+            f"{origin}: {leader_keys[0]} is set but road.trigger = {road.trigger!r} inserts no "
+            "scripted leader: drop the [leader] keys, or set road.trigger = 'leader'")
+    if road.trigger == "slower_vehicle" and simulation.trigger_gap < 0:
+        raise ScenarioError(
+            f"{origin}: simulation.trigger_gap = {simulation.trigger_gap!r} means the scripted "
+            f"leader's gap, but road.trigger = 'slower_vehicle' has none: give "
+            "simulation.trigger_gap in [0, 500] m (the gap to the vehicle ahead at which the "
+            "change is wished)")

@@ -21,7 +21,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from sumo_lc.config.consistency import check_across_sections, check_given_keys
+from sumo_lc.config.consistency import (
+    check_across_sections,
+    check_given_keys,
+    check_road_keys,
+)
 from sumo_lc.config.fields import spec_of
 from sumo_lc.config.resources import networks_dir, scenarios_dir
 from sumo_lc.config.sections import (
@@ -317,6 +321,7 @@ def _build(name: str, source: Path | None, data: Mapping[str, Any], origin: str,
                              if isinstance(data.get(s), Mapping) for k in data[s])])
     check_given_keys(origin, given, sections["planner"], sections["monitor"],
                      sections["simulation"])
+    check_road_keys(origin, given, sections["road"], sections["simulation"])
     return Scenario(name=name, source=source, description=description, **sections,
                     given=given)
 

@@ -39,8 +39,51 @@ class RoadConfig:
             "or to the right); -1: chosen at the takeover by the lane-choice rule (a faster "
             "lane on the left, else keeping right; docs/roads.md).")
 
+    routes: str = text(
+        "",
+        doc="The user's demand: SUMO route files, comma-separated as SUMO's --route-files "
+            "takes them, absolute or relative to the network's folder; SUMO runs their "
+            "vehicles beside sumo_lc's own. Read and checked against the network before SUMO "
+            "starts. Empty: none.")
+    ego_route: str = text(
+        "",
+        doc="The ego's route: edge ids separated by spaces, as a SUMO route's edges (they "
+            "must connect); the ego is inserted on its first edge at simulation.ego_start, at "
+            "simulation.warmup. Empty: the network's one edge.")
+    ego_vehicle: str = text(
+        "",
+        doc="A vehicle (or trip) of road.routes to take over as the ego, instead of "
+            "inserting one; its route is the ego's (not with road.ego_route). Empty: none.")
+    takeover_time: float = quantity(
+        -1.0, unit="s", ge=-1.0, le=86400.0,
+        doc="With road.ego_vehicle: the earliest simulation time it is taken over; -1: when "
+            "it departs.")
+    takeover_position: float = quantity(
+        -1.0, unit="m", ge=-1.0,
+        doc="With road.ego_vehicle: the position along its route (from the route's start) "
+            "at or after which it is taken over; -1: wherever it is at road.takeover_time. "
+            "Must lie on the route.")
+    trigger: str = choice(
+        "leader", ("leader", "slower_vehicle", "lane_end"),
+        doc="What makes the ego change lane: 'leader', the scripted slower [leader] ahead; "
+            "'slower_vehicle', any slower vehicle ahead in its lane (the user's traffic; no "
+            "scripted leader, [leader] keys refused, simulation.trigger_gap needed); "
+            "'lane_end', its lane ending ahead (a mandatory change).")
+
     def __post_init__(self) -> None:
         validate(self)
+        if self.ego_vehicle and self.ego_route:
+            raise ParameterError("ego_route", self.ego_route,
+                                 f"empty while road.ego_vehicle = {self.ego_vehicle!r} gives "
+                                 "the ego's route (its route in the route files): give one")
+        if self.ego_vehicle and not self.routes:
+            raise ParameterError("ego_vehicle", self.ego_vehicle,
+                                 "empty without road.routes (the route files it is in)")
+        for key in ("takeover_time", "takeover_position"):
+            if not self.ego_vehicle and getattr(self, key) != -1.0:
+                raise ParameterError(key, getattr(self, key),
+                                     "-1 without road.ego_vehicle (sumo_lc inserts its ego "
+                                     "at simulation.warmup and simulation.ego_start)")
         if self.target_lane >= 0 and abs(self.target_lane - self.ego_lane) != 1:
             raise ParameterError(
                 "target_lane", self.target_lane,

@@ -191,6 +191,12 @@ class SumoActuation:
         pass
 
 
+def scripted_leader(scenario: Scenario) -> bool:
+    """Whether the run has the scripted ``[leader]`` (``road.trigger = 'leader'``); else the
+    leader is whichever vehicle is ahead in the ego's lane."""
+    return scenario.road.trigger == "leader"
+
+
 def find(states: tuple[SumoVehicle, ...], veh_id: str) -> SumoVehicle | None:
     """The state of ``veh_id`` among ``states`` (None if absent)."""
     for s in states:
@@ -281,14 +287,16 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
     on_plant: PlantActuation | None = None
     if mpc is not None:
         sumo.take_over(EGO_ID, cg_to_front_m=ego.cg_to_front)
-        sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
+        if scripted_leader(scenario):
+            sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
         ego_now = find(sumo.vehicle_states(), EGO_ID)
         if ego_now is None:
             raise RuntimeError("the ego is not in the simulation at the takeover")
         start = ego_body_from_sumo(ego_now, frame_road, ego.cg_to_front)
         actuation = on_plant = PlantActuation(scenario, frame_road, mpc, start)
     else:
-        sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
+        if scripted_leader(scenario):
+            sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
         actuation = SumoActuation(scenario, frame_road)
     cut_in = cut_in_start(scenario)
     motion = None
@@ -356,6 +364,7 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         return braking[veh_id]
 
     frame_road, lane_width = rig.frame_road, rig.lane_width_m
+    leader_id = LEADER_ID if scripted_leader(scenario) else None
     watch = RunEnding(lane_width, scenario.simulation,
                       road.edges_from(rig.lanes.origin, rig.lanes.direction.side))
     step, drawn = 0, None
@@ -371,7 +380,7 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         if seen is None:
             break
         body, in_sumo, ego_state = seen
-        sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID,
+        sur = perceive(body, states, frame_road, lane_width, leader_id, EGO_ID,
                        braking_of=limits_of)
         sensed = rig.sensors.sense(body, sur, rig.plant_state, time_s=now)
         tracked = rig.tracker.tracked(sensed.surroundings, sensed.time_s)
@@ -385,7 +394,8 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         sample = rig.move_ego(action, now, timings, sensed.plant)
         t2 = clock()
         rig.recorder.record(now, action.phase.value, in_sumo, ego_state, sur,
-                            find(states, LEADER_ID),
+                            find(states, leader_id if leader_id is not None
+                                 else sur.leader.veh_id if sur.leader else ""),
                             tracking_columns(sample, frame_road) if sample else None,
                             body if sample else None,
                             tuple(s for s in states if s.veh_id not in (EGO_ID, LEADER_ID)),

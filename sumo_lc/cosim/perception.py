@@ -58,7 +58,7 @@ def perceive(
     states: Sequence[SumoVehicle],
     road: RoadFrame,
     lane_width_m: float,
-    leader_id: str,
+    leader_id: str | None,
     ego_id: str,
     sensor_range_m: float = 250.0,
     braking_of: Callable[[str], BrakingLimits] | None = None,
@@ -71,6 +71,8 @@ def perceive(
     road is in :attr:`~sumo_lc.controllers.interface.Surroundings.vehicles` (nearest first),
     its gap measured ahead when its centre is ahead of the ego's CoM, behind otherwise
     (:attr:`~sumo_lc.controllers.interface.Neighbour.ahead`; non-positive alongside).
+    ``leader_id`` None (``road.trigger = 'slower_vehicle'``): the leader is whichever vehicle
+    ahead overlaps the ego's footprint across the road with the smallest gap.
     The scenario leader counts (as ``leader``) only while its footprint overlaps the ego's
     across the road: once the ego has moved beside it there is no rear-end conflict left.
     Overlap across the road and the gap of a vehicle so overlapping come from the oriented
@@ -110,7 +112,9 @@ def perceive(
         seen.append((abs(o.front_x - ego.x_m),
                      _neighbour(o, ahead_gap if is_ahead else behind_gap, overlap, is_ahead,
                                 braking)))
-        if o.veh_id == leader_id and overlap and hi > 0:  # not wholly behind the ego
+        leads = (o.veh_id == leader_id if leader_id is not None  # the scripted leader, or
+                 else is_ahead and (leader is None or ahead_gap < leader.gap_m))  # the nearest
+        if leads and overlap and hi > 0:  # not wholly behind the ego
             leader = _neighbour(o, ahead_gap, True, True, braking)
         if math.hypot(o.centre_x - ego.x_m, o.y - ego.y_m) < ego_reach + o.length:
             touching.append(o)

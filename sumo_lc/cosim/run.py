@@ -27,13 +27,14 @@ from sumo_lc.controllers.interface import Controller, ControllerSummary, EgoMode
 from sumo_lc.controllers.registry import ControllerRef, resolve
 from sumo_lc.controllers.sumo_models import ONLY_WORLD, traffic_world
 from sumo_lc.cosim.cut_in import check_cut_in, cut_in_start
-from sumo_lc.cosim.loop import SENSOR_RANGE_M, run_loop
+from sumo_lc.cosim.loop import SENSOR_RANGE_M, run_loop, scripted_leader
 from sumo_lc.cosim.outputs import write_run
 from sumo_lc.cosim.sumo.facade import SumoOptions, SumoSession
 from sumo_lc.cosim.sumo.messages import emergency_brakings, messages_to
 from sumo_lc.cosim.sumo.network import RoadGeometry, check_lane_width, load_road
 from sumo_lc.cosim.sumo.routes import CUT_IN_ID, EGO_ID, LEADER_ID, VehicleStart, write_routes
 from sumo_lc.cosim.sumo.ssm import parse_ssm
+from sumo_lc.cosim.sumo.user_road import check_user_road
 from sumo_lc.errors import ParameterError, ScenarioError
 from sumo_lc.kpi.outcomes import World
 from sumo_lc.kpi.run import RunFacts, RunKpis, compute_run_kpis
@@ -127,8 +128,10 @@ def _validate(scenario: Scenario, road: RoadGeometry) -> None:
             f"{scenario.name}: controller.sample_time = {scenario.controller.sample_time!r} s "
             f"must equal simulation.step_length = {sim.step_length!r} s (one MPC step per "
             "SUMO step)")
-    needed = sim.ego_start + scenario.leader.gap + scenario.leader.length
-    if needed + sim.duration * max(scenario.ego.speed, scenario.leader.speed) > road.length_m:
+    scripted = scripted_leader(scenario)
+    needed = sim.ego_start + (scenario.leader.gap + scenario.leader.length if scripted else 0.0)
+    fastest = max(scenario.ego.speed, scenario.leader.speed if scripted else 0.0)
+    if needed + sim.duration * fastest > road.length_m:
         raise ScenarioError(
             f"{scenario.name}: the road ({road.length_m:g} m) is too short for "
             f"simulation.duration = {sim.duration:g} s at {scenario.ego.speed:g} m/s from "
@@ -136,7 +139,8 @@ def _validate(scenario: Scenario, road: RoadGeometry) -> None:
     check_cut_in(scenario, road.length_m)
 
 
-def _starts(scenario: Scenario, ego_model: EgoModel) -> tuple[VehicleStart, VehicleStart]:
+def _starts(scenario: Scenario,
+            ego_model: EgoModel) -> tuple[VehicleStart | None, VehicleStart]:
     sim, ego, leader = scenario.simulation, scenario.ego, scenario.leader
     lane = scenario.road.ego_lane
     ego_start = VehicleStart(
@@ -146,11 +150,11 @@ def _starts(scenario: Scenario, ego_model: EgoModel) -> tuple[VehicleStart, Vehi
     leader_start = VehicleStart(
         front_pos_m=sim.ego_start + leader.gap + leader.length, speed_mps=leader.speed,
         length_m=leader.length, width_m=leader.width, lane_index=lane)
-    return leader_start, ego_start
+    return (leader_start if scripted_leader(scenario) else None), ego_start
 
 
 def _options(scenario: Scenario, world: World, road: RoadGeometry, work: Path,
-             gui: bool, keep_files: bool) -> SumoOptions:
+             gui: bool, keep_files: bool, user_routes: tuple[Path, ...] = ()) -> SumoOptions:
     """SUMO's options, the same for every ego in one traffic ``world``; the FCD trace (for
     replays) only when the run folder is kept."""
     sim = scenario.simulation
@@ -167,7 +171,7 @@ def _options(scenario: Scenario, world: World, road: RoadGeometry, work: Path,
         collision_output=work / "collisions.xml",
         ssm_output=work / "ssm.xml" if sim.ssm else None,
         fcd_output=work / "fcd.xml" if sim.fcd and keep_files else None, gui=gui,
-        extra_args=extra)
+        extra_args=extra, extra_routes=user_routes)
 
 
 def run_scenario(
@@ -192,7 +196,10 @@ def run_scenario(
     ref, scenario = resolve(scenario, controller)
     cache = cache if cache is not None else ControllerCache()
     driver = cache.controller(ref)
-    _ = scenario.situation  # no slower leader: InfeasiblePlanError, as sumo-lc plan says
+    if scripted_leader(scenario):
+        _ = scenario.situation  # no slower leader: InfeasiblePlanError, as sumo-lc plan says
+    user = check_user_road(scenario.road, scenario.simulation, scenario.network_path)
+    user.refuse_unrunnable()
     road = load_road(scenario.network_path)
     _validate(scenario, road)
     ego_model = driver.ego_model
@@ -207,7 +214,7 @@ def run_scenario(
         work.mkdir(parents=True, exist_ok=True)
         leader_start, ego_start = _starts(scenario, ego_model)
         cut_in = cut_in_start(scenario)
-        starts = {LEADER_ID: leader_start, EGO_ID: ego_start,
+        starts = {**({LEADER_ID: leader_start} if leader_start else {}), EGO_ID: ego_start,
                   **({CUT_IN_ID: cut_in} if cut_in else {})}
         write_routes(work / "routes.rou.xml", scenario.traffic, road, leader_start, ego_start,
                      depart_s=scenario.simulation.warmup,
@@ -216,7 +223,8 @@ def run_scenario(
                      seed=scenario.simulation.seed,
                      prefill_end_m=_relevant_traffic_end_m(scenario, road),
                      background_lane_change_model=_BACKGROUND_MODEL[world], cut_in=cut_in)
-        options = _options(scenario, world, road, work, gui, keep_files=out_dir is not None)
+        options = _options(scenario, world, road, work, gui, keep_files=out_dir is not None,
+                           user_routes=user.route_files)
         mpc = cache.mpc(scenario) if ego_model is EgoModel.PLANT else None
         log = work / SUMO_LOG
         with messages_to(log), SumoSession.start(options) as sumo:

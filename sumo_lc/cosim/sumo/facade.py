@@ -64,6 +64,7 @@ class SumoOptions:
         fcd_output: ``--fcd-output`` file (every vehicle's position each step), or ``None``.
         gui: run sumo-gui through traci (needs a display) instead of libsumo.
         extra_args: further SUMO command-line arguments.
+        extra_routes: further route files, loaded after ``routes`` (the user's demand).
     """
 
     network: Path
@@ -77,12 +78,14 @@ class SumoOptions:
     fcd_output: Path | None = None
     gui: bool = False
     extra_args: tuple[str, ...] = ()
+    extra_routes: tuple[Path, ...] = ()
 
 
 def sumo_arguments(options: SumoOptions) -> list[str]:
     """SUMO's command-line arguments (without the binary) for ``options``."""
     args = [
-        "--net-file", str(options.network), "--route-files", str(options.routes),
+        "--net-file", str(options.network),
+        "--route-files", ",".join(str(r) for r in (options.routes, *options.extra_routes)),
         "--step-length", repr(float(options.step_length_s)), "--seed", str(int(options.seed)),
         "--collision.mingap-factor", "0", "--collision.action", "warn",
         "--no-step-log", "true", "--duration-log.disable", "true",

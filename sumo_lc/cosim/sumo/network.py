@@ -243,6 +243,12 @@ def load_road(net_path: Path | str | None = None, edge_id: str | None = None) ->
     )
 
 
+def read_net(path: Path) -> Any:
+    """The sumolib network of ``path`` (:class:`SumoStartError` naming it when missing or
+    unreadable)."""
+    return _read_net(path)
+
+
 def _read_net(path: Path) -> Any:
     """The sumolib network of ``path``; :class:`SumoStartError` naming it when missing or
     unreadable."""

@@ -88,7 +88,7 @@ def prefill_positions(traffic: TrafficConfig, road: RoadGeometry, lane: int, flo
     return positions
 
 
-def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
+def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart | None,
                ego: VehicleStart, depart_s: float = 0.0,
                ego_lane_change_model: str | None = None, seed: int = 0,
                prefill_end_m: float | None = None,
@@ -106,7 +106,8 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
     which SUMO drives the ego. With ``traffic.prefill`` the road is already populated at
     ``depart_s`` (:func:`prefill_positions`, drawn with ``seed``) up to ``prefill_end_m``.
     The background type names its lane-change model (``background_lane_change_model``)
-    rather than leaving SUMO to pick one by whether the sublane model is on.
+    rather than leaving SUMO to pick one by whether the sublane model is on. ``leader`` None:
+    no scripted leader (``road.trigger = 'slower_vehicle'``: the user's traffic leads).
     """
     for name, start in (("leader", leader), ("ego", ego), ("cut-in car", cut_in)):
         if start is None:
@@ -121,7 +122,7 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
         "<!-- written by sumo_lc.cosim.sumo.routes.routes_xml -->",
         "<routes>",
         _controlled_vtype(EGO_TYPE, ego, color="1,0,0", lane_change_model=ego_lane_change_model),
-        _controlled_vtype(LEADER_TYPE, leader, color="0,0,1"),
+        *([_controlled_vtype(LEADER_TYPE, leader, color="0,0,1")] if leader else []),
         *([_controlled_vtype(CUT_IN_TYPE, cut_in, color="1,0.5,0")] if cut_in else []),
         "    " + _tag("vType", id=BACKGROUND_TYPE, vClass="passenger", length=traffic.length_m,
              width=traffic.width_m, accel=traffic.accel_mps2, decel=traffic.decel_mps2,
@@ -135,13 +136,15 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
     ]
     # (depart, kind, order within kind, element): SUMO inserts in file order
     items: list[tuple[float, float, float, str]] = [
-        (depart_s, 0, 0.0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s)),
+        *([(depart_s, 0, 0.0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s))] if leader
+          else []),
         (depart_s, 1, 0.0, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s)),
     ]
     if cut_in is not None:
         items.append((depart_s, 0, -1.0, _vehicle(CUT_IN_ID, CUT_IN_TYPE, cut_in, depart_s)))
     clear = (ego.front_pos_m - ego.length_m - safe_distance_behind_m(traffic, road, ego),
-             max(leader.front_pos_m, cut_in.front_pos_m if cut_in else 0.0) + 10.0)
+             max(leader.front_pos_m if leader else ego.front_pos_m,
+                 cut_in.front_pos_m if cut_in else 0.0) + 10.0)
     for lane, flow in enumerate(traffic.flows_vph):
         if flow <= 0:
             continue
@@ -173,7 +176,7 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart,
 
 
 def write_routes(path: Path | str, traffic: TrafficConfig, road: RoadGeometry,
-                 leader: VehicleStart, ego: VehicleStart, depart_s: float = 0.0,
+                 leader: VehicleStart | None, ego: VehicleStart, depart_s: float = 0.0,
                  ego_lane_change_model: str | None = None, seed: int = 0,
                  background_lane_change_model: str = "SL2015",
                  prefill_end_m: float | None = None,

@@ -1,0 +1,166 @@
+"""A scenario's road and demand as the user gives them (``[road]``), checked before SUMO starts.
+
+:func:`check_user_road` reads the network (``road.network``) and the route files
+(``road.routes``, :mod:`sumo_lc.cosim.sumo.demand`), finds the ego's route (``road.ego_route``,
+the route of ``road.ego_vehicle``, or the network's one edge) and refuses, with one line
+each: a network or route file that does not parse or that SUMO would reject, an ego route
+whose edges do not connect, a takeover point off the route, an unknown vehicle id, vehicle
+ids that clash with sumo_lc's own (``ego``, ``leader``, ``cutin``), and ``road.trigger =
+'lane_end'`` where the ego's lane does not end along its route.
+
+What it then reports as :attr:`UserRoad.runnable` is what the co-simulation can drive today:
+the ego along one straight edge (the road frame of :mod:`sumo_lc.geometry.frames` is exact
+there). A route over several edges, a curved edge or a lane that ends (which takes a route over
+several edges) needs the road frame along the route's lanes; :meth:`UserRoad.refuse_unrunnable`
+says so in one line rather than drive a straight frame along a bent road.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from sumo_lc.config.sections import RoadConfig, SimulationConfig
+from sumo_lc.cosim.sumo.demand import Demand, check_route, read_demand, route_length_m
+from sumo_lc.cosim.sumo.network import read_net, route_lane_chains
+from sumo_lc.errors import ScenarioError
+
+RESERVED_IDS = ("ego", "leader", "cutin")
+"""The ids of sumo_lc's own vehicles (:mod:`sumo_lc.cosim.sumo.routes`): the user's demand
+may not use them."""
+STRAIGHT_TOLERANCE_M = 0.05
+"""How far a lane's shape may stray from the chord between its ends to count as straight [m]."""
+
+
+@dataclasses.dataclass(frozen=True)
+class UserRoad:
+    """The checked road and demand of a scenario.
+
+    Attributes:
+        route_files: the user's route files, resolved (empty: none).
+        demand: what they hold (None without route files).
+        ego_route: the edges the ego drives.
+        route_length_m: their length [m].
+        lane_ends: whether the ego's lane ends along its route (``road.trigger = 'lane_end'``).
+        why_not_runnable: empty when the co-simulation can drive it, else the one line why
+            not.
+    """
+
+    route_files: tuple[Path, ...]
+    demand: Demand | None
+    ego_route: tuple[str, ...]
+    route_length_m: float
+    lane_ends: bool
+    why_not_runnable: str
+
+    @property
+    def runnable(self) -> bool:
+        return not self.why_not_runnable
+
+    def refuse_unrunnable(self) -> None:
+        if self.why_not_runnable:
+            raise ScenarioError(self.why_not_runnable)
+
+
+def route_files(road: RoadConfig, network: Path) -> tuple[Path, ...]:
+    """``road.routes`` as paths: comma-separated, each absolute or relative to the network's
+    folder."""
+    out = []
+    for part in road.routes.split(","):
+        if part.strip():
+            path = Path(part.strip())
+            out.append(path if path.is_absolute() else network.parent / path)
+    return tuple(out)
+
+
+def _is_straight(shape: list[tuple[float, float]]) -> bool:
+    pts = np.asarray(shape, dtype=float)
+    chord = pts[-1] - pts[0]
+    length = float(np.hypot(*chord))
+    if length == 0.0:
+        return False
+    normal = np.array([-chord[1], chord[0]]) / length
+    return bool(np.max(np.abs((pts - pts[0]) @ normal)) <= STRAIGHT_TOLERANCE_M)
+
+
+def check_user_road(road: RoadConfig, simulation: SimulationConfig,
+                    network: Path) -> UserRoad:
+    """Check ``[road]`` against its network and route files (see the module docstring);
+    :class:`~sumo_lc.errors.ScenarioError` (or
+    :class:`~sumo_lc.errors.SumoStartError` for a network that does not parse) on the first
+    problem."""
+    net = read_net(network)
+    files = route_files(road, network)
+    demand = read_demand(files, net, network) if files else None
+    if demand is not None:
+        clash = sorted(set(RESERVED_IDS) & set(demand.vehicles) - {road.ego_vehicle})
+        if clash:
+            raise ScenarioError(f"road.routes: vehicle id {clash[0]!r} is one of sumo_lc's own "
+                                f"({', '.join(RESERVED_IDS)}): rename it in "
+                                f"{demand.vehicles[clash[0]].source}")
+    normal = [e for e in net.getEdges() if e.getFunction() != "internal"]
+    if road.ego_vehicle:
+        assert demand is not None  # RoadConfig refuses ego_vehicle without routes
+        vehicle = demand.vehicle(road.ego_vehicle, "road.ego_vehicle")
+        if not vehicle.edges:
+            raise ScenarioError(f"road.ego_vehicle = {road.ego_vehicle!r}: a trip SUMO routes "
+                                "from its 'from'/'to' edges has no route to check the takeover "
+                                "against: give it a route (edges) in the route file")
+        edges = vehicle.edges
+    elif road.ego_route:
+        edges = tuple(road.ego_route.split())
+        check_route(edges, net, network, f"road.ego_route = {road.ego_route!r}")
+    elif len(normal) == 1:
+        edges = (normal[0].getID(),)
+    else:
+        ids = ", ".join(sorted(e.getID() for e in normal)[:8])
+        raise ScenarioError(f"network {network.name} has {len(normal)} edges ({ids}, ...): give "
+                            "the ego's route, road.ego_route = 'EDGE EDGE ...', or "
+                            "road.ego_vehicle")
+    length = route_length_m(edges, net)
+    first = net.getEdge(edges[0])
+    if road.ego_vehicle and road.takeover_position > length:
+        raise ScenarioError(f"road.takeover_position = {road.takeover_position!r} m is off the "
+                            f"route of {road.ego_vehicle!r} ({length:.1f} m along "
+                            f"{' '.join(edges)}): expected at most {length:.1f} m, or -1")
+    if not road.ego_vehicle and simulation.ego_start > first.getLength():
+        raise ScenarioError(f"simulation.ego_start = {simulation.ego_start!r} m is off the "
+                            f"ego's first edge {edges[0]!r} ({first.getLength():.1f} m), where "
+                            "it is inserted: expected at most that")
+    if road.ego_lane >= first.getLaneNumber():
+        raise ScenarioError(f"road.ego_lane = {road.ego_lane}: edge {edges[0]!r} has lanes 0 "
+                            f"to {first.getLaneNumber() - 1}")
+    lane_ends = False
+    if road.trigger == "lane_end":
+        chains = route_lane_chains(network, edges)
+        start = f"{edges[0]}_{road.ego_lane}"
+        chain = next(c for c in chains if c.first_edge == 0 and c.lane_ids[0] == start)
+        if not chain.ends:
+            raise ScenarioError(f"road.trigger = 'lane_end': lane {start!r} does not end along "
+                                f"the ego's route ({' '.join(edges)}): expected a route on "
+                                "which the ego's lane ends (an acceleration lane, a lane drop)")
+        lane_ends = True
+    return UserRoad(files, demand, edges, length, lane_ends,
+                    _why_not_runnable(road, normal, edges, first, network))
+
+
+def _why_not_runnable(road: RoadConfig, normal: list, edges: tuple[str, ...], first: object,
+                      network: Path) -> str:
+    part_a = ("needs the road frame along the route's lanes (the Frenet frame of "
+              "docs/roads.md carried into the closed loop); today the ego drives along one "
+              "straight edge")
+    if len(edges) > 1:
+        return (f"the ego's route {' '.join(edges)} runs over {len(edges)} edges: multi-edge "
+                f"routes {part_a}")
+    if len(normal) > 1:
+        return (f"network {network.name} has {len(normal)} edges: multi-edge networks "
+                f"{part_a}")
+    if not all(_is_straight(lane.getShape()) for lane in first.getLanes()):  # type: ignore[attr-defined]
+        return f"edge {edges[0]!r} of {network.name} is not straight: curved edges {part_a}"
+    if road.ego_vehicle:
+        return (f"road.ego_vehicle = {road.ego_vehicle!r}: taking over a vehicle of the "
+                "route files is checked but not driven yet; give road.ego_route (sumo_lc "
+                "inserts its ego at simulation.warmup and simulation.ego_start)")
+    return ""
