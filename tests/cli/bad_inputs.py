@@ -26,6 +26,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from sumo_lc.cli.main import main
+from sumo_lc.cosim.sumo.network import build_network
 from sumo_lc.kpi.outcomes import Outcome, RowStatus
 from sumo_lc.sweep.runner import JobResult, failed_result
 from sumo_lc.sweep.spec import SweepPlan, SweepSpec, parse_seeds, plan_sweep
@@ -62,6 +63,11 @@ class Setup(enum.Enum):
     PLUGINS = "plugins.py here, whose StepNone controller's step() returns None"
     ESCAPING_NAME = "printf 'name = \"../../../escaped\"\\n' > escape.toml"
     NUL_NAME = "printf 'name = \"a/b\\\\u0000c\"\\n' > nul.toml"
+    USER_ROAD = ("a user's road in user/: my.net.xml (one straight three-lane edge 'main', "
+                 "3000 m), good.rou.xml (vehicle truck1 on it), broken.rou.xml (not XML), "
+                 "badedge.rou.xml (a route over edge 'nowhere'), notnet.net.xml (not XML); "
+                 "user.toml runs good.rou.xml on my.net.xml with road.trigger = "
+                 "'slower_vehicle', notnet.toml names notnet.net.xml")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -328,6 +334,53 @@ CASES: tuple[BadInput, ...] = (
     BadInput(("run", "--scenario", "cut_in", "--set", "cut_in.speed=5"),
              "the leader (leader.speed = 8.333 m/s) reaches the cut-in car (cut_in.speed = 5.0 "
              "m/s, 5.4 m ahead) at t = 1.62 s, before it has left the ego's lane"),
+    # lanes: origin and target
+    BadInput(("run", "--scenario", "motorway3_left", "--set", "road.target_lane=3"),
+             "road.target_lane = 3: expected -1 (chosen) or a neighbour of ego_lane = 1: 0 or 2"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "road.ego_lane=2"),
+             "road.ego_lane = 2: edge 'road' has lanes 0 to 1"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "traffic.flow_lane2_vph=600"),
+             "traffic.flow_lane2_vph = 600.0: network two_lane.net.xml has no lane 2"),
+    # the user's network and traffic
+    BadInput(("run", "--scenario", "notnet.toml"), "notnet.net.xml: not valid XML", 5,
+             setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.routes=broken.rou.xml"),
+             "broken.rou.xml: not valid XML", setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.routes=badedge.rou.xml"),
+             "vehicle 'v': edge 'nowhere' is not in network my.net.xml", setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.routes=none.rou.xml"),
+             "route file not found", setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.ego_vehicle=nobody"),
+             "road.ego_vehicle = 'nobody': no vehicle or trip of that id in the route files "
+             "(vehicles: truck1)", setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.ego_vehicle=truck1", "--set",
+              "road.takeover_position=3500"),
+             "road.takeover_position = 3500.0 m is off the route of 'truck1' (3000.0 m along "
+             "main): expected at most 3000.0 m, or -1", setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.takeover_time=10"),
+             "road.takeover_time = 10.0: expected -1 without road.ego_vehicle",
+             setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.ego_vehicle=truck1"),
+             "taking over a vehicle of the route files is checked but not driven yet",
+             setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "simulation.trigger_gap=-1"),
+             "simulation.trigger_gap = -1.0 means the scripted leader's gap, but road.trigger "
+             "= 'slower_vehicle' has none", setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.trigger=lane_end"),
+             "road.trigger = 'lane_end': lane 'main_0' does not end along the ego's route",
+             setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "road.trigger=slower_vehicle"),
+             "leader.gap is set but road.trigger = 'slower_vehicle' inserts no scripted leader"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "road.network=on_ramp.net.xml",
+              "--set", "road.ego_route=main_in main_out"),
+             "edge 'main_in' does not lead to edge 'main_out' in network on_ramp.net.xml: the "
+             "route does not connect"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "road.network=on_ramp.net.xml"),
+             "network on_ramp.net.xml has 4 edges"),
+    BadInput(("run", "--scenario", "case1_72kmh", "--set", "road.network=on_ramp.net.xml",
+              "--set", "road.ego_route=main_in merge_lane main_out"),
+             "runs over 3 edges: multi-edge routes needs the road frame along the route's "
+             "lanes"),
 )
 
 
@@ -432,6 +485,8 @@ def prepared(setup: Setup, folder: Path) -> Iterator[None]:
         (folder / "escape.toml").write_text('name = "../../../escaped"\n', encoding="utf-8")
     elif setup is Setup.NUL_NAME:
         (folder / "nul.toml").write_text('name = "a/b\\u0000c"\n', encoding="utf-8")
+    elif setup is Setup.USER_ROAD:
+        user_road(folder)
     elif setup is Setup.NO_DISPLAY:
         saved = {k: os.environ.pop(k) for k in ("DISPLAY", "WAYLAND_DISPLAY")
                  if k in os.environ}
@@ -441,6 +496,36 @@ def prepared(setup: Setup, folder: Path) -> Iterator[None]:
             os.environ.update(saved)
         return
     yield
+
+
+USER_ROUTES = """<routes>
+    <vType id="truck" length="12.0" maxSpeed="22.0" sigma="0"/>
+    <route id="r" edges="main"/>
+    <vehicle id="truck1" type="truck" route="r" depart="0" departLane="0" departPos="320"/>
+</routes>
+"""
+
+
+def user_road(folder: Path) -> None:
+    """:attr:`Setup.USER_ROAD`: the user's files in ``folder / "user"`` and the scenarios
+    naming them by absolute path."""
+    user = folder / "user"
+    user.mkdir()
+    edges = '<edges><edge id="main" from="a" to="b" numLanes="3" speed="33.33"/></edges>'
+    (user / "my.nod.xml").write_text('<nodes><node id="a" x="0" y="0"/>'
+                                     '<node id="b" x="3000" y="0"/></nodes>')
+    (user / "my.edg.xml").write_text(edges)
+    build_network(user, user, "my")
+    (user / "good.rou.xml").write_text(USER_ROUTES)
+    (user / "broken.rou.xml").write_text("<routes><vehicle id=")
+    (user / "badedge.rou.xml").write_text(
+        '<routes><vehicle id="v" depart="0"><route edges="main nowhere"/></vehicle></routes>')
+    (user / "notnet.net.xml").write_text("<net><edge")
+    (folder / "user.toml").write_text(
+        f'[road]\nnetwork = "{user / "my.net.xml"}"\nroutes = "good.rou.xml"\n'
+        'trigger = "slower_vehicle"\n[simulation]\ntrigger_gap = 60.0\n', encoding="utf-8")
+    (folder / "notnet.toml").write_text(f'[road]\nnetwork = "{user / "notnet.net.xml"}"\n',
+                                        encoding="utf-8")
 
 
 _TEMPLATES: dict[str, Path] = {}

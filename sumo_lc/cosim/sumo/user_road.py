@@ -18,6 +18,7 @@ says so in one line rather than drive a straight frame along a bent road.
 from __future__ import annotations
 
 import dataclasses
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,7 @@ import numpy as np
 from sumo_lc.config.sections import RoadConfig, SimulationConfig
 from sumo_lc.cosim.sumo.demand import Demand, check_route, read_demand, route_length_m
 from sumo_lc.cosim.sumo.network import read_net, route_lane_chains
-from sumo_lc.errors import ScenarioError
+from sumo_lc.errors import ScenarioError, SumoStartError
 
 RESERVED_IDS = ("ego", "leader", "cutin")
 """The ids of sumo_lc's own vehicles (:mod:`sumo_lc.cosim.sumo.routes`): the user's demand
@@ -91,6 +92,14 @@ def check_user_road(road: RoadConfig, simulation: SimulationConfig,
     :class:`~sumo_lc.errors.ScenarioError` (or
     :class:`~sumo_lc.errors.SumoStartError` for a network that does not parse) on the first
     problem."""
+    if network.is_file():
+        try:
+            root = ET.parse(network).getroot()
+        except ET.ParseError as err:
+            raise SumoStartError(f"road.network: {network}: not valid XML ({err})") from None
+        if root.tag != "net":
+            raise SumoStartError(f"road.network: {network}: the root element is <{root.tag}>, "
+                                 "expected <net> (a SUMO network, as netconvert writes it)")
     net = read_net(network)
     files = route_files(road, network)
     demand = read_demand(files, net, network) if files else None
