@@ -205,6 +205,8 @@ class RunSetup:
         end_time_s: simulation time after which the run ends as a timeout [s].
         lane_width_m: W, the distance between the two lanes' centre lines [m].
         speed_limit_mps: the road's speed limit [m/s].
+        lane_end_x_m: road-frame x where the ego's lane ends (a mandatory change:
+            :mod:`sumo_lc.controllers.mandatory`); inf where it does not.
     """
 
     scenario: Scenario
@@ -213,6 +215,7 @@ class RunSetup:
     end_time_s: float
     lane_width_m: float
     speed_limit_mps: float
+    lane_end_x_m: float = math.inf
 
 
 @dataclasses.dataclass(frozen=True)

@@ -25,12 +25,14 @@ from sumo_lc.controllers.gaps import FitModel, alignment_accel_mps2, choose
 from sumo_lc.controllers.interface import (
     Action,
     ControllerSummary,
+    EgoBody,
     EgoModel,
     Neighbour,
     Observation,
     Phase,
     RunSetup,
 )
+from sumo_lc.controllers.mandatory import LaneEnd
 from sumo_lc.controllers.references import keep_lane_reference
 from sumo_lc.controllers.tactical import desired_speed_mps
 from sumo_lc.errors import InfeasiblePlanError
@@ -64,6 +66,14 @@ def lateral_move_end_s(reference: Trajectory, target_y_m: float,
     if index.size == 0:
         return float(reference.time_s[0])
     return float(reference.time_s[min(int(index[-1]) + 1, reference.time_s.size - 1)])
+
+
+def lane_end_obstacle(lane_end: LaneEnd, ego: EgoBody) -> Neighbour:
+    """The end of the ego's lane as a stopped obstacle ahead (what a planner plans a change
+    past when no vehicle leads): zero speed, its rear at the lane's end."""
+    gap = lane_end.remaining_m(ego.front_x_m)
+    return Neighbour("lane_end", gap, 0.0, lane_end.end_x_m + 1.0, True, lane_end.end_x_m + 0.5,
+                     0.0, 0.0, 1.0, ego.width_m)
 
 
 def following_decel_mps2(speed_mps: float, leader: Neighbour,
@@ -129,7 +139,9 @@ class TriggeredLaneChange:
                                   sim.min_time_gap_lead if sim.gap_acceptance else 0.0)
         self._failure: InfeasiblePlanError | None = None
         self._next_attempt_s = -math.inf
-        self._triggered = False
+        self.lane_end = LaneEnd(setup.lane_end_x_m, change_s=EXPECTED_LANE_CHANGE_S,
+                                max_decel_mps2=-scenario.controller.min_accel)
+        self._triggered = self.lane_end.ends  # a mandatory change is wished from the start
 
     def plan_change(self, observation: Observation, leader: Neighbour) -> Trajectory:
         """The manoeuvre from now, in the road frame on the simulation clock.
@@ -165,6 +177,9 @@ class TriggeredLaneChange:
         obs, ego = observation, observation.ego
         leader = obs.surroundings.leader
         accel = max(self.following.acceleration(ego.speed_mps, leader), self.min_accel_mps2)
+        if self.lane_end.ends:  # stop before the lane's end rather than drive off it
+            accel = self.lane_end.keep_lane_accel_mps2(ego.front_x_m, ego.speed_mps, accel)
+            leader = leader or lane_end_obstacle(self.lane_end, ego)
         if leader is not None and (
                 leader.gap_m <= self.trigger_gap_m + 1e-9
                 or max(-accel, following_decel_mps2(ego.speed_mps, leader))
@@ -178,8 +193,13 @@ class TriggeredLaneChange:
                 accel, ready = self._line_up(obs, accel)
         keep_lane = keep_lane_reference(obs.time_s, ego.x_m, ego.speed_mps, accel,
                                         self.setup.speed_limit_mps)
-        if self._triggered and ready and obs.time_s >= self._next_attempt_s:
-            verdict = (accept_gap(obs.surroundings, ego.speed_mps, self.thresholds,
+        late = self.lane_end.too_late(ego.front_x_m, ego.speed_mps)
+        if late:
+            self.last_refusal = "too late to change before the lane's end: stopping"
+        if self._triggered and ready and obs.time_s >= self._next_attempt_s and not late:
+            thresholds = self.lane_end.thresholds(
+                self.thresholds, self.lane_end.urgency(ego.front_x_m, ego.speed_mps))
+            verdict = (accept_gap(obs.surroundings, ego.speed_mps, thresholds,
                                   EXPECTED_LANE_CHANGE_S)
                        if self.gap_acceptance else GapVerdict(True, "gap acceptance off"))
             if verdict.accepted and leader is not None:
@@ -238,7 +258,9 @@ class TriggeredLaneChange:
             self._next_attempt_s = obs.time_s + RETRY_PERIOD_S
             return None
         elapsed_s = time.perf_counter() - start
-        refusal = self.vet(obs, reference)
+        refusal = (self.lane_end.refusal(reference.x_m, reference.y_m, self.setup.lane_width_m,
+                                         obs.ego.width_m, obs.ego.cg_to_front_m)
+                   or self.vet(obs, reference))
         if refusal:
             self.last_refusal = refusal
             self._next_attempt_s = obs.time_s + RETRY_PERIOD_S
