@@ -3,6 +3,7 @@ where the ego's route is one straight edge."""
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
@@ -36,6 +37,7 @@ def user_network(folder: Path) -> Path:
     return build_network(folder, folder, "my")
 
 
+@pytest.mark.slow  # netconvert: a second
 def test_the_ego_route_and_demand_are_read_and_checked(tmp_path: Path) -> None:
     net = user_network(tmp_path)
     road = RoadConfig(network=str(net), routes="my.rou.xml", trigger="slower_vehicle")
@@ -92,3 +94,13 @@ def test_the_user_s_network_and_traffic_run_end_to_end(tmp_path: Path, run_case,
     assert before["leader_speed"].max() == pytest.approx(22.0, abs=0.01)
     neighbours = ts["target_leader_id"].astype(str) + ts["target_follower_id"].astype(str)
     assert neighbours.str.contains("cars.").any()  # the user's flow is the target lane's
+
+
+@pytest.mark.slow  # netconvert: a second
+def test_the_worked_example_s_network_is_its_sources_built(tmp_path: Path) -> None:
+    def elements(path: Path) -> list[tuple[str, dict[str, str]]]:
+        return [(el.tag, dict(el.attrib)) for el in ET.parse(path).getroot().iter()
+                if el.tag in ("edge", "lane", "junction", "connection")]
+
+    built = build_network(NETWORKS_DIR, tmp_path, "user_example")
+    assert elements(built) == elements(NETWORKS_DIR / "user_example.net.xml")
