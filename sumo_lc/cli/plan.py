@@ -101,7 +101,13 @@ def planning_scenario(args: argparse.Namespace, reads: frozenset[str]) -> Scenar
             raise ScenarioError(
                 f"--set {key} has no effect on 'sumo-lc {args.command}', which reads only "
                 f"{_described(reads)}: drop it, or use 'sumo-lc run'")
-    return base.with_overrides(args.overrides) if args.overrides else base
+    scenario = base.with_overrides(args.overrides) if args.overrides else base
+    if scenario.road.trigger != "leader":
+        raise ScenarioError(
+            f"road.trigger = {scenario.road.trigger!r}: 'sumo-lc {args.command}' plans behind "
+            "the scripted [leader], and this scenario has none (the vehicle ahead comes from "
+            "the traffic): use 'sumo-lc run'")
+    return scenario
 
 
 def _described(reads: frozenset[str]) -> str:

@@ -92,7 +92,9 @@ def cmd_track(args: argparse.Namespace) -> int:
             f"--set {VELOCITY_MODE_KEY}: 'sumo-lc track' tracks both speed modes and would "
             "ignore it; drop it (or use 'sumo-lc plan' for one mode)")
     ignored = [*scenario.non_default(TRACK_IGNORES),
-               *(k for k in scenario.non_default(("planner",)) if k == REPLAN_KEY)]
+               *(k for k in scenario.non_default(("planner",)) if k == REPLAN_KEY),
+               *(k for k in scenario.non_default(("road",))
+                 if k not in ("road.lane_width", "road.network"))]  # lanes, routes, trigger
     if ignored:
         raise ScenarioError(
             f"{ignored[0]} has no effect on 'sumo-lc track' (the plan tracked on the plant "

@@ -369,6 +369,11 @@ CASES: tuple[BadInput, ...] = (
     BadInput(("run", "--scenario", "user.toml", "--set", "road.trigger=lane_end"),
              "road.trigger = 'lane_end': lane 'main_0' does not end along the ego's route",
              setup=Setup.USER_ROAD),
+    BadInput(("track", "--scenario", "case1_72kmh", "--set", "road.ego_lane=1"),
+             "road.ego_lane has no effect on 'sumo-lc track'"),
+    BadInput(("plan", "--scenario", "user_road"),
+             "road.trigger = 'slower_vehicle': 'sumo-lc plan' plans behind the scripted "
+             "[leader], and this scenario has none"),
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "road.trigger=slower_vehicle"),
              "leader.gap is set but road.trigger = 'slower_vehicle' inserts no scripted leader"),
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "road.network=on_ramp.net.xml",
