@@ -1,9 +1,11 @@
 """The road network: building it with netconvert, reading its geometry, mapping the ego frame.
 
 The network is kept as netconvert plain-XML sources (``networks/two_lane.nod.xml`` and
-``networks/two_lane.edg.xml``) beside the built ``networks/two_lane.net.xml``. Lane 0 (right)
-is the ego's lane, lane 1 (left) the target lane; SUMO drives on the right, so the ego changes
-to the left, which is +y in the ego frame of docs/METHOD.md.
+``networks/two_lane.edg.xml``) beside the built ``networks/two_lane.net.xml``. By default lane 0
+(right) is the ego's lane, lane 1 (left) the target lane; SUMO drives on the right, so the ego
+changes to the left, which is +y in the ego frame of docs/METHOD.md. A scenario may start the
+ego in any lane (``road.ego_lane``) and change to either side: :func:`ego_frame_at` with
+``side`` = -1 mirrors the frame for a change to the right, so that the target lane is at +y.
 
 Geometry is always read from the ``.net.xml`` with sumolib, never hard-coded. The ego frame
 (origin on the ego lane's centre line, x along the lane, y to the left) is related to network
