@@ -517,10 +517,13 @@ def user_road(folder: Path) -> None:
     user = folder / "user"
     user.mkdir()
     edges = '<edges><edge id="main" from="a" to="b" numLanes="3" speed="33.33"/></edges>'
-    (user / "my.nod.xml").write_text('<nodes><node id="a" x="0" y="0"/>'
-                                     '<node id="b" x="3000" y="0"/></nodes>')
-    (user / "my.edg.xml").write_text(edges)
-    build_network(user, user, "my")
+    if "user_road" not in _TEMPLATES:  # netconvert once per process
+        sources = Path(tempfile.mkdtemp(prefix="bad_inputs_user_"))
+        (sources / "my.nod.xml").write_text('<nodes><node id="a" x="0" y="0"/>'
+                                            '<node id="b" x="3000" y="0"/></nodes>')
+        (sources / "my.edg.xml").write_text(edges)
+        _TEMPLATES["user_road"] = build_network(sources, sources, "my")
+    shutil.copy(_TEMPLATES["user_road"], user / "my.net.xml")
     (user / "good.rou.xml").write_text(USER_ROUTES)
     (user / "broken.rou.xml").write_text("<routes><vehicle id=")
     (user / "badedge.rou.xml").write_text(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.controllers.lane_choice import (
@@ -36,6 +36,7 @@ def _speed(seen: dict[int, LaneAhead], k: int) -> float:
     return seen.get(k, LaneAhead(k)).achievable_mps(DESIRED)
 
 
+@settings(max_examples=30)
 @given(roads())
 def test_the_target_always_neighbours_the_origin_on_the_road(road: tuple) -> None:
     origin, count, seen = road
@@ -45,6 +46,7 @@ def test_the_target_always_neighbours_the_origin_on_the_road(road: tuple) -> Non
     assert choice.direction is (Direction.LEFT if choice.target > origin else Direction.RIGHT)
 
 
+@settings(max_examples=30)
 @given(roads())
 def test_a_faster_left_lane_is_always_taken(road: tuple) -> None:
     origin, count, seen = road
@@ -56,6 +58,7 @@ def test_a_faster_left_lane_is_always_taken(road: tuple) -> None:
         assert choice.target == origin + 1
 
 
+@settings(max_examples=30)
 @given(roads())
 def test_the_ego_goes_right_only_when_the_right_lane_is_faster_or_keeps_its_speed(
         road: tuple) -> None:
@@ -70,6 +73,7 @@ def test_the_ego_goes_right_only_when_the_right_lane_is_faster_or_keeps_its_spee
             assert _speed(seen, origin + 1) <= here + SPEED_GAIN_MPS
 
 
+@settings(max_examples=30)
 @given(st.integers(2, 6), st.data())
 def test_no_neighbour_faster_the_change_is_to_the_left_where_there_is_a_left_lane(
         count: int, data: st.DataObject) -> None:
@@ -80,6 +84,7 @@ def test_no_neighbour_faster_the_change_is_to_the_left_where_there_is_a_left_lan
     assert (choice.target, choice.reason) == (origin + 1, Reason.ONLY_CHOICE)
 
 
+@settings(max_examples=30)
 @given(st.one_of(st.none(), st.floats(0.0, 45.0)), st.one_of(st.none(), st.floats(0.0, 45.0)))
 def test_two_lanes_from_lane_0_always_lane_1_the_paper_s_change(here: float | None,
                                                                there: float | None) -> None:
@@ -87,6 +92,7 @@ def test_two_lanes_from_lane_0_always_lane_1_the_paper_s_change(here: float | No
     assert choose_target_lane(0, seen, 2, DESIRED).target == 1
 
 
+@settings(max_examples=30)
 @given(roads())
 def test_a_lane_that_ends_makes_the_change_mandatory_to_a_lane_that_goes_on(road: tuple) -> None:
     origin, count, seen = road

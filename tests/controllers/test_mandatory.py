@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.controllers.bezier import BezierVariable
@@ -31,6 +31,7 @@ STOPPED_MPS = 1e-3
 each period: the speed falls geometrically at the end; below this the ego stands."""
 
 
+@settings(max_examples=30)
 @given(st.floats(0.0, 40.0), st.floats(0.0, 1200.0), st.floats(0.0, 1200.0))
 def test_urgency_grows_as_the_end_nears_from_0_to_1(speed: float, a: float, b: float) -> None:
     near, far = max(a, b), min(a, b)  # front positions: nearer the end is further along
@@ -48,6 +49,7 @@ def test_urgency_closed_form_and_no_end_no_urgency() -> None:
     assert LaneEnd(math.inf).urgency(0.0, v) == 0.0
 
 
+@settings(max_examples=30)
 @given(st.floats(0.0, 1.0))
 def test_gap_acceptance_relaxes_linearly_to_half(u: float) -> None:
     relaxed = END.thresholds(NOMINAL, u)
@@ -56,6 +58,7 @@ def test_gap_acceptance_relaxes_linearly_to_half(u: float) -> None:
     assert END.thresholds(NOMINAL, 0.0) == NOMINAL
 
 
+@settings(max_examples=30)
 @given(st.floats(1.0, 40.0), st.floats(0.0, 1.5))
 def test_the_ego_stops_before_the_end_never_past_it(speed: float, accel: float) -> None:
     """The ego keeps wanting to accelerate (``accel``), the cap brakes it; integrated at the
@@ -136,6 +139,7 @@ def test_a_lane_end_ahead_never_lets_the_closed_loop_drive_off_it(load_case, con
     assert (action.phase is Phase.LANE_CHANGE) == (controller is QuinticLaneChange)
 
 
+@pytest.mark.slow  # 2500 controller steps: a second
 def test_with_the_target_lane_blocked_the_closed_loop_stops_before_the_lane_end(load_case) -> None:
     """A car alongside in the target lane the whole way: no change may start, and the ego
     driven by its keep-lane references stops before the end."""

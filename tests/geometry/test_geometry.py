@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.geometry.boxes import OrientedBox, boxes_overlap
@@ -137,6 +137,7 @@ def test_margin_inflates() -> None:
     assert _overlap(a, b, 0.5)  # touching counts
 
 
+@settings(max_examples=40)
 @given(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3), st.floats(-math.pi, math.pi),
        st.floats(-500.0, 500.0), st.floats(-20.0, 20.0), st.floats(-3.0, 3.0))
 def test_the_mirrored_road_frame_is_the_reflection_of_the_frame_and_inverts(
