@@ -175,9 +175,11 @@ def _laid_along(reference: Trajectory, frame: LaneFrame, plant_frame: RoadFrame)
                       ax_mps2=np.asarray(laid.accel_mps2), ay_mps2=speed**2 * kappa)
 
 
-def straight_road(road: RoadGeometry) -> EgoRoad:
-    """The one rigid frame of a straight one-edge road (origin at the ego lane's start)."""
-    frame = ego_frame_at(road, 0.0)
+def straight_road(road: RoadGeometry, origin_lane: int = 0, side: int = 1) -> EgoRoad:
+    """The one rigid frame of a straight one-edge road: origin at the start of lane
+    ``origin_lane``, y towards the change (``side`` 1: to the left, -1: to the right, the
+    mirrored frame)."""
+    frame = ego_frame_at(road, 0.0, origin_lane, side=side)
     lanes = tuple(StraightLane.from_points(lane.shape_m[0], lane.shape_m[-1], lane.width_m)
                   for lane in road.lanes)
     return EgoRoad(frame, frame, lanes)

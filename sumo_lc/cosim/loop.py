@@ -35,6 +35,12 @@ from sumo_lc.controllers.interface import (
     Phase,
     RunSetup,
 )
+from sumo_lc.controllers.lane_choice import (
+    LaneChoice,
+    choose_target_lane,
+    fixed_choice,
+    lanes_ahead,
+)
 from sumo_lc.cosim.cut_in import CutInMotion, cut_in_start
 from sumo_lc.cosim.ego_road import EgoRoad, road_along_route, steady_cornering, straight_road
 from sumo_lc.cosim.ending import RunEnding
@@ -75,6 +81,10 @@ class LoopResult:
     summary: ControllerSummary
     timings: LoopTimings
     loop_wall_time_s: float
+    lanes: LaneChoice
+    """The change's origin and target lanes (SUMO's indices) and why that target."""
+    lane_width_m: float
+    """W: the distance between the origin and target lanes' centre lines [m]."""
 
 
 class EgoActuation(Protocol):
@@ -211,6 +221,12 @@ class SumoActuation:
         pass
 
 
+def scripted_leader(scenario: Scenario) -> bool:
+    """Whether the run has the scripted ``[leader]`` (``road.trigger = 'leader'``); else the
+    leader is whichever vehicle is ahead in the ego's lane."""
+    return scenario.road.trigger == "leader"
+
+
 def find(states: tuple[SumoVehicle, ...], veh_id: str) -> SumoVehicle | None:
     """The state of ``veh_id`` among ``states`` (None if absent)."""
     for s in states:
@@ -255,6 +271,7 @@ class _Rig:
     frame_road: RoadFrame | LaneFrame
     ego_road: EgoRoad
     lane_width_m: float
+    lanes: LaneChoice
     end_time_s: float
     actuation: EgoActuation
     on_plant: PlantActuation | None
@@ -294,21 +311,24 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
     leader's and the cut-in car's speeds, reset the controller for the run and watch the
     vehicles around the ego."""
     sim, ego = scenario.simulation, scenario.ego
-    ego_road = _ego_road(sumo, scenario, road, mpc)
+    lanes = choose_lanes(sumo.vehicle_states(), scenario, road)
+    ego_road = _ego_road(sumo, scenario, road, mpc, lanes)
     frame_road = ego_road.frame
-    lane_width = road.lane_centre_spacing_m
+    lane_width = road.spacing_m(lanes.origin, lanes.target)
     actuation: EgoActuation
     on_plant: PlantActuation | None = None
     if mpc is not None:
         sumo.take_over(EGO_ID, cg_to_front_m=ego.cg_to_front)
-        sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
+        if scripted_leader(scenario):
+            sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
         ego_now = find(sumo.vehicle_states(), EGO_ID)
         if ego_now is None:
             raise RuntimeError("the ego is not in the simulation at the takeover")
         start = ego_body_from_sumo(ego_now, frame_road, ego.cg_to_front)
         actuation = on_plant = PlantActuation(scenario, ego_road, mpc, start, ego_now)
     else:
-        sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
+        if scripted_leader(scenario):
+            sumo.hold_constant_speed(LEADER_ID, scenario.leader.speed)
         actuation = SumoActuation(scenario, frame_road)
     cut_in = cut_in_start(scenario)
     motion = None
@@ -318,8 +338,10 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
     t_end = sumo.time_s + sim.duration
     controller.reset(RunSetup(scenario=scenario, step_s=sim.step_length,
                               start_time_s=sumo.time_s, end_time_s=t_end,
-                              lane_width_m=lane_width, speed_limit_mps=road.speed_limit_mps))
-    rig = _Rig(scenario, frame_road, ego_road, lane_width, t_end, actuation, on_plant, motion,
+                              lane_width_m=lane_width,
+                              speed_limit_mps=road.lanes[lanes.origin].speed_limit_mps))
+    rig = _Rig(scenario, frame_road, ego_road, lane_width, lanes, t_end, actuation, on_plant,
+               motion,
                Sensors(scenario.perception, sim.seed, sim.step_length),
                Tracker(TrackerSettings.of(scenario.perception)),
                StepRecorder(frame_road, lane_width))
@@ -328,17 +350,43 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
 
 
 def _ego_road(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
-              mpc: MpcController | None) -> EgoRoad:
+              mpc: MpcController | None, lanes: LaneChoice) -> EgoRoad:
     """The ego's road for the run (:mod:`sumo_lc.cosim.ego_road`): the rigid frame of a
-    straight one-edge road, else the ego lane's chain along the route from where SUMO has
-    the ego now."""
+    straight one-edge road (mirrored for a change to the right), else the ego lane's chain
+    along the route from where SUMO has the ego now (a change to the left from the lane the
+    ego is in)."""
     if road.straight:
-        return straight_road(road)
+        return straight_road(road, lanes.origin, lanes.direction.side)
     ego_now = find(sumo.vehicle_states(), EGO_ID)
     if ego_now is None:
         raise RuntimeError("the ego is not in the simulation at the takeover")
+    if lanes.direction.side != 1 or lanes.target != lanes.origin + 1:
+        raise ScenarioError(
+            f"road.target_lane: a change from lane {lanes.origin} to lane {lanes.target} on "
+            f"a bent or multi-edge road ({road.net_path.name}); there only a change to the "
+            "left-hand neighbour runs")
     horizon_s = (scenario.controller.prediction_horizon + 5) * scenario.controller.sample_time
     return road_along_route(road, ego_now, scenario.ego.cg_to_front, max(1.0, horizon_s))
+
+
+def choose_lanes(states: tuple[SumoVehicle, ...], scenario: Scenario,
+                 road: RoadGeometry) -> LaneChoice:
+    """The change's origin and target lanes at the takeover: ``road.target_lane`` when
+    given, else the lane-choice rule (:func:`~sumo_lc.controllers.lane_choice.
+    choose_target_lane`) on what is seen ahead in each lane (every vehicle but the ego, by
+    SUMO's lane, along the one straight edge) at the ego's desired speed (``ego.desired_speed``
+    or the origin lane's limit)."""
+    origin, count = scenario.road.ego_lane, len(road.lanes)
+    if scenario.road.target_lane >= 0:
+        return fixed_choice(origin, scenario.road.target_lane, count)
+    ego = find(states, EGO_ID)
+    if ego is None:
+        raise RuntimeError("the ego is not in the simulation at the takeover")
+    desired = (scenario.ego.desired_speed if scenario.ego.desired_speed > 0
+               else road.lanes[origin].speed_limit_mps)
+    seen = lanes_ahead(ego.lane_pos_m, [(s.lane_index, s.lane_pos_m - s.length_m, s.speed_mps)
+                                        for s in states if s.veh_id != EGO_ID])
+    return choose_target_lane(origin, seen, count, desired)
 
 
 def _draw_plan(sumo: SumoSession, road: RoadFrame | LaneFrame, action: Action,
@@ -369,7 +417,9 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         return braking[veh_id]
 
     frame_road, lane_width = rig.frame_road, rig.lane_width_m
-    watch = RunEnding(lane_width, scenario.simulation, road.edges)
+    leader_id = LEADER_ID if scripted_leader(scenario) else None
+    watch = RunEnding(lane_width, scenario.simulation,
+                      road.edges_from(rig.lanes.origin, rig.lanes.direction.side))
     step, drawn = 0, None
     action: Action | None = None
     timings = LoopTimings()
@@ -383,7 +433,7 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         if seen is None:
             break
         body, in_sumo, ego_state = seen
-        sur = perceive(body, states, frame_road, lane_width, LEADER_ID, EGO_ID,
+        sur = perceive(body, states, frame_road, lane_width, leader_id, EGO_ID,
                        braking_of=limits_of)
         sensed = rig.sensors.sense(body, sur, rig.plant_state, time_s=now)
         tracked = rig.tracker.tracked(sensed.surroundings, sensed.time_s)
@@ -397,7 +447,8 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
         sample = rig.move_ego(action, now, timings, sensed.plant)
         t2 = clock()
         rig.recorder.record(now, action.phase.value, in_sumo, ego_state, sur,
-                            find(states, LEADER_ID),
+                            find(states, leader_id if leader_id is not None
+                                 else sur.leader.veh_id if sur.leader else ""),
                             tracking_columns(sample, rig.ego_road.plant_frame)
                             if sample else None,
                             body if sample else None,
@@ -420,4 +471,5 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
                       collision_partner=end.collision_partner,
                       collision_check=end.collision_check, detail=end.detail,
                       summary=controller.summary(), timings=timings,
-                      loop_wall_time_s=clock() - loop_start)
+                      loop_wall_time_s=clock() - loop_start, lanes=rig.lanes,
+                      lane_width_m=rig.lane_width_m)

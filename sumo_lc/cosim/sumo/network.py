@@ -1,9 +1,11 @@
 """The road network: building it with netconvert, reading its geometry, mapping the ego frame.
 
 The network is kept as netconvert plain-XML sources (``networks/two_lane.nod.xml`` and
-``networks/two_lane.edg.xml``) beside the built ``networks/two_lane.net.xml``. Lane 0 (right)
-is the ego's lane, lane 1 (left) the target lane; SUMO drives on the right, so the ego changes
-to the left, which is +y in the ego frame of docs/METHOD.md.
+``networks/two_lane.edg.xml``) beside the built ``networks/two_lane.net.xml``. By default lane 0
+(right) is the ego's lane, lane 1 (left) the target lane; SUMO drives on the right, so the ego
+changes to the left, which is +y in the ego frame of docs/METHOD.md. A scenario may start the
+ego in any lane (``road.ego_lane``) and change to either side: :func:`ego_frame_at` with
+``side`` = -1 mirrors the frame for a change to the right, so that the target lane is at +y.
 
 Geometry is always read from the ``.net.xml`` with sumolib, never hard-coded. On a straight
 one-edge road the ego frame (origin on the ego lane's centre line, x along the lane, y to the
@@ -187,18 +189,42 @@ class RoadGeometry:
         right = -0.5 * self.ego_lane.width_m
         return RoadEdges(right, right + sum(lane.width_m for lane in self.lanes))
 
+    def edges_from(self, origin: int, side: int = 1) -> RoadEdges:
+        """The road's outer edge lines in the road frame of a change from lane ``origin``
+        (y = 0 on its centre line, y to the left for ``side`` = 1, to the right for -1)."""
+        if origin == EGO_LANE_INDEX and side == 1:
+            return self.edges
+        below = 0.5 * self.lanes[origin].width_m + sum(ln.width_m for ln in self.lanes[:origin])
+        above = 0.5 * self.lanes[origin].width_m + sum(
+            ln.width_m for ln in self.lanes[origin + 1:])
+        return RoadEdges(-below, above) if side == 1 else RoadEdges(-above, below)
+
     @property
     def lane_centre_spacing_m(self) -> float:
         """Distance between the ego lane's and the target lane's centre lines [m] (W)."""
         return 0.5 * (self.ego_lane.width_m + self.target_lane.width_m)
 
+    def spacing_m(self, origin: int, target: int) -> float:
+        """Distance between the centre lines of lanes ``origin`` and ``target`` (neighbours)
+        [m]: W of a change between them."""
+        return 0.5 * (self.lanes[origin].width_m + self.lanes[target].width_m)
+
+    def lane_index_of(self, index: int) -> LaneGeometry:
+        """Lane ``index`` (SUMO's, 0 = rightmost); :class:`ScenarioError` naming the network
+        and its lanes when there is no such lane."""
+        if not 0 <= index < len(self.lanes):
+            raise ScenarioError(f"network {self.net_path.name}: edge {self.edge_id!r} has "
+                                f"lanes 0 to {len(self.lanes) - 1}, no lane {index}")
+        return self.lanes[index]
+
 
 def ego_frame_at(road: RoadGeometry, lane_pos_m: float, lane_index: int = EGO_LANE_INDEX,
-                 lateral_offset_m: float = 0.0) -> RoadFrame:
+                 lateral_offset_m: float = 0.0, side: int = 1) -> RoadFrame:
     """The ego frame with its origin ``lane_pos_m`` along lane ``lane_index``'s centre line.
 
     ``lateral_offset_m`` shifts the origin to the left of the centre line [m] (0 for the
-    paper's start state). x points along the lane, y to its left.
+    paper's start state). x points along the lane, y to its left (``side`` = 1, a change to
+    the left) or to its right (``side`` = -1, a change to the right: the mirrored frame).
     """
     lane = road.lanes[lane_index]
     heading = lane.heading_at(lane_pos_m)
@@ -206,7 +232,7 @@ def ego_frame_at(road: RoadGeometry, lane_pos_m: float, lane_index: int = EGO_LA
     return RoadFrame(
         origin_x_m=float(p[0] - math.sin(heading) * lateral_offset_m),
         origin_y_m=float(p[1] + math.cos(heading) * lateral_offset_m),
-        heading_rad=heading,
+        heading_rad=heading, side=side,
     )
 
 
@@ -286,6 +312,12 @@ def _through_route(path: Path, edges: list[Any]) -> tuple[Any, ...]:
         raise SumoStartError(f"network {path}: edges off the road from {starts[0]!r}: "
                              f"the edges do not form one road without a choice")
     return tuple(route)
+
+
+def read_net(path: Path) -> Any:
+    """The sumolib network of ``path`` (:class:`SumoStartError` naming it when missing or
+    unreadable)."""
+    return _read_net(path)
 
 
 def _read_net(path: Path) -> Any:
@@ -450,9 +482,11 @@ def _sumo_lane(net: Any, path: Path, lane_id: str) -> Any:
     raise SumoStartError(f"network {path} has no lane {lane_id!r}")
 
 
-def check_lane_width(road: RoadGeometry, lane_width_m: float, tol_m: float = 1e-6) -> None:
-    """Raise :class:`ScenarioError` unless the ego and target lanes are ``lane_width_m`` wide."""
-    for lane in (road.ego_lane, road.target_lane):
+def check_lane_width(road: RoadGeometry, lane_width_m: float, tol_m: float = 1e-6,
+                     lanes: Sequence[int] = (EGO_LANE_INDEX, TARGET_LANE_INDEX)) -> None:
+    """Raise :class:`ScenarioError` unless lanes ``lanes`` (default: 0 and 1; SUMO's indices)
+    are ``lane_width_m`` wide."""
+    for lane in (road.lane_index_of(k) for k in lanes):
         if abs(lane.width_m - lane_width_m) > tol_m:
             raise ScenarioError(
                 f"scenario lane width {lane_width_m:g} m disagrees with network "
