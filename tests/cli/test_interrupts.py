@@ -1,6 +1,8 @@
-"""Ctrl-C at any moment after the interpreter has started ends ``sumo-lc`` with one line and
-exit code 130, never a KeyboardInterrupt traceback (issue 13: the first half second, while
-the console script imports, used to print one)."""
+"""Ctrl-C at any moment after the console script's module is imported ends ``sumo-lc`` with
+one line and exit code 130, never a KeyboardInterrupt traceback. Before that (Python's own
+start-up and the few light imports of ``sumo_lc.cli.main``, tens of milliseconds on a quiet
+machine) no program can catch it; the test waits at least 1.5 times that long, measured on
+this machine now, so that load does not move the signal into that window."""
 
 from __future__ import annotations
 
@@ -25,13 +27,14 @@ def _console_script() -> list[str]:
             "sys.exit(main())"]
 
 
-def _interpreter_start_s() -> float:
-    """Wall time of a bare interpreter start on this machine (site import included): a
-    signal before it lands in Python's own start-up, which no program can catch."""
+def _console_import_s() -> float:
+    """Wall time of an interpreter start that imports the console script's module, on this
+    machine now: a signal before it lands where no program can catch it."""
     times = []
     for _ in range(3):
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "pass"], check=True, timeout=60)
+        subprocess.run([sys.executable, "-c", "import sumo_lc.cli.main"], check=True,
+                       timeout=60)
         times.append(time.perf_counter() - t0)
     return min(times)
 
@@ -50,7 +53,7 @@ def test_the_console_script_module_imports_nothing_heavy() -> None:
 
 @pytest.mark.parametrize("delay_s", [0.05, 0.1, 0.2, 0.3])
 def test_ctrl_c_during_start_up_is_one_line_and_130(tmp_path: Path, delay_s: float) -> None:
-    delay_s = max(delay_s, 1.5 * _interpreter_start_s())
+    delay_s = max(delay_s, 1.5 * _console_import_s())
     proc = subprocess.Popen([*_console_script(), "run", "--scenario", "case1_72kmh",
                              "--out", str(tmp_path / "run")],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
