@@ -25,6 +25,7 @@ def test_the_default_folder_is_named_by_the_sweeps_content():
     assert sweep_folder("mine", _spec()) == Path("results/sweeps/mine")
 
 
+@pytest.mark.slow
 def test_a_seed_invariant_scenario_is_warned_about(results_dir: Path,
                                                    capsys: pytest.CaptureFixture[str]):
     argv = ["sweep", "--scenario", "closing_follower", "--seeds", "0-1", "--set",

@@ -51,7 +51,8 @@ def test_the_console_script_module_imports_nothing_heavy() -> None:
     assert done.stdout.strip() == ""
 
 
-@pytest.mark.parametrize("delay_s", [0.05, 0.1, 0.2, 0.3])
+@pytest.mark.parametrize("delay_s", [0.05, pytest.param(0.1, marks=pytest.mark.slow),
+                                     pytest.param(0.2, marks=pytest.mark.slow), 0.3])
 def test_ctrl_c_during_start_up_is_one_line_and_130(tmp_path: Path, delay_s: float) -> None:
     delay_s = max(delay_s, 1.5 * _console_import_s())
     proc = subprocess.Popen([*_console_script(), "run", "--scenario", "case1_72kmh",

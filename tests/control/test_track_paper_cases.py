@@ -141,6 +141,7 @@ KPI_COLUMNS = {
 }
 
 
+@pytest.mark.slow
 def test_track_command_writes_the_run_folder_deterministically(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -229,6 +229,7 @@ def test_the_closed_loop_waits_for_a_gap_and_takes_it_without_cancel_or_abort(ru
     assert k.max_decel_others_mps2 <= 3.0
 
 
+@pytest.mark.slow
 def test_a_change_the_follower_closes_on_is_cancelled_and_tried_again(run_case):
     # closing_follower_seeded seed 4, gap acceptance off: the change starts, the follower
     # closes in, the monitor cancels it before the crossing, the ego returns to its lane's

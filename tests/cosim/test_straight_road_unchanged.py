@@ -1,7 +1,8 @@
 """On the straight one-edge roads every run is what it was before the ego's road could be a
-lane's (s, d) frame (:mod:`sumo_lc.cosim.ego_road`): the per-step records of a paper case, a
-cut-in and a dense-traffic run hash to the values of the code without that layer (commit
-6719390), every column but the MPC's measured solve time."""
+lane's (s, d) frame (:mod:`sumo_lc.cosim.ego_road`) and before the origin and target lanes
+became choices (:mod:`sumo_lc.controllers.lane_choice`): the per-step records of a paper case,
+a cut-in and a dense-traffic run hash to the values of the code without either (commit
+baf7cf1), every column but the MPC's measured solve time."""
 
 import hashlib
 
@@ -14,11 +15,11 @@ from sumo_lc.cosim.run import ControllerCache, run_scenario
 pytestmark = pytest.mark.slow  # three whole runs in SUMO
 
 UNCHANGED = {
-    "case1_72kmh": "65d0d11fb45afc12b6a965ae57b2706b675916af4853fc74a60349fc0a055daf",
-    "cut_in": "e5e8971cf157b7467b8760717d3fdaf8600a974f4957bbab4855f950295f6a21",
-    "traffic_dense": "8fa83f631947c75adac42841bd9cc4ab360f5414910704e351b5a7eedbc8c4dd",
+    "case1_72kmh": "76bb1f3929ed2c0e2412efcd4e59be7685825ee746bfe4d881f64b0cac855861",
+    "cut_in": "1f2011d7470ced30f3db2c67f8a97149b2ce5aa568207994f0fa5d9f6601dacd",
+    "traffic_dense": "54e907d3562fa2eec57d51ea413da201840b80a75a6dbdad93e5c5476cff75de",
 }
-"""SHA-256 of each run's ``timeseries`` (:func:`records_digest`) made by commit 6719390
+"""SHA-256 of each run's ``timeseries`` (:func:`records_digest`) made by commit baf7cf1
 (``python -m tests.cosim.test_straight_road_unchanged`` prints them; the numbers are this
 machine's build of SUMO, CasADi and numpy: another build may differ in the last bits)."""
 

@@ -3,10 +3,7 @@ and the straight two-lane runs unchanged by it."""
 
 from __future__ import annotations
 
-import hashlib
-
 import numpy as np
-import pandas as pd
 import pytest
 
 pytestmark = pytest.mark.slow
@@ -15,24 +12,14 @@ NO_TRAFFIC = ("traffic.flow_lane0_vph=0", "traffic.flow_lane1_vph=0", "traffic.f
               "simulation.fcd=false")
 
 
-def _fingerprint(ts: pd.DataFrame) -> str:
-    """The per-step table's hash without the columns that measure the machine."""
-    kept = ts.drop(columns=[c for c in ts.columns if "solve_time" in c or c.endswith("_time_s")])
-    return hashlib.sha256(kept.to_csv().encode()).hexdigest()[:16]
-
-
-@pytest.mark.parametrize(("name", "fingerprint"), [
-    ("case1_72kmh", "65d0d11fb45afc12"), ("traffic_dense", "8fa83f631947c75a"),
-    ("cut_in", "e5e8971cf157b746")])
-def test_straight_two_lane_runs_are_bit_identical_to_before_lane_choice(run_case, name: str,
-                                                                         fingerprint: str) -> None:
-    """The fingerprints were taken on main before origin and target lanes became choices
-    (commit 6719390, SUMO 1.28.0): the default scenario keys (ego lane 0, the target chosen:
-    lane 1) drive the same numbers to the bit."""
+@pytest.mark.parametrize("name", ["case1_72kmh", "traffic_dense", "cut_in"])
+def test_straight_two_lane_runs_keep_lane_0_to_1(run_case, name: str) -> None:
+    """The default scenario keys (ego lane 0, the target chosen) change from lane 0 to lane 1
+    on two lanes; that their numbers are those of the code before the lane choice, to the bit,
+    is tests/cosim/test_straight_road_unchanged.py's."""
     result = run_case(name)
     assert result.kpis.outcome == "completed"
     assert (result.kpis.origin_lane, result.kpis.target_lane) == (0, 1)
-    assert _fingerprint(result.timeseries) == fingerprint
 
 
 def test_a_change_to_the_right_is_the_mirror_image_of_one_to_the_left(run_case) -> None:

@@ -35,6 +35,7 @@ def _mp4(path) -> tuple[int, tuple[int, int], float]:
     return frames, tuple(meta["size"]), meta["fps"]
 
 
+@pytest.mark.slow
 def test_animate_writes_mp4_gif_and_still(short_runs, tmp_path, capsys):
     folder = tmp_path / "run"
     shutil.copytree(short_runs["case1"], folder)
