@@ -123,13 +123,14 @@ def check_user_road(road: RoadConfig, simulation: SimulationConfig,
         check_route(edges, net, network, f"road.ego_route = {road.ego_route!r}")
     elif len(normal) == 1:
         edges = (normal[0].getID(),)
-    elif _one_chain(normal):  # sumo_lc's own route along the whole road, e.g. curve.net.xml
-        edges = load_road(network).route_edges
     else:
-        ids = ", ".join(sorted(e.getID() for e in normal)[:8])
-        raise ScenarioError(f"network {network.name} has {len(normal)} edges ({ids}, ...): give "
-                            "the ego's route, road.ego_route = 'EDGE EDGE ...', or "
-                            "road.ego_vehicle")
+        try:  # sumo_lc's own route along a road whose edges form one chain (curve.net.xml)
+            edges = load_road(network).route_edges
+        except SumoStartError:  # a network that forks: the route is the user's to give
+            ids = ", ".join(sorted(e.getID() for e in normal)[:8])
+            raise ScenarioError(f"network {network.name} has {len(normal)} edges ({ids}, ...): "
+                                "give the ego's route, road.ego_route = 'EDGE EDGE ...', or "
+                                "road.ego_vehicle") from None
     length = route_length_m(edges, net)
     first = net.getEdge(edges[0])
     if road.ego_vehicle and road.takeover_position > length:
@@ -163,12 +164,6 @@ def check_user_road(road: RoadConfig, simulation: SimulationConfig,
                     "" if own_route and not lane_ends
                     else _why_not_runnable(road, normal, edges, first, network))
 
-
-def _one_chain(edges: list) -> bool:
-    """Whether the (non-internal) edges form one chain, each leading to exactly one next: a
-    road :func:`~sumo_lc.cosim.sumo.network.load_road` joins into one route."""
-    starts = [e for e in edges if not any(e.getFromNode() is o.getToNode() for o in edges)]
-    return len(starts) == 1 and all(len(e.getOutgoing()) <= 1 for e in edges)
 
 
 def _why_not_runnable(road: RoadConfig, normal: list, edges: tuple[str, ...], first: object,
