@@ -32,8 +32,11 @@ PLAN_PLOT_READS = PLAN_READS | {"description", "leader.length"}
 FAMILY_READS = _SITUATION_READS | {"leader.gap"}
 """What ``sumo-lc plot-family`` reads (Fig. 5 varies the gap D itself; Fig. 8 and 9 plan at
 the scenario's)."""
-NEVER_READ = frozenset({"planner.replan_period"})
-"""Keys of those sections that neither reads: re-planning happens only in a run."""
+NEVER_READ = frozenset({"planner.replan_period", "road.ego_lane", "road.target_lane",
+                        "road.routes", "road.ego_route", "road.ego_vehicle",
+                        "road.takeover_time", "road.takeover_position"})
+"""Keys of those sections that neither reads: re-planning, lanes, routes and the takeover
+happen only in a run (the plan is made in the frame of its change, whichever lanes)."""
 
 
 class PlotPathError(SumoLcError):
@@ -113,8 +116,8 @@ def planning_scenario(args: argparse.Namespace, reads: frozenset[str]) -> Scenar
 def _described(reads: frozenset[str]) -> str:
     sections = sorted(f"[{r}]" for r in reads if "." not in r and r not in TOP_LEVEL_KEYS)
     keys = sorted(r for r in reads if "." in r or r in TOP_LEVEL_KEYS)
-    return ", ".join([*sections, *keys]) + (" (not planner.replan_period)"
-                                            if "planner" in reads else "")
+    never = sorted(k for k in NEVER_READ if k.partition(".")[0] in reads)
+    return ", ".join([*sections, *keys]) + (f" (not {', '.join(never)})" if never else "")
 
 
 def road_planner(scenario: Scenario) -> PlannerConfig:

@@ -371,6 +371,8 @@ CASES: tuple[BadInput, ...] = (
              setup=Setup.USER_ROAD),
     BadInput(("track", "--scenario", "case1_72kmh", "--set", "road.ego_lane=1"),
              "road.ego_lane has no effect on 'sumo-lc track'"),
+    BadInput(("plan", "--scenario", "case1_72kmh", "--set", "road.target_lane=1"),
+             "--set road.target_lane has no effect on 'sumo-lc plan'"),
     BadInput(("plan", "--scenario", "user_road"),
              "road.trigger = 'slower_vehicle': 'sumo-lc plan' plans behind the scripted "
              "[leader], and this scenario has none"),
