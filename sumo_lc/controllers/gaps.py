@@ -28,9 +28,10 @@ The ego then adjusts its speed in its own lane to line up with the chosen gap
 (:func:`alignment_accel_mps2`, capped by its IDM behind its own leader by the caller, so it never
 closes below a safe distance) and asks the monitor to start the change once the gap fits.
 Pure functions of the step's :class:`~sumo_lc.controllers.interface.Surroundings`.
-:func:`choose` runs stages 2-4 for every gap at once (:func:`options_for`: numpy over the gaps
-and the change's sample times); :func:`option_for` is the same for one gap, the readable
-definition the vectorised one is tested against.
+:func:`choose` computes the required distances of every gap's follower and leader at once
+(:func:`options_for`: numpy over the vehicles and the change's sample times), then each gap's
+few scalar stages; :func:`option_for` is the same for one gap, the readable definition the
+vectorised one is tested against.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ import numpy as np
 from sumo_lc.config.sections import MonitorConfig
 from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
 from sumo_lc.controllers.monitor import (
+    FOLLOWER_RESPONSE_DECEL_MPS2,
     follower_min_brake_mps2,
     responding_speed_mps,
     rss_safe_distance_m,
@@ -228,36 +230,54 @@ def _fit_interval(offset_m: float, rate_mps: float, horizon_s: float) -> tuple[f
     return (0.0, min(t0, horizon_s)) if t0 >= 0.0 else (math.inf, -math.inf)
 
 
-def predict_gap(gap: Gap, ego: EgoBody, model: FitModel,
-                horizon_s: float = HORIZON_S) -> float:
-    """The first time [s from now] within ``horizon_s`` at which ``gap`` fits the ego (stage
-    2; inf: never), everyone at constant speed."""
+def _alignment_s(gap: Gap, ego: EgoBody, follower_need_m: float, leader_need_m: float,
+                 horizon_s: float) -> float:
+    """The first time [s from now] within ``horizon_s`` at which ``gap`` fits the ego, given
+    its follower's and leader's required distances [m] (inf: never), everyone at constant
+    speed."""
     v_e = ego.speed_mps
     low, high = 0.0, horizon_s
     if gap.follower is not None:
         f = gap.follower
-        need = follower_distance_m(f, v_e, model)
         # ego rear - follower front - need >= 0, linear in t
-        lo, hi = _fit_interval(ego.rear_x_m - f.front_x_m - need, v_e - f.speed_mps, horizon_s)
+        lo, hi = _fit_interval(ego.rear_x_m - f.front_x_m - follower_need_m,
+                               v_e - f.speed_mps, horizon_s)
         low, high = max(low, lo), min(high, hi)
     if gap.leader is not None:
         lead = gap.leader
         rear = lead.front_x_m - lead.length_m * math.cos(lead.yaw_rad)
-        lo, hi = _fit_interval(rear - ego.front_x_m - leader_distance_m(lead, v_e, model),
-                               lead.speed_mps - v_e, horizon_s)
+        lo, hi = _fit_interval(rear - ego.front_x_m - leader_need_m, lead.speed_mps - v_e,
+                               horizon_s)
         low, high = max(low, lo), min(high, hi)
     return low if low <= high else math.inf
 
 
-def option_for(gap: Gap, ego: EgoBody, model: FitModel,
-               horizon_s: float = HORIZON_S) -> GapOption:
-    """A gap predicted, filtered and costed (stages 2-4 for one gap)."""
-    align = predict_gap(gap, ego, model, horizon_s)
+def predict_gap(gap: Gap, ego: EgoBody, model: FitModel,
+                horizon_s: float = HORIZON_S) -> float:
+    """The first time [s from now] within ``horizon_s`` at which ``gap`` fits the ego (stage
+    2; inf: never), everyone at constant speed."""
+    f_need, l_need = _needs(gap, ego, model)
+    return _alignment_s(gap, ego, f_need, l_need, horizon_s)
+
+
+def _needs(gap: Gap, ego: EgoBody, model: FitModel) -> tuple[float, float]:
+    """(:func:`follower_distance_m`, :func:`leader_distance_m`) of ``gap`` (NaN: open end)."""
+    return (follower_distance_m(gap.follower, ego.speed_mps, model)
+            if gap.follower is not None else math.nan,
+            leader_distance_m(gap.leader, ego.speed_mps, model)
+            if gap.leader is not None else math.nan)
+
+
+def _option(gap: Gap, ego: EgoBody, model: FitModel, follower_need_m: float,
+            leader_need_m: float, horizon_s: float) -> GapOption:
+    """Stages 2-4 for one gap, its required distances given."""
+    align = _alignment_s(gap, ego, follower_need_m, leader_need_m, horizon_s)
     matched = (gap.leader.speed_mps if gap.leader is not None
                else gap.follower.speed_mps if gap.follower is not None else ego.speed_mps)
     speed_change = matched - ego.speed_mps
     if not math.isfinite(align):
-        return GapOption(gap, align, math.nan, speed_change, math.inf, Rejection.NEVER_FITS)
+        return GapOption(gap, align, math.nan, speed_change, math.inf, Rejection.NEVER_FITS,
+                         follower_need_m, leader_need_m)
     imposed = 0.0
     if gap.follower is not None:
         f = gap.follower
@@ -266,36 +286,76 @@ def option_for(gap: Gap, ego: EgoBody, model: FitModel,
                                      model.entry_accel_mps2)
     if imposed > COMFORT_DECEL_MPS2 + 1e-9:
         return GapOption(gap, align, imposed, speed_change, math.inf,
-                         Rejection.FOLLOWER_BRAKING)
+                         Rejection.FOLLOWER_BRAKING, follower_need_m, leader_need_m)
     cost = align + BRAKING_WEIGHT_S * imposed + SPEED_WEIGHT_S * abs(speed_change)
-    return GapOption(gap, align, imposed, speed_change, cost, None)
+    return GapOption(gap, align, imposed, speed_change, cost, None, follower_need_m,
+                     leader_need_m)
+
+
+def option_for(gap: Gap, ego: EgoBody, model: FitModel,
+               horizon_s: float = HORIZON_S) -> GapOption:
+    """A gap predicted, filtered and costed (stages 2-4 for one gap)."""
+    return _option(gap, ego, model, *_needs(gap, ego, model), horizon_s)
+
+
+@dataclasses.dataclass(frozen=True)
+class _FitSamples:
+    """What :func:`follower_distances_m` computes over the change's sample times that depends
+    on the fit model alone (:func:`_fit_times`), each with the same operations as
+    :func:`follower_distance_m`."""
+
+    after_s: np.ndarray
+    entered: np.ndarray
+    """The samples from the entry on."""
+    accel_after_mps: np.ndarray
+    """a t: the ego's speed gain."""
+    accel_travel_m: np.ndarray
+    """a t^2 / 2: the ego's distance gain."""
+    response_drop_mps: np.ndarray
+    """The follower's braking once it responds (:func:`responding_speed_mps`)."""
+    step_s: np.ndarray
+    """The trapezoids' widths (:func:`travelled_m`)."""
+
+
+@functools.lru_cache(maxsize=8)
+def _fit_samples(model: FitModel) -> _FitSamples:
+    a = model.entry_accel_mps2
+    after, entry_s = _fit_times(model.change_s)
+    respond_after = entry_s + model.monitor.response_time
+    return _FitSamples(after, after >= entry_s - 1e-9, a * after, 0.5 * a * after ** 2,
+                       FOLLOWER_RESPONSE_DECEL_MPS2 * np.maximum(after - respond_after, 0.0),
+                       np.diff(after))
 
 
 def follower_distances_m(followers: list[Neighbour], ego_speed_mps: float,
                          model: FitModel) -> np.ndarray:
     """:func:`follower_distance_m` of every vehicle of ``followers`` at once [m]: followers
-    along axis 0, the change's sample times along axis 1."""
+    along axis 0, the change's sample times along axis 1 (the model's samples computed once,
+    :func:`_fit_samples`)."""
     if not followers:
         return np.zeros(0)
-    a = model.entry_accel_mps2
+    samples = _fit_samples(model)
     v_e = ego_speed_mps
     v_f = np.array([f.speed_mps for f in followers])
     b_min = np.array([follower_min_brake_mps2(f, model.monitor) for f in followers])
-    after, entry_s = _fit_times(model.change_s)
-    ego_speed = v_e + a * after
-    follower_speed = responding_speed_mps(np.repeat(v_f[:, np.newaxis], after.size, axis=1),
-                                          ego_speed, after,
-                                          entry_s + model.monitor.response_time)
-    closing_travel = (travelled_m(follower_speed, after)
-                      - (v_e * after + 0.5 * a * after ** 2))
-    rss = rss_safe_distance_m(follower_speed, ego_speed, model.monitor,
+    ego_speed = v_e + samples.accel_after_mps
+    free = v_f[:, np.newaxis]
+    # responding_speed_mps, broadcast over the followers
+    follower_speed = np.maximum(free - samples.response_drop_mps, np.minimum(free, ego_speed))
+    # travelled_m from the follower's samples, taken at the entered ones
+    steps = 0.5 * (follower_speed[:, 1:] + follower_speed[:, :-1]) * samples.step_s
+    travel = np.concatenate([np.zeros((len(followers), 1)), np.cumsum(steps, axis=1)], axis=1)
+    entered = samples.entered
+    closing_travel = (travel[:, entered]
+                      - (v_e * samples.after_s[entered] + samples.accel_travel_m[entered]))
+    rss = rss_safe_distance_m(follower_speed[:, entered], ego_speed[entered], model.monitor,
                               b_min[:, np.newaxis])
     need = np.maximum(rss, STANDSTILL_GAP_M) + closing_travel
-    entered = after >= entry_s - 1e-9
+    a = model.entry_accel_mps2
     closing = np.maximum(v_f - v_e, 0.0)
     comfortable = (STANDSTILL_GAP_M + v_f * RESPONSE_S
                    + closing * closing / (2.0 * (COMFORT_DECEL_MPS2 + a)))
-    return np.maximum(need[:, entered].max(axis=1), comfortable)
+    return np.maximum(need.max(axis=1), comfortable)
 
 
 def leader_distances_m(leaders: list[Neighbour], ego_speed_mps: float,
@@ -309,86 +369,20 @@ def leader_distances_m(leaders: list[Neighbour], ego_speed_mps: float,
                               np.full_like(v_l, STANDSTILL_GAP_M)])
 
 
-def _fit_intervals(offset_m: np.ndarray, rate_mps: np.ndarray,
-                   horizon_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_fit_interval` of every element at once: the lower and upper ends."""
-    still = rate_mps == 0.0
-    t0 = -offset_m / np.where(still, 1.0, rate_mps)  # where still: unused
-    rising = rate_mps > 0.0
-    ok = np.where(still, offset_m >= 0.0, np.where(rising, t0 <= horizon_s, t0 >= 0.0))
-    low = np.where(rising, np.maximum(t0, 0.0), 0.0)
-    high = np.where(rising | still, horizon_s, np.minimum(t0, horizon_s))
-    return np.where(ok, low, math.inf), np.where(ok, high, -math.inf)
-
-
 def options_for(candidates: list[Gap], ego: EgoBody, model: FitModel,
                 horizon_s: float = HORIZON_S) -> list[GapOption]:
-    """:func:`option_for` of every gap at once (stages 2-4 as numpy over the gaps and the
-    change's sample times): the same options, one array operation per stage instead of one
-    per gap."""
-    n = len(candidates)
-    if n == 0:
-        return []
-    v_e = ego.speed_mps
-    nan = np.full(n, math.nan)
-    has_f = np.array([g.follower is not None for g in candidates])
-    has_l = np.array([g.leader is not None for g in candidates])
+    """:func:`option_for` of every gap: the followers' and leaders' required distances at
+    once (numpy over the vehicles and the change's sample times), then each gap's few scalar
+    stages."""
     followers = [g.follower for g in candidates if g.follower is not None]
     leaders = [g.leader for g in candidates if g.leader is not None]
-    f_need, l_need = nan.copy(), nan.copy()
-    f_speed, f_front, l_speed = nan.copy(), nan.copy(), nan.copy()
-    offsets, rates, bounded = [], [], []
-    if followers:
-        f_need[has_f] = follower_distances_m(followers, v_e, model)
-        f_speed[has_f] = [f.speed_mps for f in followers]
-        f_front[has_f] = [f.front_x_m for f in followers]
-        # ego rear - follower front - need >= 0, linear in t
-        offsets.append(ego.rear_x_m - f_front[has_f] - f_need[has_f])
-        rates.append(v_e - f_speed[has_f])
-        bounded.append(np.flatnonzero(has_f))
-    if leaders:
-        l_need[has_l] = leader_distances_m(leaders, v_e, model)
-        l_speed[has_l] = [n.speed_mps for n in leaders]
-        rear = np.array([n.front_x_m - n.length_m * math.cos(n.yaw_rad) for n in leaders])
-        offsets.append(rear - ego.front_x_m - l_need[has_l])
-        rates.append(l_speed[has_l] - v_e)
-        bounded.append(np.flatnonzero(has_l))
-    low, high = np.zeros(n), np.full(n, horizon_s)
-    if offsets:  # the follower's and the leader's bounds in one operation
-        lo, hi = _fit_intervals(np.concatenate(offsets), np.concatenate(rates), horizon_s)
-        at = np.concatenate(bounded)
-        np.maximum.at(low, at, lo)
-        np.minimum.at(high, at, hi)
-    align = np.where(low <= high, low, math.inf)
-    fits = np.isfinite(align)
-    matched = np.where(has_l, l_speed, np.where(has_f, f_speed, v_e))
-    speed_change = matched - v_e
-    # the braking imposed on the follower at alignment (imposed_decel_mps2 as arrays)
-    imposed = np.zeros(n)
-    judged = fits & has_f
-    closing = f_speed - v_e
-    gap_then = ego.rear_x_m - f_front + (v_e - f_speed) * np.where(judged, align, 0.0)
-    room = gap_then - STANDSTILL_GAP_M - closing * RESPONSE_S
-    braking = np.maximum(closing * closing / (2.0 * np.where(room > 0.0, room, 1.0))
-                         - model.entry_accel_mps2, 0.0)
-    braking = np.where(room > 0.0, braking, math.inf)
-    imposed = np.where(judged & (closing > 0.0), braking, imposed)
-    imposed = np.where(fits, imposed, math.nan)
-    too_hard = fits & (imposed > COMFORT_DECEL_MPS2 + 1e-9)
-    cost = align + BRAKING_WEIGHT_S * imposed + SPEED_WEIGHT_S * np.abs(speed_change)
-    options = []
-    for i, gap in enumerate(candidates):
-        if not fits[i]:
-            rejection: Rejection | None = Rejection.NEVER_FITS
-        elif too_hard[i]:
-            rejection = Rejection.FOLLOWER_BRAKING
-        else:
-            rejection = None
-        options.append(GapOption(
-            gap, float(align[i]), float(imposed[i]), float(speed_change[i]),
-            math.inf if rejection is not None else float(cost[i]), rejection,
-            float(f_need[i]), float(l_need[i])))
-    return options
+    f_needs = iter(follower_distances_m(followers, ego.speed_mps, model).tolist()
+                   if followers else ())
+    l_needs = iter(leader_distances_m(leaders, ego.speed_mps, model).tolist()
+                   if leaders else ())
+    return [_option(g, ego, model, next(f_needs) if g.follower is not None else math.nan,
+                    next(l_needs) if g.leader is not None else math.nan, horizon_s)
+            for g in candidates]
 
 
 def choose(surroundings: Surroundings, ego: EgoBody, lane_width_m: float,
