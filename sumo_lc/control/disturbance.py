@@ -84,6 +84,9 @@ class DisturbanceObserver:
         self.dt_s = float(dt_s)
         self._gain = 1.0 / float(time_constant_s)
         self._bounds = np.array([MAX_LATERAL_DISTURBANCE_MPS2, MAX_YAW_DISTURBANCE_RADPS2])
+        # the nominal plant every prediction runs on (reset to the state predicted from)
+        self._model = VehiclePlant(vehicle, VehicleState.straight(0.0), dt_s=self.dt_s)
+        self._loads = (0.0, 0.0)
         self.reset()
 
     def reset(self) -> None:
@@ -102,14 +105,17 @@ class DisturbanceObserver:
         oldest first) on the nominal plant with ``disturbance`` (default the estimate) acting;
         ``state`` itself when there is none."""
         d_vy, d_r = self.estimate if disturbance is None else disturbance
-        model: VehiclePlant | None = None
+        model, moved = self._model, False
         for steering_rad, accel_mps2 in commands:
-            if model is None:
-                model = VehiclePlant(self.vehicle, state, dt_s=self.dt_s,
-                                     side_force_n=d_vy * self.vehicle.mass,
-                                     yaw_moment_nm=d_r * self.vehicle.yaw_inertia)
+            if not moved:
+                model.reset(state)
+                loads = (d_vy * self.vehicle.mass, d_r * self.vehicle.yaw_inertia)
+                if loads != self._loads:
+                    model.set_loads(*loads)
+                    self._loads = loads
+                moved = True
             model.step(steering_rad, accel_mps2)
-        return state if model is None else model.state
+        return model.state if moved else state
 
     def update(self, state: VehicleState, applied: tuple[float, float] | None) -> np.ndarray:
         """The estimate after the measurement ``state`` taken one period after the previous

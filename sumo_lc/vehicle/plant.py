@@ -46,13 +46,14 @@ actuator's force, not rotated with the front wheels). Slip angles are taken in e
 ``alpha = atan2(-v_lateral, max(v_longitudinal, min_slip_speed))`` (equal to
 ``delta - atan((vy + lf r) / vx)`` for small angles): finite at standstill, and zero there
 whatever the steering angle. Integration is classical RK4 on sub-steps of the control period,
-in plain Python floats (faster than numpy for eight scalars): one 0.02 s step (4 sub-steps)
-takes about 0.045 ms (the friction circle adds about 5 %).
+in plain Python floats (faster than numpy for eight scalars), the derivative a closure over
+the vehicle's constants (:func:`_derivative`; the plant's cost is in docs/results/cosim.md).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -154,6 +155,7 @@ class VehiclePlant:
             SLIDING_FRICTION_SHARE * p.friction * GRAVITY_MPS2,
         )
         self._front_share = p.cg_to_rear_axle / p.wheelbase_m
+        self._rhs = _derivative(self._c, self._side_accel, self._yaw_accel)
 
     @property
     def state(self) -> VehicleState:
@@ -189,26 +191,41 @@ class VehiclePlant:
         """Advance one control period with the commands held; return the new state."""
         ds, da = self._clip_commands(steering_cmd_rad, accel_cmd_mps2)
         h = self.dt_s / self.substeps
-        f = self._f
-        x = list(self._x)
+        rhs = self._rhs
+        vy, vx, psi, r, y, x, delta, acc = self._x
         if self._c[8] == 0.0:  # no steering lag: the angle follows the command, rate-limited
             step_max = self._c[10] * self.dt_s
-            x[6] += min(max(ds - x[6], -step_max), step_max)
+            delta += min(max(ds - delta, -step_max), step_max)
         if self._c[11] == 0.0:  # no acceleration lag
-            x[7] = da
+            acc = da
         half, sixth = 0.5 * h, h / 6.0
+        # classical RK4 entry by entry: x + h/6 (k1 + 2 k2 + 2 k3 + k4); the derivative does
+        # not depend on the position (Y, X), which is only integrated
         for _ in range(self.substeps):
-            k1 = f(x, ds, da)
-            k2 = f(_moved(x, half, k1), ds, da)
-            k3 = f(_moved(x, half, k2), ds, da)
-            k4 = f(_moved(x, h, k3), ds, da)
-            x = _rk4_sum(x, sixth, k1, k2, k3, k4)
-            if x[1] < 0.0:  # brakes hold the car; no reversing
-                x[1] = 0.0
+            a0, a1, a2, a3, a4, a5, a6, a7 = rhs(vy, vx, psi, r, delta, acc, ds, da)
+            b0, b1, b2, b3, b4, b5, b6, b7 = rhs(vy + half * a0, vx + half * a1,
+                                                 psi + half * a2, r + half * a3,
+                                                 delta + half * a6, acc + half * a7, ds, da)
+            c0, c1, c2, c3, c4, c5, c6, c7 = rhs(vy + half * b0, vx + half * b1,
+                                                 psi + half * b2, r + half * b3,
+                                                 delta + half * b6, acc + half * b7, ds, da)
+            d0, d1, d2, d3, d4, d5, d6, d7 = rhs(vy + h * c0, vx + h * c1, psi + h * c2,
+                                                 r + h * c3, delta + h * c6, acc + h * c7,
+                                                 ds, da)
+            vy += sixth * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+            vx += sixth * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+            psi += sixth * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+            r += sixth * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+            y += sixth * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+            x += sixth * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+            delta += sixth * (a6 + 2.0 * b6 + 2.0 * c6 + d6)
+            acc += sixth * (a7 + 2.0 * b7 + 2.0 * c7 + d7)
+            if vx < 0.0:  # brakes hold the car; no reversing
+                vx = 0.0
         limit = self._c[9]
-        x[6] = min(max(x[6], -limit), limit)
-        self._x = x
-        return VehicleState(*x)
+        delta = min(max(delta, -limit), limit)
+        self._x = [vy, vx, psi, r, y, x, delta, acc]
+        return VehicleState(vy, vx, psi, r, y, x, delta, acc)
 
     def _clip_commands(self, steering: float, accel: float) -> tuple[float, float]:
         p = self.params
@@ -247,41 +264,66 @@ class VehiclePlant:
         return _fiala(alpha_f, cf, muf * derate), _fiala(alpha_r, cr, mur * derate)
 
     def _f(self, x: list[float], steer_cmd: float, accel_cmd: float) -> list[float]:
-        """d/dt of the state (the module docstring's equations; :meth:`_forces` inlined,
-        the same operations in the same order)."""
-        m, iz, lf, lr, cf, cr, muf, mur, tau_s, _, rate_max, tau_a, floor = self._c[:13]
-        vy, vx, psi, r, _, _, delta, acc = x
-        tyre_accel, derate = self._tyre_accel(acc)
+        """d/dt of the state (the module docstring's equations)."""
+        return list(self._rhs(x[0], x[1], x[2], x[3], x[6], x[7], steer_cmd, accel_cmd))
+
+    def set_loads(self, side_force_n: float, yaw_moment_nm: float) -> None:
+        """Change the constant external loads on the body (see the constructor)."""
+        self._side_accel = float(side_force_n) / self.params.mass
+        self._yaw_accel = float(yaw_moment_nm) / self.params.yaw_inertia
+        self._rhs = _derivative(self._c, self._side_accel, self._yaw_accel)
+
+
+def _derivative(c: tuple[float, ...], side_accel: float,
+                yaw_accel: float) -> Callable[..., tuple[float, ...]]:
+    """d/dt of [vy, vx, psi, r, Y, X, delta, a] as a function of (vy, vx, psi, r, delta, a,
+    steering command, acceleration command), the vehicle's constants ``c`` and the external
+    loads bound once (the module docstring's equations; :meth:`VehiclePlant._forces`,
+    :meth:`VehiclePlant._tyre_accel` and :func:`_fiala` inlined, the same operations in the
+    same order)."""
+    m, iz, lf, lr, cf, cr, muf, mur, tau_s, _, rate_max, tau_a, floor = c[:13]
+    grip, inv_grip2, brake, sliding = c[13], c[14], c[15], c[16]
+    locks = brake >= grip  # no ABS: braking beyond the grip locks the wheels
+    cf2, cf3, cr2, cr3 = cf * cf, cf**3, cr * cr, cr**3
+    cos, sin, atan2, tan, sqrt, copysign = (math.cos, math.sin, math.atan2, math.tan,
+                                            math.sqrt, math.copysign)
+
+    def rhs(vy: float, vx: float, psi: float, r: float, delta: float, acc: float,
+            steer_cmd: float, accel_cmd: float) -> tuple[float, ...]:
+        if acc > grip:
+            tyre_accel, derate = grip, 0.0
+        elif acc < -brake and locks:
+            tyre_accel, derate = -sliding, 0.0
+        else:
+            tyre_accel = -brake if acc < -brake else acc
+            u2 = tyre_accel * tyre_accel * inv_grip2
+            derate = sqrt(1.0 - u2) if u2 < 1.0 else 0.0
         vyf = vy + lf * r
-        cd, sd = math.cos(delta), math.sin(delta)
-        alpha_f = math.atan2(vx * sd - vyf * cd, max(vx * cd + vyf * sd, floor))
-        alpha_r = math.atan2(lr * r - vy, max(vx, floor))
-        fyf, fyr = _fiala(alpha_f, cf, muf * derate), _fiala(alpha_r, cr, mur * derate)
+        cd, sd = cos(delta), sin(delta)
+        z = tan(atan2(vx * sd - vyf * cd, max(vx * cd + vyf * sd, floor)))
+        limit = muf * derate
+        if abs(z) >= 3.0 * limit / cf:
+            fyf = copysign(limit, z)
+        else:
+            fyf = cf * z - cf2 * abs(z) * z / (3.0 * limit) + cf3 * z**3 / (27.0 * limit * limit)
+        z = tan(atan2(lr * r - vy, max(vx, floor)))
+        limit = mur * derate
+        if abs(z) >= 3.0 * limit / cr:
+            fyr = copysign(limit, z)
+        else:
+            fyr = cr * z - cr2 * abs(z) * z / (3.0 * limit) + cr3 * z**3 / (27.0 * limit * limit)
         dvx = tyre_accel - fyf * sd / m + vy * r
         if vx <= 0.0 and dvx < 0.0:
             dvx = 0.0
-        dvy = (fyf * cd + fyr) / m - vx * r + self._side_accel
-        dr = (lf * fyf * cd - lr * fyr) / iz + self._yaw_accel
-        cp, sp = math.cos(psi), math.sin(psi)
+        dvy = (fyf * cd + fyr) / m - vx * r + side_accel
+        dr = (lf * fyf * cd - lr * fyr) / iz + yaw_accel
+        cp, sp = cos(psi), sin(psi)
         ddelta = (steer_cmd - delta) / tau_s if tau_s > 0.0 else 0.0
         ddelta = min(max(ddelta, -rate_max), rate_max)
         dacc = (accel_cmd - acc) / tau_a if tau_a > 0.0 else 0.0
-        return [dvy, dvx, r, dr, vx * sp + vy * cp, vx * cp - vy * sp, ddelta, dacc]
+        return dvy, dvx, r, dr, vx * sp + vy * cp, vx * cp - vy * sp, ddelta, dacc
 
-
-def _moved(x: list[float], h: float, k: list[float]) -> list[float]:
-    """x + h k of the eight state entries (one RK4 stage's point)."""
-    x0, x1, x2, x3, x4, x5, x6, x7 = x
-    k0, k1, k2, k3, k4, k5, k6, k7 = k
-    return [x0 + h * k0, x1 + h * k1, x2 + h * k2, x3 + h * k3, x4 + h * k4, x5 + h * k5,
-            x6 + h * k6, x7 + h * k7]
-
-
-def _rk4_sum(x: list[float], sixth: float, a: list[float], b: list[float], c: list[float],
-             d: list[float]) -> list[float]:
-    """x + h/6 (a + 2 b + 2 c + d) entry by entry (``sixth`` = h/6): the RK4 update."""
-    return [xi + sixth * (ai + 2.0 * bi + 2.0 * ci + di)
-            for xi, ai, bi, ci, di in zip(x, a, b, c, d)]  # noqa: B905 (eight entries each)
+    return rhs
 
 
 def _fiala(alpha: float, c: float, limit: float) -> float:
