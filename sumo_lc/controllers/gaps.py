@@ -304,17 +304,18 @@ class _FitSamples:
     on the fit model alone (:func:`_fit_times`), each with the same operations as
     :func:`follower_distance_m`."""
 
-    after_s: np.ndarray
-    entered: np.ndarray
-    """The samples from the entry on."""
+    first_entered: int
+    """Index of the first sample from the entry on (the entered samples are a suffix)."""
     accel_after_mps: np.ndarray
     """a t: the ego's speed gain."""
-    accel_travel_m: np.ndarray
-    """a t^2 / 2: the ego's distance gain."""
     response_drop_mps: np.ndarray
     """The follower's braking once it responds (:func:`responding_speed_mps`)."""
     step_s: np.ndarray
     """The trapezoids' widths (:func:`travelled_m`)."""
+    entered_after_s: np.ndarray
+    """The entered samples' times."""
+    entered_accel_travel_m: np.ndarray
+    """a t^2 / 2 at the entered samples: the ego's distance gain."""
 
 
 @functools.lru_cache(maxsize=8)
@@ -322,9 +323,10 @@ def _fit_samples(model: FitModel) -> _FitSamples:
     a = model.entry_accel_mps2
     after, entry_s = _fit_times(model.change_s)
     respond_after = entry_s + model.monitor.response_time
-    return _FitSamples(after, after >= entry_s - 1e-9, a * after, 0.5 * a * after ** 2,
+    first = int(np.argmax(after >= entry_s - 1e-9))
+    return _FitSamples(first, a * after,
                        FOLLOWER_RESPONSE_DECEL_MPS2 * np.maximum(after - respond_after, 0.0),
-                       np.diff(after))
+                       np.diff(after), after[first:], (0.5 * a * after ** 2)[first:])
 
 
 def follower_distances_m(followers: list[Neighbour], ego_speed_mps: float,
@@ -342,13 +344,14 @@ def follower_distances_m(followers: list[Neighbour], ego_speed_mps: float,
     free = v_f[:, np.newaxis]
     # responding_speed_mps, broadcast over the followers
     follower_speed = np.maximum(free - samples.response_drop_mps, np.minimum(free, ego_speed))
-    # travelled_m from the follower's samples, taken at the entered ones
-    steps = 0.5 * (follower_speed[:, 1:] + follower_speed[:, :-1]) * samples.step_s
-    travel = np.concatenate([np.zeros((len(followers), 1)), np.cumsum(steps, axis=1)], axis=1)
-    entered = samples.entered
-    closing_travel = (travel[:, entered]
-                      - (v_e * samples.after_s[entered] + samples.accel_travel_m[entered]))
-    rss = rss_safe_distance_m(follower_speed[:, entered], ego_speed[entered], model.monitor,
+    # travelled_m from the first sample, at the entered ones
+    first = samples.first_entered
+    travel = np.cumsum(0.5 * (follower_speed[:, 1:] + follower_speed[:, :-1]) * samples.step_s,
+                       axis=1)
+    travel = (travel[:, first - 1:] if first > 0
+              else np.concatenate([np.zeros((len(followers), 1)), travel], axis=1))
+    closing_travel = travel - (v_e * samples.entered_after_s + samples.entered_accel_travel_m)
+    rss = rss_safe_distance_m(follower_speed[:, first:], ego_speed[first:], model.monitor,
                               b_min[:, np.newaxis])
     need = np.maximum(rss, STANDSTILL_GAP_M) + closing_travel
     a = model.entry_accel_mps2
@@ -371,15 +374,13 @@ def leader_distances_m(leaders: list[Neighbour], ego_speed_mps: float,
 
 def options_for(candidates: list[Gap], ego: EgoBody, model: FitModel,
                 horizon_s: float = HORIZON_S) -> list[GapOption]:
-    """:func:`option_for` of every gap: the followers' and leaders' required distances at
-    once (numpy over the vehicles and the change's sample times), then each gap's few scalar
-    stages."""
+    """:func:`option_for` of every gap: the followers' required distances at once (numpy over
+    the followers and the change's sample times), then each gap's few scalar stages."""
     followers = [g.follower for g in candidates if g.follower is not None]
     leaders = [g.leader for g in candidates if g.leader is not None]
     f_needs = iter(follower_distances_m(followers, ego.speed_mps, model).tolist()
                    if followers else ())
-    l_needs = iter(leader_distances_m(leaders, ego.speed_mps, model).tolist()
-                   if leaders else ())
+    l_needs = (leader_distance_m(n, ego.speed_mps, model) for n in leaders)
     return [_option(g, ego, model, next(f_needs) if g.follower is not None else math.nan,
                     next(l_needs) if g.leader is not None else math.nan, horizon_s)
             for g in candidates]
