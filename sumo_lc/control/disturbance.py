@@ -38,7 +38,6 @@ import math
 from collections.abc import Iterable
 
 import casadi as ca
-import numpy as np
 
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
 from sumo_lc.vehicle.plant import VehiclePlant
@@ -83,7 +82,6 @@ class DisturbanceObserver:
         self.vehicle = vehicle
         self.dt_s = float(dt_s)
         self._gain = 1.0 / float(time_constant_s)
-        self._bounds = np.array([MAX_LATERAL_DISTURBANCE_MPS2, MAX_YAW_DISTURBANCE_RADPS2])
         # the nominal plant every prediction runs on (reset to the state predicted from)
         self._model = VehiclePlant(vehicle, VehicleState.straight(0.0), dt_s=self.dt_s)
         self._loads = (0.0, 0.0)
@@ -91,20 +89,20 @@ class DisturbanceObserver:
 
     def reset(self) -> None:
         """Forget the previous measurement; d = 0."""
-        self._d = np.zeros(DISTURBANCE_SIZE)
+        self._d = (0.0, 0.0)
         self._previous: VehicleState | None = None
 
     @property
     def estimate(self) -> tuple[float, float]:
         """The current estimate (d_vy [m/s^2], d_r [rad/s^2])."""
-        return float(self._d[0]), float(self._d[1])
+        return self._d
 
     def predict(self, state: VehicleState, commands: Iterable[tuple[float, float]],
                 disturbance: tuple[float, float] | None = None) -> VehicleState:
         """``state`` advanced one period per command (steering [rad], acceleration [m/s^2];
         oldest first) on the nominal plant with ``disturbance`` (default the estimate) acting;
         ``state`` itself when there is none."""
-        d_vy, d_r = self.estimate if disturbance is None else disturbance
+        d_vy, d_r = self._d if disturbance is None else disturbance
         model, moved = self._model, False
         for steering_rad, accel_mps2 in commands:
             if not moved:
@@ -117,21 +115,27 @@ class DisturbanceObserver:
             model.step(steering_rad, accel_mps2)
         return model.state if moved else state
 
-    def update(self, state: VehicleState, applied: tuple[float, float] | None) -> np.ndarray:
+    def update(self, state: VehicleState,
+               applied: tuple[float, float] | None) -> tuple[float, float]:
         """The estimate after the measurement ``state`` taken one period after the previous
         one, ``applied`` (steering [rad], acceleration [m/s^2]) the command held in between
         (None: none was, e.g. the first step). A non-finite state keeps the estimate and is
         not remembered."""
-        if not all(map(math.isfinite, state.to_array().tolist())):
-            return self._d.copy()
+        if not all(map(math.isfinite, state.as_tuple())):
+            return self._d
         if self._previous is not None and applied is not None:
             predicted = self.predict(self._previous, (applied,))
-            error = np.array([state.vy_mps - predicted.vy_mps,
-                              state.yaw_rate_radps - predicted.yaw_rate_radps])
-            if np.all(np.isfinite(error)):
-                self._d = np.clip(self._d + self._gain * error, -self._bounds, self._bounds)
+            error_vy = state.vy_mps - predicted.vy_mps
+            error_r = state.yaw_rate_radps - predicted.yaw_rate_radps
+            if math.isfinite(error_vy) and math.isfinite(error_r):
+                gain = self._gain
+                self._d = (
+                    min(max(self._d[0] + gain * error_vy, -MAX_LATERAL_DISTURBANCE_MPS2),
+                        MAX_LATERAL_DISTURBANCE_MPS2),
+                    min(max(self._d[1] + gain * error_r, -MAX_YAW_DISTURBANCE_RADPS2),
+                        MAX_YAW_DISTURBANCE_RADPS2))
         self._previous = state
-        return self._d.copy()
+        return self._d
 
 
 def steady_side_force_response(cornering_stiffness_front: float,

@@ -748,8 +748,7 @@ class MpcController:
               state.x_m, state.steering_rad, state.accel_mps2)[: self._n_plain]
         if self._observer is not None:
             if disturbance is None:
-                d_vy, d_r = self._observer.update(state, applied).tolist()
-                disturbance = (d_vy, d_r)
+                disturbance = self._observer.update(state, applied)
             self._disturbance = disturbance
             x0 = (*x0, *disturbance)
         n_u = self._n_u

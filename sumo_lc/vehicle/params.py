@@ -200,18 +200,13 @@ class VehicleState:
 
     def to_array(self) -> np.ndarray:
         """[vy, vx, psi, r, Y, X, delta, a] (the paper's order, then the actuators)."""
-        return np.array(
-            [
-                self.vy_mps,
-                self.vx_mps,
-                self.yaw_rad,
-                self.yaw_rate_radps,
-                self.y_m,
-                self.x_m,
-                self.steering_rad,
-                self.accel_mps2,
-            ]
-        )
+        return np.array(self.as_tuple())
+
+    def as_tuple(self) -> tuple[float, float, float, float, float, float, float, float]:
+        """(vy, vx, psi, r, Y, X, delta, a) as Python floats (:meth:`to_array`'s order)."""
+        return (float(self.vy_mps), float(self.vx_mps), float(self.yaw_rad),
+                float(self.yaw_rate_radps), float(self.y_m), float(self.x_m),
+                float(self.steering_rad), float(self.accel_mps2))
 
     @classmethod
     def from_array(cls, values: np.ndarray) -> VehicleState:

@@ -133,7 +133,7 @@ class VehiclePlant:
         self._yaw_accel = float(yaw_moment_nm) / params.yaw_inertia
         self.dt_s = float(dt_s)
         self.substeps = int(substeps)
-        self._x = [float(v) for v in state.to_array()]
+        self._x = list(state.as_tuple())
         p = params
         self._c = (
             p.mass,
@@ -164,7 +164,7 @@ class VehiclePlant:
 
     def reset(self, state: VehicleState) -> None:
         """Put the vehicle in ``state``."""
-        self._x = [float(v) for v in state.to_array()]
+        self._x = list(state.as_tuple())
 
     def derivative(self, steering_cmd_rad: float, accel_cmd_mps2: float) -> np.ndarray:
         """d/dt of [vy, vx, psi, r, Y, X, delta, a] at the current state (for tests, logs)."""
