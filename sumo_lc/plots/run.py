@@ -8,6 +8,8 @@ time panel spans the whole run and shades the lane-change phase; labels and unit
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -30,6 +32,7 @@ from sumo_lc.kpi.run import (
     road_lateral_accel,
 )
 from sumo_lc.planning.planner import Plan
+from sumo_lc.plots.parallel import draw_all
 from sumo_lc.plots.planning import plot_plan
 
 TTC_CEILING_S = 10.0
@@ -282,17 +285,20 @@ def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5) 
 
 def write_run_figures(folder: Path | str, scenario: Scenario, kpis: RunKpis,
                       timeseries: pd.DataFrame, plan: object | None) -> list[Path]:
-    """``run.png`` (and ``plan.png`` for a Bezier plan) of a run folder."""
+    """``run.png`` (and ``plan.png`` for a Bezier plan) of a run folder, drawn at the same
+    time (:func:`~sumo_lc.plots.parallel.draw_all`)."""
     folder = Path(folder)
     title = f"{scenario.name} ({kpis.controller}, seed {kpis.seed}): {kpis.outcome}"
     if (kpis.origin_lane, kpis.target_lane) != (0, 1):  # Y is towards the target lane
         side = "left" if kpis.target_lane > kpis.origin_lane else "right"
         title += f", lane {kpis.origin_lane} -> {kpis.target_lane} ({side})"
-    written = [plot_run(timeseries, folder / "run.png", title=title,
-                        lane_width_m=scenario.road.lane_width)]
+    figures: list[tuple[Path, Callable[[], object]]] = [(
+        folder / "run.png",
+        functools.partial(plot_run, timeseries, folder / "run.png", title=title,
+                          lane_width_m=scenario.road.lane_width))]
     if isinstance(plan, Plan):
-        written.append(plot_plan(plan, folder / "plan.png",
-                                 leader_length_m=scenario.leader.length,
-                                 leader_width_m=scenario.leader.width,
-                                 title=f"{scenario.name}: plan at the trigger"))
-    return written
+        figures.append((folder / "plan.png", functools.partial(
+            plot_plan, plan, folder / "plan.png", leader_length_m=scenario.leader.length,
+            leader_width_m=scenario.leader.width,
+            title=f"{scenario.name}: plan at the trigger")))
+    return draw_all(figures)
