@@ -13,6 +13,7 @@ import numpy as np
 from sumo_lc.planning.trajectory import COLUMNS, Trajectory
 
 _KEEP_LANE_TAU = np.linspace(0.0, 1.0, 11)  # [s] covers the MPC's 0.4 s horizon
+_KEEP_LANE_STEP = np.diff(_KEEP_LANE_TAU)
 
 
 def keep_lane_reference(time_s: float, x_m: float, speed_mps: float, accel_mps2: float,
@@ -24,15 +25,15 @@ def keep_lane_reference(time_s: float, x_m: float, speed_mps: float, accel_mps2:
     linear in time (until clipped to [0, ``speed_limit_mps``]), which the MPC's linear
     interpolation follows exactly. Covers one second from ``time_s``.
     """
-    tau = _KEEP_LANE_TAU
+    tau, step = _KEEP_LANE_TAU, _KEEP_LANE_STEP
     rows = np.zeros((len(COLUMNS), tau.size))
-    speed = np.clip(speed_mps + accel_mps2 * tau, 0.0, speed_limit_mps)
-    rows[0] = time_s + tau
+    speed = rows[5]
+    np.minimum(np.maximum(speed_mps + accel_mps2 * tau, 0.0), speed_limit_mps, out=speed)
+    np.add(time_s, tau, out=rows[0])
     rows[1, 0] = x_m
-    rows[1, 1:] = x_m + np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(tau))
+    rows[1, 1:] = x_m + np.cumsum(0.5 * (speed[1:] + speed[:-1]) * step)
     rows[2] = lane_y_m
-    rows[5] = speed
-    rows[6, :-1] = np.diff(speed) / np.diff(tau)
+    np.divide(speed[1:] - speed[:-1], step, out=rows[6, :-1])
     rows[6, -1] = rows[6, -2]
     return Trajectory.from_rows(rows, level=True)  # heading row: zeros
 

@@ -82,10 +82,26 @@ class Trajectory:
         on in a straight line, so a controller's horizon past the plan's end stays meaningful.
         Called every control period, so all columns are interpolated in one go.
         """
+        if type(time_s) is float and self.time_s.size > 1 and time_s <= self.time_s[-1]:
+            return Trajectory.from_rows(self._interpolate_once(time_s))
         t = np.atleast_1d(np.asarray(time_s, dtype=float))
         values = self._interpolate(t, None)
         values[0] = t
         return Trajectory.from_rows(values)
+
+    def _interpolate_once(self, t: float) -> np.ndarray:
+        """:meth:`at` one time within the samples, as an (8, 1) array: the same operations
+        as :meth:`_interpolate` on the one sample, without its array bookkeeping (called
+        every control period)."""
+        times = self.time_s
+        hi = min(max(int(times.searchsorted(t, side="right")), 1), times.size - 1)
+        lo = hi - 1
+        w = (t - times[lo]) / (times[hi] - times[lo])
+        w = max(min(w, 1.0), 0.0)
+        table = self._table
+        values = (table[:, lo] * (1.0 - w) + table[:, hi] * w)[:, np.newaxis]
+        values[0] = t
+        return values
 
     def columns_at(self, time_s: np.ndarray | float, columns: Sequence[str]) -> np.ndarray:
         """The rows ``columns`` (names of :data:`COLUMNS`) of ``at(time_s)``, as one
