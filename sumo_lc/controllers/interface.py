@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 from typing import TYPE_CHECKING, ClassVar, Protocol, runtime_checkable
 
@@ -81,12 +82,12 @@ class EgoBody:
     width_m: float
     cg_to_front_m: float
 
-    @property
+    @functools.cached_property
     def front_x_m(self) -> float:
-        """Road x of the front bumper's centre [m]."""
+        """Road x of the front bumper's centre [m] (computed once: asked many times a step)."""
         return self.x_m + self.cg_to_front_m * math.cos(self.yaw_rad)
 
-    @property
+    @functools.cached_property
     def rear_x_m(self) -> float:
         """Road x of the rear bumper's centre [m]."""
         return self.x_m - (self.length_m - self.cg_to_front_m) * math.cos(self.yaw_rad)
