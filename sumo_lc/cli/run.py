@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import gc
+import contextlib
 import os
 import sys
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 from datetime import datetime
 from pathlib import Path
 
+from sumo_lc.cli.figure_worker import FigureWorker
 from sumo_lc.cli.folders import prepare_out_folder
 from sumo_lc.config.scenario import Scenario, load_scenario, parse_assignment
 from sumo_lc.controllers.registry import ControllerRef, resolve
@@ -107,19 +107,18 @@ def cmd_run(args: argparse.Namespace) -> int:
                 path.unlink(missing_ok=True)
         marker.write_text("sumo-lc run has not finished writing this folder (or failed to)\n",
                           encoding="utf-8")
-        result = run_scenario(scenario, controller=controller, out_dir=out, gui=args.gui)
-        print(f"{scenario.name} / {controller} / seed {scenario.simulation.seed}")
-        _print_kpi_summary(result.kpi_row())
-        print(f"run written to {out}/ (timeseries.csv, kpis.csv, scenario.toml, "
-              "replay.sumocfg)", flush=True)
-        if not args.no_figures:
-            with _heap_frozen():
-                # matplotlib only now, after the numbers are written and printed
-                from sumo_lc.plots.run import write_run_figures
-
-                figures = write_run_figures(out, scenario, result.kpis, result.timeseries,
-                                            result.plan)
-            print(f"figures: {', '.join(f.name for f in figures)}")
+        with contextlib.ExitStack() as stack:
+            # matplotlib is imported by the figure worker while the run runs
+            worker = None if args.no_figures else stack.enter_context(FigureWorker())
+            result = run_scenario(scenario, controller=controller, out_dir=out, gui=args.gui)
+            print(f"{scenario.name} / {controller} / seed {scenario.simulation.seed}")
+            _print_kpi_summary(result.kpi_row())
+            print(f"run written to {out}/ (timeseries.csv, kpis.csv, scenario.toml, "
+                  "replay.sumocfg)", flush=True)
+            if worker is not None:
+                figures = worker.draw(Path(out), scenario, result.kpis, result.timeseries,
+                                      result.plan)
+                print(f"figures: {', '.join(f.name for f in figures)}")
         marker.unlink()
     except OSError as err:  # a full disk, a folder removed under us
         raise RunFolderError(
@@ -134,20 +133,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     if code:
         print(f"sumo-lc: {result.kpis.outcome}: {result.kpis.outcome_detail}", file=sys.stderr)
     return code
-
-
-@contextmanager
-def _heap_frozen() -> Iterator[None]:
-    """Leave the objects alive now (the run's: its tables, SUMO's and CasADi's wrappers) out
-    of the garbage collector's passes while the block runs: matplotlib makes tens of
-    thousands of small objects for the figures, which set off a full pass over the run's
-    heap (about 140,000 objects after case 1: 0.2 s and more of a loaded machine's wall
-    time); :func:`gc.freeze`, undone after the block."""
-    gc.freeze()
-    try:
-        yield
-    finally:
-        gc.unfreeze()
 
 
 def _folder_word(controller: ControllerRef) -> str:

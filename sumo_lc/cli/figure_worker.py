@@ -1,0 +1,141 @@
+"""The process that draws ``sumo-lc run``'s figures, forked before the run.
+
+Importing matplotlib takes a third of a second and drawing the figures half a second more,
+all after the run's numbers. The worker is forked before the run starts and imports
+matplotlib (:mod:`sumo_lc.plots.run`) on another core while SUMO runs; once the numbers are
+written, the run's scenario, KPIs, time series and plan reach it through a pipe (pickled,
+a few milliseconds) and it draws them (:func:`~sumo_lc.plots.run.write_run_figures`,
+which draws the two figures at once), so the user waits only for the drawing.
+
+The worker ignores SIGINT (the parent's Ctrl-C ends the run; the worker ends with it: it
+sees the pipe close and leaves), dies of SIGTERM without a word (the parent says it), writes
+nothing to stdout, and leaves with ``os._exit``
+(no exit handler or buffered output of the parent's runs twice). Where ``os.fork`` does not
+exist the figures are drawn in this process, after the numbers.
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import pickle
+import signal
+import sys
+import traceback
+from pathlib import Path
+
+import pandas as pd
+
+from sumo_lc.config.scenario import Scenario
+from sumo_lc.kpi.run import RunKpis
+
+
+class FigureWorkerError(RuntimeError):
+    """The worker failed to draw the figures (its traceback went to stderr)."""
+
+
+class FigureWorker:
+    """Draws a run's figures in a process forked now; :meth:`draw` hands it the run,
+    :meth:`close` (or leaving the ``with`` block) ends it if it was never handed one. An
+    :class:`OSError` of the drawing (a full disk) is raised again in this process."""
+
+    def __init__(self) -> None:
+        self._pid: int | None = None
+        if not hasattr(os, "fork"):
+            return
+        job_read, self._job = os.pipe()
+        self._result, result_write = os.pipe()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:  # the worker
+            os.close(self._job)
+            os.close(self._result)
+            _serve(job_read, result_write)
+        os.close(job_read)
+        os.close(result_write)
+        self._pid = pid
+
+    def __enter__(self) -> FigureWorker:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def draw(self, folder: Path, scenario: Scenario, kpis: RunKpis, timeseries: pd.DataFrame,
+             plan: object | None) -> list[Path]:
+        """The run's figures in ``folder`` (drawn by the worker, or here without one); their
+        paths."""
+        job = (folder, scenario, kpis, timeseries, plan)
+        if self._pid is None:
+            return _draw(*job)
+        try:
+            with os.fdopen(self._job, "wb", buffering=0) as pipe:
+                pickle.dump(job, pipe, protocol=pickle.HIGHEST_PROTOCOL)
+        except BrokenPipeError:
+            pass  # the worker is gone: its exit code says so
+        self._job = -1
+        with os.fdopen(self._result, "rb") as pipe:
+            answer = pipe.read()
+        self._result = -1
+        failed = self._wait()
+        if failed or not answer:
+            raise FigureWorkerError("drawing the figures failed (the error is printed above)")
+        drawn = pickle.loads(answer)
+        if isinstance(drawn, OSError):  # a full disk...: the run folder's own error
+            raise drawn
+        return list(drawn)
+
+    def close(self) -> None:
+        """End the worker without drawing (a run that failed or was interrupted)."""
+        for fd in (self._job, self._result):
+            if fd >= 0:
+                os.close(fd)
+        self._job = self._result = -1
+        if self._pid is not None:
+            self._wait()
+
+    def _wait(self) -> bool:
+        """Wait for the worker to end; whether it failed."""
+        pid, self._pid = self._pid, None
+        return pid is not None and os.waitpid(pid, 0)[1] != 0
+
+
+def _draw(folder: Path, scenario: Scenario, kpis: RunKpis, timeseries: pd.DataFrame,
+          plan: object | None) -> list[Path]:
+    """The figures, with the objects alive now (the run's tables, what the process imported)
+    left out of the garbage collector's passes (:func:`gc.freeze`): matplotlib makes tens of
+    thousands of small objects, which would set off full passes over them."""
+    # matplotlib only here: the worker imports it while the run runs
+    from sumo_lc.plots.run import write_run_figures
+
+    gc.freeze()
+    try:
+        return write_run_figures(folder, scenario, kpis, timeseries, plan)
+    finally:
+        gc.unfreeze()
+
+
+def _serve(job_read: int, result_write: int) -> None:
+    """The worker's life: import matplotlib, wait for the run, draw it, leave."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent's Ctrl-C closes the pipe
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's one-line handler
+    code = 0
+    try:
+        import sumo_lc.plots.run  # noqa: F401 (the import is the point: before the job)
+
+        with os.fdopen(job_read, "rb") as pipe:
+            job = pipe.read()
+        if job:  # nothing: the run failed or was interrupted
+            try:
+                drawn: list[Path] | OSError = _draw(*pickle.loads(job))
+            except OSError as err:  # the parent reports it as it reports its own
+                drawn = err
+            with os.fdopen(result_write, "wb", buffering=0) as pipe:
+                pickle.dump(drawn, pipe)
+    except BaseException:  # reported by the parent, from the exit code
+        traceback.print_exc()
+        code = 1
+    finally:
+        sys.stderr.flush()
+        os._exit(code)
