@@ -1,7 +1,6 @@
 """``sumo-lc run`` through the installed console script: SIGTERM ends it with one line and
 exit 143 (its folder marked incomplete), Ctrl-C with 130 and its figure worker with it; a run
-into an existing run folder leaves nothing of
-the last run (its stills included)."""
+into an existing run folder leaves nothing of the last run (its stills included)."""
 
 from __future__ import annotations
 
