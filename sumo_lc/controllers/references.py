@@ -12,8 +12,8 @@ import numpy as np
 
 from sumo_lc.planning.trajectory import COLUMNS, Trajectory
 
-_KEEP_LANE_TAU = np.linspace(0.0, 1.0, 11)  # [s] covers the MPC's 0.4 s horizon
-_KEEP_LANE_STEP = np.diff(_KEEP_LANE_TAU)
+_KEEP_LANE_TAU = tuple(np.linspace(0.0, 1.0, 11).tolist())  # [s]: the MPC's 0.4 s horizon
+_KEEP_LANE_STEP = tuple(np.diff(_KEEP_LANE_TAU).tolist())
 
 
 def keep_lane_reference(time_s: float, x_m: float, speed_mps: float, accel_mps2: float,
@@ -21,20 +21,24 @@ def keep_lane_reference(time_s: float, x_m: float, speed_mps: float, accel_mps2:
     """Straight along a lane's centre (road frame y = ``lane_y_m``: 0 the ego lane, W the
     target lane), speed changing at ``accel``.
 
-    Built every step while the ego keeps its lane, so straight into a row array: speed is
-    linear in time (until clipped to [0, ``speed_limit_mps``]), which the MPC's linear
-    interpolation follows exactly. Covers one second from ``time_s``.
+    Built every step while the ego keeps its lane, so straight into a row array from plain
+    floats (eleven samples: fewer operations than numpy's): speed is linear in time (until
+    clipped to [0, ``speed_limit_mps``]), which the MPC's linear interpolation follows
+    exactly; x is the trapezoidal integral of the speed, a_x its slope. Covers one second
+    from ``time_s``.
     """
-    tau, step = _KEEP_LANE_TAU, _KEEP_LANE_STEP
-    rows = np.zeros((len(COLUMNS), tau.size))
-    speed = rows[5]
-    np.minimum(np.maximum(speed_mps + accel_mps2 * tau, 0.0), speed_limit_mps, out=speed)
-    np.add(time_s, tau, out=rows[0])
-    rows[1, 0] = x_m
-    rows[1, 1:] = x_m + np.cumsum(0.5 * (speed[1:] + speed[:-1]) * step)
-    rows[2] = lane_y_m
-    np.divide(speed[1:] - speed[:-1], step, out=rows[6, :-1])
-    rows[6, -1] = rows[6, -2]
+    speed = [min(max(speed_mps + accel_mps2 * tau, 0.0), speed_limit_mps)
+             for tau in _KEEP_LANE_TAU]
+    travelled, x = 0.0, [x_m]
+    for k, step in enumerate(_KEEP_LANE_STEP):
+        travelled += 0.5 * (speed[k + 1] + speed[k]) * step
+        x.append(x_m + travelled)
+    accel = [(speed[k + 1] - speed[k]) / step for k, step in enumerate(_KEEP_LANE_STEP)]
+    zeros = [0.0] * len(_KEEP_LANE_TAU)
+    columns = {"time_s": [time_s + tau for tau in _KEEP_LANE_TAU], "x_m": x,
+               "y_m": [lane_y_m] * len(_KEEP_LANE_TAU), "speed_mps": speed,
+               "ax_mps2": [*accel, accel[-1]]}
+    rows = np.array([columns.get(name, zeros) for name in COLUMNS])
     return Trajectory.from_rows(rows, level=True)  # heading row: zeros
 
 
