@@ -92,8 +92,9 @@ class Gap:
     follower: Neighbour | None
     leader: Neighbour | None
 
-    @property
+    @functools.cached_property
     def name(self) -> str:
+        """``follower/leader`` by their ids (``-``: open); computed once, asked every step."""
         return (f"{self.follower.veh_id if self.follower else '-'}"
                 f"/{self.leader.veh_id if self.leader else '-'}")
 
@@ -338,8 +339,8 @@ def follower_distances_m(followers: list[Neighbour], ego_speed_mps: float,
         return np.zeros(0)
     samples = _fit_samples(model)
     v_e = ego_speed_mps
-    v_f = np.array([f.speed_mps for f in followers])
-    b_min = np.array([follower_min_brake_mps2(f, model.monitor) for f in followers])
+    v_f, b_min = np.array([[f.speed_mps for f in followers],
+                           [follower_min_brake_mps2(f, model.monitor) for f in followers]])
     ego_speed = v_e + samples.accel_after_mps
     free = v_f[:, np.newaxis]
     # responding_speed_mps, broadcast over the followers
