@@ -31,6 +31,21 @@ so the prediction over the latency carries the model error the observer has lear
 MPC is given that d (:meth:`DelayCompensator.disturbance`) instead of running its own
 observer on predicted states. A large d_vy (saturated tyres) fades out of the replay
 (:func:`replay_share`).
+
+The disturbance is predicted over the latency as the state is: the estimate is that of the
+report, N periods old, and a lane change's model error changes within those N periods (it
+follows the lateral acceleration, which ramps up and changes sign within 1-2 s). The
+compensator extrapolates it with its rate, the change of the estimate from one report to
+the next per period,
+
+    d(k - N + i) = d_est + i dt (d_est - d_est_previous) / dt,    i = 1 .. N,
+
+each replayed period j (i = j + 1, from the report to now) acting with the disturbance at
+its end, and the MPC is given the disturbance predicted for now (i = N). Against a
+disturbance that ramps at a constant rate the first-order observer lags it by its time
+constant tau_d and the latency adds N dt; the extrapolation removes the latency's share, so
+the MPC sees the disturbance of tau_d ago, as it does without latency
+(:func:`extrapolated`). A constant disturbance has rate 0: nothing changes.
 """
 
 from __future__ import annotations
@@ -38,7 +53,11 @@ from __future__ import annotations
 import collections
 from collections.abc import Iterable
 
-from sumo_lc.control.disturbance import DisturbanceObserver
+from sumo_lc.control.disturbance import (
+    MAX_LATERAL_DISTURBANCE_MPS2,
+    MAX_YAW_DISTURBANCE_RADPS2,
+    DisturbanceObserver,
+)
 from sumo_lc.vehicle.params import VehicleParams, VehicleState
 from sumo_lc.vehicle.plant import VehiclePlant
 
@@ -77,6 +96,20 @@ def replay_share(d_vy_mps2: float) -> float:
     return min(max((hi - abs(d_vy_mps2)) / (hi - lo), 0.0), 1.0)
 
 
+def extrapolated(estimate: tuple[float, float], previous: tuple[float, float],
+                 periods: int) -> tuple[float, float]:
+    """The disturbance (d_vy [m/s^2], d_r [rad/s^2]) ``periods`` control periods after the
+    observer's ``estimate``, extrapolated with the change from its ``previous`` estimate (one
+    period before) and kept within the observer's bounds
+    (:data:`~sumo_lc.control.disturbance.MAX_LATERAL_DISTURBANCE_MPS2`,
+    :data:`~sumo_lc.control.disturbance.MAX_YAW_DISTURBANCE_RADPS2`)."""
+    bounds = (MAX_LATERAL_DISTURBANCE_MPS2, MAX_YAW_DISTURBANCE_RADPS2)
+    out = (min(max(d + periods * (d - d_prev), -b), b)
+           for d, d_prev, b in zip(estimate, previous, bounds, strict=True))
+    d_vy, d_r = out
+    return d_vy, d_r
+
+
 class DelayCompensator:
     """The MPC's latency compensation for one run: remembers the last ``steps`` commands and
     predicts a measurement ``steps`` periods old forward to now (:func:`replay`).
@@ -103,6 +136,7 @@ class DelayCompensator:
         # applied between the previous report and this one (the observer's)
         self._commands: collections.deque[tuple[float, float]] = collections.deque(
             maxlen=self.steps + 1)
+        self._disturbance_now = (0.0, 0.0)
 
     @property
     def latency_s(self) -> float:
@@ -111,13 +145,16 @@ class DelayCompensator:
 
     @property
     def disturbance(self) -> tuple[float, float] | None:
-        """The observer's estimate (d_vy [m/s^2], d_r [rad/s^2]); None without one."""
-        return None if self.observer is None else self.observer.estimate
+        """The disturbance (d_vy [m/s^2], d_r [rad/s^2]) predicted for now: the observer's
+        estimate on the last report extrapolated over the latency (:func:`extrapolated`);
+        None without an observer."""
+        return None if self.observer is None else self._disturbance_now
 
     def reset(self) -> None:
         """Forget the commands and the observer's estimate (a new run: its first
         measurement is the state now)."""
         self._commands.clear()
+        self._disturbance_now = (0.0, 0.0)
         if self.observer is not None:
             self.observer.reset()
 
@@ -130,13 +167,21 @@ class DelayCompensator:
         old as the run when it is younger): the recorded commands replayed on it, with the
         observer's disturbance when there is one (which first learns from ``measured``:
         call once per period, each report one period after the previous, the run's first
-        reports, repeated while it is younger than the latency, excepted)."""
+        reports, repeated while it is younger than the latency, excepted), extrapolated to
+        each replayed period's end (:func:`extrapolated`; its lateral part by
+        :func:`replay_share`)."""
         commands = list(self._commands)
         replayed = commands[1:] if len(commands) > self.steps else commands  # the last steps
-        if self.observer is None:
+        observer = self.observer
+        if observer is None:
             return replay(self.vehicle, self.dt_s, measured, replayed)
         applied = commands[0] if len(commands) > self.steps else None
-        self.observer.update(measured, applied)
-        d_vy, d_r = self.observer.estimate
-        return self.observer.predict(measured, replayed,
-                                     (replay_share(d_vy) * d_vy, d_r))
+        previous = observer.estimate
+        observer.update(measured, applied)
+        estimate = observer.estimate
+        state = measured
+        self._disturbance_now = estimate
+        for i, command in enumerate(replayed, start=1):
+            d_vy, d_r = self._disturbance_now = extrapolated(estimate, previous, i)
+            state = observer.predict(state, (command,), (replay_share(d_vy) * d_vy, d_r))
+        return state

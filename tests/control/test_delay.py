@@ -18,8 +18,18 @@ from hypothesis import strategies as st
 
 from sumo_lc.config.sections import PerceptionConfig
 from sumo_lc.control.config import MpcConfig
-from sumo_lc.control.delay import REPLAY_FADE_MPS2, DelayCompensator, replay, replay_share
-from sumo_lc.control.disturbance import DisturbanceObserver
+from sumo_lc.control.delay import (
+    REPLAY_FADE_MPS2,
+    DelayCompensator,
+    extrapolated,
+    replay,
+    replay_share,
+)
+from sumo_lc.control.disturbance import (
+    MAX_LATERAL_DISTURBANCE_MPS2,
+    MAX_YAW_DISTURBANCE_RADPS2,
+    DisturbanceObserver,
+)
 from sumo_lc.control.mpc import data_key, solver_key
 from sumo_lc.controllers.interface import EgoBody, Surroundings
 from sumo_lc.controllers.registry import resolve
@@ -165,3 +175,50 @@ def test_the_replay_share_fades_between_its_bounds() -> None:
     assert replay_share(0.0) == replay_share(-lo) == 1.0
     assert replay_share(hi) == replay_share(-2 * hi) == 0.0
     assert replay_share(0.5 * (lo + hi)) == pytest.approx(0.5)
+
+
+def test_a_ramping_side_force_is_seen_now_as_without_latency() -> None:
+    """Against a side force that grows at a constant rate F' (a lane change's model error
+    ramping up) the observer lags it by its time constant tau_d; on reports N = 5 periods
+    late its estimate lags N dt more. Extrapolated with its rate over the latency, the
+    disturbance the compensator gives the MPC is, once the observer has settled, the one the
+    same observer finds without latency (the latency's share of the lag is gone). The replay
+    then misses, per period, F' (tau_d - dt) dt / m of vy instead of F' (tau_d + i dt) dt / m
+    (i = 0 .. N-1) with the estimate held: a vy error smaller by the factor
+    N (tau_d - dt) / (N tau_d + N (N - 1) dt / 2) = 0.57 (to first order: the tyres' answer
+    to the error over 0.1 s is left out)."""
+    rate_n_per_s, latency, tau_s = 2000.0, 5, 0.1
+    state = VehicleState(0.0, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    sensors = Sensors(PerceptionConfig(latency_steps=latency), 0, STEP_S)
+    observer = _observer()
+    late = DelayCompensator(VEHICLE, STEP_S, latency, observer)
+    now = _observer()  # the same observer on the state now
+    for k in range(80):
+        measured = sensors.sense(EGO, NOBODY, state, time_s=k * STEP_S).plant
+        predicted = late.predict(measured)
+        now.update(state, None if k == 0 else (0.0, 0.0))
+        if k >= 60:  # the observer settled (0.8^55 of its start left)
+            assert late.disturbance == pytest.approx(now.estimate, abs=1e-4)
+        force_n = rate_n_per_s * k * STEP_S
+        truth = state
+        state = VehiclePlant(VEHICLE, state, dt_s=STEP_S, side_force_n=force_n).step(0.0, 0.0)
+        late.record(0.0, 0.0)
+    held = observer.predict(measured, [(0.0, 0.0)] * latency)  # the estimate held
+    d_now = late.disturbance or (math.nan, math.nan)
+    ramp_mps3 = rate_n_per_s / VEHICLE.mass
+    lag_s = (rate_n_per_s * 79 * STEP_S / VEHICLE.mass - d_now[0]) / ramp_mps3
+    assert tau_s - STEP_S < lag_s < tau_s + STEP_S  # tau_d, as without latency
+    assert (d_now[0] - observer.estimate[0]) / ramp_mps3 == pytest.approx(latency * STEP_S,
+                                                                          rel=1e-3)
+    factor = latency * (tau_s - STEP_S) / (latency * tau_s
+                                           + latency * (latency - 1) / 2 * STEP_S)
+    assert abs(predicted.vy_mps - truth.vy_mps) == pytest.approx(
+        factor * abs(held.vy_mps - truth.vy_mps), rel=0.03)
+    assert abs(predicted.vy_mps - truth.vy_mps) > 1e-3  # the filter's own lag remains
+
+
+def test_the_extrapolation_is_linear_and_bounded() -> None:
+    assert extrapolated((1.0, -0.2), (0.9, -0.1), 0) == (1.0, -0.2)
+    assert extrapolated((1.0, -0.2), (0.9, -0.1), 5) == pytest.approx((1.5, -0.7))
+    assert extrapolated((3.9, -3.9), (3.0, -3.0), 5) == (MAX_LATERAL_DISTURBANCE_MPS2,
+                                                         -MAX_YAW_DISTURBANCE_RADPS2)
