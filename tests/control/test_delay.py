@@ -222,3 +222,17 @@ def test_the_extrapolation_is_linear_and_bounded() -> None:
     assert extrapolated((1.0, -0.2), (0.9, -0.1), 5) == pytest.approx((1.5, -0.7))
     assert extrapolated((3.9, -3.9), (3.0, -3.0), 5) == (MAX_LATERAL_DISTURBANCE_MPS2,
                                                          -MAX_YAW_DISTURBANCE_RADPS2)
+
+
+@pytest.mark.slow
+def test_the_tightest_paper_case_on_the_worst_wet_plant_tracks_within_the_goal_when_late(
+        run_case) -> None:
+    """The robustness sweep's hardest wet row: ``case3_gap25`` on the worst plant (tyres
+    0.7, mass 1.2) on mu 0.5 with 5 periods of latency tracks within the issue's 3 / 6 cm
+    RMS / max (measured 1.7 / 5.1 cm; the max comes at 0.9 s, while the model error ramps
+    up, where the extrapolation of the late estimate matters)."""
+    run = run_case("case3_gap25", "plant.friction=0.5", "plant.tyre_stiffness_scale=0.7",
+                   "plant.mass_scale=1.2", "perception.latency_steps=5", "simulation.fcd=false")
+    k = run.kpis
+    assert k.outcome == "completed"
+    assert k.rms_lateral_error_m < 0.03 and k.max_lateral_error_m < 0.06
