@@ -7,31 +7,42 @@ written, the run's scenario, KPIs, time series and plan reach it through a pipe 
 a few milliseconds) and it draws them (:func:`~sumo_lc.plots.run.write_run_figures`,
 which draws the two figures at once), so the user waits only for the drawing.
 
-The worker ignores SIGINT (the parent's Ctrl-C ends the run; the worker ends with it: it
-sees the pipe close and leaves), dies of SIGTERM without a word (the parent says it), writes
-nothing to stdout, and leaves with ``os._exit``
-(no exit handler or buffered output of the parent's runs twice). Where ``os.fork`` does not
-exist the figures are drawn in this process, after the numbers.
+The worker runs in its own process group and ignores SIGINT (the parent's Ctrl-C ends the
+run; the worker ends with it: it sees the pipe close and leaves, or, drawing, is killed with
+the child it draws with), dies of SIGTERM without a
+word (the parent says it), writes nothing to stdout, and leaves with ``os._exit`` (no exit
+handler or buffered output of the parent's runs twice); the signals are blocked across the
+fork, so that nothing of the child returns into the parent's code. An :class:`OSError` of
+the drawing (a full disk) comes back through the pipe and is raised again in the parent: the
+run folder's one-line error. Only on Linux (a fork without exec is unsafe on macOS once
+numpy's BLAS runs), and where a process cannot be had, the figures are drawn in this
+process, after the numbers.
 """
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import os
 import pickle
 import signal
 import sys
 import traceback
+import warnings
 from pathlib import Path
+from typing import NoReturn
 
 import pandas as pd
 
 from sumo_lc.config.scenario import Scenario
+from sumo_lc.errors import SumoLcError
 from sumo_lc.kpi.run import RunKpis
 
 
-class FigureWorkerError(RuntimeError):
+class FigureWorkerError(SumoLcError):
     """The worker failed to draw the figures (its traceback went to stderr)."""
+
+    exit_code = 1
 
 
 class FigureWorker:
@@ -41,17 +52,49 @@ class FigureWorker:
 
     def __init__(self) -> None:
         self._pid: int | None = None
-        if not hasattr(os, "fork"):
+        self._job = self._result = -1
+        if not sys.platform.startswith("linux"):
             return
-        job_read, self._job = os.pipe()
-        self._result, result_write = os.pipe()
+        try:
+            job_read, self._job = os.pipe()
+        except OSError:  # no file descriptors to be had: draw here, after the numbers
+            return
+        try:
+            self._result, result_write = os.pipe()
+        except OSError:
+            os.close(job_read)
+            os.close(self._job)
+            self._job = -1
+            return
         sys.stdout.flush()
         sys.stderr.flush()
-        pid = os.fork()
-        if pid == 0:  # the worker
-            os.close(self._job)
-            os.close(self._result)
-            _serve(job_read, result_write)
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        try:
+            with warnings.catch_warnings():
+                # Python 3.12 warns of a fork with threads: numpy's BLAS pools, which
+                # re-create themselves in the child; the worker starts none of its own
+                warnings.simplefilter("ignore", DeprecationWarning)
+                pid = os.fork()
+        except OSError:  # no process to be had: draw here, after the numbers
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
+            for fd in (job_read, self._job, self._result, result_write):
+                os.close(fd)
+            self._job = self._result = -1
+            return
+        if pid == 0:  # the worker: nothing of it returns into the parent's code
+            try:
+                os.setpgid(0, 0)  # its own group: killing it kills the child it draws with
+                os.close(self._job)
+                os.close(self._result)
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+                signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                signal.pthread_sigmask(signal.SIG_SETMASK, held)
+                _serve(job_read, result_write)
+            finally:
+                os._exit(1)
+        with contextlib.suppress(OSError):  # both sides set it: whichever runs first
+            os.setpgid(pid, pid)
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
         os.close(job_read)
         os.close(result_write)
         self._pid = pid
@@ -69,15 +112,19 @@ class FigureWorker:
         job = (folder, scenario, kpis, timeseries, plan)
         if self._pid is None:
             return _draw(*job)
+        job_fd, self._job = self._job, -1  # the file objects own the fds from here on
+        result_fd, self._result = self._result, -1
         try:
-            with os.fdopen(self._job, "wb", buffering=0) as pipe:
-                pickle.dump(job, pipe, protocol=pickle.HIGHEST_PROTOCOL)
-        except BrokenPipeError:
-            pass  # the worker is gone: its exit code says so
-        self._job = -1
-        with os.fdopen(self._result, "rb") as pipe:
-            answer = pipe.read()
-        self._result = -1
+            try:
+                with open(job_fd, "wb") as pipe:
+                    pickle.dump(job, pipe, protocol=pickle.HIGHEST_PROTOCOL)
+            except BrokenPipeError:
+                pass  # the worker is gone: its exit code says so
+            with open(result_fd, "rb") as pipe:
+                answer = pipe.read()
+        except BaseException:  # Ctrl-C, SIGTERM, an unpicklable plan: the drawing stops too
+            self._kill()
+            raise
         failed = self._wait()
         if failed or not answer:
             raise FigureWorkerError("drawing the figures failed (the error is printed above)")
@@ -95,10 +142,20 @@ class FigureWorker:
         if self._pid is not None:
             self._wait()
 
+    def _kill(self) -> None:
+        """End the worker and the child it draws with now, and reap the worker."""
+        if self._pid is not None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self._pid, signal.SIGKILL)
+            self._wait()
+
     def _wait(self) -> bool:
         """Wait for the worker to end; whether it failed."""
-        pid, self._pid = self._pid, None
-        return pid is not None and os.waitpid(pid, 0)[1] != 0
+        if self._pid is None:
+            return False
+        status = os.waitpid(self._pid, 0)[1]
+        self._pid = None
+        return status != 0
 
 
 def _draw(folder: Path, scenario: Scenario, kpis: RunKpis, timeseries: pd.DataFrame,
@@ -116,10 +173,8 @@ def _draw(folder: Path, scenario: Scenario, kpis: RunKpis, timeseries: pd.DataFr
         gc.unfreeze()
 
 
-def _serve(job_read: int, result_write: int) -> None:
+def _serve(job_read: int, result_write: int) -> NoReturn:
     """The worker's life: import matplotlib, wait for the run, draw it, leave."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent's Ctrl-C closes the pipe
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the parent's one-line handler
     code = 0
     try:
         import sumo_lc.plots.run  # noqa: F401 (the import is the point: before the job)
@@ -131,7 +186,7 @@ def _serve(job_read: int, result_write: int) -> None:
                 drawn: list[Path] | OSError = _draw(*pickle.loads(job))
             except OSError as err:  # the parent reports it as it reports its own
                 drawn = err
-            with os.fdopen(result_write, "wb", buffering=0) as pipe:
+            with os.fdopen(result_write, "wb") as pipe:
                 pickle.dump(drawn, pipe)
     except BaseException:  # reported by the parent, from the exit code
         traceback.print_exc()

@@ -130,10 +130,11 @@ class DisturbanceObserver:
             if math.isfinite(error_vy) and math.isfinite(error_r):
                 gain = self._gain
                 self._d = (
-                    min(max(self._d[0] + gain * error_vy, -MAX_LATERAL_DISTURBANCE_MPS2),
-                        MAX_LATERAL_DISTURBANCE_MPS2),
-                    min(max(self._d[1] + gain * error_r, -MAX_YAW_DISTURBANCE_RADPS2),
-                        MAX_YAW_DISTURBANCE_RADPS2))
+                    float(min(max(self._d[0] + gain * error_vy,
+                                  -MAX_LATERAL_DISTURBANCE_MPS2),
+                              MAX_LATERAL_DISTURBANCE_MPS2)),
+                    float(min(max(self._d[1] + gain * error_r, -MAX_YAW_DISTURBANCE_RADPS2),
+                              MAX_YAW_DISTURBANCE_RADPS2)))
         self._previous = state
         return self._d
 

@@ -325,9 +325,12 @@ def _fit_samples(model: FitModel) -> _FitSamples:
     after, entry_s = _fit_times(model.change_s)
     respond_after = entry_s + model.monitor.response_time
     first = int(np.argmax(after >= entry_s - 1e-9))
-    return _FitSamples(first, a * after,
-                       FOLLOWER_RESPONSE_DECEL_MPS2 * np.maximum(after - respond_after, 0.0),
-                       np.diff(after), after[first:], (0.5 * a * after ** 2)[first:])
+    arrays = (a * after,
+              FOLLOWER_RESPONSE_DECEL_MPS2 * np.maximum(after - respond_after, 0.0),
+              np.diff(after), after[first:], (0.5 * a * after ** 2)[first:])
+    for array in arrays:
+        array.setflags(write=False)  # cached: shared by every call
+    return _FitSamples(first, *arrays)
 
 
 def follower_distances_m(followers: list[Neighbour], ego_speed_mps: float,

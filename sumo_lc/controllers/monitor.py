@@ -207,14 +207,15 @@ def rss_safe_distance_m(rear_speed_mps: ArrayLike, front_speed_mps: ArrayLike,
     arrays broadcast (a float for floats).
     """
     rho, accel = config.response_time, config.max_accel
-    if type(rear_speed_mps) is float and type(front_speed_mps) is float and (
-            rear_min_brake_mps2 is None or type(rear_min_brake_mps2) is float):
+    b = config.min_brake if rear_min_brake_mps2 is None else rear_min_brake_mps2
+    if (type(rear_speed_mps) is float and type(front_speed_mps) is float
+            and type(b) is float and b > 0.0 and config.max_brake > 0.0):
         # floats: the same operations in plain Python (numpy's 0-d arrays cost more)
         rear, front = rear_speed_mps, front_speed_mps
-        b = config.min_brake if rear_min_brake_mps2 is None else rear_min_brake_mps2
         ahead = rear + rho * accel
-        return max(rear * rho + 0.5 * accel * rho * rho + ahead * ahead / (2.0 * b)
-                   - front * front / (2.0 * config.max_brake), 0.0)
+        d_min = (rear * rho + 0.5 * accel * rho * rho + ahead * ahead / (2.0 * b)
+                 - front * front / (2.0 * config.max_brake))
+        return d_min if d_min > 0.0 or d_min != d_min else 0.0  # np.maximum's, NaN kept
     v_r = np.asarray(rear_speed_mps, dtype=float)
     v_f = np.asarray(front_speed_mps, dtype=float)
     b_min = (config.min_brake if rear_min_brake_mps2 is None

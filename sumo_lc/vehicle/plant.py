@@ -162,6 +162,15 @@ class VehiclePlant:
         """The current state."""
         return VehicleState(*self._x)
 
+    def __getstate__(self) -> dict[str, object]:
+        state = dict(self.__dict__)
+        del state["_rhs"]  # a closure: made again from the constants
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._rhs = _derivative(self._c, self._side_accel, self._yaw_accel)
+
     def reset(self, state: VehicleState) -> None:
         """Put the vehicle in ``state``."""
         self._x = list(state.as_tuple())
