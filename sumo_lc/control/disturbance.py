@@ -87,6 +87,16 @@ class DisturbanceObserver:
         self._loads = (0.0, 0.0)
         self.reset()
 
+    def reproduces(self, plant: VehiclePlant) -> bool:
+        """Whether this observer's prediction is ``plant``'s own step, bit for bit: the plant
+        is the observer's vehicle with its period, sub-steps and brakes, and no external load.
+        Then, on exact measurements of that plant, the prediction error is exactly 0 every
+        period and the estimate stays exactly 0: running the observer changes nothing."""
+        model = self._model
+        return (plant.params == model.params and plant.dt_s == model.dt_s
+                and plant.substeps == model.substeps and plant.abs_brakes == model.abs_brakes
+                and plant.external_accelerations == (0.0, 0.0))
+
     def reset(self) -> None:
         """Forget the previous measurement; d = 0."""
         self._d = (0.0, 0.0)

@@ -130,6 +130,11 @@ class PlantActuation:
         noisy = (perception.position_noise, perception.heading_noise, perception.speed_noise)
         self.estimator = (EgoStateFilter(scenario.simulation.step_length, *noisy)
                           if any(noisy) and scenario.controller.state_filter else None)
+        # the plant the MPC's own vehicle, measured exactly: its observer would learn d = 0
+        # bit for bit every period (DisturbanceObserver.reproduces), so it is given d = 0
+        self._no_disturbance = (observer is not None and self.compensator is None
+                                and not any(noisy) and mpc.config.sample_time == step
+                                and observer.reproduces(self.plant))
         self._sample: TrackingSample | None = None
         self._report: PlantState | None = None
         self._estimate: PlantState | None = None
@@ -168,8 +173,10 @@ class PlantActuation:
                 measured = compensator.predict(measured)
             timings.mpc_s += time.perf_counter() - t0
         reference = self.road.plant_reference(action.reference)
+        disturbance = ((0.0, 0.0) if self._no_disturbance
+                       else None if compensator is None else compensator.disturbance)
         self._sample = advance(self.plant, self.mpc, reference, time_s, timings, measured,
-                               None if compensator is None else compensator.disturbance)
+                               disturbance)
         if compensator is not None:
             command = self._sample.command
             compensator.record(command.steering_rad, command.accel_mps2)

@@ -162,6 +162,12 @@ class VehiclePlant:
         """The current state."""
         return VehicleState(*self._x)
 
+    @property
+    def external_accelerations(self) -> tuple[float, float]:
+        """The external loads as accelerations: (side force / m [m/s^2], yaw moment / Iz
+        [rad/s^2])."""
+        return self._side_accel, self._yaw_accel
+
     def __getstate__(self) -> dict[str, object]:
         state = dict(self.__dict__)
         del state["_rhs"]  # a closure: made again from the constants

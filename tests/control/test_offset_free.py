@@ -18,11 +18,11 @@ import pytest
 import sumo_lc
 from sumo_lc.cli.track import track_on_plant
 from sumo_lc.control.config import MpcConfig
-from sumo_lc.control.disturbance import steady_side_force_response
+from sumo_lc.control.disturbance import DisturbanceObserver, steady_side_force_response
 from sumo_lc.control.mpc import MpcController
 from sumo_lc.control.tracking import advance, initial_state_on, reference_errors
 from sumo_lc.planning.trajectory import Trajectory
-from sumo_lc.vehicle.params import VehicleParams
+from sumo_lc.vehicle.params import VehicleParams, VehicleState
 from sumo_lc.vehicle.plant import VehiclePlant
 
 VEHICLE = VehicleParams()
@@ -118,3 +118,25 @@ def test_with_the_plant_the_model_the_paper_cases_do_not_move(case: str) -> None
         assert abs(k_on.rms_lateral_error_m - k_off.rms_lateral_error_m) < 1e-5
         assert abs(k_on.max_lateral_error_m - k_off.max_lateral_error_m) < 1e-5
         assert k_on.max_lateral_error_m < 0.005
+
+
+def test_the_observer_of_the_plant_itself_learns_exactly_nothing() -> None:
+    """The premise of the loop giving the MPC d = 0 without running its observer
+    (``PlantActuation``): when ``reproduces`` holds, the estimate is exactly 0 over a swerve
+    and a hard stop on exact measurements; a plant it does not reproduce is told apart."""
+    observer = DisturbanceObserver(VEHICLE, 0.1, 0.02)
+    plant = VehiclePlant(VEHICLE, VehicleState.straight(20.0), dt_s=0.02)
+    assert observer.reproduces(plant)
+    previous = None
+    for k in range(150):
+        command = (0.05 * np.sin(0.1 * k), -8.0 if k > 100 else 1.0)
+        assert observer.update(plant.state, previous) == (0.0, 0.0)
+        plant.step(*command)
+        previous = command
+    others = [VehiclePlant(VEHICLE, VehicleState.straight(20.0), dt_s=0.01),
+              VehiclePlant(VEHICLE, VehicleState.straight(20.0), dt_s=0.02, substeps=2),
+              VehiclePlant(VEHICLE, VehicleState.straight(20.0), dt_s=0.02, abs_brakes=False),
+              VehiclePlant(VEHICLE, VehicleState.straight(20.0), dt_s=0.02, side_force_n=50.0),
+              VehiclePlant(dataclasses.replace(VEHICLE, mass=VEHICLE.mass * 1.2),
+                           VehicleState.straight(20.0), dt_s=0.02)]
+    assert not any(observer.reproduces(p) for p in others)
