@@ -136,7 +136,9 @@ def check_road_keys(origin: str, given: frozenset[str], road: RoadConfig,
                     simulation: SimulationConfig) -> None:
     """Refuse what ``road.trigger`` makes meaningless: ``[leader]`` keys given while no
     scripted leader is inserted (a trigger other than ``leader``), and a trigger gap that
-    would be the scripted leader's (``simulation.trigger_gap`` = -1) without one."""
+    would be the scripted leader's (``simulation.trigger_gap`` = -1) without one, or any
+    trigger gap with ``road.trigger = 'lane_end'`` (the mandatory change is wished from the
+    takeover)."""
     if road.trigger == "leader":
         return
     leader_keys = sorted(k for k in given if k.startswith("leader."))
@@ -150,3 +152,8 @@ def check_road_keys(origin: str, given: frozenset[str], road: RoadConfig,
             f"leader's gap, but road.trigger = 'slower_vehicle' has none: give "
             "simulation.trigger_gap in [0, 500] m (the gap to the vehicle ahead at which the "
             "change is wished)")
+    if road.trigger == "lane_end" and "simulation.trigger_gap" in given:
+        raise ScenarioError(
+            f"{origin}: simulation.trigger_gap = {simulation.trigger_gap!r} has no effect with "
+            "road.trigger = 'lane_end': the mandatory change is wished from the takeover; "
+            "drop simulation.trigger_gap")

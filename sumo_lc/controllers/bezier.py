@@ -25,7 +25,11 @@ from sumo_lc.controllers.interface import (
     Phase,
     RunSetup,
 )
-from sumo_lc.controllers.lane_change import TriggeredLaneChange, lateral_move_end_s
+from sumo_lc.controllers.lane_change import (
+    LANE_END_ID,
+    TriggeredLaneChange,
+    lateral_move_end_s,
+)
 from sumo_lc.controllers.monitor import AccelerationEstimator
 from sumo_lc.controllers.references import placed_at
 from sumo_lc.controllers.tactical import (
@@ -56,6 +60,10 @@ START_MARGIN_M = 5.0
 once that margin is negative. The band between the two keeps the tracked follower's
 acceleration estimate (a few tenths of m/s^2 either way, which over a 2 s prediction moves
 its RSS distance by several metres) from cancelling a change the period after it started."""
+LANE_END_GAP_SHARES = (1.0, 0.8, 0.6, 0.45, 0.3)
+"""The shares of the distance to the end of the ego's lane at which a mandatory change plans
+around that end as a stopped obstacle, tried in turn (:meth:`BezierController.
+_plan_before_lane_end`)."""
 MIN_CLOSING_SPEED_MPS = 0.5
 """A change behind a leader the ego already matches in speed is planned as if closing this fast:
 the method needs v0 > vf, and the path depends on vf only through kd."""
@@ -99,6 +107,36 @@ class BezierController(TriggeredLaneChange):
             lane_width_m=lane_width_m)
 
     def plan_change(self, observation: Observation, leader: Neighbour) -> Trajectory:
+        if leader.veh_id != LANE_END_ID:
+            return self._plan_around(observation, leader)
+        return self._plan_before_lane_end(observation, leader)
+
+    def _plan_before_lane_end(self, observation: Observation, end: Neighbour) -> Trajectory:
+        """A mandatory change that has left the ending lane by its stop point
+        (:meth:`~sumo_lc.controllers.mandatory.LaneEnd.refusal`): planned around the lane's
+        end as a stopped obstacle (Eq. 14-15), brought nearer (:data:`LANE_END_GAP_SHARES`
+        of its gap) until the plan's footprint is out of the lane there. The paper's plan
+        clears an obstacle by its safety circle at the obstacle and finishes its lateral move
+        beyond it (P2), so a plan around the end itself would still be in the lane at the
+        end. The last plan tried when none is out in time (its refusal then keeps the lane);
+        :class:`~sumo_lc.errors.InfeasiblePlanError` when none exists."""
+        ego, failure, reference = observation.ego, None, None
+        for share in LANE_END_GAP_SHARES:
+            try:
+                reference = self._plan_around(
+                    observation, dataclasses.replace(end, gap_m=end.gap_m * share))
+            except InfeasiblePlanError as err:
+                failure = err
+                continue
+            if not self.lane_end.refusal(reference.x_m, reference.y_m, self.setup.lane_width_m,
+                                         ego.width_m, ego.cg_to_front_m):
+                return reference
+        if reference is None:
+            assert failure is not None  # every share was tried
+            raise failure
+        return reference
+
+    def _plan_around(self, observation: Observation, leader: Neighbour) -> Trajectory:
         ego = observation.ego
         situation = self._situation(ego.speed_mps, leader, self.setup.lane_width_m)
         config = self.config
@@ -152,6 +190,13 @@ class BezierController(TriggeredLaneChange):
                     f"{verdict.reason}")
         return ""
 
+    def _lane_end_refusal(self, reference: Trajectory) -> str:
+        """Why ``reference`` is still in the ending lane at its stop point (empty: it is
+        not; :meth:`~sumo_lc.controllers.mandatory.LaneEnd.refusal`)."""
+        ego = self.setup.scenario.ego
+        return self.lane_end.refusal(reference.x_m, reference.y_m, self.setup.lane_width_m,
+                                     ego.width, ego.cg_to_front)
+
     def _entry_speed(self, obs: Observation) -> float:
         """The speed to enter the target lane at (:func:`~sumo_lc.controllers.tactical.
         entry_speed_mps`, towards the ego's desired speed there)."""
@@ -200,7 +245,8 @@ class BezierController(TriggeredLaneChange):
                     estimator=self.estimator, entry_speed=self._entry_speed,
                     accelerate_from_s=self._accelerate_from_s,
                     ax_max_mps2=self.config.ax_max,
-                    ay_max_mps2=self.config.lateral_accel_limit_mps2)
+                    ay_max_mps2=self.config.lateral_accel_limit_mps2,
+                    refuse=self._lane_end_refusal if self.lane_end.ends else None)
             return action
         if sup.finished:
             if sup.mode is Mode.CANCEL:  # back in the origin lane: keep it, try again later

@@ -162,12 +162,17 @@ class ChangeSupervisor:
                  leader_margin_m: float, estimator: monitor.AccelerationEstimator,
                  entry_speed: Callable[[Observation], float] | None = None,
                  accelerate_from_s: float | None = None,
-                 ax_max_mps2: float = 2.0, ay_max_mps2: float = 4.0) -> None:
+                 ax_max_mps2: float = 2.0, ay_max_mps2: float = 4.0,
+                 refuse: Callable[[Trajectory], str] | None = None) -> None:
         """``entry_speed(obs)``: the speed to enter the target lane at
         (:func:`~sumo_lc.controllers.tactical.entry_speed_mps`; None: the plan's own); from
         ``accelerate_from_s`` on (None: the joint, the end of the collision avoidance) the
         ego accelerates towards it at ``ax_max_mps2``, keeping the path's |kappa| v^2 within
-        ``ay_max_mps2``; every re-plan keeps that time."""
+        ``ay_max_mps2``; every re-plan keeps that time. ``refuse(reference)``: why a re-plan
+        of the change may not be adopted besides the monitor's conflicts (empty: it may; the
+        mandatory change's :meth:`~sumo_lc.controllers.mandatory.LaneEnd.refusal` of a path
+        still in the ending lane at its stop point)."""
+        self._refuse = refuse
         self._entry_speed = entry_speed
         self._accelerate_from_s = (collision_avoidance_end_s if accelerate_from_s is None
                                    else min(accelerate_from_s, collision_avoidance_end_s))
@@ -364,6 +369,11 @@ class ChangeSupervisor:
             self.assumed = Assumptions.of(obs)  # no re-plan storm: next try at the period
             return False
         reference, plan = candidate
+        refusal = self._refuse(reference) if self._refuse is not None else ""
+        if refusal:
+            self.note = f"re-plan refused: {refusal} ({why})"
+            self.assumed = Assumptions.of(obs)
+            return False
         if self._check(reference, obs, accelerations).conflict:
             self.note = f"re-plan refused by the monitor ({why})"
             self.assumed = Assumptions.of(obs)

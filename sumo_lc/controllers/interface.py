@@ -212,6 +212,10 @@ class RunSetup:
         speed_limit_mps: the road's speed limit [m/s].
         lane_end_x_m: road-frame x where the ego's lane ends (a mandatory change:
             :mod:`sumo_lc.controllers.mandatory`); inf where it does not.
+        change_from_x_m: road-frame x from which the target lane runs beside the ego's (an
+            on-ramp's acceleration lane begins there): no change starts while the ego's
+            centre of mass is before it; -inf where the lanes run side by side from the
+            road's start.
     """
 
     scenario: Scenario
@@ -221,6 +225,7 @@ class RunSetup:
     lane_width_m: float
     speed_limit_mps: float
     lane_end_x_m: float = math.inf
+    change_from_x_m: float = -math.inf
 
 
 @dataclasses.dataclass(frozen=True)

@@ -68,12 +68,25 @@ def lateral_move_end_s(reference: Trajectory, target_y_m: float,
     return float(reference.time_s[min(int(index[-1]) + 1, reference.time_s.size - 1)])
 
 
+LANE_END_ID = "lane_end"
+"""The :attr:`~sumo_lc.controllers.interface.Neighbour.veh_id` of the end of the ego's lane
+as an obstacle (:func:`lane_end_obstacle`)."""
+
+
 def lane_end_obstacle(lane_end: LaneEnd, ego: EgoBody) -> Neighbour:
     """The end of the ego's lane as a stopped obstacle ahead (what a planner plans a change
-    past when no vehicle leads): zero speed, its rear at the lane's end."""
+    past when no vehicle leads, or the vehicle ahead is beyond the end): zero speed, its rear
+    at the lane's end."""
     gap = lane_end.remaining_m(ego.front_x_m)
-    return Neighbour("lane_end", gap, 0.0, lane_end.end_x_m + 1.0, True, lane_end.end_x_m + 0.5,
-                     0.0, 0.0, 1.0, ego.width_m)
+    return Neighbour(LANE_END_ID, gap, 0.0, lane_end.end_x_m + 1.0, True,
+                     lane_end.end_x_m + 0.5, 0.0, 0.0, 1.0, ego.width_m)
+
+
+def nearer_obstacle(leader: Neighbour | None, lane_end: LaneEnd, ego: EgoBody) -> Neighbour:
+    """The leader, or the end of the ego's lane (:func:`lane_end_obstacle`) where it is
+    nearer or nobody leads."""
+    end = lane_end_obstacle(lane_end, ego)
+    return end if leader is None or leader.gap_m > end.gap_m else leader
 
 
 def following_decel_mps2(speed_mps: float, leader: Neighbour,
@@ -179,7 +192,7 @@ class TriggeredLaneChange:
         accel = max(self.following.acceleration(ego.speed_mps, leader), self.min_accel_mps2)
         if self.lane_end.ends:  # stop before the lane's end rather than drive off it
             accel = self.lane_end.keep_lane_accel_mps2(ego.front_x_m, ego.speed_mps, accel)
-            leader = leader or lane_end_obstacle(self.lane_end, ego)
+            leader = nearer_obstacle(leader, self.lane_end, ego)
         if leader is not None and (
                 leader.gap_m <= self.trigger_gap_m + 1e-9
                 or max(-accel, following_decel_mps2(ego.speed_mps, leader))
@@ -196,6 +209,10 @@ class TriggeredLaneChange:
         late = self.lane_end.too_late(ego.front_x_m, ego.speed_mps)
         if late:
             self.last_refusal = "too late to change before the lane's end: stopping"
+        if ego.x_m < self.setup.change_from_x_m:
+            ready = False
+            self.last_refusal = (f"the target lane begins at x = "
+                                 f"{self.setup.change_from_x_m:.1f} m")
         if self._triggered and ready and obs.time_s >= self._next_attempt_s and not late:
             thresholds = self.lane_end.thresholds(
                 self.thresholds, self.lane_end.urgency(ego.front_x_m, ego.speed_mps))

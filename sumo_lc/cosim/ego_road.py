@@ -32,7 +32,12 @@ import numpy as np
 from sumo_lc.config.sections import EgoConfig
 from sumo_lc.controllers.interface import EgoBody
 from sumo_lc.cosim.sumo.facade import SumoVehicle
-from sumo_lc.cosim.sumo.network import RoadGeometry, ego_frame_at, route_lane_chains
+from sumo_lc.cosim.sumo.network import (
+    EgoLaneAlongRoute,
+    RoadGeometry,
+    ego_frame_at,
+    ego_lane_along_route,
+)
 from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.geometry.frenet import CartesianState, lay_along
 from sumo_lc.geometry.lane_frame import LaneFrame
@@ -58,12 +63,20 @@ class EgoRoad:
             :func:`~sumo_lc.geometry.occupancy.lane_of`).
         extension_s: how long past its end a reference is continued straight in the road
             frame before it is laid along the lane [s] (at least the MPC's horizon).
+        lane_end_x_m: road-frame x where the ego's lane ends along the route (an
+            acceleration lane; inf where it goes on to the route's end): the
+            controller's :attr:`~sumo_lc.controllers.interface.RunSetup.lane_end_x_m`.
+        change_from_x_m: road-frame x where the lanes beside the ego's begin (the start of
+            an on-ramp's acceleration lane; -inf where they run from the route's start):
+            :attr:`~sumo_lc.controllers.interface.RunSetup.change_from_x_m`.
     """
 
     frame: RoadFrame | LaneFrame
     plant_frame: RoadFrame
     lanes: tuple[Lane, ...]
     extension_s: float = 1.0
+    lane_end_x_m: float = math.inf
+    change_from_x_m: float = -math.inf
     _mapped: tuple[Trajectory, Trajectory] | None = dataclasses.field(default=None,
                                                                        repr=False)
 
@@ -130,9 +143,10 @@ class EgoRoad:
         """A controller's reference (road frame) as the path the MPC tracks (plant frame).
 
         On a straight road it is ``reference`` itself. Otherwise the reference, continued
-        straight in the road frame for :attr:`extension_s` past its end, is laid along the
-        ego lane (:func:`~sumo_lc.geometry.frenet.lay_along`) and put in the plant's frame;
-        a_y is v^2 kappa of the laid path. The last reference mapped is kept, so a plan handed
+        straight in the road frame for :attr:`extension_s` past its end and cut where the
+        lane ends (:func:`within_lane`), is laid along the ego lane
+        (:func:`~sumo_lc.geometry.frenet.lay_along`) and put in the plant's frame; a_y is
+        v^2 kappa of the laid path. The last reference mapped is kept, so a plan handed
         over every period is mapped once."""
         if not isinstance(self.frame, LaneFrame):
             return reference
@@ -163,7 +177,18 @@ def extended(reference: Trajectory, duration_s: float,
                          for name in COLUMNS})
 
 
+def within_lane(reference: Trajectory, frame: LaneFrame) -> Trajectory:
+    """``reference`` up to its first sample past the end of the frame's lane (the road's
+    end along the route; at least its first two samples): no lane to lay it along beyond."""
+    beyond = np.flatnonzero(reference.x_m + frame.origin_s_m > frame.lane.end_s_m)
+    if beyond.size == 0:
+        return reference
+    n = max(int(beyond[0]), 2)
+    return Trajectory(**{name: getattr(reference, name)[:n] for name in COLUMNS})
+
+
 def _laid_along(reference: Trajectory, frame: LaneFrame, plant_frame: RoadFrame) -> Trajectory:
+    reference = within_lane(reference, frame)
     laid = lay_along(frame.lane, CartesianState(
         reference.x_m, reference.y_m, reference.heading_rad, reference.speed_mps,
         reference.ax_mps2, reference.curvature_1pm), frame.origin_s_m, frame.origin_d_m)
@@ -185,15 +210,22 @@ def straight_road(road: RoadGeometry, origin_lane: int = 0, side: int = 1) -> Eg
     return EgoRoad(frame, frame, lanes)
 
 
+def ego_lane_of(road: RoadGeometry, origin_lane: int) -> EgoLaneAlongRoute:
+    """The ego's lane along the road's route: the chain through lane ``origin_lane`` of
+    :attr:`~sumo_lc.cosim.sumo.network.RoadGeometry.edge_id`, continued beside the lane it
+    merges into where it ends (:func:`~sumo_lc.cosim.sumo.network.ego_lane_along_route`)."""
+    return ego_lane_along_route(road.net_path, road.route_edges,
+                                f"{road.edge_id}_{origin_lane}")
+
+
 def road_along_route(road: RoadGeometry, ego: SumoVehicle, cg_to_front_m: float,
-                     extension_s: float) -> EgoRoad:
-    """The road frame of the ego's lane chain along the road's route, as SUMO has the ego
-    at the takeover (its lane index on the route's first edge picks the chain), and the
-    plant's frame tangent to that lane at the ego's CoM's foot point."""
-    chains = [c for c in route_lane_chains(road.net_path, road.route_edges)
-              if c.first_edge == 0]
-    lanes = tuple(c.lane for c in chains)
-    lane = lanes[ego.lane_index if 0 <= ego.lane_index < len(lanes) else 0]
+                     extension_s: float, along: EgoLaneAlongRoute) -> EgoRoad:
+    """The road frame of the ego's lane along the road's route (``along``, from
+    :func:`ego_lane_of`; where it ends, :attr:`EgoRoad.lane_end_x_m`), and the plant's frame
+    tangent to that lane at the ego's CoM's foot point where SUMO has the ego at the
+    takeover."""
+    lane = along.lane
+    lanes = along.beside(road.edge_id)
     frame = LaneFrame(lane, 0.0, 0.0)
     cx = ego.front_x_m - cg_to_front_m * math.cos(ego.yaw_rad)
     cy = ego.front_y_m - cg_to_front_m * math.sin(ego.yaw_rad)
@@ -202,7 +234,8 @@ def road_along_route(road: RoadGeometry, ego: SumoVehicle, cg_to_front_m: float,
     p = lane.position(s0, 0.0)
     plant_frame = RoadFrame(float(p[0]) - s0 * math.cos(heading),
                             float(p[1]) - s0 * math.sin(heading), heading)
-    return EgoRoad(frame, plant_frame, lanes, extension_s)
+    return EgoRoad(frame, plant_frame, lanes, extension_s, along.end_s_m,
+                   along.start_s_m if along.start_s_m > 0.0 else -math.inf)
 
 
 def steady_cornering(params: VehicleParams, speed_mps: float, curvature_1pm: float,

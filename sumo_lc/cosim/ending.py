@@ -1,7 +1,8 @@
 """When and how a co-simulation run ends.
 
 After each recorded step the loop asks :class:`RunEnding` whether to stop: on a collision (our
-overlap check or SUMO's), the ego's footprint past the road's edge, a controller giving up, a
+overlap check or SUMO's), the ego's footprint past the road's edge or past the end of its own
+lane (an acceleration lane's), a controller giving up, a
 failing solver (too many MPC fallbacks in a row), or completion (settled in the target lane,
 then recording on until the PET against the target-lane follower is known). A run that stops
 for none of these is classified from its recorded motion
@@ -20,7 +21,14 @@ from sumo_lc.control.tracking import TrackingSample
 from sumo_lc.controllers.interface import Action, EgoBody, Surroundings
 from sumo_lc.geometry.frames import RoadEdges
 from sumo_lc.kpi.outcomes import CollisionCheck, Outcome
-from sumo_lc.kpi.phases import crossed, road_departure_m, settled, unfinished_outcome
+from sumo_lc.kpi.phases import (
+    LANE_END_TOLERANCE_M,
+    crossed,
+    lane_end_overrun_m,
+    road_departure_m,
+    settled,
+    unfinished_outcome,
+)
 from sumo_lc.kpi.run import kinematics_from_positions
 
 MAX_CONSECUTIVE_FALLBACKS = 25
@@ -104,10 +112,12 @@ class RunEnding:
     """
 
     def __init__(self, lane_width_m: float, simulation: SimulationConfig,
-                 edges: RoadEdges) -> None:
-        """``edges``: the road's outer edge lines, road frame."""
+                 edges: RoadEdges, lane_end_x_m: float = math.inf) -> None:
+        """``edges``: the road's outer edge lines, road frame; ``lane_end_x_m``: road x where
+        the ego's own lane ends (inf: it does not)."""
         self.lane_width_m = lane_width_m
         self.edges = edges
+        self.lane_end_x_m = lane_end_x_m
         self.settle_time_s = simulation.settle_time
         self.record_after_s = simulation.record_after
         self.duration_s = simulation.duration
@@ -130,6 +140,7 @@ class RunEnding:
         not run)."""
         return (self._collided(time_s, sur.collision_partner or "", sumo_partner)
                 or self._left_road(time_s, body)
+                or self._off_lane_end(time_s, body)
                 or self._gave_up(action)
                 or self._solver_failed(time_s, sample)
                 or self._completed_and_pet_known(time_s, body, in_sumo, sur))
@@ -153,6 +164,19 @@ class RunEnding:
         self.detail = (f"left the road at t = {time_s:g} s: the footprint {beyond_m:.2f} m past "
                        f"its edge, at {body.speed_mps:.1f} m/s, heading "
                        f"{math.degrees(body.yaw_rad):+.0f} deg")
+        return True
+
+    def _off_lane_end(self, time_s: float, body: EgoBody) -> bool:
+        if not math.isfinite(self.lane_end_x_m):
+            return False
+        beyond_m = lane_end_overrun_m(body.x_m, body.y_m, body.yaw_rad, body.length_m,
+                                      body.width_m, body.cg_to_front_m, self.lane_end_x_m,
+                                      self.lane_width_m)
+        if beyond_m <= LANE_END_TOLERANCE_M:
+            return False
+        self.outcome = Outcome.OFF_LANE_END
+        self.detail = (f"drove off the end of its lane at t = {time_s:g} s: the footprint "
+                       f"{beyond_m:.2f} m past it, at {body.speed_mps:.1f} m/s")
         return True
 
     def _gave_up(self, action: Action) -> bool:

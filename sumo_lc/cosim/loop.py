@@ -42,13 +42,19 @@ from sumo_lc.controllers.lane_choice import (
     lanes_ahead,
 )
 from sumo_lc.cosim.cut_in import CutInMotion, cut_in_start
-from sumo_lc.cosim.ego_road import EgoRoad, road_along_route, steady_cornering, straight_road
+from sumo_lc.cosim.ego_road import (
+    EgoRoad,
+    ego_lane_of,
+    road_along_route,
+    steady_cornering,
+    straight_road,
+)
 from sumo_lc.cosim.ending import RunEnding
 from sumo_lc.cosim.perception import perceive
 from sumo_lc.cosim.records import StepRecorder, ego_body_from_sumo, plant_body, tracking_columns
 from sumo_lc.cosim.sensors import Sensors
 from sumo_lc.cosim.sumo.facade import BrakingLimits, SumoSession, SumoVehicle
-from sumo_lc.cosim.sumo.network import RoadGeometry
+from sumo_lc.cosim.sumo.network import EgoLaneAlongRoute, RoadGeometry
 from sumo_lc.cosim.sumo.routes import CUT_IN_ID, EGO_ID, LEADER_ID
 from sumo_lc.cosim.tracking import Tracker, TrackerSettings
 from sumo_lc.errors import ScenarioError
@@ -311,8 +317,10 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
     leader's and the cut-in car's speeds, reset the controller for the run and watch the
     vehicles around the ego."""
     sim, ego = scenario.simulation, scenario.ego
-    lanes = choose_lanes(sumo.vehicle_states(), scenario, road)
-    ego_road = _ego_road(sumo, scenario, road, mpc, lanes)
+    along = None if road.straight else ego_lane_of(road, scenario.road.ego_lane)
+    lanes = choose_lanes(sumo.vehicle_states(), scenario, road,
+                         origin_ends=along is not None and math.isfinite(along.end_s_m))
+    ego_road = _ego_road(sumo, scenario, road, lanes, along)
     frame_road = ego_road.frame
     lane_width = road.spacing_m(lanes.origin, lanes.target)
     actuation: EgoActuation
@@ -339,7 +347,9 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
     controller.reset(RunSetup(scenario=scenario, step_s=sim.step_length,
                               start_time_s=sumo.time_s, end_time_s=t_end,
                               lane_width_m=lane_width,
-                              speed_limit_mps=road.lanes[lanes.origin].speed_limit_mps))
+                              speed_limit_mps=road.lanes[lanes.origin].speed_limit_mps,
+                              lane_end_x_m=ego_road.lane_end_x_m,
+                              change_from_x_m=ego_road.change_from_x_m))
     rig = _Rig(scenario, frame_road, ego_road, lane_width, lanes, t_end, actuation, on_plant,
                motion,
                Sensors(scenario.perception, sim.seed, sim.step_length),
@@ -350,12 +360,12 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
 
 
 def _ego_road(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
-              mpc: MpcController | None, lanes: LaneChoice) -> EgoRoad:
+              lanes: LaneChoice, along: EgoLaneAlongRoute | None) -> EgoRoad:
     """The ego's road for the run (:mod:`sumo_lc.cosim.ego_road`): the rigid frame of a
-    straight one-edge road (mirrored for a change to the right), else the ego lane's chain
-    along the route from where SUMO has the ego now (a change to the left from the lane the
-    ego is in)."""
-    if road.straight:
+    straight one-edge road (mirrored for a change to the right), else the ego's lane along
+    the route (``along``) from where SUMO has the ego now (a change to the left from the
+    lane the ego is in)."""
+    if along is None:
         return straight_road(road, lanes.origin, lanes.direction.side)
     ego_now = find(sumo.vehicle_states(), EGO_ID)
     if ego_now is None:
@@ -366,19 +376,21 @@ def _ego_road(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
             f"a bent or multi-edge road ({road.net_path.name}); there only a change to the "
             "left-hand neighbour runs")
     horizon_s = (scenario.controller.prediction_horizon + 5) * scenario.controller.sample_time
-    return road_along_route(road, ego_now, scenario.ego.cg_to_front, max(1.0, horizon_s))
+    return road_along_route(road, ego_now, scenario.ego.cg_to_front, max(1.0, horizon_s),
+                            along)
 
 
 def choose_lanes(states: tuple[SumoVehicle, ...], scenario: Scenario,
-                 road: RoadGeometry) -> LaneChoice:
+                 road: RoadGeometry, origin_ends: bool = False) -> LaneChoice:
     """The change's origin and target lanes at the takeover: ``road.target_lane`` when
     given, else the lane-choice rule (:func:`~sumo_lc.controllers.lane_choice.
     choose_target_lane`) on what is seen ahead in each lane (every vehicle but the ego, by
     SUMO's lane, along the one straight edge) at the ego's desired speed (``ego.desired_speed``
-    or the origin lane's limit)."""
+    or the origin lane's limit); ``origin_ends``: the ego's lane ends along its route (the
+    rule's mandatory change)."""
     origin, count = scenario.road.ego_lane, len(road.lanes)
     if scenario.road.target_lane >= 0:
-        return fixed_choice(origin, scenario.road.target_lane, count)
+        return fixed_choice(origin, scenario.road.target_lane, count, mandatory=origin_ends)
     ego = find(states, EGO_ID)
     if ego is None:
         raise RuntimeError("the ego is not in the simulation at the takeover")
@@ -386,7 +398,7 @@ def choose_lanes(states: tuple[SumoVehicle, ...], scenario: Scenario,
                else road.lanes[origin].speed_limit_mps)
     seen = lanes_ahead(ego.lane_pos_m, [(s.lane_index, s.lane_pos_m - s.length_m, s.speed_mps)
                                         for s in states if s.veh_id != EGO_ID])
-    return choose_target_lane(origin, seen, count, desired)
+    return choose_target_lane(origin, seen, count, desired, origin_ends=origin_ends)
 
 
 def _draw_plan(sumo: SumoSession, road: RoadFrame | LaneFrame, action: Action,
@@ -419,7 +431,8 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
     frame_road, lane_width = rig.frame_road, rig.lane_width_m
     leader_id = LEADER_ID if scripted_leader(scenario) else None
     watch = RunEnding(lane_width, scenario.simulation,
-                      road.edges_from(rig.lanes.origin, rig.lanes.direction.side))
+                      road.edges_from(rig.lanes.origin, rig.lanes.direction.side),
+                      rig.ego_road.lane_end_x_m)
     step, drawn = 0, None
     action: Action | None = None
     timings = LoopTimings()

@@ -171,7 +171,7 @@ def _options(scenario: Scenario, world: World, road: RoadGeometry, work: Path,
         collision_output=work / "collisions.xml",
         ssm_output=work / "ssm.xml" if sim.ssm else None,
         fcd_output=work / "fcd.xml" if sim.fcd and keep_files else None, gui=gui,
-        extra_args=extra, extra_routes=user_routes)
+        extra_args=extra, extra_routes=user_routes, route=road.route)
 
 
 def run_scenario(
@@ -200,7 +200,7 @@ def run_scenario(
         _ = scenario.situation  # no slower leader: InfeasiblePlanError, as sumo-lc plan says
     user = check_user_road(scenario.road, scenario.simulation, scenario.network_path)
     user.refuse_unrunnable()
-    road = load_road(scenario.network_path)
+    road = load_road(scenario.network_path, route=user.ego_route)
     _validate(scenario, road)
     ego_model = driver.ego_model
     world = traffic_world(scenario.simulation.world, ego_model)

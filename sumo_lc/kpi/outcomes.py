@@ -21,6 +21,10 @@ class Outcome(enum.StrEnum):
     """A part of the ego's footprint went past the road's outer edge
     (:func:`~sumo_lc.kpi.phases.road_departure_m` > 0): control was lost, e.g. on a plant
     far from the MPC's model; the run ends there."""
+    OFF_LANE_END = "off_lane_end"
+    """A part of the ego's footprint still in its own lane went past that lane's end (an
+    acceleration lane's; :func:`~sumo_lc.kpi.phases.lane_end_overrun_m` > 0): the ego drove
+    off the end of a lane it had to leave; the run ends there."""
     NO_GAP = "no_gap"
     """The ego never left its lane before the end of the run."""
     TIMEOUT = "timeout"

@@ -19,7 +19,7 @@ centre, W on the target lane's) and its heading, sampled every step:
 A run without a crossing made no lane change: its manoeuvre KPIs are NaN. The outcomes of
 :class:`~sumo_lc.kpi.outcomes.Outcome` that depend on the motion use the same definitions
 (``no_gap``: no crossing; ``timeout``: a crossing but no end; ``off_road``:
-:func:`road_departure_m`), and so do the outcomes of a
+:func:`road_departure_m`; ``off_lane_end``: :func:`lane_end_overrun_m`), and so do the outcomes of a
 change that did not complete (:func:`unfinished_outcome`: ``emergency_stop``, ``aborted``,
 ``cancelled``).
 """
@@ -69,6 +69,37 @@ def road_departure_m(y_m: float, yaw_rad: float, length_m: float, width_m: float
     half = 0.5 * width_m * abs(cos)
     low, high = y_m + min(front, rear) - half, y_m + max(front, rear) + half
     return max(edges.right_y_m - low, high - edges.left_y_m)
+
+
+LANE_END_TOLERANCE_M = 0.1
+"""How far past its lane's end a footprint corner may be before it is off the end [m]: SUMO
+stops a car that cannot leave a lane that ends with its front bumper on the end of the
+lane's shape, which the road frame's smoothed centre line (pinned there) reads within a few
+centimetres."""
+
+
+def lane_end_overrun_m(x_m: float, y_m: float, yaw_rad: float, length_m: float,
+                       width_m: float, cg_to_front_m: float, lane_end_x_m: float,
+                       lane_width_m: float) -> float:
+    """How far the ego's footprint reaches past the end of its own lane [m]: the largest road
+    x beyond ``lane_end_x_m`` of its corners that are still in that lane (right of its left
+    line, y < W / 2); positive once such a corner is past the end (``off_lane_end``, beyond
+    :data:`LANE_END_TOLERANCE_M`), else minus the remaining distance; -inf where the lane
+    does not end or no corner is in it.
+
+    The footprint is the oriented rectangle of the body with its centre of mass at road
+    (``x_m``, ``y_m``) and heading ``yaw_rad`` (``cg_to_front_m`` behind the front bumper).
+    """
+    if not math.isfinite(lane_end_x_m):
+        return -math.inf
+    sin, cos = math.sin(yaw_rad), math.cos(yaw_rad)
+    half = 0.5 * width_m
+    worst = -math.inf
+    for along in (cg_to_front_m, cg_to_front_m - length_m):
+        for across in (half, -half):
+            if y_m + along * sin + across * cos < 0.5 * lane_width_m:
+                worst = max(worst, x_m + along * cos - across * sin - lane_end_x_m)
+    return worst
 
 
 def crossed(y_m: float, lane_width_m: float) -> bool:

@@ -61,7 +61,7 @@ from matplotlib.transforms import Affine2D, IdentityTransform
 
 from sumo_lc.config.scenario import Scenario, load_scenario
 from sumo_lc.cosim.outputs import INCOMPLETE_MARKER
-from sumo_lc.cosim.sumo.network import load_road, route_lane_chains
+from sumo_lc.cosim.sumo.network import ego_lane_along_route, load_road
 from sumo_lc.errors import SumoLcError
 from sumo_lc.geometry.lanes import Lane
 from sumo_lc.kpi.labels import axis_label, unit
@@ -350,9 +350,11 @@ def load_run(folder: Path | str) -> RunData:
                              f"{trace_end:g} s: the record is cut short")
     lanes = road_trace = None
     if is_bent(ts):
-        road = load_road(scenario.network_path)
-        lanes = tuple(c.lane for c in route_lane_chains(road.net_path, road.route_edges)
-                      if c.first_edge == 0)
+        road = load_road(scenario.network_path,
+                         route=tuple(scenario.road.ego_route.split()) or None)
+        lanes = ego_lane_along_route(road.net_path, road.route_edges,
+                                     f"{road.edge_id}_{scenario.road.ego_lane}"
+                                     ).beside(road.edge_id)
         road_trace = _road_trace(trace, lanes[0])
     lateral = (trace if road_trace is None else road_trace).y_m
     first = int(np.flatnonzero(np.isfinite(lateral[:, ego]))[0])

@@ -367,7 +367,7 @@ CASES: tuple[BadInput, ...] = (
              "simulation.trigger_gap = -1.0 means the scripted leader's gap, but road.trigger "
              "= 'slower_vehicle' has none", setup=Setup.USER_ROAD),
     BadInput(("run", "--scenario", "user.toml", "--set", "road.trigger=lane_end"),
-             "road.trigger = 'lane_end': lane 'main_0' does not end along the ego's route",
+             "simulation.trigger_gap = 60.0 has no effect with road.trigger = 'lane_end'",
              setup=Setup.USER_ROAD),
     BadInput(("track", "--scenario", "case1_72kmh", "--set", "road.ego_lane=1"),
              "road.ego_lane has no effect on 'sumo-lc track'"),
@@ -384,10 +384,9 @@ CASES: tuple[BadInput, ...] = (
              "route does not connect"),
     BadInput(("run", "--scenario", "case1_72kmh", "--set", "road.network=on_ramp.net.xml"),
              "network on_ramp.net.xml has 4 edges"),
-    BadInput(("run", "--scenario", "case1_72kmh", "--set", "road.network=on_ramp.net.xml",
-              "--set", "road.ego_route=main_in merge_lane main_out"),
-             "runs over 3 edges: multi-edge routes needs the road frame along the route's "
-             "lanes"),
+    BadInput(("run", "--scenario", "onramp", "--set", "road.ego_route=main_in merge_lane "
+              "main_out"),
+             "road.trigger = 'lane_end': lane 'main_in_0' does not end along the ego's route"),
 )
 
 

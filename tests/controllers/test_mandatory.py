@@ -121,22 +121,19 @@ def _drive(controller, end: float, seconds: float, blocked: bool = False):
     QuinticLaneChange, pytest.param(BezierVariable, marks=pytest.mark.slow)])  # 1 s
 def test_a_lane_end_ahead_never_lets_the_closed_loop_drive_off_it(load_case, controller) -> None:
     """Nobody leads and the target lane is free: the change is wished from the start, the
-    lane's end is the obstacle planned past. A change that starts has its lateral move over
-    before the end (the quintic baseline at once); a plan that would still be in the ending
-    lane there is refused (the paper's planner, for which the end is a stopped leader it need
-    only clear by its safety radius, lays its move beyond it here), and the ego then stops
-    before the end."""
+    lane's end is the obstacle planned past, and the change starts with its lateral move over
+    before the end (the quintic baseline at once; the paper's planner, which clears an
+    obstacle by its safety circle and finishes its move beyond it, plans around the end
+    brought nearer until its footprint has left the lane by the stop point)."""
     end = 400.0
     driver = controller()
     driver.reset(_setup(load_case, lane_end_x_m=end))
-    action, x, v = _drive(driver, end, 40.0)
-    if action.phase is Phase.LANE_CHANGE:
-        ref = action.reference
-        settled = np.flatnonzero(np.abs(ref.y_m - 3.5) < 0.01)
-        assert settled.size and float(ref.x_m[settled[0]]) + 2.1 < end
-    else:
-        assert v < STOPPED_MPS and x + 2.1 < end
-    assert (action.phase is Phase.LANE_CHANGE) == (controller is QuinticLaneChange)
+    action, _, _ = _drive(driver, end, 40.0)
+    assert action.phase is Phase.LANE_CHANGE
+    ref = action.reference
+    settled = np.flatnonzero(np.abs(ref.y_m - 3.5) < 0.01)
+    assert settled.size and float(ref.x_m[settled[0]]) + 2.1 < end
+    assert not driver.lane_end.refusal(ref.x_m, ref.y_m, 3.5, 1.8, 2.1)
 
 
 @pytest.mark.slow  # 2500 controller steps: a second

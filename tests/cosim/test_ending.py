@@ -341,3 +341,22 @@ def test_the_pet_watch_is_not_done_while_the_run_has_not_completed():
     watch.completed(5.0)
     assert not watch.done(6.0)
     assert watch.done(7.0)
+
+
+# --------------------------------------------------------------------------- the lane's end
+
+
+def test_driving_past_the_end_of_the_ego_s_lane_ends_the_run_off_lane_end():
+    """The ego's lane ends at x = 150 m: still in it, the run ends once the front bumper is
+    more than the tolerance past the end; in the target lane beside it, never."""
+    drive = Drive()
+    drive.ending = RunEnding(W, SIMULATION, EDGES, lane_end_x_m=150.0)
+    front = EGO.cg_to_front
+    assert not drive.step(0.0, ego(0.0, t_s=(150.0 - front - 100.0) / SPEED_MPS))
+    assert drive.step(0.1, ego(0.0, t_s=(150.2 - front - 100.0) / SPEED_MPS))
+    assert drive.outcome is Outcome.OFF_LANE_END
+    assert drive.end().detail.startswith("drove off the end of its lane at t = 0.1 s")
+    beside = Drive()
+    beside.ending = RunEnding(W, SIMULATION, EDGES, lane_end_x_m=150.0)
+    assert not beside.step(0.0, ego(W, t_s=3.0))
+    assert beside.outcome is not Outcome.OFF_LANE_END

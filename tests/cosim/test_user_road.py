@@ -1,5 +1,6 @@
 """The user's own network and route files: checked before SUMO starts, and driven end to end
-where the ego's route is one straight edge."""
+(one straight edge with the user's route file; the on-ramp's route of three edges in
+tests/cosim/test_on_ramp.py)."""
 
 from __future__ import annotations
 
@@ -57,13 +58,12 @@ def test_the_ego_route_and_demand_are_read_and_checked(tmp_path: Path) -> None:
         tmp_path / "a.rou.xml", tmp_path / "b.rou.xml")
 
 
-def test_the_on_ramp_s_lane_end_is_found_and_its_multi_edge_route_refused_in_one_line() -> None:
+def test_the_on_ramp_s_lane_end_is_found_and_its_multi_edge_route_runs() -> None:
     net = NETWORKS_DIR / "on_ramp.net.xml"
     road = RoadConfig(network=str(net), ego_route="ramp merge_lane main_out", trigger="lane_end")
     user = check_user_road(road, SimulationConfig(ego_start=100.0), net)
-    assert user.lane_ends and not user.runnable
-    with pytest.raises(ScenarioError, match="multi-edge routes needs the road frame"):
-        user.refuse_unrunnable()
+    assert user.lane_ends and user.runnable
+    assert user.ego_route == ("ramp", "merge_lane", "main_out")
     main = RoadConfig(network=str(net), ego_route="main_in merge_lane main_out",
                       trigger="lane_end")
     with pytest.raises(ScenarioError, match="'main_in_0' does not end along"):

@@ -65,6 +65,8 @@ class SumoOptions:
         gui: run sumo-gui through traci (needs a display) instead of libsumo.
         extra_args: further SUMO command-line arguments.
         extra_routes: further route files, loaded after ``routes`` (the user's demand).
+        route: the ego's route (edge ids) on a network that forks, for the road's geometry
+            (:func:`~sumo_lc.cosim.sumo.network.load_road`); empty: the network's one road.
     """
 
     network: Path
@@ -79,6 +81,7 @@ class SumoOptions:
     gui: bool = False
     extra_args: tuple[str, ...] = ()
     extra_routes: tuple[Path, ...] = ()
+    route: tuple[str, ...] = ()
 
 
 def sumo_arguments(options: SumoOptions) -> list[str]:
@@ -216,7 +219,8 @@ class SumoSession:
         """Start SUMO; raises :class:`SumoStartError` on a missing/broken network or routes."""
         if _ACTIVE:
             raise SumoStartError("a SUMO session is already open in this process: close it")
-        road = load_road(options.network)  # validates: libsumo segfaults on a broken net
+        # validates: libsumo segfaults on a broken net
+        road = load_road(options.network, route=options.route or None)
         routes = Path(options.routes)
         if not routes.is_file():
             raise SumoStartError(f"route file not found: {routes}")

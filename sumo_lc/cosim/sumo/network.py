@@ -29,7 +29,7 @@ import subprocess
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -129,7 +129,8 @@ class RoadGeometry:
 
     Attributes:
         net_path: the network file it was read from.
-        edge_id: the SUMO edge carrying the lanes (the route's first).
+        edge_id: the SUMO edge carrying the lanes (the route's first, or on a route that
+            starts on fewer lanes, such as an on-ramp's, its first of two or more).
         length_m: length of the road, the sum of its edges' SUMO lengths [m].
         lanes: lanes by index of ``edge_id``, rightmost (index 0, the ego's lane) first.
     """
@@ -236,27 +237,36 @@ def ego_frame_at(road: RoadGeometry, lane_pos_m: float, lane_index: int = EGO_LA
     )
 
 
-def load_road(net_path: Path | str | None = None, edge_id: str | None = None) -> RoadGeometry:
+def load_road(net_path: Path | str | None = None, edge_id: str | None = None,
+              route: Sequence[str] | None = None) -> RoadGeometry:
     """Read the road geometry from a ``.net.xml`` with sumolib (default: the shipped network).
 
     ``edge_id`` may be omitted when the network has one normal edge, or several that form
     one road without a choice (each leading to one next edge, as the shipped curve's): then
-    :attr:`RoadGeometry.route` lists them and ``lanes`` are the first edge's. Raises
-    :class:`SumoStartError` naming the path when the file is missing or unreadable, or when
-    the edge has fewer than two lanes.
+    :attr:`RoadGeometry.route` lists them and ``lanes`` are the first edge's. On a network
+    that forks (the on-ramp) ``route`` gives the ego's route (edge ids, each leading to the
+    next): :attr:`RoadGeometry.route` is it, and ``lanes`` (with ``edge_id``) are those of
+    its first edge of two or more lanes, where the change can happen (the on-ramp's
+    ``merge_lane`` for the route ``ramp merge_lane main_out``). Raises
+    :class:`SumoStartError` naming the path when the file is missing or unreadable, a route
+    edge is missing or does not lead to the next, or the edge has fewer than two lanes.
     """
     path = default_network() if net_path is None else Path(net_path)
     net = _read_net(path)
     edges = [e for e in net.getEdges() if e.getFunction() != "internal"]
-    route: tuple[Any, ...] = ()
-    if edge_id is None:
-        if len(edges) != 1:
-            route = _through_route(path, edges)
-        edge = route[0] if route else edges[0]
-    elif net.hasEdge(edge_id):
+    chain: tuple[Any, ...] = ()
+    if route is not None and len(route) > 1:
+        chain = _given_route(net, path, route)
+        edge = next((e for e in chain if e.getLaneNumber() >= 2), chain[0])
+    elif route is not None or edge_id is not None:
+        edge_id = route[0] if route is not None else edge_id
+        if not net.hasEdge(edge_id):
+            raise SumoStartError(f"network {path} has no edge {edge_id!r}")
         edge = net.getEdge(edge_id)
     else:
-        raise SumoStartError(f"network {path} has no edge {edge_id!r}")
+        if len(edges) != 1:
+            chain = _through_route(path, edges)
+        edge = chain[0] if chain else edges[0]
     lanes = tuple(
         LaneGeometry(
             lane_id=lane.getID(),
@@ -272,14 +282,28 @@ def load_road(net_path: Path | str | None = None, edge_id: str | None = None) ->
         raise SumoStartError(
             f"network {path}: edge {edge.getID()!r} has {len(lanes)} lane(s), need 2"
         )
-    if not route:
+    if not chain:
         return RoadGeometry(
             net_path=path, edge_id=edge.getID(), length_m=float(edge.getLength()), lanes=lanes
         )
-    lengths = tuple(float(e.getLength()) for e in route)
+    lengths = tuple(float(e.getLength()) for e in chain)
     return RoadGeometry(net_path=path, edge_id=edge.getID(), length_m=sum(lengths),
-                        lanes=lanes, route=tuple(e.getID() for e in route),
+                        lanes=lanes, route=tuple(e.getID() for e in chain),
                         edge_lengths_m=lengths)
+
+
+def _given_route(net: Any, path: Path, route: Sequence[str]) -> tuple[Any, ...]:
+    """The sumolib edges of ``route``; :class:`SumoStartError` naming a missing edge or two
+    consecutive edges the network does not connect."""
+    for edge_id in route:
+        if not net.hasEdge(edge_id):
+            raise SumoStartError(f"network {path} has no edge {edge_id!r}")
+    edges = tuple(net.getEdge(e) for e in route)
+    for a, b in itertools.pairwise(edges):
+        if b not in a.getOutgoing():
+            raise SumoStartError(f"network {path}: edge {a.getID()!r} does not lead to edge "
+                                 f"{b.getID()!r}")
+    return edges
 
 
 def _through_route(path: Path, edges: list[Any]) -> tuple[Any, ...]:
@@ -423,9 +447,13 @@ def route_lane_chains(net_path: Path | str, edge_ids: Sequence[str],
     connection.
     """
     path = Path(net_path)
+    return _route_lane_chains(_read_net(path), path, edge_ids, smoothing_m)
+
+
+def _route_lane_chains(net: Any, path: Path, edge_ids: Sequence[str],
+                       smoothing_m: float) -> tuple[LaneChain, ...]:
     if not edge_ids:
         raise SumoStartError(f"network {path}: an empty route")
-    net = _read_net(path)
     for edge_id in edge_ids:
         if not net.hasEdge(edge_id):
             raise SumoStartError(f"network {path} has no edge {edge_id!r}")
@@ -467,6 +495,98 @@ def route_lane_chains(net_path: Path | str, edge_ids: Sequence[str],
             lane = PolylineLane.from_shapes(shapes, widths, ids, smoothing_m)
         out.append(LaneChain(ids, firsts[k], firsts[k] + len(lanes) - 1 < last, lane))
     return tuple(sorted(out, key=lambda c: (c.first_edge, _lane_index(c.lane_ids[0]))))
+
+
+@dataclasses.dataclass(frozen=True)
+class EgoLaneAlongRoute:
+    """The lane the ego's road frame follows along its route, and where the ego's own lane
+    ends on it.
+
+    Attributes:
+        chain: the ego's lane chain (:class:`LaneChain`).
+        lane: the frame's lane: the chain's lane where the chain runs to the route's end;
+            where it ends (an acceleration lane), the chain's shapes followed by those of
+            the lanes of its left neighbour's chain beyond the edge where it ends, shifted
+            to the right by the distance between the two lanes' centre lines (the ending
+            lane's centre line continued beside the lane it merges into, so that the target
+            lane stays at d = W there).
+        end_s_m: arc length on :attr:`lane` where the ego's lane ends: the foot of its last
+            shape point (inf where it does not end).
+        chains: every lane chain along the route (:func:`route_lane_chains`).
+        start_s_m: arc length on :attr:`lane` where the chain reaches the lane it was asked
+            for (its first point's foot; 0 when that is the chain's first lane): on an
+            on-ramp, where the acceleration lane and its neighbours begin.
+    """
+
+    chain: LaneChain
+    lane: StraightLane | PolylineLane
+    end_s_m: float
+    chains: tuple[LaneChain, ...] = ()
+    start_s_m: float = 0.0
+
+    def beside(self, edge_id: str) -> tuple[StraightLane | PolylineLane, ...]:
+        """The lanes side by side on edge ``edge_id``, rightmost first: the chains through
+        its lanes, the ego's as :attr:`lane`."""
+        on_edge = sorted(((_lane_index(i), c) for c in self.chains for i in c.lane_ids
+                          if i.rpartition("_")[0] == edge_id), key=lambda pair: pair[0])
+        return tuple(self.lane if c is self.chain else c.lane for _, c in on_edge)
+
+
+def ego_lane_along_route(net_path: Path | str, edge_ids: Sequence[str], lane_id: str,
+                         smoothing_m: float = SMOOTHING_M) -> EgoLaneAlongRoute:
+    """The lane chain of :func:`route_lane_chains` through lane ``lane_id`` of the route,
+    continued past its end beside its left neighbour where it ends (see
+    :class:`EgoLaneAlongRoute`). :class:`SumoStartError` when no chain holds ``lane_id``."""
+    path = Path(net_path)
+    net = _read_net(path)
+    chains = _route_lane_chains(net, path, edge_ids, smoothing_m)
+    chain = next((c for c in chains if lane_id in c.lane_ids), None)
+    if chain is None:
+        raise SumoStartError(f"network {path}: lane {lane_id!r} is not on the route "
+                             f"{' '.join(edge_ids)}")
+    piece = chain.lane_ids.index(lane_id)
+    if not chain.ends:
+        return EgoLaneAlongRoute(chain, chain.lane, math.inf, chains,
+                                 _piece_start_m(chain.lane, piece))
+    last = chain.lane_ids[-1]
+    edge, _, index = last.rpartition("_")
+    neighbour = f"{edge}_{int(index) + 1}"
+    beside = next((c for c in chains if neighbour in c.lane_ids), None)
+    lanes = [net.getLane(i) for i in chain.lane_ids]
+    end_point = np.array(lanes[-1].getShape()[-1], dtype=float)
+    if beside is None:  # no lane to merge into on the left: the frame ends with the lane
+        return EgoLaneAlongRoute(chain, chain.lane, float(
+            chain.lane.local_coordinates(end_point)[0]), chains,
+            _piece_start_m(chain.lane, piece))
+    spacing = 0.5 * (float(lanes[-1].getWidth()) + float(net.getLane(neighbour).getWidth()))
+    after = [net.getLane(i) for i in beside.lane_ids[beside.lane_ids.index(neighbour) + 1:]]
+    shapes = [np.array(ln.getShape(), dtype=float) for ln in lanes]
+    shapes += [offset_polyline(np.array(ln.getShape(), dtype=float), -spacing) for ln in after]
+    widths = [float(ln.getWidth()) for ln in (*lanes, *after)]
+    ids = (*chain.lane_ids, *("" for _ in after))
+    lane = PolylineLane.from_shapes(shapes, widths, ids, smoothing_m)
+    return EgoLaneAlongRoute(chain, lane, float(lane.local_coordinates(end_point)[0]), chains,
+                             _piece_start_m(lane, piece))
+
+
+def _piece_start_m(lane: StraightLane | PolylineLane, piece: int) -> float:
+    """Arc length where piece ``piece`` of a lane sequence begins (0 for the first)."""
+    return 0.0 if piece == 0 else float(cast(PolylineLane, lane).piece_starts_m[piece])
+
+
+def offset_polyline(shape_m: np.ndarray, offset_m: float) -> np.ndarray:
+    """A polyline moved ``offset_m`` to its left (negative: to its right), shape (n, 2): each
+    point along the mean of its segments' left normals, scaled so that straight stretches
+    keep their distance exactly."""
+    pts = np.asarray(shape_m, dtype=float).reshape(-1, 2)
+    seg = np.diff(pts, axis=0)
+    unit = seg / np.hypot(seg[:, 0], seg[:, 1])[:, None]
+    normals = np.column_stack((-unit[:, 1], unit[:, 0]))
+    at = np.vstack((normals[:1], normals[:-1] + normals[1:], normals[-1:]))
+    at /= np.hypot(at[:, 0], at[:, 1])[:, None]
+    first = np.vstack((normals[:1], normals))  # the segment before each point (or after)
+    scale = 1.0 / np.maximum(np.einsum("ij,ij->i", at, first), 0.5)
+    return pts + offset_m * at * scale[:, None]
 
 
 def _lane_index(lane_id: str) -> int:

@@ -8,11 +8,12 @@ whose edges do not connect, a takeover point off the route, an unknown vehicle i
 ids that clash with sumo_lc's own (``ego``, ``leader``, ``cutin``), and ``road.trigger =
 'lane_end'`` where the ego's lane does not end along its route.
 
-What it then reports as :attr:`UserRoad.runnable` is what the co-simulation can drive today:
-the ego along one straight edge (the road frame of :mod:`sumo_lc.geometry.frames` is exact
-there). A route over several edges, a curved edge or a lane that ends (which takes a route over
-several edges) needs the road frame along the route's lanes; :meth:`UserRoad.refuse_unrunnable`
-says so in one line rather than drive a straight frame along a bent road.
+What it then reports as :attr:`UserRoad.runnable` is what the co-simulation can drive: the
+ego inserted by sumo_lc along any route (one straight edge in the rigid frame of
+:mod:`sumo_lc.geometry.frames`; several edges, bends, a lane that ends in the frame of the
+ego's lane along the route, :mod:`sumo_lc.cosim.ego_road`). The takeover of a route file's
+vehicle is checked and not driven yet: :meth:`UserRoad.refuse_unrunnable` says so in one
+line.
 """
 
 from __future__ import annotations
@@ -20,8 +21,6 @@ from __future__ import annotations
 import dataclasses
 import xml.etree.ElementTree as ET
 from pathlib import Path
-
-import numpy as np
 
 from sumo_lc.config.sections import RoadConfig, SimulationConfig
 from sumo_lc.cosim.sumo.demand import Demand, check_route, read_demand, route_length_m
@@ -31,8 +30,6 @@ from sumo_lc.errors import ScenarioError, SumoStartError
 RESERVED_IDS = ("ego", "leader", "cutin")
 """The ids of sumo_lc's own vehicles (:mod:`sumo_lc.cosim.sumo.routes`): the user's demand
 may not use them."""
-STRAIGHT_TOLERANCE_M = 0.05
-"""How far a lane's shape may stray from the chord between its ends to count as straight [m]."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,16 +71,6 @@ def route_files(road: RoadConfig, network: Path) -> tuple[Path, ...]:
             path = Path(part.strip())
             out.append(path if path.is_absolute() else network.parent / path)
     return tuple(out)
-
-
-def _is_straight(shape: list[tuple[float, float]]) -> bool:
-    pts = np.asarray(shape, dtype=float)
-    chord = pts[-1] - pts[0]
-    length = float(np.hypot(*chord))
-    if length == 0.0:
-        return False
-    normal = np.array([-chord[1], chord[0]]) / length
-    return bool(np.max(np.abs((pts - pts[0]) @ normal)) <= STRAIGHT_TOLERANCE_M)
 
 
 def check_user_road(road: RoadConfig, simulation: SimulationConfig,
@@ -160,26 +147,10 @@ def check_user_road(road: RoadConfig, simulation: SimulationConfig,
                                 f"the ego's route ({' '.join(edges)}): expected a route on "
                                 "which the ego's lane ends (an acceleration lane, a lane drop)")
         lane_ends = True
-    return UserRoad(files, demand, edges, length, lane_ends,
-                    "" if own_route and not lane_ends
-                    else _why_not_runnable(road, normal, edges, first, network))
+    return UserRoad(files, demand, edges, length, lane_ends, _why_not_runnable(road))
 
 
-
-def _why_not_runnable(road: RoadConfig, normal: list, edges: tuple[str, ...], first: object,
-                      network: Path) -> str:
-    part_a = ("needs the road frame along the route's lanes (the Frenet frame of "
-              "docs/roads.md carried into the closed loop); today the ego drives a user's "
-              "route along one straight edge, and sumo_lc's own route along a network whose "
-              "edges form one chain (networks/curve.net.xml)")
-    if len(edges) > 1:
-        return (f"the ego's route {' '.join(edges)} runs over {len(edges)} edges: multi-edge "
-                f"routes {part_a}")
-    if len(normal) > 1:
-        return (f"network {network.name} has {len(normal)} edges: multi-edge networks "
-                f"{part_a}")
-    if not all(_is_straight(lane.getShape()) for lane in first.getLanes()):  # type: ignore[attr-defined]
-        return f"edge {edges[0]!r} of {network.name} is not straight: curved edges {part_a}"
+def _why_not_runnable(road: RoadConfig) -> str:
     if road.ego_vehicle:
         return (f"road.ego_vehicle = {road.ego_vehicle!r}: taking over a vehicle of the "
                 "route files is checked but not driven yet; give road.ego_route (sumo_lc "
