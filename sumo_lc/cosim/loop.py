@@ -91,6 +91,8 @@ class LoopResult:
     """The change's origin and target lanes (SUMO's indices) and why that target."""
     lane_width_m: float
     """W: the distance between the origin and target lanes' centre lines [m]."""
+    lane_end_x_m: float = math.inf
+    """Road x where the ego's own lane ends (inf: it does not)."""
 
 
 class EgoActuation(Protocol):
@@ -485,4 +487,5 @@ def run_loop(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
                       collision_check=end.collision_check, detail=end.detail,
                       summary=controller.summary(), timings=timings,
                       loop_wall_time_s=clock() - loop_start, lanes=rig.lanes,
-                      lane_width_m=rig.lane_width_m)
+                      lane_width_m=rig.lane_width_m,
+                      lane_end_x_m=rig.ego_road.lane_end_x_m)

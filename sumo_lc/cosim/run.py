@@ -260,6 +260,7 @@ def run_scenario(
             first_wish_time_s=loop.summary.first_wish_time_s,
             gaps_considered=loop.summary.gaps_considered,
             gap_rechoices=loop.summary.gap_rechoices,
+            lane_end_x_m=loop.lane_end_x_m,
             wall_time_s=time.perf_counter() - wall_start)
         kpis = compute_run_kpis(frame, facts)
         if out_dir is not None:

@@ -58,6 +58,8 @@ KPIS: dict[str, Quantity] = {
     "lane_change_duration_s": _Q("lane-change duration", "s"),
     "planned_manoeuvre_time_s": _Q("planned manoeuvre time", "s", "P1 + P2 of a Bezier plan"),
     "lane_change_distance_m": _Q("lane-change distance", "m"),
+    "lane_end_clearance_m": _Q("least distance to the end of the ego's lane", "m",
+                               "its footprint while in that lane; negative: past it"),
     "max_abs_ay_mps2": _Q("max |a_y|", "m/s^2", "from positions, unfiltered"),
     "max_abs_ax_mps2": _Q("max |a_x|", "m/s^2", "from positions, unfiltered"),
     "max_abs_ay_r79_mps2": _Q("max |a_y| (R79)", "m/s^2",

@@ -19,9 +19,9 @@ centre, W on the target lane's) and its heading, sampled every step:
 A run without a crossing made no lane change: its manoeuvre KPIs are NaN. The outcomes of
 :class:`~sumo_lc.kpi.outcomes.Outcome` that depend on the motion use the same definitions
 (``no_gap``: no crossing; ``timeout``: a crossing but no end; ``off_road``:
-:func:`road_departure_m`; ``off_lane_end``: :func:`lane_end_overrun_m`), and so do the outcomes of a
-change that did not complete (:func:`unfinished_outcome`: ``emergency_stop``, ``aborted``,
-``cancelled``).
+:func:`road_departure_m`; ``off_lane_end``: :func:`lane_end_overruns_m`), and so do the
+outcomes of a change that did not complete (:func:`unfinished_outcome`:
+``emergency_stop``, ``aborted``, ``cancelled``).
 """
 
 from __future__ import annotations
@@ -78,28 +78,39 @@ lane's shape, which the road frame's smoothed centre line (pinned there) reads w
 centimetres."""
 
 
-def lane_end_overrun_m(x_m: float, y_m: float, yaw_rad: float, length_m: float,
-                       width_m: float, cg_to_front_m: float, lane_end_x_m: float,
-                       lane_width_m: float) -> float:
-    """How far the ego's footprint reaches past the end of its own lane [m]: the largest road
-    x beyond ``lane_end_x_m`` of its corners that are still in that lane (right of its left
-    line, y < W / 2); positive once such a corner is past the end (``off_lane_end``, beyond
-    :data:`LANE_END_TOLERANCE_M`), else minus the remaining distance; -inf where the lane
-    does not end or no corner is in it.
+def lane_end_overruns_m(x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray,
+                        length_m: float, width_m: float, cg_to_front_m: float,
+                        lane_end_x_m: float, lane_width_m: float) -> np.ndarray:
+    """How far the ego's footprint reaches past the end of its own lane, at each sample [m]:
+    the largest road x beyond ``lane_end_x_m`` of its corners that are still in that lane
+    (right of its left line, y < W / 2); positive once such a corner is past the end
+    (``off_lane_end``, beyond :data:`LANE_END_TOLERANCE_M`), else minus the remaining
+    distance; -inf where the lane does not end or no corner is in it.
 
     The footprint is the oriented rectangle of the body with its centre of mass at road
     (``x_m``, ``y_m``) and heading ``yaw_rad`` (``cg_to_front_m`` behind the front bumper).
     """
+    x, y, yaw = (np.asarray(v, dtype=float) for v in (x_m, y_m, yaw_rad))
+    worst = np.full(np.broadcast(x, y, yaw).shape, -np.inf)
     if not math.isfinite(lane_end_x_m):
-        return -math.inf
-    sin, cos = math.sin(yaw_rad), math.cos(yaw_rad)
+        return worst
+    sin, cos = np.sin(yaw), np.cos(yaw)
     half = 0.5 * width_m
-    worst = -math.inf
     for along in (cg_to_front_m, cg_to_front_m - length_m):
         for across in (half, -half):
-            if y_m + along * sin + across * cos < 0.5 * lane_width_m:
-                worst = max(worst, x_m + along * cos - across * sin - lane_end_x_m)
+            in_lane = y + along * sin + across * cos < 0.5 * lane_width_m
+            past = x + along * cos - across * sin - lane_end_x_m
+            worst = np.where(in_lane, np.maximum(worst, past), worst)
     return worst
+
+
+def lane_end_overrun_m(x_m: float, y_m: float, yaw_rad: float, length_m: float,
+                       width_m: float, cg_to_front_m: float, lane_end_x_m: float,
+                       lane_width_m: float) -> float:
+    """:func:`lane_end_overruns_m` of one pose (the run's ending checks it every step)."""
+    return float(lane_end_overruns_m(np.array(x_m), np.array(y_m), np.array(yaw_rad),
+                                     length_m, width_m, cg_to_front_m, lane_end_x_m,
+                                     lane_width_m))
 
 
 def crossed(y_m: float, lane_width_m: float) -> bool:

@@ -26,7 +26,7 @@ import pandas as pd
 from sumo_lc.kpi import safety
 from sumo_lc.kpi.filters import butter_lowpass_sos, sosfilt_from_rest
 from sumo_lc.kpi.limits import MotionLimits, motion_excess
-from sumo_lc.kpi.phases import LaneChangePhases, lane_change_phases
+from sumo_lc.kpi.phases import LaneChangePhases, lane_change_phases, lane_end_overruns_m
 
 R79_CUTOFF_HZ = 0.5
 R79_JERK_WINDOW_S = 0.5
@@ -148,6 +148,11 @@ class RunKpis:
     """The speed limit the run was measured (and planned) against: ``planner.v_max``
     resolved against the road's limit [m/s]."""
     lane_change_distance_m: float
+    lane_end_clearance_m: float
+    """How near the end of the ego's own lane (an acceleration lane's) its footprint came
+    while still in that lane: the least distance of its corners in the lane to the end, over
+    the run (:func:`~sumo_lc.kpi.phases.lane_end_overruns_m`; negative: past it, the run
+    ``off_lane_end``) [m]; NaN where the lane does not end."""
     max_abs_ay_mps2: float
     max_abs_ax_mps2: float
     max_abs_ay_r79_mps2: float
@@ -318,6 +323,20 @@ class RunFacts:
     first_wish_time_s: float = math.nan
     gaps_considered: int = 0
     gap_rechoices: int = 0
+    lane_end_x_m: float = math.inf
+    """Road x where the ego's own lane ends (inf: it does not)."""
+
+
+def _lane_end_clearance_m(ts: pd.DataFrame, facts: RunFacts) -> float:
+    """``lane_end_clearance_m`` of :class:`RunKpis` (NaN where the lane does not end, or no
+    corner was ever in it)."""
+    if not math.isfinite(facts.lane_end_x_m) or ts.empty:
+        return math.nan
+    over = lane_end_overruns_m(_col(ts, "road_x"), _col(ts, "road_y"), _col(ts, "road_yaw"),
+                               facts.ego_length_m, facts.ego_width_m, facts.ego_cg_to_front_m,
+                               facts.lane_end_x_m, facts.lane_width_m)
+    worst = float(np.max(over)) if over.size else -math.inf
+    return -worst if math.isfinite(worst) else math.nan
 
 
 def qp_failures(ts: pd.DataFrame) -> int:
@@ -490,6 +509,7 @@ def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
         planned_manoeuvre_time_s=facts.planned_duration_s,
         v_max_mps=facts.speed_limit_mps,
         lane_change_distance_m=distance,
+        lane_end_clearance_m=_lane_end_clearance_m(ts, facts),
         max_abs_ay_mps2=manoeuvre(max_abs(kin.ay_mps2)),
         max_abs_ax_mps2=max_abs(kin.ax_mps2),
         max_abs_ay_r79_mps2=manoeuvre(max_abs(ay_r79)),

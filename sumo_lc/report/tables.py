@@ -41,7 +41,8 @@ from sumo_lc.report.stats import bootstrap_mean_interval, wilson_interval
 
 RATES = {"collision": Outcome.COLLISION, "completion": Outcome.COMPLETED,
          "cancellation": Outcome.CANCELLED, "abort": Outcome.ABORTED,
-         "emergency_stop": Outcome.EMERGENCY_STOP, "off_road": Outcome.OFF_ROAD}
+         "emergency_stop": Outcome.EMERGENCY_STOP, "off_road": Outcome.OFF_ROAD,
+         "off_lane_end": Outcome.OFF_LANE_END}
 """Summary rate prefix -> the outcome it counts (``collision_rate``, ``completion_rate``)."""
 INDICATORS = {"collision": Outcome.COLLISION, "completed": Outcome.COMPLETED}
 """Paired 0/1 indicator name -> the outcome it marks with 1."""

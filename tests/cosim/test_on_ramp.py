@@ -100,6 +100,7 @@ def test_the_closed_loop_merges_from_the_acceleration_lane_before_its_end(run_ca
     along = ego_lane_along_route(_net("on_ramp"), ("ramp", "merge_lane", "main_out"),
                                  "merge_lane_0")
     assert _overruns(ts, along.end_s_m).max() < 0.0
+    assert k.lane_end_clearance_m == pytest.approx(-_overruns(ts, along.end_s_m).max())
     on_ramp = ts["road_x"].to_numpy() < along.start_s_m
     assert np.abs(ts["road_y"].to_numpy()[on_ramp]).max() < 0.05
     assert (ts["phase"].to_numpy()[on_ramp] == "keep_lane").all()
