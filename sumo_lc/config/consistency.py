@@ -10,7 +10,15 @@ the scenario: the loader importing them would close an import cycle.
 
 from __future__ import annotations
 
-from sumo_lc.config.sections import EgoConfig, MonitorConfig, RoadConfig, SimulationConfig
+import dataclasses
+
+from sumo_lc.config.sections import (
+    EgoConfig,
+    LeaderConfig,
+    MonitorConfig,
+    RoadConfig,
+    SimulationConfig,
+)
 from sumo_lc.config.traffic import TrafficConfig
 from sumo_lc.errors import ParameterError, ScenarioError
 from sumo_lc.planning.config import PlannerConfig
@@ -132,6 +140,20 @@ def _check_body(origin: str, vehicle: VehicleParams, ego: EgoConfig) -> None:
             "ego.cg_to_front")
 
 
+def unused_keys(road: RoadConfig) -> frozenset[str]:
+    """The keys ``road.trigger`` makes meaningless (dotted): every ``[leader]`` key without
+    the scripted leader (a trigger other than ``leader``), and ``simulation.trigger_gap``
+    with ``lane_end`` (the mandatory change is wished from the takeover).
+    :func:`check_road_keys` refuses them when given; the written resolved scenario leaves
+    them out, so that it loads again as it ran."""
+    if road.trigger == "leader":
+        return frozenset()
+    keys = {f"leader.{f.name}" for f in dataclasses.fields(LeaderConfig)}
+    if road.trigger == "lane_end":
+        keys.add("simulation.trigger_gap")
+    return frozenset(keys)
+
+
 def check_road_keys(origin: str, given: frozenset[str], road: RoadConfig,
                     simulation: SimulationConfig) -> None:
     """Refuse what ``road.trigger`` makes meaningless: ``[leader]`` keys given while no
@@ -152,7 +174,7 @@ def check_road_keys(origin: str, given: frozenset[str], road: RoadConfig,
             f"leader's gap, but road.trigger = 'slower_vehicle' has none: give "
             "simulation.trigger_gap in [0, 500] m (the gap to the vehicle ahead at which the "
             "change is wished)")
-    if road.trigger == "lane_end" and "simulation.trigger_gap" in given:
+    if "simulation.trigger_gap" in given & unused_keys(road):
         raise ScenarioError(
             f"{origin}: simulation.trigger_gap = {simulation.trigger_gap!r} has no effect with "
             "road.trigger = 'lane_end': the mandatory change is wished from the takeover; "

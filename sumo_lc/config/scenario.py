@@ -25,6 +25,7 @@ from sumo_lc.config.consistency import (
     check_across_sections,
     check_given_keys,
     check_road_keys,
+    unused_keys,
 )
 from sumo_lc.config.fields import spec_of
 from sumo_lc.config.resources import networks_dir, scenarios_dir
@@ -133,14 +134,20 @@ class Scenario:
         return out
 
     def to_toml(self) -> str:
-        """The resolved scenario as TOML, every default written out, loadable again."""
+        """The resolved scenario as TOML, every default written out, loadable again (the
+        keys its ``road.trigger`` makes meaningless left out: :func:`~sumo_lc.config.
+        consistency.unused_keys`)."""
         lines = [f"# scenario {self.name}, resolved by sumo_lc (all defaults filled in)",
                  f"name = {_toml_value(self.name)}",
                  f"description = {_toml_value(self.description)}", ""]
+        unused = unused_keys(self.road)
         for section, cls in SECTIONS.items():
+            fields = [f for f in dataclasses.fields(cls) if f"{section}.{f.name}" not in unused]
+            if not fields:
+                continue
             lines.append(f"[{section}]")
             obj = getattr(self, section)
-            for f in dataclasses.fields(cls):
+            for f in fields:
                 spec = spec_of(f)
                 unit = f"  # [{spec.unit}]" if spec and spec.unit and spec.unit != "-" else ""
                 lines.append(f"{f.name} = {_toml_value(getattr(obj, f.name))}{unit}")

@@ -121,6 +121,19 @@ def test_resolved_toml_loads_back_to_the_same_scenario(tmp_path):
     assert again.description == original.description
 
 
+@pytest.mark.parametrize("name", ["onramp", "user_road"])
+def test_resolved_toml_without_a_scripted_leader_loads_back(tmp_path, name):
+    """A trigger other than the scripted leader refuses the [leader] keys (and lane_end the
+    trigger gap): the written scenario leaves them out and loads back to the same one."""
+    original = load_scenario(name)
+    text = original.to_toml()
+    assert "[leader]" not in text
+    assert ("trigger_gap" in text) == (original.road.trigger != "lane_end")
+    again = load_scenario(write(tmp_path, text, f"{name}.toml"))
+    for section in SECTIONS:
+        assert getattr(again, section) == getattr(original, section)
+
+
 def test_scenario_is_frozen():
     s = load_scenario("case1_72kmh")
     with pytest.raises(dataclasses.FrozenInstanceError):
