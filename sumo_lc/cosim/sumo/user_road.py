@@ -138,10 +138,19 @@ def check_user_road(road: RoadConfig, simulation: SimulationConfig,
         raise ScenarioError(f"road.ego_lane = {road.ego_lane}: edge {edges[0]!r} has lanes 0 "
                             f"to {first.getLaneNumber() - 1}")
     lane_ends = False
-    if road.trigger == "lane_end":
+    if len(edges) > 1 or road.trigger == "lane_end":
         chains = route_lane_chains(network, edges)
         start = f"{edges[0]}_{road.ego_lane}"
         chain = next(c for c in chains if c.first_edge == 0 and c.lane_ids[0] == start)
+        change = next((e for e in edges if net.getEdge(e).getLaneNumber() >= 2), edges[0])
+        there = next((i for i in chain.lane_ids if i.rpartition("_")[0] == change), "")
+        if there != f"{change}_{road.ego_lane}":
+            what = f"continues as lane {there!r}" if there else "does not reach it"
+            raise ScenarioError(f"road.ego_lane = {road.ego_lane}: the ego's lane {start!r} "
+                                f"{what} on edge {change!r}, the route's first edge of two or "
+                                "more lanes, where the change happens: expected a route on "
+                                "which the ego's lane keeps its index up to there")
+    if road.trigger == "lane_end":
         if not chain.ends:
             raise ScenarioError(f"road.trigger = 'lane_end': lane {start!r} does not end along "
                                 f"the ego's route ({' '.join(edges)}): expected a route on "
