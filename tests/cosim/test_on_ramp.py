@@ -13,6 +13,8 @@ import sumolib
 from hypothesis import given
 from hypothesis import strategies as st
 
+from sumo_lc.cosim.ego_road import ego_lane_of, road_along_route, within_lane
+from sumo_lc.cosim.sumo.facade import SumoVehicle
 from sumo_lc.cosim.sumo.network import (
     NETWORKS_DIR,
     ego_lane_along_route,
@@ -21,6 +23,7 @@ from sumo_lc.cosim.sumo.network import (
 )
 from sumo_lc.errors import SumoStartError
 from sumo_lc.kpi.phases import lane_end_overrun_m
+from sumo_lc.planning.trajectory import Trajectory
 
 W = 3.5
 
@@ -118,3 +121,32 @@ def test_sumo_s_own_models_merge_in_the_same_scenario(run_case, controller: str)
     assert result.kpis.outcome != "off_lane_end"
     assert _overruns(result.timeseries, along.end_s_m).max() < 0.1
     assert result.kpis.lane_choice == "mandatory"
+
+
+def test_the_ego_s_road_on_the_ramp_carries_the_lane_s_start_and_end() -> None:
+    """The ego on the ramp at the takeover: its road frame starts at the ramp's start, the
+    acceleration lane begins where the chain reaches merge_lane_0 and ends at the chain's
+    end; a reference running past the road's end is cut there before it is laid along it."""
+    road = load_road(_net("on_ramp"), route=("ramp", "merge_lane", "main_out"))
+    along = ego_lane_of(road, 0)
+    s = 420.0
+    p = along.lane.position(s, 0.0)
+    heading = float(along.lane.heading_at(s))
+    front = p + 2.1 * np.array([math.cos(heading), math.sin(heading)])
+    ego = SumoVehicle("ego", float(front[0]), float(front[1]), heading, 22.0, 0.0, 4.6, 1.8,
+                      0, 400.0, 0.0)
+    ego_road = road_along_route(road, ego, 2.1, 1.0, along)
+    assert ego_road.lane_end_x_m == along.end_s_m
+    assert ego_road.change_from_x_m == pytest.approx(
+        along.lane.local_coordinates(np.array(sumolib.net.readNet(str(_net("on_ramp")))
+                                              .getLane("merge_lane_0").getShape()[0]))[0],
+        abs=1e-6)
+    assert 500.0 < ego_road.change_from_x_m < ego_road.lane_end_x_m < 760.0
+    t = np.linspace(0.0, 80.0, 801)
+    x = s + 30.0 * t  # past the frame's lane end (2003 m) after 53 s
+    zero = np.zeros_like(t)
+    reference = Trajectory(time_s=t, x_m=x, y_m=zero, heading_rad=zero, curvature_1pm=zero,
+                           speed_mps=np.full_like(t, 30.0), ax_mps2=zero, ay_mps2=zero)
+    cut = within_lane(reference, ego_road.frame)
+    assert cut.x_m[-1] <= along.lane.end_s_m < x[cut.x_m.size]
+    assert ego_road.plant_reference(reference).time_s.size == cut.time_s.size
