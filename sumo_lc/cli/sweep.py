@@ -134,7 +134,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         store.prepare(plan, command)
         if len(spec.seeds) > 1:
             for case in plan.cases:
-                if not case.scenario.traffic.random_elements:
+                # the user's route files are SUMO's to draw from its seed
+                if not (case.scenario.traffic.random_elements or case.scenario.road.routes):
                     print(f"note: scenario {case.scenario_name} ({case.grid.grid_id}) "
                           f"has no random element: its {len(spec.seeds)} seeds are one run "
                           "repeated (the report marks it seed-invariant)", file=sys.stderr)
