@@ -27,7 +27,18 @@ def case1():
 
 
 def _children() -> list[str]:
-    return Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").read_text().split()
+    """This process's children that are forks of it (the same command line): the figure
+    worker; not a solver compiling in the background, which a run may have started."""
+    me = os.getpid()
+    ours = Path(f"/proc/{me}/cmdline").read_bytes()
+    forks = []
+    for pid in Path(f"/proc/{me}/task/{me}/children").read_text().split():
+        try:
+            if Path(f"/proc/{pid}/cmdline").read_bytes() == ours:
+                forks.append(pid)
+        except OSError:  # it ended meanwhile
+            pass
+    return forks
 
 
 @pytest.mark.slow  # a run in SUMO first
