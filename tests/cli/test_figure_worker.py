@@ -15,6 +15,7 @@ import sumo_lc
 import sumo_lc.plots.run
 from sumo_lc.cli.figure_worker import FigureWorker
 from sumo_lc.cosim.run import ControllerCache, run_scenario
+from tests._processes import forks_of
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="the worker forks")
 
@@ -27,18 +28,7 @@ def case1():
 
 
 def _children() -> list[str]:
-    """This process's children that are forks of it (the same command line): the figure
-    worker; not a solver compiling in the background, which a run may have started."""
-    me = os.getpid()
-    ours = Path(f"/proc/{me}/cmdline").read_bytes()
-    forks = []
-    for pid in Path(f"/proc/{me}/task/{me}/children").read_text().split():
-        try:
-            if Path(f"/proc/{pid}/cmdline").read_bytes() == ours:
-                forks.append(pid)
-        except OSError:  # it ended meanwhile
-            pass
-    return forks
+    return forks_of(os.getpid())
 
 
 @pytest.mark.slow  # a run in SUMO first

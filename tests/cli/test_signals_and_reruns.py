@@ -15,6 +15,7 @@ import pandas as pd
 import pytest
 
 from sumo_lc.cli.main import main
+from tests._processes import forks_of
 
 CONSOLE_SCRIPT = Path(sys.executable).parent / "sumo-lc"
 
@@ -62,7 +63,7 @@ def test_ctrl_c_of_a_run_with_figures_ends_it_and_its_figure_worker(tmp_path: Pa
     while not (tmp_path / "run" / "INCOMPLETE").exists() and time.monotonic() < deadline:
         time.sleep(0.1)
     time.sleep(1.0)  # inside the simulation, the worker forked
-    children = _forks_of(proc.pid)
+    children = forks_of(proc.pid)
     assert children, "the figure worker is forked before the run"
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
@@ -73,16 +74,3 @@ def test_ctrl_c_of_a_run_with_figures_ends_it_and_its_figure_worker(tmp_path: Pa
     assert not any(Path(f"/proc/{pid}").exists() for pid in children), "the worker is gone"
     assert not (tmp_path / "run" / "run.png").exists()
 
-
-def _forks_of(pid: int) -> list[str]:
-    """The children of ``pid`` that are forks of it (its command line): its figure worker,
-    not a solver compiling in the background."""
-    command = Path(f"/proc/{pid}/cmdline").read_bytes()
-    forks = []
-    for child in Path(f"/proc/{pid}/task/{pid}/children").read_text().split():
-        try:
-            if Path(f"/proc/{child}/cmdline").read_bytes() == command:
-                forks.append(child)
-        except OSError:  # it ended meanwhile
-            pass
-    return forks
