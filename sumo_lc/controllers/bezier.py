@@ -246,7 +246,8 @@ class BezierController(TriggeredLaneChange):
                     accelerate_from_s=self._accelerate_from_s,
                     ax_max_mps2=self.config.ax_max,
                     ay_max_mps2=self.config.lateral_accel_limit_mps2,
-                    refuse=self._lane_end_refusal if self.lane_end.ends else None)
+                    refuse=self._lane_end_refusal if self.lane_end.ends else None,
+                    origin_lane_end=self.lane_end if self.lane_end.ends else None)
             return action
         if sup.finished:
             if sup.mode is Mode.CANCEL:  # back in the origin lane: keep it, try again later

@@ -14,7 +14,9 @@ blindly. Every control period of the manoeuvre the :class:`ChangeSupervisor`
    origin lane's centre (the quintic of :mod:`sumo_lc.planning.lateral_return`, continuous
    with the reference) braking firmly or hard behind the leader, finishing the change, or
    braking to a stop on the path; finishing is never chosen while the target-lane follower
-   would need more than its vType's ``emergencyDecel`` to stay behind;
+   would need more than its vType's ``emergencyDecel`` to stay behind, nor a return into an
+   origin lane that ends (a mandatory change) when the ego could no longer stop before its
+   end (a return there brakes to stop before it);
 3. otherwise re-plans the change from the current reference state every re-plan period, and
    at once when the situation departs from what the plan assumed (the leader's speed by more
    than :data:`DEPARTURE_SPEED_MPS`, another target-lane leader), keeping the re-plan only if
@@ -41,6 +43,7 @@ from sumo_lc.config.sections import MonitorConfig
 from sumo_lc.controllers import monitor
 from sumo_lc.controllers.interface import Neighbour, Observation, Phase, Surroundings
 from sumo_lc.controllers.lane_change import lateral_move_end_s
+from sumo_lc.controllers.mandatory import LaneEnd
 from sumo_lc.controllers.monitor import Decision, MonitorVerdict
 from sumo_lc.controllers.references import placed_at, retimed, stop_on_path
 from sumo_lc.controllers.tactical import entering
@@ -163,7 +166,8 @@ class ChangeSupervisor:
                  entry_speed: Callable[[Observation], float] | None = None,
                  accelerate_from_s: float | None = None,
                  ax_max_mps2: float = 2.0, ay_max_mps2: float = 4.0,
-                 refuse: Callable[[Trajectory], str] | None = None) -> None:
+                 refuse: Callable[[Trajectory], str] | None = None,
+                 origin_lane_end: LaneEnd | None = None) -> None:
         """``entry_speed(obs)``: the speed to enter the target lane at
         (:func:`~sumo_lc.controllers.tactical.entry_speed_mps`; None: the plan's own); from
         ``accelerate_from_s`` on (None: the joint, the end of the collision avoidance) the
@@ -171,8 +175,11 @@ class ChangeSupervisor:
         ``ay_max_mps2``; every re-plan keeps that time. ``refuse(reference)``: why a re-plan
         of the change may not be adopted besides the monitor's conflicts (empty: it may; the
         mandatory change's :meth:`~sumo_lc.controllers.mandatory.LaneEnd.refusal` of a path
-        still in the ending lane at its stop point)."""
+        still in the ending lane at its stop point). ``origin_lane_end``: where the origin lane
+        ends (a mandatory change): a cancel returns to it only if it can stop before that end
+        (:meth:`_return_into_ending_lane`)."""
         self._refuse = refuse
+        self._origin_lane_end = origin_lane_end
         self._entry_speed = entry_speed
         self._accelerate_from_s = (collision_avoidance_end_s if accelerate_from_s is None
                                    else min(accelerate_from_s, collision_avoidance_end_s))
@@ -305,21 +312,46 @@ class ChangeSupervisor:
             returned, plan = candidate
             for name, decel in (("cancel", SPEED_ADAPTATION_DECEL_MPS2),
                                 ("cancel braking hard", self.max_brake_mps2)):
+                slower = leader is not None and leader.speed_mps < float(returned.speed_mps[0])
                 reference = (retimed(returned, obs.time_s, leader.speed_mps, decel)
-                             if leader is not None
-                             and leader.speed_mps < float(returned.speed_mps[0]) else returned)
+                             if slower else returned)
+                reference, why_not = self._return_into_ending_lane(reference, obs, decel,
+                                                                   slower)
                 options.append(ChangeOption(name, Mode.CANCEL, reference, plan,
                                             self._margin(reference, returning, accelerations,
-                                                         math.inf)))
+                                                         math.inf),
+                                            not why_not, why_not))
         need, limit = self._follower_need(obs)
-        options.append(ChangeOption("abort", Mode.ABORT, self.reference, self.plan,
-                               self._margin(self.reference, obs, accelerations, self.end_s),
-                               need <= limit, need, limit))
+        options.append(ChangeOption(
+            "abort", Mode.ABORT, self.reference, self.plan,
+            self._margin(self.reference, obs, accelerations, self.end_s), need <= limit,
+            f"follower needs {need:.1f} > {limit:.1f} m/s^2" if need > limit else ""))
         stop = stop_on_path(self.reference, obs.time_s, obs.ego.x_m, obs.ego.speed_mps,
                             self.max_brake_mps2)
         options.append(ChangeOption("emergency brake", Mode.EMERGENCY, stop, None,
                                self._margin(stop, obs, accelerations, math.inf)))
         return options
+
+    def _return_into_ending_lane(self, reference: Trajectory, obs: Observation,
+                                 decel_mps2: float, braking: bool) -> tuple[Trajectory, str]:
+        """A cancel's ``reference`` (braking at ``decel_mps2`` [m/s^2] if ``braking``) into
+        an origin lane that ends: braking to stop its front the lane end's stop margin before
+        the end once that takes :attr:`~sumo_lc.controllers.mandatory.LaneEnd.brake_onset_mps2`
+        or more (as the keep-lane speed does); and why the return is not allowed (empty: it
+        is) when that takes more than ``decel_mps2``: it would drive off the end."""
+        end = self._origin_lane_end
+        if end is None or not end.ends:
+            return reference, ""
+        need = end.stopping_decel_mps2(obs.ego.front_x_m, obs.ego.speed_mps)
+        if need > decel_mps2:
+            remaining = end.remaining_m(obs.ego.front_x_m)
+            where = (f"ends {remaining:.1f} m ahead" if remaining > 0.0
+                     else "has ended beside the ego")
+            return reference, (f"the origin lane {where}: stopping before its end needs "
+                               f"{need:.1f} > {decel_mps2:g} m/s^2")
+        if need < end.brake_onset_mps2:
+            return reference, ""
+        return retimed(reference, obs.time_s, 0.0, decel_mps2 if braking else need), ""
 
     def _margin(self, reference: Trajectory, obs: Observation,
                 accelerations: dict[str, float], end_s: float) -> float:
@@ -426,8 +458,9 @@ class ChangeSupervisor:
 @dataclasses.dataclass(frozen=True, eq=False)
 class ChangeOption:
     """One answer to a conflict: its name, the mode it puts the supervisor in, its reference
-    (and plan), its predicted worst margin [m], whether it is allowed, and for an abort the
-    braking it asks of the target-lane follower and that follower's limit [m/s^2]."""
+    (and plan), its predicted worst margin [m], whether it is allowed and why not (an abort
+    whose target-lane follower would need more than its braking limit, a return into an
+    ending lane that cannot stop before its end)."""
 
     name: str
     mode: Mode
@@ -435,15 +468,11 @@ class ChangeOption:
     plan: Manoeuvre | None
     margin_m: float
     feasible: bool = True
-    follower_need_mps2: float = 0.0
-    follower_limit_mps2: float = math.inf
+    why_not: str = ""
 
     def describe(self) -> str:
         text = f"{self.name} {self.margin_m:+.1f} m"
-        if not self.feasible:
-            text += (f" (follower needs {self.follower_need_mps2:.1f} > "
-                     f"{self.follower_limit_mps2:.1f} m/s^2)")
-        return text
+        return text if self.feasible else f"{text} ({self.why_not})"
 
 
 def choose_option(options: list[ChangeOption]) -> ChangeOption:

@@ -106,7 +106,11 @@ class TriggeredLaneChange:
     need :data:`EARLY_DECISION_DECEL_MPS2`), accept a gap, plan, track.
 
     The settings come from the scenario at :meth:`reset`: ``[simulation]`` trigger gap, gap
-    acceptance and its thresholds; the IDM's desired speed is the ego's start speed. With
+    acceptance and its thresholds; the IDM's desired speed is the ego's start speed, and where
+    the ego's lane ends (an acceleration lane) the speed it will want in the target lane
+    (:func:`~sumo_lc.controllers.tactical.desired_speed_mps`), so that a merge is driven at the
+    main road's speed and slows only for the lane's end (:mod:`~sumo_lc.controllers.mandatory`).
+    With
     :attr:`gives_up_without_plan` (the paper's one-shot method) the first planning attempt
     that fails ends the run as ``infeasible_plan`` (the situation at the trigger admits no
     plan). Without it (the closed loop) a vehicle whose planner finds no plan is still
@@ -189,7 +193,12 @@ class TriggeredLaneChange:
             return self._follow_in_target_lane(observation)
         obs, ego = observation, observation.ego
         leader = obs.surroundings.leader
-        accel = max(self.following.acceleration(ego.speed_mps, leader), self.min_accel_mps2)
+        following = self.following
+        if self.lane_end.ends:  # an acceleration lane is for reaching the target lane's speed
+            following = dataclasses.replace(following, desired_speed_mps=desired_speed_mps(
+                self.desired_speed_setting_mps, obs.surroundings, self.setup.lane_width_m,
+                self.setup.speed_limit_mps))
+        accel = max(following.acceleration(ego.speed_mps, leader), self.min_accel_mps2)
         if self.lane_end.ends:  # stop before the lane's end rather than drive off it
             accel = self.lane_end.keep_lane_accel_mps2(ego.front_x_m, ego.speed_mps, accel)
             leader = nearer_obstacle(leader, self.lane_end, ego)

@@ -23,6 +23,7 @@ from sumo_lc.controllers.interface import (
     RunSetup,
     Surroundings,
 )
+from sumo_lc.controllers.mandatory import LaneEnd
 from sumo_lc.controllers.monitor import follower_min_brake_mps2, rss_safe_distance_m
 from sumo_lc.controllers.references import keep_lane_reference, towards_speed
 from sumo_lc.controllers.tactical import desired_speed_mps, entry_speed_mps, lane_flow_speed_mps
@@ -277,11 +278,12 @@ def test_a_change_with_time_to_spare_is_comfortable_and_the_paper_case_stays_eva
     assert spare.lane_change_duration_s > paper.lane_change_duration_s
 
 
-def test_an_abort_into_a_lane_whose_follower_cannot_brake_enough_is_never_chosen():
-    # closing_follower at 40 m/s traffic: the follower first seen 51 m back at 48 m/s while
-    # the ego (20 m/s) is just short of the lane line; finishing would need 14 m/s^2 of it
+def _beside_a_fast_follower(origin_lane_end: LaneEnd | None = None):
+    """A supervised quintic change at t = 2 s (y = 1.7 m, just short of the lane line) that
+    first sees a target-lane follower 51 m back at 48 m/s (closing_follower at 40 m/s traffic):
+    finishing would need 14 m/s^2 of it. Returns the supervisor after that step and the ego."""
     config = PlannerConfig().resolved(36.0)
-    t = 2.0  # the quintic change is at y = 1.7 m by then
+    t = 2.0
     at = CHANGE.at(t)
     x, y, yaw, v = (float(getattr(at, c)[0]) for c in ("x_m", "y_m", "heading_rad",
                                                          "speed_mps"))
@@ -299,11 +301,44 @@ def test_an_abort_into_a_lane_whose_follower_cannot_brake_enough_is_never_chosen
     sup = ChangeSupervisor(CHANGE, _Quintic(), start_obs, replan, lane_width_m=W, step_s=0.02,
                            replan_period_s=0.2, tail_s=6.0, config=MonitorConfig(),
                            max_brake_mps2=6.0, collision_avoidance_end_s=0.0,
-                           leader_margin_m=5.0, estimator=monitor.AccelerationEstimator())
+                           leader_margin_m=5.0, estimator=monitor.AccelerationEstimator(),
+                           origin_lane_end=origin_lane_end)
     sup.step(obs)
-    assert sup.mode is not Mode.ABORT
+    return sup, ego
+
+
+def test_an_abort_into_a_lane_whose_follower_cannot_brake_enough_is_never_chosen():
+    sup, _ = _beside_a_fast_follower()
+    assert sup.mode is Mode.CANCEL
     assert "by predicted margin" in sup.note and "abort" in sup.note
     assert "follower needs" in sup.note  # the abort's exclusion, with the numbers
+
+
+@pytest.mark.parametrize("room_m", [8.0, 30.0, 45.0, 60.0, 120.0])
+def test_a_cancel_into_an_ending_lane_stops_before_its_end_or_is_not_taken(room_m):
+    # the same conflict (the abort excluded) with the origin lane ending room_m ahead of the
+    # ego's front (an on-ramp): a return must stop its front the stop margin before the end
+    probe, ego = _beside_a_fast_follower()
+    end = LaneEnd(ego.front_x_m + room_m)
+    sup, _ = _beside_a_fast_follower(end)
+    need = end.stopping_decel_mps2(ego.front_x_m, ego.speed_mps)
+    if need > 6.0:  # not even braking hard stops in time: no return
+        assert sup.mode is not Mode.CANCEL
+        assert "the origin lane ends" in sup.note
+        return
+    assert sup.mode is Mode.CANCEL
+    ref = sup.reference
+    if need < end.brake_onset_mps2:  # far enough: the keep-lane stop comes after the return
+        np.testing.assert_array_equal(ref.speed_mps, probe.reference.speed_mps)
+        return
+    # braking at the constant deceleration that stops the front at the stop margin (along
+    # the path: the sideways part of the return makes it stop a few cm short in x)
+    front = ref.x_m + ego.cg_to_front_m * np.cos(ref.heading_rad)
+    stop_front = front[-1] + ref.speed_mps[-1] ** 2 / (2.0 * need)
+    assert end.end_x_m - end.stop_margin_m - 0.3 <= stop_front
+    assert stop_front <= end.end_x_m - end.stop_margin_m + 1e-6
+    moving = ref.speed_mps > 1e-6
+    assert np.abs(ref.ax_mps2[moving][1:] + need).max() < 1e-6
 
 
 class _Quintic:
