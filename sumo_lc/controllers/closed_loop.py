@@ -312,11 +312,12 @@ class ChangeSupervisor:
             returned, plan = candidate
             for name, decel in (("cancel", SPEED_ADAPTATION_DECEL_MPS2),
                                 ("cancel braking hard", self.max_brake_mps2)):
-                slower = leader is not None and leader.speed_mps < float(returned.speed_mps[0])
-                reference = (retimed(returned, obs.time_s, leader.speed_mps, decel)
-                             if slower else returned)
+                cap = (leader.speed_mps if leader is not None
+                       and leader.speed_mps < float(returned.speed_mps[0]) else None)
+                reference = (retimed(returned, obs.time_s, cap, decel) if cap is not None
+                             else returned)
                 reference, why_not = self._return_into_ending_lane(reference, obs, decel,
-                                                                   slower)
+                                                                   cap is not None)
                 options.append(ChangeOption(name, Mode.CANCEL, reference, plan,
                                             self._margin(reference, returning, accelerations,
                                                          math.inf),
