@@ -140,15 +140,27 @@ def _check_body(origin: str, vehicle: VehicleParams, ego: EgoConfig) -> None:
             "ego.cg_to_front")
 
 
+TAKEOVER_KEYS = {
+    "simulation.warmup": "the takeover's time is road.takeover_time's",
+    "simulation.ego_start": "the takeover's place is road.takeover_position's",
+    "road.ego_lane": "the ego starts in the lane the vehicle is in at the takeover",
+    "ego.speed": "the ego starts at the vehicle's speed at the takeover",
+}
+"""The keys of an ego sumo_lc inserts, meaningless when it takes over a vehicle of the route
+files (``road.ego_vehicle``), with what decides instead."""
+
+
 def unused_keys(road: RoadConfig) -> frozenset[str]:
-    """The keys ``road.trigger`` makes meaningless (dotted): every ``[leader]`` key without
-    the scripted leader (a trigger other than ``leader``), and ``simulation.trigger_gap``
-    with ``lane_end`` (the mandatory change is wished from the takeover).
-    :func:`check_road_keys` refuses them when given; the written resolved scenario leaves
-    them out, so that it loads again as it ran."""
+    """The keys ``road.trigger`` and ``road.ego_vehicle`` make meaningless (dotted): every
+    ``[leader]`` key without the scripted leader (a trigger other than ``leader``),
+    ``simulation.trigger_gap`` with ``lane_end`` (the mandatory change is wished from the
+    takeover), and where the ego is a vehicle taken over the keys of an inserted one
+    (:data:`TAKEOVER_KEYS`). :func:`check_road_keys` refuses them when given; the written
+    resolved scenario leaves them out, so that it loads again as it ran."""
+    keys = set(TAKEOVER_KEYS) if road.ego_vehicle else set()
     if road.trigger == "leader":
-        return frozenset()
-    keys = {f"leader.{f.name}" for f in dataclasses.fields(LeaderConfig)}
+        return frozenset(keys)
+    keys.update(f"leader.{f.name}" for f in dataclasses.fields(LeaderConfig))
     if road.trigger == "lane_end":
         keys.add("simulation.trigger_gap")
     return frozenset(keys)
@@ -160,7 +172,14 @@ def check_road_keys(origin: str, given: frozenset[str], road: RoadConfig,
     scripted leader is inserted (a trigger other than ``leader``), and a trigger gap that
     would be the scripted leader's (``simulation.trigger_gap`` = -1) without one, or any
     trigger gap with ``road.trigger = 'lane_end'`` (the mandatory change is wished from the
-    takeover)."""
+    takeover); and with ``road.ego_vehicle`` the keys of an inserted ego
+    (:data:`TAKEOVER_KEYS`)."""
+    if road.ego_vehicle:
+        taken = sorted(k for k in given if k in TAKEOVER_KEYS)
+        if taken:
+            raise ScenarioError(
+                f"{origin}: {taken[0]} is set but road.ego_vehicle = {road.ego_vehicle!r} "
+                f"is taken over, not inserted ({TAKEOVER_KEYS[taken[0]]}): drop {taken[0]}")
     if road.trigger == "leader":
         return
     leader_keys = sorted(k for k in given if k.startswith("leader."))

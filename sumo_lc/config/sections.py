@@ -52,8 +52,12 @@ class RoadConfig:
             "simulation.warmup. Empty: the network's one edge.")
     ego_vehicle: str = text(
         "",
-        doc="A vehicle (or trip) of road.routes to take over as the ego, instead of "
-            "inserting one; its route is the ego's (not with road.ego_route). Empty: none.")
+        doc="A vehicle of road.routes to take over as the ego, instead of inserting one: at "
+            "the takeover (road.takeover_time, road.takeover_position) sumo_lc's ego takes "
+            "its place, lane and speed, with the [ego] body, on the rest of its route (not "
+            "with road.ego_route; simulation.warmup, simulation.ego_start, road.ego_lane and "
+            "ego.speed are then refused: the takeover decides them; road.trigger "
+            "'slower_vehicle' or 'lane_end'). Empty: none.")
     takeover_time: float = quantity(
         -1.0, unit="s", ge=-1.0, le=86400.0,
         doc="With road.ego_vehicle: the earliest simulation time it is taken over; -1: when "
@@ -79,12 +83,18 @@ class RoadConfig:
         if self.ego_vehicle and not self.routes:
             raise ParameterError("ego_vehicle", self.ego_vehicle,
                                  "empty without road.routes (the route files it is in)")
+        if self.ego_vehicle and self.trigger == "leader":
+            raise ParameterError("trigger", self.trigger,
+                                 f"'slower_vehicle' or 'lane_end' with road.ego_vehicle = "
+                                 f"{self.ego_vehicle!r}: the scripted leader is inserted ahead "
+                                 "of an ego sumo_lc inserts")
         for key in ("takeover_time", "takeover_position"):
             if not self.ego_vehicle and getattr(self, key) != -1.0:
                 raise ParameterError(key, getattr(self, key),
                                      "-1 without road.ego_vehicle (sumo_lc inserts its ego "
                                      "at simulation.warmup and simulation.ego_start)")
-        if self.target_lane >= 0 and abs(self.target_lane - self.ego_lane) != 1:
+        if (self.target_lane >= 0 and abs(self.target_lane - self.ego_lane) != 1
+                and not self.ego_vehicle):  # a vehicle taken over: checked at the takeover
             raise ParameterError(
                 "target_lane", self.target_lane,
                 f"-1 (chosen) or a neighbour of ego_lane = {self.ego_lane}: "

@@ -35,6 +35,7 @@ from sumo_lc.cosim.sumo.network import RoadGeometry, check_lane_width, load_road
 from sumo_lc.cosim.sumo.routes import CUT_IN_ID, EGO_ID, LEADER_ID, VehicleStart, write_routes
 from sumo_lc.cosim.sumo.ssm import parse_ssm
 from sumo_lc.cosim.sumo.user_road import check_user_road
+from sumo_lc.cosim.takeover import Takeover, as_taken_over, take_over
 from sumo_lc.errors import ParameterError, ScenarioError
 from sumo_lc.kpi.outcomes import World
 from sumo_lc.kpi.run import RunFacts, RunKpis, compute_run_kpis
@@ -101,7 +102,10 @@ class RunResult:
         return self.kpis.to_row()
 
 
-def _validate(scenario: Scenario, road: RoadGeometry) -> None:
+def _validate(scenario: Scenario, road: RoadGeometry, taken_over: bool = False) -> None:
+    """The scenario against its road before SUMO starts; ``taken_over``: the ego is a vehicle
+    of the route files, whose start (lane, place, speed) is checked at the takeover
+    (:func:`_validate_takeover`)."""
     origin, target = scenario.road.ego_lane, scenario.road.target_lane
     count = len(road.lanes)
     for key, lane in (("road.ego_lane", origin), ("road.target_lane", target)):
@@ -128,6 +132,9 @@ def _validate(scenario: Scenario, road: RoadGeometry) -> None:
             f"{scenario.name}: controller.sample_time = {scenario.controller.sample_time!r} s "
             f"must equal simulation.step_length = {sim.step_length!r} s (one MPC step per "
             "SUMO step)")
+    check_cut_in(scenario, road.length_m)
+    if taken_over:
+        return
     scripted = scripted_leader(scenario)
     needed = sim.ego_start + (scenario.leader.gap + scenario.leader.length if scripted else 0.0)
     fastest = max(scenario.ego.speed, scenario.leader.speed if scripted else 0.0)
@@ -136,7 +143,22 @@ def _validate(scenario: Scenario, road: RoadGeometry) -> None:
             f"{scenario.name}: the road ({road.length_m:g} m) is too short for "
             f"simulation.duration = {sim.duration:g} s at {scenario.ego.speed:g} m/s from "
             f"simulation.ego_start = {sim.ego_start:g} m")
-    check_cut_in(scenario, road.length_m)
+
+
+def _validate_takeover(scenario: Scenario, road: RoadGeometry, takeover: Takeover) -> None:
+    """What :func:`_validate` checks of an inserted ego, for the vehicle taken over: the
+    lanes the change may use, the route left for the run."""
+    place = takeover.place
+    lanes = (place.lane_index, *(k for k in (place.lane_index - 1, place.lane_index + 1)
+                                  if 0 <= k < len(road.lanes)))
+    check_lane_width(road, scenario.road.lane_width, lanes=lanes)
+    left_m = road.length_m - place.along_route_m
+    if scenario.simulation.duration * place.speed_mps > left_m:
+        raise ScenarioError(
+            f"{scenario.name}: the route of {takeover.veh_id!r} has {left_m:.0f} m left after "
+            f"the takeover ({takeover.describe()}): too short for simulation.duration = "
+            f"{scenario.simulation.duration:g} s at {place.speed_mps:.2f} m/s; expected a "
+            "shorter duration or an earlier takeover")
 
 
 def _starts(scenario: Scenario,
@@ -146,7 +168,10 @@ def _starts(scenario: Scenario,
     ego_start = VehicleStart(
         front_pos_m=sim.ego_start, speed_mps=ego.speed, length_m=ego.length,
         width_m=ego.width, lane_index=lane,
-        max_speed_mps=70.0 if ego_model is EgoModel.PLANT else ego.speed)
+        # SUMO's own ego keeps the inserted ego's speed; one taking a vehicle over drives
+        # at the road's limits, as that vehicle did
+        max_speed_mps=(70.0 if ego_model is EgoModel.PLANT or scenario.road.ego_vehicle
+                       else ego.speed))
     leader_start = VehicleStart(
         front_pos_m=sim.ego_start + leader.gap + leader.length, speed_mps=leader.speed,
         length_m=leader.length, width_m=leader.width, lane_index=lane)
@@ -199,9 +224,8 @@ def run_scenario(
     if scripted_leader(scenario):
         _ = scenario.situation  # no slower leader: InfeasiblePlanError, as sumo-lc plan says
     user = check_user_road(scenario.road, scenario.simulation, scenario.network_path)
-    user.refuse_unrunnable()
     road = load_road(scenario.network_path, route=user.ego_route)
-    _validate(scenario, road)
+    _validate(scenario, road, taken_over=bool(scenario.road.ego_vehicle))
     ego_model = driver.ego_model
     world = traffic_world(scenario.simulation.world, ego_model)
     if world is None:
@@ -222,14 +246,21 @@ def run_scenario(
                                             else ego_model.value),
                      seed=scenario.simulation.seed,
                      prefill_end_m=_relevant_traffic_end_m(scenario, road),
-                     background_lane_change_model=_BACKGROUND_MODEL[world], cut_in=cut_in)
+                     background_lane_change_model=_BACKGROUND_MODEL[world], cut_in=cut_in,
+                     insert_ego=not scenario.road.ego_vehicle)
         options = _options(scenario, world, road, work, gui, keep_files=out_dir is not None,
                            user_routes=user.route_files)
         mpc = cache.mpc(scenario) if ego_model is EgoModel.PLANT else None
         log = work / SUMO_LOG
         with messages_to(log), SumoSession.start(options) as sumo:
-            sumo.verify_insertion(starts, depart_s=scenario.simulation.warmup)
-            loop = run_loop(sumo, scenario, road, driver, mpc)
+            driven = scenario
+            if scenario.road.ego_vehicle:
+                takeover = take_over(sumo, scenario)
+                _validate_takeover(scenario, road, takeover)
+                driven = as_taken_over(scenario, takeover)
+            else:
+                sumo.verify_insertion(starts, depart_s=scenario.simulation.warmup)
+            loop = run_loop(sumo, driven, road, driver, mpc)
         ssm = parse_ssm(options.ssm_output) if options.ssm_output else None
         frame = loop.timeseries
         facts = RunFacts(

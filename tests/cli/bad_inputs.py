@@ -65,7 +65,8 @@ class Setup(enum.Enum):
     NUL_NAME = "printf 'name = \"a/b\\\\u0000c\"\\n' > nul.toml"
     USER_ROAD = ("a user's road in user/: my.net.xml (one straight three-lane edge 'main', "
                  "3000 m), good.rou.xml (vehicle truck1 on it), broken.rou.xml (not XML), "
-                 "badedge.rou.xml (a route over edge 'nowhere'), notnet.net.xml (not XML); "
+                 "badedge.rou.xml (a route over edge 'nowhere'), parked.rou.xml (vehicle p1 "
+                 "departing at 0 m/s), notnet.net.xml (not XML); "
                  "user.toml runs good.rou.xml on my.net.xml with road.trigger = "
                  "'slower_vehicle', notnet.toml names notnet.net.xml")
 
@@ -360,9 +361,22 @@ CASES: tuple[BadInput, ...] = (
     BadInput(("run", "--scenario", "user.toml", "--set", "road.takeover_time=10"),
              "road.takeover_time = 10.0: expected -1 without road.ego_vehicle",
              setup=Setup.USER_ROAD),
-    BadInput(("run", "--scenario", "user.toml", "--set", "road.ego_vehicle=truck1"),
-             "taking over a vehicle of the route files is checked but not driven yet",
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.routes=parked.rou.xml", "--set",
+              "road.ego_vehicle=p1", "--set", "road.lane_width=3.2"),
+             "road.ego_vehicle = 'p1' stands (0 m/s) at the takeover (t = 0 s, 100.0 m "
+             "along its route): the ego keeps the speed it takes over",
              setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.ego_vehicle=truck1", "--set",
+              "road.takeover_time=500", "--set", "road.lane_width=3.2"),
+             "road.ego_vehicle = 'truck1' left the network at t = ", setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.ego_vehicle=truck1", "--set",
+              "ego.speed=25"),
+             "ego.speed is set but road.ego_vehicle = 'truck1' is taken over, not inserted",
+             setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.ego_vehicle=truck1", "--set",
+              "road.trigger=leader"),
+             "road.trigger = 'leader': expected 'slower_vehicle' or 'lane_end' with "
+             "road.ego_vehicle = 'truck1'", setup=Setup.USER_ROAD),
     BadInput(("run", "--scenario", "user.toml", "--set", "simulation.trigger_gap=-1"),
              "simulation.trigger_gap = -1.0 means the scripted leader's gap, but road.trigger "
              "= 'slower_vehicle' has none", setup=Setup.USER_ROAD),
@@ -529,6 +543,9 @@ def user_road(folder: Path) -> None:
     (user / "broken.rou.xml").write_text("<routes><vehicle id=")
     (user / "badedge.rou.xml").write_text(
         '<routes><vehicle id="v" depart="0"><route edges="main nowhere"/></vehicle></routes>')
+    (user / "parked.rou.xml").write_text(
+        '<routes><vehicle id="p1" depart="0" departPos="100" departSpeed="0">'
+        '<route edges="main"/></vehicle></routes>')
     (user / "notnet.net.xml").write_text("<net><edge")
     (folder / "user.toml").write_text(
         f'[road]\nnetwork = "{user / "my.net.xml"}"\nroutes = "good.rou.xml"\n'

@@ -1,6 +1,7 @@
 """Scenario files: loading by name and path, validation messages, overrides, round trip."""
 
 import dataclasses
+import tomllib
 
 import pytest
 
@@ -121,14 +122,19 @@ def test_resolved_toml_loads_back_to_the_same_scenario(tmp_path):
     assert again.description == original.description
 
 
-@pytest.mark.parametrize("name", ["onramp", "user_road"])
+@pytest.mark.parametrize("name", ["onramp", "user_road", "user_takeover"])
 def test_resolved_toml_without_a_scripted_leader_loads_back(tmp_path, name):
     """A trigger other than the scripted leader refuses the [leader] keys (and lane_end the
-    trigger gap): the written scenario leaves them out and loads back to the same one."""
+    trigger gap, a vehicle taken over the keys of an inserted ego): the written scenario
+    leaves them out and loads back to the same one."""
     original = load_scenario(name)
     text = original.to_toml()
     assert "[leader]" not in text
     assert ("trigger_gap" in text) == (original.road.trigger != "lane_end")
+    written = tomllib.loads(text)
+    for section, key in (("simulation", "warmup"), ("simulation", "ego_start"),
+                         ("road", "ego_lane"), ("ego", "speed")):
+        assert (key in written[section]) != bool(original.road.ego_vehicle), key
     again = load_scenario(write(tmp_path, text, f"{name}.toml"))
     for section in SECTIONS:
         assert getattr(again, section) == getattr(original, section)

@@ -46,14 +46,14 @@ def test_the_ego_route_and_demand_are_read_and_checked(tmp_path: Path) -> None:
     assert user.route_files == (tmp_path / "my.rou.xml",)
     assert user.ego_route == ("main",) and user.route_length_m == pytest.approx(3000.0)
     assert user.demand is not None and set(user.demand.vehicles) == {"truck1", "cars"}
-    assert user.runnable
     taken = RoadConfig(network=str(net), routes="my.rou.xml", ego_vehicle="truck1",
-                       takeover_position=500.0)
+                       takeover_position=500.0, trigger="slower_vehicle")
     user = check_user_road(taken, SimulationConfig(), net)
-    assert user.ego_route == ("main",) and not user.runnable
+    assert user.ego_route == ("main",) and not user.lane_ends
     with pytest.raises(ScenarioError, match="no vehicle or trip of that id"):
-        check_user_road(RoadConfig(network=str(net), routes="my.rou.xml", ego_vehicle="cars"),
-                        SimulationConfig(), net)  # a flow's vehicles have no fixed id
+        # a flow's vehicles have no fixed id
+        check_user_road(RoadConfig(network=str(net), routes="my.rou.xml", ego_vehicle="cars",
+                                   trigger="slower_vehicle"), SimulationConfig(), net)
     assert route_files(RoadConfig(routes=f"a.rou.xml, {tmp_path}/b.rou.xml"), net) == (
         tmp_path / "a.rou.xml", tmp_path / "b.rou.xml")
 
@@ -62,7 +62,7 @@ def test_the_on_ramp_s_lane_end_is_found_and_its_multi_edge_route_runs() -> None
     net = NETWORKS_DIR / "on_ramp.net.xml"
     road = RoadConfig(network=str(net), ego_route="ramp merge_lane main_out", trigger="lane_end")
     user = check_user_road(road, SimulationConfig(ego_start=100.0), net)
-    assert user.lane_ends and user.runnable
+    assert user.lane_ends
     assert user.ego_route == ("ramp", "merge_lane", "main_out")
     main = RoadConfig(network=str(net), ego_route="main_in merge_lane main_out",
                       trigger="lane_end")
@@ -94,6 +94,26 @@ def test_the_user_s_network_and_traffic_run_end_to_end(tmp_path: Path, run_case,
     assert before["leader_speed"].max() == pytest.approx(22.0, abs=0.01)
     neighbours = ts["target_leader_id"].astype(str) + ts["target_follower_id"].astype(str)
     assert neighbours.str.contains("cars.").any()  # the user's flow is the target lane's
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["bezier-variable", "sumo-lc2013"])
+def test_a_vehicle_of_the_route_files_is_taken_over_where_it_is(run_case,
+                                                                controller: str) -> None:
+    """user_takeover: the user's car1 (30 m/s at 100 m, accelerating to the 33.33 m/s limit)
+    is taken over once its front is 150 m along its route; the ego takes its place, lane and
+    speed one step on, closes on the user's truck and changes out of its way."""
+    result = run_case("user_takeover", controller=controller)
+    k, ts = result.kpis, result.timeseries
+    assert k.outcome == "completed", k.outcome_detail
+    assert (k.origin_lane, k.target_lane) == (0, 1)
+    first = ts.iloc[0]
+    assert 1.0 < first["time"] < 2.0  # car1 passes 150 m after 1.6 s
+    assert first["ego_speed"] == pytest.approx(33.33, abs=1e-6)  # car1's speed, limit reached
+    front = first["ego_x"] + 2.1  # the edge runs along network x from 0: x is along it
+    assert 150.0 <= front <= 150.0 + 2 * 33.33 * 0.02 + 1e-6
+    before = ts[ts["time"] < k.lane_change_start_s]
+    assert before["leader_speed"].dropna().max() == pytest.approx(22.22, abs=0.01)  # truck1
 
 
 @pytest.mark.slow  # netconvert: a second

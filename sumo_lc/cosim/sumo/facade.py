@@ -132,6 +132,29 @@ class VehiclePose:
 
 
 @dataclasses.dataclass(frozen=True)
+class RoutePlace:
+    """Where a vehicle is along its route, on a normal (not internal) edge.
+
+    Attributes:
+        edge_id: the edge it is on.
+        lane_index: its lane there (SUMO's, 0 = rightmost).
+        lane_pos_m: its front bumper's position along that lane [m].
+        speed_mps: its speed [m/s].
+        rest_edges: its route from this edge on.
+        along_route_m: its front bumper's position along the whole route, the lengths of the
+            edges before this one summed (as :func:`~sumo_lc.cosim.sumo.demand.route_length_m`
+            counts them) [m].
+    """
+
+    edge_id: str
+    lane_index: int
+    lane_pos_m: float
+    speed_mps: float
+    rest_edges: tuple[str, ...]
+    along_route_m: float
+
+
+@dataclasses.dataclass(frozen=True)
 class SumoVehicle:
     """Any vehicle in the simulation as SUMO reports it (front bumper reference)."""
 
@@ -304,6 +327,66 @@ class SumoSession:
                     f"vehicle {veh_id!r} inserted at lane {lane}, {pos:g} m, {speed:g} m/s; "
                     f"asked lane {want.lane_index}, {want_pos:g} m, "
                     f"{want.speed_mps:g} m/s")
+
+    def has_arrived(self, veh_id: str) -> bool:
+        """Whether ``veh_id`` left the network in the last step."""
+        with self._calls("getArrivedIDList"):
+            return veh_id in self._api.simulation.getArrivedIDList()
+
+    def expects_more(self) -> bool:
+        """Whether any vehicle is still in the network or yet to depart."""
+        with self._calls("getMinExpectedNumber"):
+            return self._api.simulation.getMinExpectedNumber() > 0
+
+    def route_place(self, veh_id: str) -> RoutePlace | None:
+        """Where ``veh_id`` is along its route (:class:`RoutePlace`); None while it is not in
+        the network or on a junction's internal lane."""
+        v = self._api.vehicle
+        with self._calls(f"route_place({veh_id})"):
+            if veh_id not in v.getIDList():
+                return None
+            edge = v.getRoadID(veh_id)
+            if not edge or edge.startswith(":"):
+                return None
+            route, index = tuple(v.getRoute(veh_id)), v.getRouteIndex(veh_id)
+            before = sum(self._api.lane.getLength(f"{e}_0") for e in route[:index])
+            pos = float(v.getLanePosition(veh_id))
+            return RoutePlace(edge, int(v.getLaneIndex(veh_id)), pos, float(v.getSpeed(veh_id)),
+                              route[index:], before + pos)
+
+    def replace_vehicle(self, veh_id: str, place: RoutePlace, by_id: str, type_id: str,
+                        tol_m: float = 1e-6, tol_mps: float = 1e-6) -> None:
+        """Put vehicle ``by_id`` (of vType ``type_id``) in ``veh_id``'s place: ``veh_id``,
+        at ``place`` after the last step, leaves; ``by_id`` enters on the rest of its route,
+        in its lane and at its speed, where it would be one step on (SUMO inserts after the
+        step's movements), and is checked there after the next step.
+
+        Raises :class:`SumoStartError` naming both vehicles if SUMO does not insert it there
+        (SUMO delays an unsafe insertion silently).
+        """
+        step = self.options.step_length_s
+        length = place.lane_pos_m + place.speed_mps * step
+        lane_length = self._api.lane.getLength(f"{place.edge_id}_{place.lane_index}")
+        pos = length if length <= lane_length else place.lane_pos_m
+        with self._calls(f"replace_vehicle({veh_id})"):
+            self._api.route.add(f"{by_id}_route", list(place.rest_edges))
+            self._api.vehicle.remove(veh_id)
+            self._api.vehicle.add(by_id, f"{by_id}_route", typeID=type_id, depart="now",
+                                  departLane=str(place.lane_index), departPos=repr(pos),
+                                  departSpeed=repr(place.speed_mps))
+        self.step()
+        with self._calls("replace_vehicle"):
+            present = by_id in self._api.vehicle.getIDList()
+            got = ((self._api.vehicle.getLaneIndex(by_id),
+                    self._api.vehicle.getLanePosition(by_id), self._api.vehicle.getSpeed(by_id))
+                   if present else None)
+        if (got is None or got[0] != place.lane_index or abs(got[1] - pos) > tol_m
+                or abs(got[2] - place.speed_mps) > tol_mps):
+            where = (f"inserted at lane {got[0]}, {got[1]:g} m, {got[2]:g} m/s" if got
+                     else "not inserted")
+            raise SumoStartError(
+                f"taking over {veh_id!r}: {by_id!r} {where} at t = {self.time_s:g} s; asked "
+                f"{place.edge_id} lane {place.lane_index}, {pos:g} m, {place.speed_mps:g} m/s")
 
     # -- control -------------------------------------------------------------------------------
     def take_over(self, veh_id: str, cg_to_front_m: float, speed_mode: int = 0) -> None:

@@ -94,7 +94,7 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart 
                ego_lane_change_model: str | None = None, seed: int = 0,
                prefill_end_m: float | None = None,
                background_lane_change_model: str = "SL2015",
-               cut_in: VehicleStart | None = None) -> str:
+               cut_in: VehicleStart | None = None, insert_ego: bool = True) -> str:
     """The ``.rou.xml`` text: vehicle types, the route, leader, ego, the cut-in car (if any)
     and background flows.
 
@@ -109,6 +109,8 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart 
     The background type names its lane-change model (``background_lane_change_model``)
     rather than leaving SUMO to pick one by whether the sublane model is on. ``leader`` None:
     no scripted leader (``road.trigger = 'slower_vehicle'``: the user's traffic leads).
+    ``insert_ego`` False: the ego's type only, no ego vehicle (it takes a vehicle of the
+    user's route files over, :mod:`sumo_lc.cosim.takeover`).
     """
     for name, start in (("leader", leader), ("ego", ego), ("cut-in car", cut_in)):
         if start is None:
@@ -139,7 +141,8 @@ def routes_xml(traffic: TrafficConfig, road: RoadGeometry, leader: VehicleStart 
     items: list[tuple[float, float, float, str]] = [
         *([(depart_s, 0, 0.0, _vehicle(LEADER_ID, LEADER_TYPE, leader, depart_s, road))]
           if leader else []),
-        (depart_s, 1, 0.0, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s, road)),
+        *([(depart_s, 1, 0.0, _vehicle(EGO_ID, EGO_TYPE, ego, depart_s, road))]
+          if insert_ego else []),
     ]
     if cut_in is not None:
         items.append((depart_s, 0, -1.0, _vehicle(CUT_IN_ID, CUT_IN_TYPE, cut_in, depart_s, road)))
@@ -182,11 +185,12 @@ def write_routes(path: Path | str, traffic: TrafficConfig, road: RoadGeometry,
                  ego_lane_change_model: str | None = None, seed: int = 0,
                  background_lane_change_model: str = "SL2015",
                  prefill_end_m: float | None = None,
-                 cut_in: VehicleStart | None = None) -> Path:
+                 cut_in: VehicleStart | None = None, insert_ego: bool = True) -> Path:
     """Write :func:`routes_xml` to ``path`` and return the path."""
     out = Path(path)
     out.write_text(routes_xml(traffic, road, leader, ego, depart_s, ego_lane_change_model,
-                              seed, prefill_end_m, background_lane_change_model, cut_in),
+                              seed, prefill_end_m, background_lane_change_model, cut_in,
+                              insert_ego),
                    encoding="utf-8")
     return out
 

@@ -8,12 +8,12 @@ whose edges do not connect, a takeover point off the route, an unknown vehicle i
 ids that clash with sumo_lc's own (``ego``, ``leader``, ``cutin``), and ``road.trigger =
 'lane_end'`` where the ego's lane does not end along its route.
 
-What it then reports as :attr:`UserRoad.runnable` is what the co-simulation can drive: the
-ego inserted by sumo_lc along any route (one straight edge in the rigid frame of
-:mod:`sumo_lc.geometry.frames`; several edges, bends, a lane that ends in the frame of the
-ego's lane along the route, :mod:`sumo_lc.cosim.ego_road`). The takeover of a route file's
-vehicle is checked and not driven yet: :meth:`UserRoad.refuse_unrunnable` says so in one
-line.
+The co-simulation drives what passes: the ego inserted by sumo_lc along any route, or a
+vehicle of the route files taken over (:mod:`sumo_lc.cosim.takeover`): one straight edge in
+the rigid frame of :mod:`sumo_lc.geometry.frames`; several edges, bends, a lane that ends in
+the frame of the ego's lane along the route, :mod:`sumo_lc.cosim.ego_road`. What depends on
+where a taken-over vehicle is at the takeover (its lane, whether that lane ends) is checked
+there.
 """
 
 from __future__ import annotations
@@ -41,9 +41,8 @@ class UserRoad:
         demand: what they hold (None without route files).
         ego_route: the edges the ego drives.
         route_length_m: their length [m].
-        lane_ends: whether the ego's lane ends along its route (``road.trigger = 'lane_end'``).
-        why_not_runnable: empty when the co-simulation can drive it, else the one line why
-            not.
+        lane_ends: whether the ego's lane ends along its route (``road.trigger = 'lane_end'``;
+            for a vehicle taken over: whether a lane of its route does).
     """
 
     route_files: tuple[Path, ...]
@@ -51,15 +50,6 @@ class UserRoad:
     ego_route: tuple[str, ...]
     route_length_m: float
     lane_ends: bool
-    why_not_runnable: str
-
-    @property
-    def runnable(self) -> bool:
-        return not self.why_not_runnable
-
-    def refuse_unrunnable(self) -> None:
-        if self.why_not_runnable:
-            raise ScenarioError(self.why_not_runnable)
 
 
 def route_files(road: RoadConfig, network: Path) -> tuple[Path, ...]:
@@ -134,6 +124,8 @@ def check_user_road(road: RoadConfig, simulation: SimulationConfig,
         raise ScenarioError(f"simulation.ego_start = {simulation.ego_start!r} m is off the "
                             f"ego's first edge {edges[0]!r} ({first.getLength():.1f} m), where "
                             "it is inserted: expected at most that")
+    if road.ego_vehicle:
+        return _taken_over(road, files, demand, edges, length, network)
     if road.ego_lane >= first.getLaneNumber():
         raise ScenarioError(f"road.ego_lane = {road.ego_lane}: edge {edges[0]!r} has lanes 0 "
                             f"to {first.getLaneNumber() - 1}")
@@ -156,12 +148,16 @@ def check_user_road(road: RoadConfig, simulation: SimulationConfig,
                                 f"the ego's route ({' '.join(edges)}): expected a route on "
                                 "which the ego's lane ends (an acceleration lane, a lane drop)")
         lane_ends = True
-    return UserRoad(files, demand, edges, length, lane_ends, _why_not_runnable(road))
+    return UserRoad(files, demand, edges, length, lane_ends)
 
 
-def _why_not_runnable(road: RoadConfig) -> str:
-    if road.ego_vehicle:
-        return (f"road.ego_vehicle = {road.ego_vehicle!r}: taking over a vehicle of the "
-                "route files is checked but not driven yet; give road.ego_route (sumo_lc "
-                "inserts its ego at simulation.warmup and simulation.ego_start)")
-    return ""
+def _taken_over(road: RoadConfig, files: tuple[Path, ...], demand: Demand | None,
+                edges: tuple[str, ...], length: float, network: Path) -> UserRoad:
+    """The checks of a vehicle taken over that do not depend on where it is then: with
+    ``road.trigger = 'lane_end'`` a lane of its route must end along it."""
+    ends = any(c.ends for c in route_lane_chains(network, edges))
+    if road.trigger == "lane_end" and not ends:
+        raise ScenarioError(f"road.trigger = 'lane_end': no lane ends along the route of "
+                            f"{road.ego_vehicle!r} ({' '.join(edges)}): expected a route on "
+                            "which a lane ends (an acceleration lane, a lane drop)")
+    return UserRoad(files, demand, edges, length, ends)
