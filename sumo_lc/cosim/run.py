@@ -245,7 +245,8 @@ def run_scenario(
                      ego_lane_change_model=(None if ego_model is EgoModel.PLANT
                                             else ego_model.value),
                      seed=scenario.simulation.seed,
-                     prefill_end_m=_relevant_traffic_end_m(scenario, road),
+                     prefill_end_m=(road.length_m if scenario.road.ego_vehicle  # anywhere
+                                    else _relevant_traffic_end_m(scenario, road)),
                      background_lane_change_model=_BACKGROUND_MODEL[world], cut_in=cut_in,
                      insert_ego=not scenario.road.ego_vehicle)
         options = _options(scenario, world, road, work, gui, keep_files=out_dir is not None,
