@@ -2,8 +2,9 @@
 and the mapping of a controller's reference from the one to the other.
 
 Perception, the controller, the records and the run's ending work in the *road frame*: x
-along the ego's lane from its start, y to the left of its centre line (the target lane's
-centre at y = W). The plant (and with it the MPC) works in a Cartesian frame, since a vehicle
+along the ego's lane from its start, y from its centre line towards the target lane (to the
+left for a change to the left, to the right for one to the right: the mirrored frame), the
+target lane's centre at y = W. The plant (and with it the MPC) works in a Cartesian frame, since a vehicle
 model integrated in a curvilinear frame drives as if the road were straight
 (:mod:`sumo_lc.geometry.lane_frame`).
 
@@ -13,9 +14,11 @@ model integrated in a curvilinear frame drives as if the road were straight
 - On a road of several edges or with bends (:func:`road_along_route`), the road frame is the
   (s, d) frame of the ego lane's chain along the route
   (:class:`~sumo_lc.geometry.lane_frame.LaneFrame` over the smoothed
-  :class:`~sumo_lc.geometry.polyline.PolylineLane` of the route's lanes), and the plant's frame
-  is the rigid frame tangent to that lane at the ego's foot point at the takeover, with its x
-  equal to the lane's s there. A controller plans in the road frame as on a straight road;
+  :class:`~sumo_lc.geometry.polyline.PolylineLane` of the route's lanes, mirrored for a change
+  to the right), and the plant's frame is the rigid frame tangent to that lane at the ego's
+  foot point at the takeover, with its x equal to the lane's s there (mirrored with it: the
+  plant, the MPC and the records' a_y see a change to the right as one to +y, as on a
+  straight road). A controller plans in the road frame as on a straight road;
   :meth:`EgoRoad.plant_reference` lays the reference along the lane
   (:func:`~sumo_lc.geometry.frenet.lay_along`: the plan's (x, y) become (s, d), its curvature
   adds to the road's) and hands the MPC that path, with the road's curvature, in the plant's
@@ -86,10 +89,11 @@ class EgoRoad:
         return isinstance(self.frame, LaneFrame)
 
     def lane_curvature_at(self, x_m: float) -> float:
-        """Curvature of the ego lane's centre line at road x ``x_m`` [1/m] (0 when straight)."""
+        """Curvature of the ego lane's centre line at road x ``x_m`` in the road frame,
+        positive turning towards +y (the target lane's side) [1/m] (0 when straight)."""
         if not isinstance(self.frame, LaneFrame):
             return 0.0
-        return float(self.frame.lane.curvature_at(x_m + self.frame.origin_s_m))
+        return float(self.frame.curvature_at(x_m))
 
     def road_ay(self, speed_mps: float, x_m: float, y_m: float) -> float:
         """The road's part of a lateral acceleration at road-frame point (x, y) and speed
@@ -98,7 +102,8 @@ class EgoRoad:
         if not isinstance(self.frame, LaneFrame):
             return 0.0
         kappa = self.lane_curvature_at(x_m)
-        return speed_mps**2 * kappa / (1.0 - kappa * (y_m + self.frame.origin_d_m))
+        d = y_m + self.frame.origin_d_m if self.frame.side == 1 else y_m - self.frame.origin_d_m
+        return speed_mps**2 * kappa / (1.0 - kappa * d)
 
     def reference_manoeuvre_ay(self, reference: Trajectory, tracked: Trajectory) -> float:
         """The manoeuvre's own part of the tracked reference point's a_y [m/s^2]: its a_y
@@ -188,13 +193,18 @@ def within_lane(reference: Trajectory, frame: LaneFrame) -> Trajectory:
 
 
 def _laid_along(reference: Trajectory, frame: LaneFrame, plant_frame: RoadFrame) -> Trajectory:
+    """``reference`` (road frame) laid along the frame's lane and put in the plant's frame
+    (both mirrored alike for a change to the right: curvature and a_y positive towards +y)."""
     reference = within_lane(reference, frame)
     laid = lay_along(frame.lane, CartesianState(
         reference.x_m, reference.y_m, reference.heading_rad, reference.speed_mps,
-        reference.ax_mps2, reference.curvature_1pm), frame.origin_s_m, frame.origin_d_m)
+        reference.ax_mps2, reference.curvature_1pm), frame.origin_s_m, frame.origin_d_m,
+        frame.side)
     xy = plant_frame.to_road(np.asarray(laid.x_m), np.asarray(laid.y_m))
     heading = np.unwrap(plant_frame.yaw_to_road(laid.yaw_rad))
     speed, kappa = np.asarray(laid.speed_mps), np.asarray(laid.curvature_1pm)
+    if plant_frame.side == -1:
+        kappa = -kappa
     return Trajectory(time_s=reference.time_s, x_m=xy[:, 0], y_m=xy[:, 1],
                       heading_rad=heading, curvature_1pm=kappa, speed_mps=speed,
                       ax_mps2=np.asarray(laid.accel_mps2), ay_mps2=speed**2 * kappa)
@@ -210,30 +220,32 @@ def straight_road(road: RoadGeometry, origin_lane: int = 0, side: int = 1) -> Eg
     return EgoRoad(frame, frame, lanes)
 
 
-def ego_lane_of(road: RoadGeometry, origin_lane: int) -> EgoLaneAlongRoute:
+def ego_lane_of(road: RoadGeometry, origin_lane: int, side: int = 1) -> EgoLaneAlongRoute:
     """The ego's lane along the road's route: the chain through lane ``origin_lane`` of
     :attr:`~sumo_lc.cosim.sumo.network.RoadGeometry.edge_id`, continued beside the lane it
-    merges into where it ends (:func:`~sumo_lc.cosim.sumo.network.ego_lane_along_route`)."""
+    merges into where it ends, its neighbour on ``side`` (1: left, -1: right;
+    :func:`~sumo_lc.cosim.sumo.network.ego_lane_along_route`)."""
     return ego_lane_along_route(road.net_path, road.route_edges,
-                                f"{road.edge_id}_{origin_lane}")
+                                f"{road.edge_id}_{origin_lane}", side=side)
 
 
 def road_along_route(road: RoadGeometry, ego: SumoVehicle, cg_to_front_m: float,
-                     extension_s: float, along: EgoLaneAlongRoute) -> EgoRoad:
+                     extension_s: float, along: EgoLaneAlongRoute, side: int = 1) -> EgoRoad:
     """The road frame of the ego's lane along the road's route (``along``, from
     :func:`ego_lane_of`; where it ends, :attr:`EgoRoad.lane_end_x_m`), and the plant's frame
     tangent to that lane at the ego's CoM's foot point where SUMO has the ego at the
-    takeover."""
+    takeover; y towards the change (``side`` 1: to the left, -1: to the right, both frames
+    mirrored)."""
     lane = along.lane
     lanes = along.beside(road.edge_id)
-    frame = LaneFrame(lane, 0.0, 0.0)
+    frame = LaneFrame(lane, 0.0, 0.0, side)
     cx = ego.front_x_m - cg_to_front_m * math.cos(ego.yaw_rad)
     cy = ego.front_y_m - cg_to_front_m * math.sin(ego.yaw_rad)
     s0 = float(lane.local_coordinates(np.array((cx, cy)))[0])
     heading = float(lane.heading_at(s0))
     p = lane.position(s0, 0.0)
     plant_frame = RoadFrame(float(p[0]) - s0 * math.cos(heading),
-                            float(p[1]) - s0 * math.sin(heading), heading)
+                            float(p[1]) - s0 * math.sin(heading), heading, side)
     return EgoRoad(frame, plant_frame, lanes, extension_s, along.end_s_m,
                    along.start_s_m if along.start_s_m > 0.0 else -math.inf)
 

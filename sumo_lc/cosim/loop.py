@@ -371,22 +371,21 @@ def _set_up(sumo: SumoSession, scenario: Scenario, road: RoadGeometry, controlle
 def _ego_road(sumo: SumoSession, scenario: Scenario, road: RoadGeometry,
               lanes: LaneChoice, along: EgoLaneAlongRoute | None) -> EgoRoad:
     """The ego's road for the run (:mod:`sumo_lc.cosim.ego_road`): the rigid frame of a
-    straight one-edge road (mirrored for a change to the right), else the ego's lane along
-    the route (``along``) from where SUMO has the ego now (a change to the left from the
-    lane the ego is in)."""
+    straight one-edge road, else the ego's lane along the route (``along``) from where SUMO
+    has the ego now; both mirrored for a change to the right. Where the ego's lane ends and
+    the change goes to the right, its lane is continued beside the right-hand neighbour
+    (:func:`~sumo_lc.cosim.ego_road.ego_lane_of`) instead of the left-hand one."""
+    side = lanes.direction.side
     if along is None:
-        return straight_road(road, lanes.origin, lanes.direction.side)
+        return straight_road(road, lanes.origin, side)
     ego_now = find(sumo.vehicle_states(), EGO_ID)
     if ego_now is None:
         raise RuntimeError("the ego is not in the simulation at the takeover")
-    if lanes.direction.side != 1 or lanes.target != lanes.origin + 1:
-        raise ScenarioError(
-            f"road.target_lane: a change from lane {lanes.origin} to lane {lanes.target} on "
-            f"a bent or multi-edge road ({road.net_path.name}); there only a change to the "
-            "left-hand neighbour runs")
+    if side == -1 and math.isfinite(along.end_s_m):
+        along = ego_lane_of(road, lanes.origin, side)
     horizon_s = (scenario.controller.prediction_horizon + 5) * scenario.controller.sample_time
     return road_along_route(road, ego_now, scenario.ego.cg_to_front, max(1.0, horizon_s),
-                            along)
+                            along, side)
 
 
 def choose_lanes(states: tuple[SumoVehicle, ...], scenario: Scenario,

@@ -1,7 +1,8 @@
 """What the ego sees each step, from SUMO's vehicle states, in the road frame.
 
-The road frame is the ego lane's: x along the lane from its start, y to the left of its
-centre line, so the target lane's centre is at y = W. Pure functions over the facade's
+The road frame is the ego lane's: x along the lane from its start, y from its centre line
+towards the target lane (to its left, or to its right in the mirrored frame of a change to
+the right), so the target lane's centre is at y = W. Pure functions over the facade's
 :class:`~sumo_lc.cosim.sumo.facade.SumoVehicle` records: no SUMO calls here.
 """
 
@@ -16,7 +17,7 @@ import numpy as np
 from sumo_lc.controllers.interface import EgoBody, Neighbour, Surroundings
 from sumo_lc.cosim.sumo.facade import BrakingLimits, SumoVehicle
 from sumo_lc.geometry import boxes as geometry
-from sumo_lc.geometry.frames import RoadFrame, wrap_angle
+from sumo_lc.geometry.frames import RoadFrame
 from sumo_lc.geometry.lane_frame import LaneFrame
 from sumo_lc.kpi import safety
 
@@ -147,15 +148,10 @@ def _fronts_along(states: Sequence[SumoVehicle], road: RoadFrame | LaneFrame
         return None
     if not states:
         return {}
-    proj = road.lane.project(np.array([(v.front_x_m, v.front_y_m) for v in states]))
-    inside = [int(k) for k in np.flatnonzero(proj.inside)]
-    if not inside:
-        return {}
-    s = proj.s_m[inside]
-    yaw = wrap_angle(np.array([states[k].yaw_rad for k in inside])
-                     - np.asarray(road.lane.heading_at(s), dtype=float))
-    x, y = s - road.origin_s_m, proj.d_m[inside] - road.origin_d_m
-    return {states[k].veh_id: (float(a), float(b), float(c))
+    inside, x, y, yaw = road.poses_in_domain(np.array([v.front_x_m for v in states]),
+                                             np.array([v.front_y_m for v in states]),
+                                             np.array([v.yaw_rad for v in states]))
+    return {states[int(k)].veh_id: (float(a), float(b), float(c))
             for k, a, b, c in zip(inside, x, y, yaw, strict=True)}
 
 

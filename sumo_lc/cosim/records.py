@@ -110,9 +110,10 @@ class StepRecorder:
         return pd.DataFrame(self.rows)
 
     def _curvature_at(self, x_m: float) -> float:
-        """Curvature of the ego lane's centre line at road x ``x_m`` [1/m] (0 when straight)."""
+        """Curvature of the ego lane's centre line at road x ``x_m`` in the road frame,
+        positive turning towards +y (the target lane's side) [1/m] (0 when straight)."""
         if isinstance(self.road, LaneFrame):
-            return float(self.road.lane.curvature_at(x_m + self.road.origin_s_m))
+            return float(self.road.curvature_at(x_m))
         return 0.0
 
 

@@ -154,17 +154,40 @@ PLANNING_FRAME = StraightLane(RoadFrame(0.0, 0.0, 0.0), width_m=1.0)
 """The straight frame plans are made in, as a lane: s = x, d = y (no ends)."""
 
 
+def mirrored(state: CartesianState) -> CartesianState:
+    """``state`` reflected across its frame's x axis: y, yaw and curvature negated (a state
+    of a mirrored frame, y to the right and yaw clockwise, in the unmirrored one, and back)."""
+    return CartesianState(state.x_m, -np.asarray(state.y_m, dtype=float),
+                          -np.asarray(state.yaw_rad, dtype=float), state.speed_mps,
+                          state.accel_mps2, -np.asarray(state.curvature_1pm, dtype=float))
+
+
 def lay_along(lane: Lane, plan: CartesianState, origin_s_m: float,
-              origin_d_m: float = 0.0) -> CartesianState:
+              origin_d_m: float = 0.0, side: int = 1) -> CartesianState:
     """A plan made in a straight frame (x along the origin lane, y to its left, as
-    docs/METHOD.md's ego frame) laid along ``lane`` with its origin at (``origin_s_m``,
-    ``origin_d_m``): plan point (x, y) goes to (s, d) = (origin_s + x, origin_d + y), and its
-    heading, speed, acceleration and curvature are those of the same Frenet state on the lane
-    (:func:`to_cartesian`). So the plan's x-speed is the speed of its foot point along the
-    lane's centre line, and its curvature adds to the lane's: lane keeping in the plan
-    (y, heading and curvature 0) is lane keeping on the lane, with a_y = v^2 kappa_lane. On a
-    straight lane whose frame is the planning frame's image this is a rigid transform."""
+    docs/METHOD.md's ego frame; y to its right and yaw clockwise for ``side`` = -1, the
+    mirrored frame of a change to the right) laid along ``lane`` with its origin at
+    (``origin_s_m``, ``origin_d_m``): plan point (x, y) goes to (s, d) = (origin_s + x,
+    origin_d + side y), and its heading, speed, acceleration and curvature are those of the
+    same Frenet state on the lane (:func:`to_cartesian`; for ``side`` = -1 the plan's
+    heading and curvature mirrored first). So the plan's x-speed is the speed of its foot
+    point along the lane's centre line, and its curvature adds to the lane's in the plan's
+    frame: lane keeping in the plan (y, heading and curvature 0) is lane keeping on the
+    lane, with a_y = v^2 kappa_lane. On a straight lane whose frame is the planning frame's
+    image this is a rigid transform. The result is in network coordinates (unmirrored)."""
+    if side == -1:
+        plan = mirrored(plan)
+    elif side != 1:
+        raise ValueError(f"side {side!r}: expected 1 (left) or -1 (right)")
     return map_between(PLANNING_FRAME, lane, plan, origin_s_m, origin_d_m)
+
+
+def read_along(lane: Lane, state: CartesianState, origin_s_m: float,
+               origin_d_m: float = 0.0, side: int = 1) -> CartesianState:
+    """The inverse of :func:`lay_along`: a network state as the plan state in the straight
+    frame (mirrored for ``side`` = -1) whose laying along ``lane`` it is."""
+    plan = map_between(lane, PLANNING_FRAME, state, -origin_s_m, -origin_d_m)
+    return mirrored(plan) if side == -1 else plan
 
 
 @dataclasses.dataclass(frozen=True)

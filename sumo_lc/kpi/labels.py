@@ -201,7 +201,8 @@ TIMESERIES: dict[str, Quantity] = {
     "ego_lane_offset": _Q("offset from the ego-lane centre", "m"),
     "target_lane_offset": _Q("offset from the target-lane centre", "m"),
     "lane_curvature": _Q("ego-lane curvature", "1/m",
-                         "of the ego lane's centre line at the ego's foot point; + left"),
+                         "of the ego lane's centre line at the ego's foot point; "
+                         "+ turning towards +Y (the target lane's side)"),
     "ref_manoeuvre_ay": _Q("reference manoeuvre a_y", "m/s^2",
                            "reference a_y less the road's part at the reference point"),
     "ego_rear_road_x": _Q("ego rear bumper X", "m"),

@@ -418,25 +418,36 @@ def _pet(ts: pd.DataFrame, phases: LaneChangePhases) -> tuple[float, bool]:
     return pet, math.isinf(pet)
 
 
-def cartesian_path(ts: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
-    """Where the ego's CoM was, in a Cartesian frame: the road frame (``road_x``,
-    ``road_y``) when the road is straight (``lane_curvature`` 0 throughout, or not
-    recorded), where it is one; else SUMO's network coordinates (``sumo_ego_x``,
-    ``sumo_ego_y``), since on a bend the road frame's (s, d) are not Cartesian."""
+def change_side(origin_lane: int, target_lane: int) -> int:
+    """The road frame's side of a change from SUMO lane ``origin_lane`` to ``target_lane``:
+    1 to the left (the target's index higher), -1 to the right (the mirrored frame)."""
+    return 1 if target_lane >= origin_lane else -1
+
+
+def cartesian_path(ts: pd.DataFrame, side: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Where the ego's CoM was, in a Cartesian frame of the road frame's handedness: the
+    road frame (``road_x``, ``road_y``) when the road is straight (``lane_curvature`` 0
+    throughout, or not recorded), where it is one; else SUMO's network coordinates
+    (``sumo_ego_x``, ``sumo_ego_y``), since on a bend the road frame's (s, d) are not
+    Cartesian, mirrored (y negated) for a change to the right (``side`` = -1, the road
+    frame's y to the right), so that a_y is positive towards the target lane on any road."""
     if "lane_curvature" not in ts or not np.any(_col(ts, "lane_curvature")):
         return _col(ts, "road_x"), _col(ts, "road_y")
+    if side == -1:
+        return _col(ts, "sumo_ego_x"), -_col(ts, "sumo_ego_y")
     return _col(ts, "sumo_ego_x"), _col(ts, "sumo_ego_y")
 
 
-def path_kinematics(t_s: np.ndarray, ts: pd.DataFrame) -> Kinematics:
-    """:func:`kinematics_from_positions` of the CoM's Cartesian path (:func:`cartesian_path`).
+def path_kinematics(t_s: np.ndarray, ts: pd.DataFrame, side: int = 1) -> Kinematics:
+    """:func:`kinematics_from_positions` of the CoM's Cartesian path (:func:`cartesian_path`,
+    of the road frame's handedness: ``side`` -1 for a change to the right).
 
     On a bent road the accelerations of the record's first two and last two samples are
     their inner neighbour's: the one-sided differences there read a fraction of the bend's
     v^2 kappa (half at the ends), which would start the R79 filter from a wrong value; the
     jerks follow from the mended accelerations. A straight road's path is taken as it is.
     """
-    kin = kinematics_from_positions(t_s, *cartesian_path(ts))
+    kin = kinematics_from_positions(t_s, *cartesian_path(ts, side))
     if t_s.size < 6 or "lane_curvature" not in ts or not np.any(_col(ts, "lane_curvature")):
         return kin
     ax, ay = kin.ax_mps2.copy(), kin.ay_mps2.copy()
@@ -456,7 +467,7 @@ def road_lateral_accel(speed_mps: np.ndarray, lane_curvature_1pm: np.ndarray,
 def compute_run_kpis(ts: pd.DataFrame, facts: RunFacts) -> RunKpis:
     """All KPIs of a run from its ``timeseries`` and the loop's :class:`RunFacts`."""
     t = _col(ts, "time")
-    kin = path_kinematics(t, ts)
+    kin = path_kinematics(t, ts, change_side(facts.origin_lane, facts.target_lane))
     phases = lane_change_phases(t, _col(ts, "road_y"), _col(ts, "road_yaw"), facts.lane_width_m,
                                 facts.settle_time_s)
     made = phases.made

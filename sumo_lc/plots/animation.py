@@ -65,7 +65,7 @@ from sumo_lc.cosim.sumo.network import ego_lane_along_route, load_road
 from sumo_lc.errors import SumoLcError
 from sumo_lc.geometry.lanes import Lane
 from sumo_lc.kpi.labels import axis_label, unit
-from sumo_lc.kpi.run import path_kinematics
+from sumo_lc.kpi.run import change_side, path_kinematics
 from sumo_lc.planning.planner import Plan, plan_manoeuvre
 
 EGO_ID = "ego"
@@ -231,6 +231,9 @@ class RunData:
     plan: PlanOverlay | None
     lanes: tuple[Lane, ...] | None = None
     road_trace: Trace | None = None
+    side: int = 1
+    """The road frame's side of the run's change (-1 to the right, from ``kpis.csv``'s
+    lanes): the handedness of the a_y strip on a bent road, as the KPIs'."""
 
 
 def is_bent(ts: pd.DataFrame) -> bool:
@@ -368,8 +371,10 @@ def load_run(folder: Path | str) -> RunData:
     name = kpis.get("scenario", scenario.name)
     title = (f"{name} - {kpis.get('controller', '?')}, seed {kpis.get('seed', '?')}: "
              f"{kpis.get('outcome', '?')}")
+    side = (change_side(int(kpis["origin_lane"]), int(kpis["target_lane"]))
+            if "origin_lane" in kpis and "target_lane" in kpis else 1)
     return RunData(folder, scenario, title, ts, trace, lane0_y, n_lanes, step_offset, plan,
-                   lanes, road_trace)
+                   lanes, road_trace, side)
 
 
 def frame_rows(ts: pd.DataFrame, fps: float = DEFAULT_FPS, speed: float = 1.0) -> np.ndarray:
@@ -621,7 +626,7 @@ def _strips(fig: plt.Figure, data: RunData, left: float, right: float, blit: boo
     """a_y, speed and gaps against time (static curves), a cursor and dots (animated)."""
     ts = data.ts
     t = ts["time"].to_numpy(float)
-    kin = path_kinematics(t, ts)  # as the KPIs: the Cartesian path
+    kin = path_kinematics(t, ts, data.side)  # as the KPIs: the Cartesian path
     panels = (
         ("lateral acceleration", axis_label("ay_from_positions"),
          [("ego (from positions)", kin.ay_mps2, "tab:red"),

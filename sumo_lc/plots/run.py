@@ -27,6 +27,7 @@ from sumo_lc.controllers.interface import Phase
 from sumo_lc.kpi.labels import axis_label, label, unit
 from sumo_lc.kpi.run import (
     RunKpis,
+    change_side,
     path_kinematics,
     r79_lateral_acceleration,
     road_lateral_accel,
@@ -170,24 +171,27 @@ def _gap_ttc_panel(ax: plt.Axes, t: np.ndarray, lines: list[tuple[str, pd.Series
 
 
 def plot_run(ts: pd.DataFrame, path: Path | str, *, title: str = "",
-             lane_width_m: float = 3.5) -> Path:
+             lane_width_m: float = 3.5, side: int = 1) -> Path:
     """Write :func:`run_figure` to ``path``; returns it."""
     path = Path(path)
-    fig = run_figure(ts, title=title, lane_width_m=lane_width_m)
+    fig = run_figure(ts, title=title, lane_width_m=lane_width_m, side=side)
     fig.savefig(path, dpi=PNG_DPI, pil_kwargs=PNG_COMPRESSION)
     plt.close(fig)
     return path
 
 
-def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5) -> plt.Figure:
+def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5,
+               side: int = 1) -> plt.Figure:
     """Seven panels: (a) Y over X, (b) Y over time, (c) a_y (raw, R79-filtered, planned),
     (d) speed, (e) a_x, (f) gap and TTC to the leader, (g) gaps and TTCs of the target-lane
-    leader and follower (with their ids)."""
+    leader and follower (with their ids). ``side``: the road frame's (-1 for a change to
+    the right, :func:`~sumo_lc.kpi.run.change_side`), which a_y from the network positions
+    of a bent road takes its sign from, as the KPIs do."""
     t = ts["time"].to_numpy(float)
     x0 = float(ts["road_x"].iloc[0])
     road_x = ts["road_x"].to_numpy(float) - x0
     road_y = ts["road_y"].to_numpy(float)
-    kin = path_kinematics(t, ts)  # as the KPIs: the Cartesian path
+    kin = path_kinematics(t, ts, side)  # as the KPIs: the Cartesian path
     ay_r79 = r79_lateral_acceleration(t, np.nan_to_num(kin.ay_mps2))
     bent = "lane_curvature" in ts and bool(np.any(ts["lane_curvature"].to_numpy(float)))
     has_ref = "ref_y" in ts and ts["ref_y"].notna().any()
@@ -295,7 +299,8 @@ def write_run_figures(folder: Path | str, scenario: Scenario, kpis: RunKpis,
     figures: list[tuple[Path, Callable[[], object]]] = [(
         folder / "run.png",
         functools.partial(plot_run, timeseries, folder / "run.png", title=title,
-                          lane_width_m=scenario.road.lane_width))]
+                          lane_width_m=scenario.road.lane_width,
+                          side=change_side(kpis.origin_lane, kpis.target_lane)))]
     if isinstance(plan, Plan):
         figures.append((folder / "plan.png", functools.partial(
             plot_plan, plan, folder / "plan.png", leader_length_m=scenario.leader.length,

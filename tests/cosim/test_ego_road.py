@@ -30,15 +30,17 @@ from sumo_lc.vehicle.plant import VehiclePlant
 R_M = 400.0
 
 
-def _road(radius_m: float, s0_m: float = 100.0) -> EgoRoad:
+def _road(radius_m: float, s0_m: float = 100.0, side: int = 1) -> EgoRoad:
     """A road frame on a circle of signed radius ``radius_m`` (origin at its start), the
-    plant's frame tangent at ``s0_m`` with x = s there."""
+    plant's frame tangent at ``s0_m`` with x = s there; both mirrored for ``side`` = -1 (a
+    change to the right)."""
     start = -math.pi / 2 if radius_m > 0 else math.pi / 2
     lane = CircularLane(0.0, 0.0, radius_m, start, 1500.0, 3.5)
     h = float(lane.heading_at(s0_m))
     p = lane.position(s0_m, 0.0)
-    plant = RoadFrame(float(p[0]) - s0_m * math.cos(h), float(p[1]) - s0_m * math.sin(h), h)
-    return EgoRoad(LaneFrame(lane), plant, (lane,), extension_s=1.0)
+    plant = RoadFrame(float(p[0]) - s0_m * math.cos(h), float(p[1]) - s0_m * math.sin(h), h,
+                      side)
+    return EgoRoad(LaneFrame(lane, side=side), plant, (lane,), extension_s=1.0)
 
 
 def _lane_change(x0_m: float = 100.0, speed_mps: float = 20.0) -> Trajectory:
@@ -57,9 +59,12 @@ def _lane_change(x0_m: float = 100.0, speed_mps: float = 20.0) -> Trajectory:
                       speed_mps=speed, ax_mps2=np.full(t.size, 0.2), ay_mps2=speed**2 * kappa)
 
 
+@pytest.mark.parametrize("side", [1, -1], ids=["left", "right"])
 @pytest.mark.parametrize("radius_m", [R_M, -R_M])
-def test_a_plan_laid_on_a_circle_and_read_back_is_the_plan(radius_m: float) -> None:
-    road = _road(radius_m)
+def test_a_plan_laid_on_a_circle_and_read_back_is_the_plan(radius_m: float, side: int) -> None:
+    """Either side: for a change to the right (``side`` -1) the plan's y is to the lane's
+    right (d = -y), and the plant's frame, curvature and a_y are mirrored alike."""
+    road = _road(radius_m, side=side)
     plan = _lane_change()
     mapped = road.plant_reference(plan)
     assert road.plant_reference(plan) is mapped  # a plan handed over again: mapped once
@@ -69,17 +74,22 @@ def test_a_plan_laid_on_a_circle_and_read_back_is_the_plan(radius_m: float) -> N
     assert isinstance(road.frame, LaneFrame)
     back = to_frenet(road.frame.lane, CartesianState(
         net[:, 0], net[:, 1], yaw, mapped.speed_mps[:n], mapped.ax_mps2[:n],
-        mapped.curvature_1pm[:n]))
+        side * mapped.curvature_1pm[:n]))
     np.testing.assert_allclose(back.s_m, plan.x_m, atol=1e-6)
-    np.testing.assert_allclose(back.d_m, plan.y_m, atol=1e-6)
-    np.testing.assert_allclose(back.d_prime, np.tan(plan.heading_rad), atol=1e-9)
+    np.testing.assert_allclose(back.d_m, side * plan.y_m, atol=1e-6)
+    np.testing.assert_allclose(back.d_prime, side * np.tan(plan.heading_rad), atol=1e-9)
+    np.testing.assert_allclose(mapped.ay_mps2, mapped.speed_mps**2 * mapped.curvature_1pm)
+    # the road's part at the start (y = 0): v^2 kappa in the road frame, negated mirrored
+    assert road.road_ay(20.0, 100.0, 0.0) == pytest.approx(side * 20.0**2 / radius_m,
+                                                           rel=1e-12)
+    assert road.lane_curvature_at(100.0) == pytest.approx(side / radius_m, rel=1e-12)
     # the plan's x-speed is the foot point's speed along the centre line
     np.testing.assert_allclose(back.s_dot_mps, plan.speed_mps * np.cos(plan.heading_rad),
                                rtol=1e-9)
     # past the plan's end the reference goes on along the lane, not off it
     tail = road.plant_frame.to_network(mapped.x_m[n:], mapped.y_m[n:])
     d_tail = road.frame.lane.local_coordinates(tail)[:, 1]
-    np.testing.assert_allclose(d_tail, plan.y_m[-1], atol=1e-6)
+    np.testing.assert_allclose(d_tail, side * plan.y_m[-1], atol=1e-6)
 
 
 def test_a_reference_is_extended_along_its_last_heading() -> None:
@@ -104,12 +114,16 @@ def test_steady_cornering_holds_its_circle(radius_m: float) -> None:
 
 
 @pytest.mark.slow  # builds the MPC and drives 8 s
+@pytest.mark.parametrize("side", [1, -1], ids=["left", "right"])
 @pytest.mark.parametrize("radius_m", [R_M, -R_M])
-def test_lane_keeping_on_a_circle_reads_a_y_of_v_squared_over_r(radius_m: float) -> None:
+def test_lane_keeping_on_a_circle_reads_a_y_of_v_squared_over_r(radius_m: float,
+                                                                side: int) -> None:
+    """In the mirrored frame of a change to the right too: a_y of the network path is
+    v^2 / R (left positive), the plant's frame reads it mirrored."""
     v, s0 = 20.0, 100.0
-    road = _road(radius_m, s0)
+    road = _road(radius_m, s0, side)
     params, config = VehicleParams(), MpcConfig()
-    start = steady_cornering(params, v, 1.0 / radius_m, s0, 0.0, 0.0)
+    start = steady_cornering(params, v, road.lane_curvature_at(s0), s0, 0.0, 0.0)
     plant = VehiclePlant(params, start, dt_s=config.sample_time)
     mpc = MpcController(config, params)
     xy, offsets, own_ay = [], [], []
@@ -162,3 +176,29 @@ def test_perception_on_a_bend_sees_cars_in_the_lanes_frame_and_none_off_it() -> 
     assert sur.target_leader is not None
     assert sur.target_leader.gap_m == pytest.approx(30.0, abs=1e-6)
     assert sur.target_leader.y_m == pytest.approx(3.5, abs=1e-6)
+
+
+def test_perception_on_a_bend_mirrored_sees_the_right_hand_lane_as_the_target() -> None:
+    """For a change to the right the road frame is mirrored: a car one lane to the right,
+    30 m ahead along the arc, is the target lane's leader at y = +W; one to the left is at
+    y = -W and not in the target lane."""
+    road = _road(R_M, side=-1)
+    assert isinstance(road.frame, LaneFrame)
+    lane = road.frame.lane
+    ego = EgoBody(100.0, 0.0, 0.0, 20.0, 4.6, 1.8, 2.1)
+
+    def car(veh_id: str, s: float, d: float) -> SumoVehicle:
+        p = lane.position(s, d)
+        return SumoVehicle(veh_id, float(p[0]), float(p[1]), float(lane.heading_at(s)), 20.0,
+                           0.0, 4.6, 1.8, 1, 0.0, 0.0)
+
+    right = car("right", 100.0 + 2.1 + 30.0 + 4.6, -3.5)
+    left = car("left", 100.0 + 2.1 + 20.0 + 4.6, 3.5)
+    sur = perceive(ego, [right, left], road.frame, 3.5, "leader", "ego",
+                   sensor_range_m=2000.0)
+    assert sur.target_leader is not None and sur.target_leader.veh_id == "right"
+    assert sur.target_leader.gap_m == pytest.approx(30.0, abs=1e-6)
+    assert sur.target_leader.y_m == pytest.approx(3.5, abs=1e-6)
+    assert sur.target_leader.yaw_rad == pytest.approx(0.0, abs=1e-9)
+    seen_left = next(n for n in sur.vehicles if n.veh_id == "left")
+    assert seen_left.y_m == pytest.approx(-3.5, abs=1e-6)

@@ -16,7 +16,9 @@ from sumo_lc.geometry.frenet import (
     CartesianState,
     FrenetState,
     lateral_accel_parts,
+    lay_along,
     map_between,
+    read_along,
     to_cartesian,
     to_frenet,
 )
@@ -98,6 +100,67 @@ def test_a_plan_in_s_d_mapped_to_a_circle_and_back_is_the_identity() -> None:
     plan = FrenetState(s, s_dot, s_ddot, d, d_prime, d_pprime)
     for lane in (LEFT, RIGHT, WIGGLY):
         _close(to_frenet(lane, to_cartesian(lane, plan)), plan, FIELDS, atol=1e-8)
+
+
+def _quintic_plan(width_m: float = 3.5) -> CartesianState:
+    """A lane change in the straight planning frame: y from 0 to ``width_m`` over 120 m (a
+    quintic in x) at a speed rising 20 -> 24 m/s."""
+    t = np.linspace(0.0, 5.5, 276)
+    x = 20.0 * t + 0.5 * (4.0 / 5.5) * t**2
+    u = x / x[-1]
+    y = width_m * (10 * u**3 - 15 * u**4 + 6 * u**5)
+    dy = width_m * (30 * u**2 - 60 * u**3 + 30 * u**4) / x[-1]
+    ddy = width_m * (60 * u - 180 * u**2 + 120 * u**3) / x[-1] ** 2
+    v_x = 20.0 + (4.0 / 5.5) * t
+    speed = v_x * np.sqrt(1.0 + dy**2)
+    return CartesianState(x, y, np.arctan(dy), speed, np.gradient(speed, t),
+                          ddy / (1.0 + dy**2) ** 1.5)
+
+
+@pytest.mark.parametrize("side", [1, -1], ids=["left", "right"])
+@pytest.mark.parametrize("name", sorted(LANES))
+def test_a_plan_laid_along_a_lane_and_read_back_is_the_identity_either_side(
+        name: str, side: int) -> None:
+    """The straight-frame plan laid along a lane (:func:`lay_along`; for ``side`` = -1 the
+    mirrored frame of a change to the right) and read back (:func:`read_along`) is the plan;
+    laid mirrored, its offset is to the lane's right (d = -y) with d' = -dy/dx."""
+    lane = LANES[name]
+    plan = _quintic_plan()
+    laid = lay_along(lane, plan, 100.0, 0.0, side)
+    back = read_along(lane, laid, 100.0, 0.0, side)
+    _close(back, plan, ("x_m", "y_m", "yaw_rad", "speed_mps", "accel_mps2", "curvature_1pm"),
+           atol=1e-6)
+    frenet = to_frenet(lane, laid)
+    np.testing.assert_allclose(frenet.s_m, 100.0 + np.asarray(plan.x_m), atol=1e-6)
+    np.testing.assert_allclose(frenet.d_m, side * np.asarray(plan.y_m), atol=1e-6)
+    np.testing.assert_allclose(frenet.d_prime, side * np.tan(np.asarray(plan.yaw_rad)),
+                               atol=1e-9)
+    with pytest.raises(ValueError, match="side"):
+        lay_along(lane, plan, 100.0, 0.0, 0)
+
+
+@given(x=st.floats(0.0, 600.0), y=st.floats(-6.0, 6.0), yaw=st.floats(-0.5, 0.5),
+       v=st.floats(0.5, 40.0), a=st.floats(-8.0, 4.0), kappa=st.floats(-0.02, 0.02),
+       name=st.sampled_from(["left", "right"]))
+def test_mirrored_plan_states_on_a_circle_go_there_and_back(x: float, y: float, yaw: float,
+                                                            v: float, a: float, kappa: float,
+                                                            name: str) -> None:
+    """Any plan state of the mirrored frame laid on a circle lies y to the right of the
+    centre line (at radius R + y in a left bend, R - y in a right one), with the lane-relative
+    heading -yaw, and reads back as itself."""
+    lane = LANES[name]
+    assert isinstance(lane, CircularLane)
+    state = CartesianState(x, y, yaw, v, a, kappa)
+    laid = lay_along(lane, state, 100.0, 0.0, side=-1)
+    outward = 1.0 if lane.radius_m > 0 else -1.0
+    assert float(np.hypot(laid.x_m, laid.y_m)) == pytest.approx(
+        abs(lane.radius_m) + outward * y, abs=1e-6)
+    heading = float(lane.heading_at(100.0 + x))
+    assert math.remainder(float(laid.yaw_rad) - heading, 2 * math.pi) == pytest.approx(
+        float(np.arctan(np.tan(-yaw) / (1.0 + y / lane.radius_m))), abs=1e-9)
+    back = read_along(lane, laid, 100.0, 0.0, side=-1)
+    _close(back, state, ("x_m", "y_m", "yaw_rad", "speed_mps", "accel_mps2", "curvature_1pm"),
+           atol=1e-6)
 
 
 def test_straight_lane_gives_the_road_frames_numbers() -> None:

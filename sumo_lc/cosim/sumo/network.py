@@ -533,10 +533,12 @@ class EgoLaneAlongRoute:
 
 
 def ego_lane_along_route(net_path: Path | str, edge_ids: Sequence[str], lane_id: str,
-                         smoothing_m: float = SMOOTHING_M) -> EgoLaneAlongRoute:
+                         smoothing_m: float = SMOOTHING_M, side: int = 1) -> EgoLaneAlongRoute:
     """The lane chain of :func:`route_lane_chains` through lane ``lane_id`` of the route,
     continued past its end beside its left neighbour where it ends (see
-    :class:`EgoLaneAlongRoute`). :class:`SumoStartError` when no chain holds ``lane_id``."""
+    :class:`EgoLaneAlongRoute`; beside its right neighbour, shifted to its left, for
+    ``side`` = -1: the lane a change to the right from an ending lane merges into).
+    :class:`SumoStartError` when no chain holds ``lane_id``."""
     path = Path(net_path)
     net = _read_net(path)
     chains = _route_lane_chains(net, path, edge_ids, smoothing_m)
@@ -550,18 +552,20 @@ def ego_lane_along_route(net_path: Path | str, edge_ids: Sequence[str], lane_id:
                                  _piece_start_m(chain.lane, piece))
     last = chain.lane_ids[-1]
     edge, _, index = last.rpartition("_")
-    neighbour = f"{edge}_{int(index) + 1}"
-    beside = next((c for c in chains if neighbour in c.lane_ids), None)
+    neighbour = f"{edge}_{int(index) + side}"
+    beside = (next((c for c in chains if neighbour in c.lane_ids), None)
+              if int(index) + side >= 0 else None)
     lanes = [net.getLane(i) for i in chain.lane_ids]
     end_point = np.array(lanes[-1].getShape()[-1], dtype=float)
-    if beside is None:  # no lane to merge into on the left: the frame ends with the lane
+    if beside is None:  # no lane to merge into on that side: the frame ends with the lane
         return EgoLaneAlongRoute(chain, chain.lane, float(
             chain.lane.local_coordinates(end_point)[0]), chains,
             _piece_start_m(chain.lane, piece))
     spacing = 0.5 * (float(lanes[-1].getWidth()) + float(net.getLane(neighbour).getWidth()))
     after = [net.getLane(i) for i in beside.lane_ids[beside.lane_ids.index(neighbour) + 1:]]
     shapes = [np.array(ln.getShape(), dtype=float) for ln in lanes]
-    shapes += [offset_polyline(np.array(ln.getShape(), dtype=float), -spacing) for ln in after]
+    shapes += [offset_polyline(np.array(ln.getShape(), dtype=float), -side * spacing)
+               for ln in after]
     widths = [float(ln.getWidth()) for ln in (*lanes, *after)]
     ids = (*chain.lane_ids, *("" for _ in after))
     lane = PolylineLane.from_shapes(shapes, widths, ids, smoothing_m)
