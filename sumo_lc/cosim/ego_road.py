@@ -4,8 +4,8 @@ and the mapping of a controller's reference from the one to the other.
 Perception, the controller, the records and the run's ending work in the *road frame*: x
 along the ego's lane from its start, y from its centre line towards the target lane (to the
 left for a change to the left, to the right for one to the right: the mirrored frame), the
-target lane's centre at y = W. The plant (and with it the MPC) works in a Cartesian frame, since a vehicle
-model integrated in a curvilinear frame drives as if the road were straight
+target lane's centre at y = W. The plant (and with it the MPC) works in a Cartesian frame,
+since a vehicle model integrated in a curvilinear frame drives as if the road were straight
 (:mod:`sumo_lc.geometry.lane_frame`).
 
 - On a straight one-edge road both are one rigid
