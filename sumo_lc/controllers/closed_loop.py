@@ -314,7 +314,7 @@ class ChangeSupervisor:
                                 ("cancel braking hard", self.max_brake_mps2)):
                 slower = leader is not None and leader.speed_mps < float(returned.speed_mps[0])
                 reference = (retimed(returned, obs.time_s, leader.speed_mps, decel)
-                             if slower else returned)
+                             if slower and leader is not None else returned)
                 reference, why_not = self._return_into_ending_lane(reference, obs, decel,
                                                                    slower)
                 options.append(ChangeOption(name, Mode.CANCEL, reference, plan,
