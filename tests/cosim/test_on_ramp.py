@@ -17,6 +17,7 @@ from sumo_lc.cosim.ego_road import ego_lane_of, road_along_route, within_lane
 from sumo_lc.cosim.sumo.facade import SumoVehicle
 from sumo_lc.cosim.sumo.network import (
     NETWORKS_DIR,
+    build_network,
     ego_lane_along_route,
     load_road,
     offset_polyline,
@@ -150,3 +151,45 @@ def test_the_ego_s_road_on_the_ramp_carries_the_lane_s_start_and_end() -> None:
     cut = within_lane(reference, ego_road.frame)
     assert cut.x_m[-1] <= along.lane.end_s_m < x[cut.x_m.size]
     assert ego_road.plant_reference(reference).time_s.size == cut.time_s.size
+
+
+LANE_DROP_NODES = """<nodes>
+    <node id="start" x="0.0" y="0.0" type="priority"/>
+    <node id="drop" x="400.0" y="0.0" type="priority"/>
+    <node id="end" x="1000.0" y="0.0" type="priority"/>
+</nodes>"""
+LANE_DROP_EDGES = """<edges>
+    <edge id="wide" from="start" to="drop" priority="2" numLanes="3" speed="36.11" width="3.5"/>
+    <edge id="narrow" from="drop" to="end" priority="2" numLanes="2" speed="36.11" width="3.5"
+          shape="400.0,-3.5 1000.0,-3.5"/>
+</edges>"""
+LANE_DROP_CONNECTIONS = """<connections>
+    <connection from="wide" to="narrow" fromLane="0" toLane="0"/>
+    <connection from="wide" to="narrow" fromLane="1" toLane="1"/>
+</connections>"""
+"""A road whose left lane (wide_2) ends: it merges into its right-hand neighbour (the two
+lanes that go on keep their lines: the narrow edge's shape is moved right by a lane)."""
+
+
+def test_a_left_lane_that_ends_is_continued_beside_its_right_hand_neighbour(tmp_path) -> None:
+    """For a change to the right from a lane that ends (``side`` -1), the ego's lane runs on
+    past its end beside the right-hand neighbour it merges into, shifted to its left: that
+    neighbour's continuation (narrow_1) is at d = -W; asked for the left-hand neighbour
+    (there is none) the frame ends with the lane."""
+    for kind, text in (("nod", LANE_DROP_NODES), ("edg", LANE_DROP_EDGES),
+                       ("con", LANE_DROP_CONNECTIONS)):
+        (tmp_path / f"lane_drop.{kind}.xml").write_text(text)
+    net = build_network(tmp_path, tmp_path, "lane_drop")
+    route = ("wide", "narrow")
+    left_only = ego_lane_along_route(net, route, "wide_2")
+    assert left_only.chain.ends and left_only.lane is left_only.chain.lane
+    assert left_only.end_s_m == pytest.approx(left_only.lane.end_s_m, abs=1e-6)
+    along = ego_lane_along_route(net, route, "wide_2", side=-1)
+    assert along.end_s_m == pytest.approx(left_only.end_s_m, abs=0.2)  # smoothed join
+    assert along.lane.end_s_m > along.end_s_m + 500.0
+    narrow_1 = np.array(sumolib.net.readNet(str(net)).getLane("narrow_1").getShape())
+    xs = np.linspace(narrow_1[0, 0] + 20.0, narrow_1[-1, 0] - 20.0, 20)
+    s, d = along.lane.local_coordinates(
+        np.column_stack((xs, np.full_like(xs, narrow_1[0, 1])))).T
+    assert d == pytest.approx(np.full_like(d, -W), abs=1e-6)
+    assert np.diff(s) == pytest.approx(np.diff(xs), abs=1e-6)
