@@ -6,6 +6,7 @@ merging before the end, SUMO's own models on the same seed."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -171,15 +172,20 @@ LANE_DROP_CONNECTIONS = """<connections>
 lanes that go on keep their lines: the narrow edge's shape is moved right by a lane)."""
 
 
+def _lane_drop(folder) -> Path:
+    """The lane-drop network built with netconvert into ``folder``."""
+    for kind, text in (("nod", LANE_DROP_NODES), ("edg", LANE_DROP_EDGES),
+                       ("con", LANE_DROP_CONNECTIONS)):
+        (folder / f"lane_drop.{kind}.xml").write_text(text)
+    return build_network(folder, folder, "lane_drop")
+
+
 def test_a_left_lane_that_ends_is_continued_beside_its_right_hand_neighbour(tmp_path) -> None:
     """For a change to the right from a lane that ends (``side`` -1), the ego's lane runs on
     past its end beside the right-hand neighbour it merges into, shifted to its left: that
     neighbour's continuation (narrow_1) is at d = -W; asked for the left-hand neighbour
     (there is none) the frame ends with the lane."""
-    for kind, text in (("nod", LANE_DROP_NODES), ("edg", LANE_DROP_EDGES),
-                       ("con", LANE_DROP_CONNECTIONS)):
-        (tmp_path / f"lane_drop.{kind}.xml").write_text(text)
-    net = build_network(tmp_path, tmp_path, "lane_drop")
+    net = _lane_drop(tmp_path)
     route = ("wide", "narrow")
     left_only = ego_lane_along_route(net, route, "wide_2")
     assert left_only.chain.ends and left_only.lane is left_only.chain.lane
@@ -193,3 +199,35 @@ def test_a_left_lane_that_ends_is_continued_beside_its_right_hand_neighbour(tmp_
         np.column_stack((xs, np.full_like(xs, narrow_1[0, 1])))).T
     assert d == pytest.approx(np.full_like(d, -W), abs=1e-6)
     assert np.diff(s) == pytest.approx(np.diff(xs), abs=1e-6)
+
+
+@pytest.mark.slow
+def test_the_closed_loop_merges_right_out_of_a_left_lane_that_ends(run_case, tmp_path) -> None:
+    """In SUMO: the ego in the left lane that ends (trigger ``lane_end``) makes the mandatory
+    change to the right, in the mirrored lane frame along the route, before the lane's end;
+    it completes on narrow_1's line, tracked within 5 cm."""
+    net = _lane_drop(tmp_path)
+    scenario = tmp_path / "lane_drop.toml"
+    scenario.write_text(f'''description = "A left lane that ends: a mandatory change to the right"
+[road]
+network = "{net}"
+ego_route = "wide narrow"
+ego_lane = 2
+trigger = "lane_end"
+[ego]
+speed = 22.0
+[planner]
+replan_period = 0.2
+[simulation]
+ego_start = 100.0
+duration = 30.0
+fcd = false
+''')
+    result = run_case(scenario)
+    k, ts = result.kpis, result.timeseries
+    assert k.outcome == "completed", k.outcome_detail
+    assert (k.origin_lane, k.target_lane, k.lane_choice) == (2, 1, "mandatory")
+    assert k.lane_end_clearance_m > 0.0
+    assert k.max_lateral_error_m < 0.05
+    assert ts["lane_index"].iloc[-1] == 1
+    assert abs(ts["road_y"].iloc[-1] - W) < 0.05
