@@ -18,9 +18,11 @@ from sumo_lc.cosim.outputs import REPLAY_CONFIG
 
 pytestmark = pytest.mark.slow  # SUMO replays of whole runs: pytest -m slow
 
-RUNS = {"case1_72kmh": (), "traffic_dense": ("simulation.seed=3",), "curve_left_case1": ()}
-"""A run without traffic, the one whose replay had a phantom collision of the ego, and a
-run on the curve (a road of four edges)."""
+RUNS = {"case1_72kmh": (), "traffic_dense": ("simulation.seed=3",), "curve_left_case1": (),
+        "curve_left_case1 right": ("road.ego_lane=1", "road.target_lane=0")}
+"""A run without traffic, the one whose replay had a phantom collision of the ego, a run on
+the curve (a road of four edges) and one changing to the right there (the mirrored lane
+frame): key, the scenario name before a space."""
 SUMO_MESSAGE = re.compile(r"^(Warning|Error)", re.MULTILINE)
 """How SUMO starts a warning or an error line (sumo-gui under Xvfb may add the system's
 fontconfig complaints, which are not SUMO's)."""
@@ -31,8 +33,8 @@ def run_dirs(run_case, tmp_path_factory) -> dict[str, Path]:
     """Both runs with their folders (FCD on, as ``sumo-lc run`` writes it)."""
     dirs = {}
     for name, overrides in RUNS.items():
-        out = tmp_path_factory.mktemp(name)
-        result = run_case(name, *overrides, out_dir=out)
+        out = tmp_path_factory.mktemp(name.replace(" ", "_"))
+        result = run_case(name.split()[0], *overrides, out_dir=out)
         assert result.kpis.outcome == "completed" and result.kpis.collision_partner == ""
         dirs[name] = out
     return dirs
