@@ -4,6 +4,7 @@ moving average, the lane-change phases."""
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
@@ -11,10 +12,13 @@ from scipy.signal import butter, sosfreqz  # the oracle of |H|
 
 from sumo_lc.kpi.phases import lane_change_phases
 from sumo_lc.kpi.run import (
+    change_side,
     kinematics_from_positions,
     moving_average,
+    path_kinematics,
     r79_lateral_acceleration,
     r79_lateral_jerk,
+    road_lateral_accel,
 )
 
 DT = 0.02
@@ -31,6 +35,30 @@ def test_circular_motion_gives_v_squared_over_r(speed, radius, turn):
     np.testing.assert_allclose(kin.speed_mps[inner], speed, rtol=1e-3)
     np.testing.assert_allclose(kin.ay_mps2[inner], turn * speed**2 / radius, rtol=2e-3)
     np.testing.assert_allclose(kin.ax_mps2[inner], 0.0, atol=1e-3 * speed**2 / radius)
+
+
+@settings(max_examples=20)
+@given(st.floats(5.0, 35.0), st.floats(200.0, 800.0), st.sampled_from([1.0, -1.0]),
+       st.sampled_from([1, -1]))
+def test_on_a_bend_a_y_is_in_the_road_frames_handedness(speed, radius, turn, side):
+    """Lane keeping on a circle (network coordinates, turning left for ``turn`` 1), recorded
+    as a run on a bent road in the road frame of ``side`` (-1: a change to the right, the
+    lane's curvature mirrored): a_y from the positions is side turn v^2 / R, positive towards
+    the target lane, and all of it is the road's part (v^2 kappa_r, kappa_r recorded in the
+    same frame): no manoeuvre of its own."""
+    t = np.arange(0.0, 4.0, DT)
+    phi = speed / radius * t
+    kappa_frame = side * turn / radius
+    ts = pd.DataFrame({"time": t, "sumo_ego_x": radius * np.sin(phi),
+                       "sumo_ego_y": turn * radius * (1 - np.cos(phi)),
+                       "road_x": speed * t, "road_y": np.zeros_like(t),
+                       "lane_curvature": np.full_like(t, kappa_frame)})
+    kin = path_kinematics(t, ts, side)
+    np.testing.assert_allclose(kin.ay_mps2, side * turn * speed**2 / radius, rtol=2e-3)
+    own = kin.ay_mps2 - road_lateral_accel(kin.speed_mps, ts["lane_curvature"].to_numpy(),
+                                           ts["road_y"].to_numpy())
+    np.testing.assert_allclose(own, 0.0, atol=2e-3 * speed**2 / radius)
+    assert change_side(1, 0) == -1 and change_side(0, 1) == 1
 
 
 @given(st.floats(1.0, 30.0), st.floats(-3.0, 3.0))
