@@ -64,7 +64,7 @@ from sumo_lc.cosim.outputs import INCOMPLETE_MARKER
 from sumo_lc.cosim.sumo.network import ego_lane_along_route, load_road
 from sumo_lc.errors import SumoLcError
 from sumo_lc.geometry.lanes import Lane
-from sumo_lc.kpi.labels import axis_label, unit
+from sumo_lc.kpi.labels import axis_label, label, unit
 from sumo_lc.kpi.run import change_side, path_kinematics
 from sumo_lc.planning.planner import Plan, plan_manoeuvre
 
@@ -628,7 +628,8 @@ def _strips(fig: plt.Figure, data: RunData, left: float, right: float, blit: boo
     t = ts["time"].to_numpy(float)
     kin = path_kinematics(t, ts, data.side)  # as the KPIs: the Cartesian path
     panels = (
-        ("lateral acceleration", axis_label("ay_from_positions"),
+        ("lateral acceleration", axis_label("ay_from_positions") if data.side == 1
+         else f"{label('ay_from_positions')}, + to the right [{unit('ay_from_positions')}]",
          [("ego (from positions)", kin.ay_mps2, "tab:red"),
           ("reference", ts["ref_ay"].to_numpy(float), "k")]),
         ("speed", f"speed [{unit('ego_speed')}]",

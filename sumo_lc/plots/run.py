@@ -217,8 +217,11 @@ def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5,
         ax.axhline(lane_width_m / 2, color="0.3", lw=0.8, ls="--")
     ref_ay = ts["ref_ay"] if has_ref and "ref_ay" in ts else None
     x_label = f"{label('road_x')} from the start [{unit('road_x')}]"
-    _panel(ax_a, road_x, road_y, ref_y, "ego (SUMO)", x_label, axis_label("road_y"), "(a) path")
-    _panel(ax_b, t, road_y, ref_y, "ego", time_label, axis_label("road_y"),
+    # Y is towards the target lane: to the ego lane's right in the mirrored frame
+    y_label = (axis_label("road_y") if side == 1
+               else f"{label('road_y')}, to the right [{unit('road_y')}]")
+    _panel(ax_a, road_x, road_y, ref_y, "ego (SUMO)", x_label, y_label, "(a) path")
+    _panel(ax_b, t, road_y, ref_y, "ego", time_label, y_label,
            "(b) lateral position over time")
 
     ax_c.plot(t, kin.ay_mps2, color="tab:blue", lw=0.9, alpha=0.6,
@@ -242,7 +245,9 @@ def run_figure(ts: pd.DataFrame, *, title: str = "", lane_width_m: float = 3.5,
         ax_c.text(0.01, 0.03, f"raw peaks up to |a_y| = {raw_peak:.1f} m/s^2, clipped",
                   transform=ax_c.transAxes, fontsize=8, color="tab:blue")
     ax_c.set_xlabel(time_label)
-    ax_c.set_ylabel(axis_label("ay_from_positions"))
+    ax_c.set_ylabel(axis_label("ay_from_positions") if side == 1 else
+                    f"{label('ay_from_positions')}, + to the right "
+                    f"[{unit('ay_from_positions')}]")
     ax_c.set_title("(c) lateral acceleration", y=TITLE_Y)
     ax_c.legend(fontsize=8, loc="upper right")
 
