@@ -12,6 +12,10 @@ of the pure tests (planning, geometry, report...) never loads them.
 * :func:`road`: the committed network's geometry;
 * :func:`sweep_cli`: ``sumo-lc sweep`` through the real entry point, without FCD files.
 
+Ctrl-C is Python's KeyboardInterrupt here even where the suite was started with SIGINT
+ignored (a background job of a non-interactive shell, ``nohup``): the signal tests send it to
+this process and to the processes it starts, which inherit an ignored SIGINT but not a handler.
+
 Hypothesis runs derandomised (profile ``deterministic``): the same examples on every machine,
 so a verdict is reproducible. ``python -m pytest --hypothesis-profile=explore`` draws fresh
 random examples (1000 per test that does not set its own number) to look for
@@ -20,12 +24,16 @@ counterexamples (pin each one found with ``@example``).
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 import pytest
 from hypothesis import settings
+
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 if TYPE_CHECKING:
     from sumo_lc.config.scenario import Scenario
