@@ -14,6 +14,13 @@ import sumo_lc.plots.run
 from sumo_lc.cli.main import main
 
 
+@pytest.fixture(autouse=True)
+def _in_a_temporary_folder(results_dir):
+    """Every test runs in its own temporary folder: a run refused after its folder is made
+    (``results/<scenario>/<stamp>/`` with its INCOMPLETE marker) lands there, not in the
+    checkout."""
+
+
 def test_run_writes_the_folder_and_prints_a_summary(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["run", "--scenario", "case1_72kmh", "--seed", "3", "--out", str(out)]) == 0
