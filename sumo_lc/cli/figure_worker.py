@@ -28,7 +28,6 @@ import pickle
 import signal
 import sys
 import traceback
-import warnings
 from pathlib import Path
 from typing import NoReturn
 
@@ -37,6 +36,7 @@ import pandas as pd
 from sumo_lc.config.scenario import Scenario
 from sumo_lc.errors import SumoLcError
 from sumo_lc.kpi.run import RunKpis
+from sumo_lc.plots.parallel import quiet_fork, signals_held
 
 
 class FigureWorkerError(SumoLcError):
@@ -68,33 +68,25 @@ class FigureWorker:
             return
         sys.stdout.flush()
         sys.stderr.flush()
-        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
         try:
-            with warnings.catch_warnings():
-                # Python 3.12 warns of a fork with threads: numpy's BLAS pools, which
-                # re-create themselves in the child; the worker starts none of its own
-                warnings.simplefilter("ignore", DeprecationWarning)
-                pid = os.fork()
+            with signals_held():
+                pid = quiet_fork()
+                # its own group, killing it kills the child it draws with; both sides set
+                # it, whichever runs first, before a signal can reach either
+                with contextlib.suppress(OSError):
+                    os.setpgid(pid or 0, pid or 0)
         except OSError:  # no process to be had: draw here, after the numbers
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
             for fd in (job_read, self._job, self._result, result_write):
                 os.close(fd)
             self._job = self._result = -1
             return
         if pid == 0:  # the worker: nothing of it returns into the parent's code
             try:
-                os.setpgid(0, 0)  # its own group: killing it kills the child it draws with
                 os.close(self._job)
                 os.close(self._result)
-                signal.signal(signal.SIGINT, signal.SIG_IGN)
-                signal.signal(signal.SIGTERM, signal.SIG_DFL)
-                signal.pthread_sigmask(signal.SIG_SETMASK, held)
                 _serve(job_read, result_write)
             finally:
                 os._exit(1)
-        with contextlib.suppress(OSError):  # both sides set it: whichever runs first
-            os.setpgid(pid, pid)
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
         os.close(job_read)
         os.close(result_write)
         self._pid = pid

@@ -22,7 +22,7 @@ import signal
 import sys
 import traceback
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
@@ -78,31 +78,48 @@ def draw_all(figures: Sequence[tuple[Path, Callable[[], object]]]) -> list[Path]
     return [path for path, _ in figures]
 
 
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM blocked in this thread for the block (delivered after it): around a
+    fork, so that neither interrupts it half done, on either side."""
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+
+
+def quiet_fork() -> int:
+    """``os.fork()`` for a child that draws (call it within :func:`signals_held`): in the
+    child SIGINT is ignored (Ctrl-C is the parent's to handle) and SIGTERM ends it. Returns
+    what ``os.fork`` does (0 in the child); OSError when no process can be had."""
+    with warnings.catch_warnings():
+        # Python 3.12 warns of a fork with threads: numpy's BLAS pools, which re-create
+        # themselves in the child; the child starts none of its own
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
+    if pid == 0:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    return pid
+
+
 def _fork(draw: Callable[[], object]) -> tuple[int, int]:
     """A child that calls ``draw``; (its pid, the read end of the pipe of its answer)."""
     answer, told = os.pipe()
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
-        with warnings.catch_warnings():
-            # Python 3.12 warns of a fork with threads: numpy's BLAS pools, which re-create
-            # themselves in the child; the child starts none of its own
-            warnings.simplefilter("ignore", DeprecationWarning)
-            pid = os.fork()
+        with signals_held():
+            pid = quiet_fork()
     except OSError:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
         os.close(answer)
         os.close(told)
         raise
     if pid == 0:
         try:
             os.close(answer)
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
             _draw_and_leave(draw, told)
         finally:
             os._exit(1)
-    signal.pthread_sigmask(signal.SIG_SETMASK, held)
     os.close(told)
     return pid, answer
 
