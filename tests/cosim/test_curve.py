@@ -9,12 +9,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pandas as pd
 import pytest
+from _curve import assert_footprint_on_the_road, assert_manoeuvre_a_y_is_the_straight_roads
 
 import sumo_lc
 from sumo_lc.cosim.run import ControllerCache, run_scenario
-from sumo_lc.cosim.sumo.network import load_road, route_lane_chains
 from sumo_lc.kpi.run import kinematics_from_positions, road_lateral_accel
 
 pytestmark = pytest.mark.slow  # whole runs in SUMO
@@ -31,19 +30,6 @@ def runs():
             for name in (*CURVE_CASES, *STRAIGHT.values())}
 
 
-def _corners(ts: pd.DataFrame, length_m: float, width_m: float,
-             cg_to_front_m: float) -> np.ndarray:
-    """The four footprint corners of every step in network coordinates, (n, 4, 2)."""
-    x, y = ts["sumo_ego_x"].to_numpy(), ts["sumo_ego_y"].to_numpy()
-    yaw = ts["ego_heading"].to_numpy()
-    c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
-    along = np.array([cg_to_front_m, cg_to_front_m, cg_to_front_m - length_m,
-                      cg_to_front_m - length_m])[None, :]
-    across = 0.5 * width_m * np.array([1.0, -1.0, -1.0, 1.0])[None, :]
-    return np.stack((x[:, None] + c * along - s * across, y[:, None] + s * along + c * across),
-                    -1)
-
-
 @pytest.mark.parametrize("name", CURVE_CASES)
 def test_paper_cases_on_the_curve_complete_tracked_and_on_the_road(runs, name):
     scenario = sumo_lc.load_scenario(name)
@@ -54,15 +40,7 @@ def test_paper_cases_on_the_curve_complete_tracked_and_on_the_road(runs, name):
     ts = result.timeseries
     # SUMO's chord polyline lies up to 2 cm inside the smoothed centre line: gone in a second
     assert ts["lateral_error"].abs()[ts["time"] > ts["time"].iloc[0] + 1.0].max() < 0.01
-    road = load_road(scenario.network_path)
-    right, left = (c.lane for c in route_lane_chains(road.net_path, road.route_edges)
-                   if c.first_edge == 0)
-    corners = _corners(result.timeseries, scenario.ego.length, scenario.ego.width,
-                       scenario.ego.cg_to_front)
-    d_right = right.local_coordinates(corners)[..., 1]
-    d_left = left.local_coordinates(corners)[..., 1]
-    assert d_right.min() > -0.5 * scenario.road.lane_width
-    assert d_left.max() < 0.5 * scenario.road.lane_width
+    assert_footprint_on_the_road(ts, scenario)
     for value in (k.max_abs_ay_r79_mps2, k.max_abs_manoeuvre_ay_r79_mps2,
                   k.max_abs_plan_ay_mps2, k.max_abs_plan_manoeuvre_ay_mps2):
         assert math.isfinite(value)
@@ -72,13 +50,8 @@ def test_paper_cases_on_the_curve_complete_tracked_and_on_the_road(runs, name):
 def test_the_manoeuvres_own_a_y_on_the_curve_is_the_straight_roads(runs, name):
     """The plan is made in (s, d) as on the straight road: its own lateral acceleration
     (the road's part taken off) is the straight run's within 6 %; the vehicle's is not."""
-    straight = runs[STRAIGHT[name.rpartition("_")[2]]].kpis
-    curve = runs[name].kpis
-    assert curve.max_abs_manoeuvre_ay_r79_mps2 == pytest.approx(straight.max_abs_ay_r79_mps2,
-                                                                rel=0.06)
-    assert curve.max_abs_plan_manoeuvre_ay_mps2 == pytest.approx(
-        straight.max_abs_plan_ay_mps2, rel=0.06)
-    assert abs(curve.max_abs_ay_r79_mps2 - straight.max_abs_ay_r79_mps2) > 0.1
+    assert_manoeuvre_a_y_is_the_straight_roads(runs[name].kpis,
+                                               runs[STRAIGHT[name.rpartition("_")[2]]].kpis)
 
 
 @pytest.mark.parametrize("name", CURVE_CASES)

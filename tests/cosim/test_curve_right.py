@@ -12,10 +12,10 @@ import math
 
 import numpy as np
 import pytest
+from _curve import assert_footprint_on_the_road, assert_manoeuvre_a_y_is_the_straight_roads
 
 import sumo_lc
 from sumo_lc.cosim.run import ControllerCache, run_scenario
-from sumo_lc.cosim.sumo.network import load_road, route_lane_chains
 from sumo_lc.kpi.run import change_side, path_kinematics, road_lateral_accel
 
 pytestmark = pytest.mark.slow  # whole runs in SUMO
@@ -33,18 +33,6 @@ def runs():
             for name in (*CURVE_CASES, *STRAIGHT.values())}
 
 
-def _corners(ts, length_m: float, width_m: float, cg_to_front_m: float) -> np.ndarray:
-    """The four footprint corners of every step in network coordinates, (n, 4, 2)."""
-    x, y = ts["sumo_ego_x"].to_numpy(), ts["sumo_ego_y"].to_numpy()
-    yaw = ts["ego_heading"].to_numpy()
-    c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
-    along = np.array([cg_to_front_m, cg_to_front_m, cg_to_front_m - length_m,
-                      cg_to_front_m - length_m])[None, :]
-    across = 0.5 * width_m * np.array([1.0, -1.0, -1.0, 1.0])[None, :]
-    return np.stack((x[:, None] + c * along - s * across, y[:, None] + s * along + c * across),
-                    -1)
-
-
 @pytest.mark.parametrize("name", CURVE_CASES)
 def test_right_changes_on_the_curve_complete_tracked_and_on_the_road(runs, name):
     scenario = sumo_lc.load_scenario(name, list(RIGHT))
@@ -57,12 +45,7 @@ def test_right_changes_on_the_curve_complete_tracked_and_on_the_road(runs, name)
     # the change ends on lane 0's centre line, as SUMO has it
     assert np.abs(ts["road_y"].to_numpy()[-20:] - scenario.road.lane_width).max() < 0.05
     assert (ts["lane_index"].iloc[0], ts["lane_index"].iloc[-1]) == (1, 0)
-    road = load_road(scenario.network_path)
-    right, left = (c.lane for c in route_lane_chains(road.net_path, road.route_edges)
-                   if c.first_edge == 0)
-    corners = _corners(ts, scenario.ego.length, scenario.ego.width, scenario.ego.cg_to_front)
-    assert right.local_coordinates(corners)[..., 1].min() > -0.5 * scenario.road.lane_width
-    assert left.local_coordinates(corners)[..., 1].max() < 0.5 * scenario.road.lane_width
+    assert_footprint_on_the_road(ts, scenario)
     for value in (k.max_abs_ay_r79_mps2, k.max_abs_manoeuvre_ay_r79_mps2,
                   k.max_abs_plan_ay_mps2, k.max_abs_plan_manoeuvre_ay_mps2):
         assert math.isfinite(value)
@@ -73,13 +56,8 @@ def test_the_manoeuvres_own_a_y_of_a_right_change_on_the_curve_is_the_straight_r
                                                                                    name):
     """The plan is made in the mirrored (s, d) frame as on the straight road's mirrored
     frame: its own lateral acceleration is the straight right change's within 6 %."""
-    straight = runs[STRAIGHT[name.rpartition("_")[2]]].kpis
-    curve = runs[name].kpis
-    assert curve.max_abs_manoeuvre_ay_r79_mps2 == pytest.approx(straight.max_abs_ay_r79_mps2,
-                                                                rel=0.06)
-    assert curve.max_abs_plan_manoeuvre_ay_mps2 == pytest.approx(
-        straight.max_abs_plan_ay_mps2, rel=0.06)
-    assert abs(curve.max_abs_ay_r79_mps2 - straight.max_abs_ay_r79_mps2) > 0.1
+    assert_manoeuvre_a_y_is_the_straight_roads(runs[name].kpis,
+                                               runs[STRAIGHT[name.rpartition("_")[2]]].kpis)
 
 
 @pytest.mark.parametrize("name", CURVE_CASES)

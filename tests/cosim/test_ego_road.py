@@ -151,6 +151,13 @@ class _Ego:
 _EGO = _Ego()  # type: ignore[assignment]
 
 
+def _car_on(lane, veh_id: str, s: float, d: float) -> SumoVehicle:
+    """A car at 20 m/s with its front bumper at (s, d) of ``lane``, heading along it."""
+    p = lane.position(s, d)
+    return SumoVehicle(veh_id, float(p[0]), float(p[1]), float(lane.heading_at(s)), 20.0,
+                       0.0, 4.6, 1.8, 1, 0.0, 0.0)
+
+
 def test_perception_on_a_bend_sees_cars_in_the_lanes_frame_and_none_off_it() -> None:
     """Perception in a lane's frame: a car one lane to the left, 30 m ahead along the arc,
     is the target lane's leader at its arc-length gap; a car past the lane's end is not
@@ -159,14 +166,9 @@ def test_perception_on_a_bend_sees_cars_in_the_lanes_frame_and_none_off_it() -> 
     assert isinstance(road.frame, LaneFrame)
     lane = road.frame.lane
     ego = EgoBody(100.0, 0.0, 0.0, 20.0, 4.6, 1.8, 2.1)
-
-    def car(veh_id: str, s: float, d: float) -> SumoVehicle:
-        p = lane.position(s, d)
-        return SumoVehicle(veh_id, float(p[0]), float(p[1]), float(lane.heading_at(s)), 20.0,
-                           0.0, 4.6, 1.8, 1, 0.0, 0.0)
-
-    ahead = car("ahead", 100.0 + 2.1 + 30.0 + 4.6, 3.5)  # its rear 30 m ahead of the front
-    beyond = car("beyond", 1499.0, 0.0)
+    # its rear 30 m ahead of the ego's front
+    ahead = _car_on(lane, "ahead", 100.0 + 2.1 + 30.0 + 4.6, 3.5)
+    beyond = _car_on(lane, "beyond", 1499.0, 0.0)
     p = lane.position(1500.0, 0.0) + 40.0 * np.array(
         [math.cos(float(lane.heading_at(1500.0))), math.sin(float(lane.heading_at(1500.0)))])
     beyond = dataclasses.replace(beyond, front_x_m=float(p[0]), front_y_m=float(p[1]))
@@ -186,14 +188,8 @@ def test_perception_on_a_bend_mirrored_sees_the_right_hand_lane_as_the_target() 
     assert isinstance(road.frame, LaneFrame)
     lane = road.frame.lane
     ego = EgoBody(100.0, 0.0, 0.0, 20.0, 4.6, 1.8, 2.1)
-
-    def car(veh_id: str, s: float, d: float) -> SumoVehicle:
-        p = lane.position(s, d)
-        return SumoVehicle(veh_id, float(p[0]), float(p[1]), float(lane.heading_at(s)), 20.0,
-                           0.0, 4.6, 1.8, 1, 0.0, 0.0)
-
-    right = car("right", 100.0 + 2.1 + 30.0 + 4.6, -3.5)
-    left = car("left", 100.0 + 2.1 + 20.0 + 4.6, 3.5)
+    right = _car_on(lane, "right", 100.0 + 2.1 + 30.0 + 4.6, -3.5)
+    left = _car_on(lane, "left", 100.0 + 2.1 + 20.0 + 4.6, 3.5)
     sur = perceive(ego, [right, left], road.frame, 3.5, "leader", "ego",
                    sensor_range_m=2000.0)
     assert sur.target_leader is not None and sur.target_leader.veh_id == "right"
