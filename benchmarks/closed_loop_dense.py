@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from doc_table import write_table
+from doc_table import number, write_table
 
 from sumo_lc.report.stats import bootstrap_mean_interval
 from sumo_lc.sweep.store import SweepStore, rows_frame
@@ -55,10 +55,6 @@ def _label(row: pd.Series) -> str:
     return str(row["controller"])
 
 
-def _fmt(value: float, digits: int = 2) -> str:
-    return "-" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
-
-
 def summary_rows(runs: pd.DataFrame) -> list[list[object]]:
     rows = []
     for label, group in runs.groupby("label", sort=False):
@@ -70,11 +66,11 @@ def summary_rows(runs: pd.DataFrame) -> list[list[object]]:
             label, len(group), int(early.sum()), int(done.sum()),
             int((group["outcome"] == "collision").sum()),
             int((group["emergency_brakings_ego"] > 0).sum()),
-            _fmt(float(np.percentile(decel, 95)) if decel.size else math.nan),
-            _fmt(float(decel.max()) if decel.size else math.nan),
-            _fmt(float(np.nanmedian(wish)) if np.isfinite(wish).any() else math.nan, 1),
-            _fmt(float(group["gaps_considered"].mean()), 1),
-            _fmt(float(group["gap_rechoices"].mean()), 1),
+            number(float(np.percentile(decel, 95)) if decel.size else math.nan),
+            number(float(decel.max()) if decel.size else math.nan),
+            number(float(np.nanmedian(wish)) if np.isfinite(wish).any() else math.nan, 1),
+            number(float(group["gaps_considered"].mean()), 1),
+            number(float(group["gap_rechoices"].mean()), 1),
             int(group["monitor_vetoes"].sum()), int(group["monitor_cancels"].sum()),
             int(group["monitor_aborts"].sum()), int(group["monitor_emergency_brakes"].sum()),
             int(group["planning_failures"].sum()),

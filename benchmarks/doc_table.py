@@ -10,12 +10,17 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import math
 import os
 import platform
 import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 DOCS_RESULTS = Path(__file__).resolve().parent.parent / "docs" / "results"
 
@@ -53,6 +58,18 @@ def options_note(parser: argparse.ArgumentParser, args: argparse.Namespace) -> s
     if not changed:
         return ""
     return "Measured with options other than the defaults: " + ", ".join(changed) + "."
+
+
+def number(value: float | None, digits: int = 2) -> str:
+    """A table cell of ``value`` with ``digits`` decimals ('-': none, or not finite)."""
+    return "-" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
+
+
+def outcome_counts(outcomes: pd.Series, shown: Sequence[str]) -> str:
+    """A table cell counting the outcomes not in ``shown`` (their own columns), most
+    frequent first ('-': none)."""
+    others = outcomes[~outcomes.isin(list(shown))]
+    return ", ".join(f"{k} {v}" for k, v in others.value_counts().items()) or "-"
 
 
 def _plain(value: object) -> str:

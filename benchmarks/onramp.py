@@ -24,7 +24,7 @@ from pathlib import Path
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from doc_table import write_table
+from doc_table import number, outcome_counts, write_table
 
 from sumo_lc.sweep.store import SweepStore, rows_frame
 
@@ -34,29 +34,23 @@ HEADER = ("controller", "world", "runs", "completed", "collisions", "off the lan
           "min TTC target lane median [s]", "max decel of others p95 [m/s^2]")
 
 
-def _fmt(value: float, digits: int = 2) -> str:
-    return "-" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
-
-
 def rows(frame: pd.DataFrame) -> list[list[object]]:
     """One row per controller of the sweep's ``frame`` (its ``ok`` rows)."""
     out: list[list[object]] = []
     for (controller, world), group in frame.groupby(["controller", "world"], sort=True):
         done = group[group["outcome"] == "completed"]
-        others = group["outcome"][~group["outcome"].isin(
-            ["completed", "collision", "off_lane_end"])]
-        other_text = ", ".join(f"{k} {v}" for k, v in others.value_counts().items()) or "-"
+        other_text = outcome_counts(group["outcome"], ("completed", "collision", "off_lane_end"))
         clearance = group["lane_end_clearance_m"].astype(float)
         out.append([
             controller, world, len(group), len(done),
             int((group["outcome"] == "collision").sum()),
             int((group["outcome"] == "off_lane_end").sum()), other_text,
-            f"{_fmt(float(clearance.min()), 1)} / {_fmt(float(clearance.median()), 1)}",
-            _fmt(float(done["lane_change_duration_s"].median())),
-            _fmt(float(done["max_lateral_error_m"].quantile(0.95)), 3),
-            _fmt(float(done["max_abs_ay_r79_mps2"].median())),
-            _fmt(float(done["min_ttc_target_lane_s"].replace(math.inf, math.nan).median()), 1),
-            _fmt(float(done["max_decel_others_mps2"].quantile(0.95))),
+            f"{number(float(clearance.min()), 1)} / {number(float(clearance.median()), 1)}",
+            number(float(done["lane_change_duration_s"].median())),
+            number(float(done["max_lateral_error_m"].quantile(0.95)), 3),
+            number(float(done["max_abs_ay_r79_mps2"].median())),
+            number(float(done["min_ttc_target_lane_s"].replace(math.inf, math.nan).median()), 1),
+            number(float(done["max_decel_others_mps2"].quantile(0.95))),
         ])
     return out
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from doc_table import write_table
+from doc_table import number, outcome_counts, write_table
 
 from sumo_lc.sweep.store import SweepStore, rows_frame
 
@@ -31,26 +31,21 @@ HEADER = ("scenario", "controller", "change (rule)", "runs", "completed", "colli
           "max decel of others p95 [m/s^2]")
 
 
-def _fmt(value: float, digits: int = 2) -> str:
-    return "-" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
-
-
 def rows(frame: pd.DataFrame) -> list[list[object]]:
     out: list[list[object]] = []
     for (scenario, controller), group in frame.groupby(["scenario", "controller"], sort=True):
         done = group[group["outcome"] == "completed"]
         changes = ", ".join(sorted({f"{int(o)} -> {int(t)} ({c})" for o, t, c in zip(
             group["origin_lane"], group["target_lane"], group["lane_choice"], strict=True)}))
-        others = group["outcome"][~group["outcome"].isin(["completed", "collision"])]
-        other_text = ", ".join(f"{k} {v}" for k, v in others.value_counts().items()) or "-"
+        other_text = outcome_counts(group["outcome"], ("completed", "collision"))
         out.append([
             scenario, controller, changes, len(group), len(done),
             int((group["outcome"] == "collision").sum()), other_text,
-            _fmt(float(done["lane_change_duration_s"].median())),
-            _fmt(float(done["max_lateral_error_m"].quantile(0.95)), 3),
-            _fmt(float(done["max_abs_ay_mps2"].median())),
-            _fmt(float(done["min_ttc_target_lane_s"].replace(math.inf, math.nan).median()), 1),
-            _fmt(float(done["max_decel_others_mps2"].quantile(0.95))),
+            number(float(done["lane_change_duration_s"].median())),
+            number(float(done["max_lateral_error_m"].quantile(0.95)), 3),
+            number(float(done["max_abs_ay_mps2"].median())),
+            number(float(done["min_ttc_target_lane_s"].replace(math.inf, math.nan).median()), 1),
+            number(float(done["max_decel_others_mps2"].quantile(0.95))),
         ])
     return out
 
