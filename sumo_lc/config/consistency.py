@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 
 from sumo_lc.config.sections import (
+    CutInConfig,
     EgoConfig,
     LeaderConfig,
     MonitorConfig,
@@ -145,9 +146,12 @@ TAKEOVER_KEYS = {
     "simulation.ego_start": "the takeover's place is road.takeover_position's",
     "road.ego_lane": "the ego starts in the lane the vehicle is in at the takeover",
     "ego.speed": "the ego starts at the vehicle's speed at the takeover",
+    **{f"cut_in.{f.name}": "the scripted cut-in car is placed ahead of an ego sumo_lc inserts"
+       for f in dataclasses.fields(CutInConfig)},
 }
-"""The keys of an ego sumo_lc inserts, meaningless when it takes over a vehicle of the route
-files (``road.ego_vehicle``), with what decides instead."""
+"""The keys of an ego sumo_lc inserts (and of the cut-in car placed relative to it),
+meaningless when it takes over a vehicle of the route files (``road.ego_vehicle``), with what
+decides instead."""
 
 
 def unused_keys(road: RoadConfig) -> frozenset[str]:

@@ -55,8 +55,9 @@ class RoadConfig:
         doc="A vehicle of road.routes to take over as the ego, instead of inserting one: at "
             "the takeover (road.takeover_time, road.takeover_position) sumo_lc's ego takes "
             "its place, lane and speed, with the [ego] body, on the rest of its route (not "
-            "with road.ego_route; simulation.warmup, simulation.ego_start, road.ego_lane and "
-            "ego.speed are then refused: the takeover decides them; road.trigger "
+            "with road.ego_route; simulation.warmup, simulation.ego_start, road.ego_lane, "
+            "ego.speed and the [cut_in] keys are then refused: the takeover decides them; "
+            "road.trigger "
             "'slower_vehicle' or 'lane_end'). Empty: none.")
     takeover_time: float = quantity(
         -1.0, unit="s", ge=-1.0, le=86400.0,

@@ -374,6 +374,10 @@ CASES: tuple[BadInput, ...] = (
              "ego.speed is set but road.ego_vehicle = 'truck1' is taken over, not inserted",
              setup=Setup.USER_ROAD),
     BadInput(("run", "--scenario", "user.toml", "--set", "road.ego_vehicle=truck1", "--set",
+              "cut_in.time=5"),
+             "cut_in.time is set but road.ego_vehicle = 'truck1' is taken over, not inserted",
+             setup=Setup.USER_ROAD),
+    BadInput(("run", "--scenario", "user.toml", "--set", "road.ego_vehicle=truck1", "--set",
               "road.trigger=leader"),
              "road.trigger = 'leader': expected 'slower_vehicle' or 'lane_end' with "
              "road.ego_vehicle = 'truck1'", setup=Setup.USER_ROAD),

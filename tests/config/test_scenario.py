@@ -135,6 +135,7 @@ def test_resolved_toml_without_a_scripted_leader_loads_back(tmp_path, name):
     for section, key in (("simulation", "warmup"), ("simulation", "ego_start"),
                          ("road", "ego_lane"), ("ego", "speed")):
         assert (key in written[section]) != bool(original.road.ego_vehicle), key
+    assert ("cut_in" in written) != bool(original.road.ego_vehicle)  # placed by an inserted ego
     again = load_scenario(write(tmp_path, text, f"{name}.toml"))
     for section in SECTIONS:
         assert getattr(again, section) == getattr(original, section)
