@@ -9,13 +9,14 @@ blindly. Every control period of the manoeuvre the :class:`ChangeSupervisor`
 2. acts on the verdict: EMERGENCY_BRAKE brakes on the planned path to a stop (the stop
    re-anchored on the ego every period, :func:`~sumo_lc.controllers.references.stop_on_path`);
    REPLAN_SPEED re-times the path, braking down to the speed of the vehicle ahead that is
-   too close; CANCEL or ABORT during the change weighs the options by the monitor's predicted
-   worst margin over its horizon (:meth:`ChangeSupervisor._least_bad`): a return to the
-   origin lane's centre (the quintic of :mod:`sumo_lc.planning.lateral_return`, continuous
-   with the reference) braking firmly or hard behind the leader, finishing the change, or
-   braking to a stop on the path; finishing is never chosen while the target-lane follower
-   would need more than its vType's ``emergencyDecel`` to stay behind, nor a return into an
-   origin lane that ends (a mandatory change) when the ego could no longer stop before its
+   too close; CANCEL or ABORT during the change weighs the options
+   (:meth:`ChangeSupervisor._least_bad`): a return to the origin lane's centre (the quintic
+   of :mod:`sumo_lc.planning.lateral_return`, continuous with the reference) braking firmly
+   or hard behind the leader, finishing the change, or braking to a stop on the path. They
+   are ranked first by the braking each imposes on the vehicles behind (within their vType's
+   ``decel``, within its ``emergencyDecel``, beyond), then by the ego's predicted worst
+   margin to the vehicles ahead over the monitor's horizon; a return into an origin lane
+   that ends (a mandatory change) is not taken when the ego could no longer stop before its
    end (a return there brakes to stop before it);
 3. otherwise re-plans the change from the current reference state every re-plan period, and
    at once when the situation departs from what the plan assumed (the leader's speed by more
@@ -45,7 +46,7 @@ from sumo_lc.controllers.interface import Neighbour, Observation, Phase, Surroun
 from sumo_lc.controllers.lane_change import lateral_move_end_s
 from sumo_lc.controllers.mandatory import LaneEnd
 from sumo_lc.controllers.monitor import Decision, MonitorVerdict
-from sumo_lc.controllers.references import placed_at, retimed, stop_on_path
+from sumo_lc.controllers.references import placed_at, retimed, stop_on_path, towards_speed
 from sumo_lc.controllers.tactical import entering
 from sumo_lc.errors import InfeasiblePlanError
 from sumo_lc.planning.replan import StartState
@@ -283,12 +284,12 @@ class ChangeSupervisor:
     def _least_bad(self, obs: Observation, accelerations: dict[str, float],
                    verdict: MonitorVerdict) -> None:
         """Cancel (return, braking firmly or hard), abort (finish the change) or brake to a
-        stop on the path: the option of the largest predicted worst margin
-        (:attr:`~sumo_lc.controllers.monitor.MonitorVerdict.margin_m`, over the monitor's
-        horizon), in the order cancel, abort, emergency brake on a tie (margins within
-        :data:`MARGIN_TIE_M`: the same conflict bounds them all); never an abort into a lane
-        whose follower would need more than its braking limit (its vType's
-        ``emergencyDecel``) to stay behind."""
+        stop on the path (:func:`choose_option`): first by the braking each asks of the
+        vehicles behind (:func:`~sumo_lc.controllers.monitor.imposed_braking_mps2` against
+        their vType's ``decel`` and ``emergencyDecel``), then by the ego's own predicted worst
+        margin to the vehicles ahead over the monitor's horizon
+        (:attr:`~sumo_lc.controllers.monitor.MonitorVerdict.ahead_margin_m`), in the order
+        cancel, abort, emergency brake on a tie (margins within :data:`MARGIN_TIE_M`)."""
         options = self._options(obs, accelerations)
         chosen = choose_option(options)
         listing = ", ".join(o.describe() for o in options)
@@ -299,10 +300,12 @@ class ChangeSupervisor:
             self._braking_path = self.reference
             self.reference = chosen.reference
         self.mode = chosen.mode
-        self.note = (f"{chosen.name} (by predicted margin: {listing}): {verdict.reason}")
+        self.note = (f"{chosen.name} (by imposed braking and margin: {listing}): "
+                     f"{verdict.reason}")
 
     def _options(self, obs: Observation, accelerations: dict[str, float]) -> list[ChangeOption]:
-        """The options of :meth:`_least_bad`, each checked by the monitor over its horizon."""
+        """The options of :meth:`_least_bad`, each with the braking it imposes behind and the
+        ego's margin ahead over the monitor's horizon."""
         options: list[ChangeOption] = []
         candidate = self._planned(obs, 0.0, None, None)
         returning = dataclasses.replace(
@@ -318,20 +321,35 @@ class ChangeSupervisor:
                              else returned)
                 reference, why_not = self._return_into_ending_lane(reference, obs, decel,
                                                                    cap is not None)
-                options.append(ChangeOption(name, Mode.CANCEL, reference, plan,
-                                            self._margin(reference, returning, accelerations,
-                                                         math.inf),
-                                            not why_not, why_not))
-        need, limit = self._follower_need(obs)
-        options.append(ChangeOption(
-            "abort", Mode.ABORT, self.reference, self.plan,
-            self._margin(self.reference, obs, accelerations, self.end_s), need <= limit,
-            f"follower needs {need:.1f} > {limit:.1f} m/s^2" if need > limit else ""))
+                judged = (towards_speed(returned, obs.time_s + self.config.response_time,
+                                        cap, decel) if cap is not None else reference)
+                options.append(self._option(name, Mode.CANCEL, reference, plan, returning,
+                                            accelerations, math.inf, why_not, judged))
+        options.append(self._option("abort", Mode.ABORT, self.reference, self.plan, obs,
+                                    accelerations, self.end_s))
         stop = stop_on_path(self.reference, obs.time_s, obs.ego.x_m, obs.ego.speed_mps,
                             self.max_brake_mps2)
-        options.append(ChangeOption("emergency brake", Mode.EMERGENCY, stop, None,
-                               self._margin(stop, obs, accelerations, math.inf)))
+        judged = towards_speed(self.reference, obs.time_s + self.config.response_time, 0.0,
+                               self.max_brake_mps2)
+        options.append(self._option("emergency brake", Mode.EMERGENCY, stop, None, obs,
+                                    accelerations, math.inf, judged=judged))
         return options
+
+    def _option(self, name: str, mode: Mode, reference: Trajectory, plan: Manoeuvre | None,
+                obs: Observation, accelerations: dict[str, float], end_s: float,
+                why_not: str = "", judged: Trajectory | None = None) -> ChangeOption:
+        """One option: the monitor's margin ahead until ``end_s`` and the braking it imposes
+        on the vehicles behind (:func:`imposed_braking`). A braking option's margin is that
+        of ``judged``, its braking begun ``monitor.response_time`` later: the ego's
+        deceleration builds up at the MPC's jerk limit behind the actuator's lag, so a
+        reference braking at once is reached about that late (its imposed braking is the
+        reference's own, braking at once: the worse case for the vehicles behind)."""
+        verdict = monitor.check(reference if judged is None else judged, obs.time_s, obs.ego,
+                                obs.surroundings, accelerations, self.lane_width_m,
+                                self.config, end_s=end_s, leader_margin_m=self.leader_margin_m)
+        return ChangeOption(name, mode, reference, plan, verdict.ahead_margin_m, not why_not,
+                            why_not, imposed_braking(reference, obs, self.lane_width_m,
+                                                     self.config), verdict.ahead_gap_m)
 
     def _return_into_ending_lane(self, reference: Trajectory, obs: Observation,
                                  decel_mps2: float, braking: bool) -> tuple[Trajectory, str]:
@@ -353,27 +371,6 @@ class ChangeSupervisor:
         if need < end.brake_onset_mps2:
             return reference, ""
         return retimed(reference, obs.time_s, 0.0, decel_mps2 if braking else need), ""
-
-    def _margin(self, reference: Trajectory, obs: Observation,
-                accelerations: dict[str, float], end_s: float) -> float:
-        return monitor.check(reference, obs.time_s, obs.ego, obs.surroundings, accelerations,
-                             self.lane_width_m, self.config, end_s=end_s,
-                             leader_margin_m=self.leader_margin_m).margin_m
-
-    def _follower_need(self, obs: Observation) -> tuple[float, float]:
-        """The braking [m/s^2] the target-lane follower needs to stay behind the ego if it
-        finishes the change now (after its response, down to the ego's speed, 2 m behind),
-        and its limit: its vType's ``emergencyDecel`` (``monitor.max_brake`` if unknown)."""
-        follower = obs.surroundings.target_follower
-        if follower is None:
-            return 0.0, math.inf
-        limit = (follower.emergency_decel_mps2 if math.isfinite(follower.emergency_decel_mps2)
-                 else self.config.max_brake)
-        closing = follower.speed_mps - obs.ego.speed_mps
-        if closing <= 0.0:
-            return 0.0, limit
-        room = follower.gap_m - 2.0 - closing * self.config.response_time
-        return (math.inf if room <= 0.0 else closing * closing / (2.0 * room)), limit
 
     def _adapt_speed(self, obs: Observation, verdict: MonitorVerdict) -> None:
         """Brake on the same path down to the speed of the vehicle ahead that is too close."""
@@ -456,12 +453,64 @@ class ChangeSupervisor:
         self.assumed = Assumptions.of(obs)
 
 
+class Braking(enum.Enum):
+    """What an option asks of the vehicles behind the ego, worst first among them."""
+
+    NORMAL = "within normal braking"
+    """Within every one's normal braking (its vType's ``decel``)."""
+    EMERGENCY = "within emergency braking"
+    """More than some one's normal braking, within its ``emergencyDecel``."""
+    BEYOND = "beyond emergency braking"
+    """More than some one's ``emergencyDecel``: a collision unless it out-brakes its vType."""
+
+    @property
+    def rank(self) -> int:
+        return list(Braking).index(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class Imposed:
+    """What an option asks of the vehicles behind the ego: the strongest braking [m/s^2], on
+    which one (``""``: none is asked to brake), how that compares with their limits, and the
+    speed they shed beyond their normal braking, summed [m/s]."""
+
+    decel_mps2: float = 0.0
+    veh_id: str = ""
+    braking: Braking = Braking.NORMAL
+    excess_mps: float = 0.0
+
+
+def imposed_braking(reference: Trajectory, obs: Observation, lane_width_m: float,
+                    config: MonitorConfig) -> Imposed:
+    """:func:`~sumo_lc.controllers.monitor.imposed_braking` of every vehicle seen behind the
+    ego (the target-lane follower, the ego's own follower, any other in range), against its
+    vType's ``decel`` and ``emergencyDecel`` (``monitor.min_brake`` and ``monitor.max_brake``
+    where SUMO did not say): the strongest, the worst class and the excess summed."""
+    sur = obs.surroundings
+    behind = {n.veh_id: n for n in (*sur.slots, *sur.vehicles) if not n.ahead}
+    worst = Imposed()
+    excess = 0.0
+    for n in behind.values():
+        asked = monitor.imposed_braking(reference, obs.time_s, obs.ego, n, lane_width_m,
+                                        config)
+        need = asked.braking_mps2
+        excess += asked.excess_mps
+        normal = n.decel_mps2 if math.isfinite(n.decel_mps2) else config.min_brake
+        strongest = (n.emergency_decel_mps2 if math.isfinite(n.emergency_decel_mps2)
+                     else config.max_brake)
+        braking = (Braking.NORMAL if need <= normal + 1e-9
+                   else Braking.EMERGENCY if need <= strongest + 1e-9 else Braking.BEYOND)
+        if (braking.rank, need) > (worst.braking.rank, worst.decel_mps2):
+            worst = Imposed(need, n.veh_id, braking)
+    return dataclasses.replace(worst, excess_mps=excess)
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class ChangeOption:
     """One answer to a conflict: its name, the mode it puts the supervisor in, its reference
-    (and plan), its predicted worst margin [m], whether it is allowed and why not (an abort
-    whose target-lane follower would need more than its braking limit, a return into an
-    ending lane that cannot stop before its end)."""
+    (and plan), the ego's predicted worst margin to the vehicles ahead [m], whether it is
+    allowed and why not (a return into an ending lane that cannot stop before its end), and
+    the braking it imposes on the vehicles behind."""
 
     name: str
     mode: Mode
@@ -470,18 +519,44 @@ class ChangeOption:
     margin_m: float
     feasible: bool = True
     why_not: str = ""
+    imposed: Imposed = Imposed()
+    ahead_gap_m: float = math.inf
+    """The smallest predicted gap to a vehicle ahead [m] (negative: the ego collides)."""
+
+    @property
+    def severity(self) -> int:
+        """What the option risks: 0 nobody braking beyond normal, 1 someone behind braking
+        beyond normal (within emergency braking), 2 a collision (behind or ahead)."""
+        return 2 if self.ahead_gap_m < 0.0 else self.imposed.braking.rank
 
     def describe(self) -> str:
         text = f"{self.name} {self.margin_m:+.1f} m"
+        if self.ahead_gap_m < 0.0:
+            text += " (collides ahead)"
+        if self.imposed.veh_id:
+            text += (f", {self.imposed.veh_id} brakes {self.imposed.decel_mps2:.1f} m/s^2 "
+                     f"({self.imposed.braking.value}"
+                     + (f", {self.imposed.excess_mps:.1f} m/s beyond its decel)"
+                        if self.imposed.braking is not Braking.NORMAL else ")"))
         return text if self.feasible else f"{text} ({self.why_not})"
 
 
 def choose_option(options: list[ChangeOption]) -> ChangeOption:
-    """The first of ``options`` (in their order of preference) whose predicted worst margin is
-    within :data:`MARGIN_TIE_M` of the best among the allowed ones (all of them if none is)."""
+    """Among the allowed ``options`` (all of them if none is), in their order of preference:
+    those of the least :attr:`~ChangeOption.severity` (nobody behind braking beyond its
+    normal braking, else nobody beyond its emergency braking and no collision ahead, else
+    the rest); of severity 0 the first whose margin ahead is within :data:`MARGIN_TIE_M` of
+    the best; of severity 1 the one whose vehicles behind shed the least speed beyond their
+    normal braking; of severity 2 the one of the largest gap ahead, then that excess."""
     allowed = [o for o in options if o.feasible] or options
-    best = max(o.margin_m for o in allowed)
-    return next(o for o in allowed if o.margin_m >= best - MARGIN_TIE_M)
+    least = min(o.severity for o in allowed)
+    pool = [o for o in allowed if o.severity == least]
+    if least == 1:
+        return min(pool, key=lambda o: o.imposed.excess_mps)
+    if least == 2:
+        return min(pool, key=lambda o: (-min(o.ahead_gap_m, 0.0), o.imposed.excess_mps))
+    best = max(o.margin_m for o in pool)
+    return next(o for o in pool if o.margin_m >= best - MARGIN_TIE_M)
 
 
 def with_origin_leader(surroundings: Surroundings, lane_width_m: float) -> Surroundings:

@@ -190,6 +190,13 @@ class MonitorVerdict:
     behind_margin_m: float = math.inf
     """The same over the vehicles behind the ego alone (the target-lane follower, a vehicle
     moving in behind) [m]: what a change must have to spare before it starts."""
+    ahead_margin_m: float = math.inf
+    """The same over the vehicles ahead of the ego alone [m]: the ego's own safety, by which
+    the closed loop ranks its options once none asks a vehicle behind for more than its
+    normal braking (:func:`imposed_braking`)."""
+    ahead_gap_m: float = math.inf
+    """The smallest predicted bumper gap to a vehicle ahead in a lane the ego shares with it
+    [m] (negative: a collision predicted; inf: none shares a lane)."""
 
 
 # ------------------------------------------------------------------------------ the maths
@@ -325,6 +332,90 @@ def _lane_span(low_m: float, high_m: float, lane_width_m: float) -> tuple[int, i
     :func:`_worst_margins`)."""
     return (math.floor(low_m / lane_width_m - 0.5) + 1,
             math.ceil(high_m / lane_width_m + 0.5) - 1)
+
+
+FOLLOWER_TAU_S = 1.0
+"""The headway time of a vehicle behind in :func:`imposed_braking_mps2` [s]: SUMO's default
+vType ``tau`` (perception does not read it)."""
+FOLLOWER_MIN_GAP_M = 2.5
+"""Its standstill gap [m]: SUMO's default vType ``minGap``."""
+
+
+def krauss_safe_speed_mps(gap_m: float, leader_speed_mps: float, decel_mps2: float,
+                          tau_s: float = FOLLOWER_TAU_S) -> float:
+    """The Krauss model's safe speed [m/s] (Krauss 1998, as in SUMO's default car-following
+    model): the largest v with v tau + v^2 / (2 b) <= gap + v_l^2 / (2 b), that is
+    -tau b + sqrt((tau b)^2 + v_l^2 + 2 b gap); 0 when the gap is gone."""
+    b = decel_mps2
+    root = (tau_s * b) ** 2 + leader_speed_mps ** 2 + 2.0 * b * gap_m
+    return max(-tau_s * b + math.sqrt(root), 0.0) if root > 0.0 else 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Imposition:
+    """What a motion of the ego asks of one vehicle behind it (:func:`imposed_braking`)."""
+
+    braking_mps2: float
+    """Its strongest braking [m/s^2] (inf: it collides with the ego)."""
+    excess_mps: float
+    """The speed it sheds braking beyond its normal braking (its vType ``decel``): the
+    integral of (braking - decel)+ over time [m/s] (inf: it collides)."""
+
+
+def imposed_braking(reference: Trajectory, now_s: float, ego: EgoBody,
+                    behind: Neighbour, lane_width_m: float, config: MonitorConfig,
+                    end_s: float = math.inf) -> Imposition:
+    """The strongest braking [m/s^2] the ego following ``reference`` imposes on ``behind``, a
+    vehicle behind it, predicted with the vehicle's own car-following model, SUMO's default
+    Krauss model (:func:`krauss_safe_speed_mps` with its vType ``decel``, ``tau``
+    :data:`FOLLOWER_TAU_S` and ``minGap`` :data:`FOLLOWER_MIN_GAP_M`): at every sample time
+    of the check (now to min(now + horizon, ``end_s``), :data:`SAMPLE_PERIOD_S` apart) at
+    which the ego's centre is in its lane it drives at no more than its safe speed behind the
+    ego, braking as hard as that takes, down to its ``emergencyDecel``; elsewhere it keeps its
+    speed (SUMO's drivers follow the vehicle whose centre is in their lane: the ego, placed by
+    ``moveToXY``, occupies one lane, and a footprint over the line is not followed). 0 if it
+    never needs to brake; inf if even its emergency braking does not keep it behind the ego
+    while their footprints share a lane (a collision); and the speed it sheds beyond its
+    normal braking (:class:`Imposition`).
+
+    A vehicle closer than its own model's secure gap brakes at once, harder than the minimum
+    physics would ask: this is what SUMO's traffic does when the ego enters its lane, to
+    compare with the vType's ``decel`` and ``emergencyDecel``
+    (:func:`~sumo_lc.controllers.closed_loop.imposed_braking`)."""
+    w = lane_width_m
+    times = _sample_times(now_s, min(now_s + config.horizon, end_s))
+    x, y, heading, speed = reference.columns_at(times, _REFERENCE_COLUMNS)
+    rear_e = (x - (ego.length_m - ego.cg_to_front_m) * np.cos(heading)).tolist()
+    low, high = _ego_lateral_extent(y, heading, ego)
+    reach = _lateral_reach_m(behind)
+    first_o, last_o = _lane_span(behind.y_m - reach, behind.y_m + reach, w)
+    shares = (np.maximum(np.floor(low / w - 0.5) + 1.0, first_o)
+              <= np.minimum(np.ceil(high / w + 0.5) - 1.0, last_o)).tolist()
+    if not any(shares):
+        return Imposition(0.0, 0.0)
+    follows = (np.floor(y / w + 0.5) == math.floor(behind.y_m / w + 0.5)).tolist()
+    decel = behind.decel_mps2 if math.isfinite(behind.decel_mps2) else config.min_brake
+    strongest = (behind.emergency_decel_mps2 if math.isfinite(behind.emergency_decel_mps2)
+                 else config.max_brake)
+    v, front = behind.speed_mps, behind.front_x_m
+    worst = excess = 0.0
+    ego_speed = speed.tolist()
+    sample_s = times.tolist()
+    for j in range(1, len(sample_s)):  # plain Python: some 80 steps of scalar arithmetic
+        dt = sample_s[j] - sample_s[j - 1]
+        v_next = v
+        if follows[j - 1]:
+            safe = krauss_safe_speed_mps(rear_e[j - 1] - front - FOLLOWER_MIN_GAP_M,
+                                         ego_speed[j - 1], decel)
+            v_next = max(min(v, safe), v - strongest * dt, 0.0)
+            braking = (v - v_next) / dt
+            worst = max(worst, braking)
+            excess += max(braking - decel, 0.0) * dt
+        front += v_next * dt
+        v = v_next
+        if shares[j] and front > rear_e[j]:
+            return Imposition(math.inf, math.inf)
+    return Imposition(worst, excess)
 
 
 def _ego_lateral_extent(y_m: ArrayLike, heading_rad: ArrayLike,
@@ -548,12 +639,14 @@ class _WorstMargin:
         time_s: when (simulation clock) [s].
         gap_m: the bumper gap then [m].
         required_m: the RSS safe distance then (the leader: ``leader_margin_m``) [m].
+        min_gap_m: the smallest bumper gap over those samples (inf if none) [m].
     """
 
     margin_m: float
     time_s: float
     gap_m: float
     required_m: float
+    min_gap_m: float = math.inf
 
 
 def _worst_margins(facts: list[_NeighbourNow], reference: Trajectory, ego: EgoBody,
@@ -608,8 +701,9 @@ def _worst_margins(facts: list[_NeighbourNow], reference: Trajectory, ego: EgoBo
     margin = np.where(shares, gap - required, np.inf)
     at = np.argmin(margin, axis=1)
     worst = margin[np.arange(len(facts)), at].tolist()
-    return [_WorstMargin(m, float(times[j]), float(gap[i, j]), float(required[i, j]))
-            for i, (m, j) in enumerate(zip(worst, at.tolist(), strict=True))]
+    closest = np.where(shares, gap, np.inf).min(axis=1).tolist()
+    return [_WorstMargin(m, float(times[j]), float(gap[i, j]), float(required[i, j]), c)
+            for i, (m, j, c) in enumerate(zip(worst, at.tolist(), closest, strict=True))]
 
 
 def _decision_for(role: Role, gap_now_m: float, in_target_lane: bool,
@@ -743,6 +837,10 @@ def check(
     margin_m = min(m.margin_m for m in worst)
     behind_margin_m = min((m.margin_m for f, m in zip(facts, worst, strict=True)
                            if not f.role.ahead), default=math.inf)
+    ahead_margin_m = min((m.margin_m for f, m in zip(facts, worst, strict=True)
+                          if f.role.ahead), default=math.inf)
+    ahead_gap_m = min((m.min_gap_m for f, m in zip(facts, worst, strict=True)
+                       if f.role.ahead), default=math.inf)
     crossed = ego.y_m >= 0.5 * lane_width_m
     conflicts = _rss_conflicts(facts, worst, crossed)
     if emergencies:
@@ -751,4 +849,5 @@ def check(
         verdict = _clear_verdict(facts, conflicts.closest, float(times[-1]))
     else:
         verdict = _conflict_verdict(conflicts.found, crossed)
-    return dataclasses.replace(verdict, margin_m=margin_m, behind_margin_m=behind_margin_m)
+    return dataclasses.replace(verdict, margin_m=margin_m, behind_margin_m=behind_margin_m,
+                               ahead_margin_m=ahead_margin_m, ahead_gap_m=ahead_gap_m)

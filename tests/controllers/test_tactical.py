@@ -307,11 +307,13 @@ def _beside_a_fast_follower(origin_lane_end: LaneEnd | None = None):
     return sup, ego
 
 
-def test_an_abort_into_a_lane_whose_follower_cannot_brake_enough_is_never_chosen():
+def test_the_option_asking_the_follower_least_beyond_its_normal_braking_is_chosen():
+    # finishing asks the 48 m/s follower to shed 15 m/s beyond its decel; a return, whose
+    # centre crosses the line only briefly, asks less of it
     sup, _ = _beside_a_fast_follower()
     assert sup.mode is Mode.CANCEL
-    assert "by predicted margin" in sup.note and "abort" in sup.note
-    assert "follower needs" in sup.note  # the abort's exclusion, with the numbers
+    assert "by imposed braking and margin" in sup.note
+    assert "abort +inf m, f brakes 9.0 m/s^2 (within emergency braking, 15.3 m/s" in sup.note
 
 
 @pytest.mark.parametrize("room_m", [8.0, 30.0, 45.0, 60.0, 120.0])
@@ -325,6 +327,12 @@ def test_a_cancel_into_an_ending_lane_stops_before_its_end_or_is_not_taken(room_
     if need > 6.0:  # not even braking hard stops in time: no return
         assert sup.mode is not Mode.CANCEL
         assert "the origin lane ends" in sup.note
+        return
+    if need > 3.0:
+        # only the hard return may stop in time, and braking hard while its centre is briefly
+        # over the line brings the 48 m/s follower into it: finishing asks less
+        assert sup.mode is Mode.ABORT
+        assert "cancel braking hard +inf m, f brakes inf m/s^2" in sup.note
         return
     assert sup.mode is Mode.CANCEL
     ref = sup.reference

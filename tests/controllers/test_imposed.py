@@ -1,0 +1,115 @@
+"""The braking an option of the closed loop imposes on the vehicles behind the ego, and how the
+options are ranked by it: the Krauss safe speed against its closed form, the prediction
+against a hand-stepped Krauss follower, and the ranking's order of severities."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sumo_lc.config.sections import MonitorConfig
+from sumo_lc.controllers import monitor
+from sumo_lc.controllers.closed_loop import (
+    Braking,
+    ChangeOption,
+    Imposed,
+    Mode,
+    choose_option,
+)
+from sumo_lc.controllers.interface import EgoBody, Neighbour
+from sumo_lc.controllers.references import keep_lane_reference
+from sumo_lc.planning.trajectory import Trajectory
+
+W = 3.5
+
+
+@given(speed=st.floats(0.0, 50.0), leader=st.floats(0.0, 50.0), decel=st.floats(1.0, 9.0),
+       tau=st.floats(0.1, 2.0))
+@settings(max_examples=80, deadline=None)
+def test_the_krauss_safe_speed_is_its_own_secure_gap_inverted(speed, leader, decel, tau):
+    # v tau + v^2 / (2 b) = gap + v_l^2 / (2 b): the secure gap of a speed gives that speed back
+    gap = speed * tau + (speed * speed - leader * leader) / (2.0 * decel)
+    if gap < 0.0:
+        return
+    safe = monitor.krauss_safe_speed_mps(gap, leader, decel, tau)
+    assert safe == pytest.approx(speed, abs=1e-6)
+    assert monitor.krauss_safe_speed_mps(gap + 1.0, leader, decel, tau) > safe
+
+
+def _ego_in_lane(lane_y_m: float, speed_mps: float) -> tuple[EgoBody, Trajectory]:
+    ego = EgoBody(100.0, lane_y_m, 0.0, speed_mps, 4.6, 1.8, 2.1)
+    return ego, keep_lane_reference(0.0, ego.x_m, speed_mps, 0.0, speed_mps, lane_y_m)
+
+
+def _behind(ego: EgoBody, gap_m: float, speed_mps: float, y_m: float) -> Neighbour:
+    front = ego.rear_x_m - gap_m
+    return Neighbour("f", gap_m, speed_mps, front, True, front - 2.3, y_m, 0.0, 4.6, 1.8,
+                     False, decel_mps2=4.5, emergency_decel_mps2=9.0)
+
+
+def _stepped_krauss(gap_m: float, speed_mps: float, ego_speed_mps: float, horizon_s: float,
+                    dt_s: float = 0.1) -> float:
+    """A Krauss follower stepped by hand behind an ego at constant speed: its strongest
+    braking, capped at 9 m/s^2 [m/s^2]."""
+    v, gap, worst = speed_mps, gap_m, 0.0
+    for _ in range(round(horizon_s / dt_s)):
+        safe = -4.5 + math.sqrt(4.5 ** 2 + ego_speed_mps ** 2 + 9.0 * (gap - 2.5))
+        nxt = max(min(v, safe), v - 9.0 * dt_s, 0.0)
+        worst = max(worst, (v - nxt) / dt_s)
+        gap += (ego_speed_mps - nxt) * dt_s
+        v = nxt
+    return worst
+
+
+@pytest.mark.parametrize("gap_m, speed_mps", [(30.0, 20.0), (60.0, 30.0), (40.0, 30.0),
+                                              (15.0, 20.0), (80.0, 35.0)])
+def test_the_imposed_braking_is_a_krauss_follower_stepped_by_hand(gap_m, speed_mps):
+    ego, ref = _ego_in_lane(W, 20.0)
+    config = MonitorConfig()
+    asked = monitor.imposed_braking(ref, 0.0, ego, _behind(ego, gap_m, speed_mps, W), W,
+                                    config)
+    expected = _stepped_krauss(gap_m, speed_mps, 20.0, config.horizon)
+    assert asked.braking_mps2 == pytest.approx(expected, rel=1e-6, abs=1e-6)
+    if expected <= 4.5:
+        assert asked.excess_mps == 0.0
+
+
+def test_a_follower_whose_lane_the_ego_never_enters_is_asked_nothing():
+    ego, ref = _ego_in_lane(0.0, 20.0)
+    asked = monitor.imposed_braking(ref, 0.0, ego, _behind(ego, 5.0, 40.0, W), W,
+                                    MonitorConfig())
+    assert asked == monitor.Imposition(0.0, 0.0)
+
+
+def test_a_follower_that_cannot_stop_behind_the_ego_collides():
+    ego, ref = _ego_in_lane(W, 10.0)
+    asked = monitor.imposed_braking(ref, 0.0, ego, _behind(ego, 5.0, 40.0, W), W,
+                                    MonitorConfig())
+    assert asked.braking_mps2 == math.inf and asked.excess_mps == math.inf
+
+
+def _option(name: str, margin: float, braking: Braking = Braking.NORMAL, excess: float = 0.0,
+            ahead_gap: float = math.inf) -> ChangeOption:
+    ref = keep_lane_reference(0.0, 0.0, 20.0, 0.0, 20.0)
+    decel = {Braking.NORMAL: 2.0, Braking.EMERGENCY: 8.0, Braking.BEYOND: math.inf}[braking]
+    return ChangeOption(name, Mode.CANCEL, ref, None, margin, True, "",
+                        Imposed(decel, "f", braking, excess), ahead_gap)
+
+
+def test_options_are_ranked_by_what_they_risk_then_by_margin_or_excess():
+    # nobody behind braking beyond normal wins over a larger margin
+    assert choose_option([_option("a", 9.0, Braking.EMERGENCY, 1.0),
+                          _option("b", -2.0)]).name == "b"
+    # beyond normal braking: the least speed shed beyond it
+    assert choose_option([_option("a", 9.0, Braking.EMERGENCY, 6.0),
+                          _option("b", -2.0, Braking.EMERGENCY, 5.0)]).name == "b"
+    # a collision ahead is worse than emergency braking behind
+    assert choose_option([_option("a", 9.0, ahead_gap=-0.1),
+                          _option("b", -2.0, Braking.EMERGENCY, 5.0)]).name == "b"
+    # collisions everywhere: the largest gap ahead
+    assert choose_option([_option("a", 9.0, ahead_gap=-3.0),
+                          _option("b", -2.0, Braking.BEYOND, math.inf, ahead_gap=-1.0)]
+                         ).name == "b"
