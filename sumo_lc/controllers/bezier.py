@@ -215,7 +215,13 @@ class BezierController(TriggeredLaneChange):
         the origin lane) the quintic return of :mod:`sumo_lc.planning.lateral_return`: no
         curvature-continuous Bezier return exists while the path still turns left."""
         if target_y_m != self.setup.lane_width_m:
-            return lateral_return(start, target_y_m, self.active_config)
+            try:
+                return lateral_return(start, target_y_m, self.active_config)
+            except InfeasiblePlanError:
+                if self.active_config is self.config:
+                    raise
+                # a return is evasive: the evasive limits when the comfortable ones cannot
+                return lateral_return(start, target_y_m, self.config)
         situation = (None if leader is None or leader.gap_m <= 0
                      or start.speed_mps <= MIN_CLOSING_SPEED_MPS
                      else self._situation(start.speed_mps, leader, target_y_m))

@@ -284,12 +284,11 @@ class ChangeSupervisor:
     def _least_bad(self, obs: Observation, accelerations: dict[str, float],
                    verdict: MonitorVerdict) -> None:
         """Cancel (return, braking firmly or hard), abort (finish the change) or brake to a
-        stop on the path (:func:`choose_option`): first by the braking each asks of the
-        vehicles behind (:func:`~sumo_lc.controllers.monitor.imposed_braking_mps2` against
-        their vType's ``decel`` and ``emergencyDecel``), then by the ego's own predicted worst
-        margin to the vehicles ahead over the monitor's horizon
-        (:attr:`~sumo_lc.controllers.monitor.MonitorVerdict.ahead_margin_m`), in the order
-        cancel, abort, emergency brake on a tie (margins within :data:`MARGIN_TIE_M`)."""
+        stop on the path, by what each risks (:func:`choose_option`): the braking it asks of
+        the vehicles behind (:func:`~sumo_lc.controllers.monitor.imposed_braking` against
+        their vType's ``decel`` and ``emergencyDecel``) and the ego's own predicted worst
+        margin and gap to the vehicles ahead over the monitor's horizon
+        (:attr:`~sumo_lc.controllers.monitor.MonitorVerdict.ahead_margin_m`)."""
         options = self._options(obs, accelerations)
         chosen = choose_option(options)
         listing = ", ".join(o.describe() for o in options)
@@ -525,9 +524,16 @@ class ChangeOption:
 
     @property
     def severity(self) -> int:
-        """What the option risks: 0 nobody braking beyond normal, 1 someone behind braking
-        beyond normal (within emergency braking), 2 a collision (behind or ahead)."""
-        return 2 if self.ahead_gap_m < 0.0 else self.imposed.braking.rank
+        """What the option risks, least first: 0 nobody behind braking beyond its normal
+        braking and the ego's margin ahead kept (to within :data:`MARGIN_TIE_M`); 1 someone
+        behind braking beyond normal, within its emergency braking, the margin ahead kept;
+        2 the margin ahead lost, without a collision predicted; 3 a collision predicted
+        (behind or ahead)."""
+        if self.ahead_gap_m < 0.0 or self.imposed.braking is Braking.BEYOND:
+            return 3
+        if self.margin_m < -MARGIN_TIE_M:
+            return 2
+        return self.imposed.braking.rank
 
     def describe(self) -> str:
         text = f"{self.name} {self.margin_m:+.1f} m"
@@ -542,19 +548,21 @@ class ChangeOption:
 
 
 def choose_option(options: list[ChangeOption]) -> ChangeOption:
-    """Among the allowed ``options`` (all of them if none is), in their order of preference:
-    those of the least :attr:`~ChangeOption.severity` (nobody behind braking beyond its
-    normal braking, else nobody beyond its emergency braking and no collision ahead, else
-    the rest); of severity 0 the first whose margin ahead is within :data:`MARGIN_TIE_M` of
-    the best; of severity 1 the one whose vehicles behind shed the least speed beyond their
-    normal braking; of severity 2 the one of the largest gap ahead, then that excess."""
+    """Among the allowed ``options`` (all of them if none is), given in their order of
+    preference (cancel, cancel braking hard, abort, emergency brake): those of the least
+    :attr:`~ChangeOption.severity`; of severity 0 the first; of severity 1 the one whose
+    vehicles behind shed the least speed beyond their normal braking; of severity 2 the
+    first whose margin ahead is within :data:`MARGIN_TIE_M` of the best; of severity 3 the
+    one of the largest gap ahead, then the least of that excess."""
     allowed = [o for o in options if o.feasible] or options
     least = min(o.severity for o in allowed)
     pool = [o for o in allowed if o.severity == least]
     if least == 1:
         return min(pool, key=lambda o: o.imposed.excess_mps)
-    if least == 2:
+    if least == 3:
         return min(pool, key=lambda o: (-min(o.ahead_gap_m, 0.0), o.imposed.excess_mps))
+    if least == 0:
+        return pool[0]
     best = max(o.margin_m for o in pool)
     return next(o for o in pool if o.margin_m >= best - MARGIN_TIE_M)
 

@@ -100,16 +100,21 @@ def _option(name: str, margin: float, braking: Braking = Braking.NORMAL, excess:
 
 
 def test_options_are_ranked_by_what_they_risk_then_by_margin_or_excess():
-    # nobody behind braking beyond normal wins over a larger margin
+    # nobody braking beyond normal and the margin ahead kept: the first such, whatever else
+    assert choose_option([_option("a", 0.2), _option("b", 9.0)]).name == "a"
     assert choose_option([_option("a", 9.0, Braking.EMERGENCY, 1.0),
-                          _option("b", -2.0)]).name == "b"
-    # beyond normal braking: the least speed shed beyond it
+                          _option("b", 0.5)]).name == "b"
+    # beyond normal braking behind, the margin ahead kept: the least speed shed beyond it,
+    # before any option that loses the margin ahead
     assert choose_option([_option("a", 9.0, Braking.EMERGENCY, 6.0),
-                          _option("b", -2.0, Braking.EMERGENCY, 5.0)]).name == "b"
-    # a collision ahead is worse than emergency braking behind
+                          _option("b", 1.0, Braking.EMERGENCY, 5.0),
+                          _option("c", -0.6)]).name == "b"
+    # the margin ahead lost everywhere, no collision: the largest margin (ties: the first)
+    assert choose_option([_option("a", -3.0), _option("b", -1.0),
+                          _option("c", -0.7)]).name == "b"
+    # a collision ahead or behind is the last resort; among them the largest gap ahead
     assert choose_option([_option("a", 9.0, ahead_gap=-0.1),
                           _option("b", -2.0, Braking.EMERGENCY, 5.0)]).name == "b"
-    # collisions everywhere: the largest gap ahead
     assert choose_option([_option("a", 9.0, ahead_gap=-3.0),
                           _option("b", -2.0, Braking.BEYOND, math.inf, ahead_gap=-1.0)]
                          ).name == "b"

@@ -387,7 +387,10 @@ def test_equal_margins_prefer_a_cancel_to_an_emergency_brake():
                option("emergency brake", Mode.EMERGENCY, 13.71)]
     assert choose_option(options).name == "cancel"
     options[2] = option("emergency brake", Mode.EMERGENCY, 20.0)
-    assert choose_option(options).name == "emergency brake"  # clearly better
+    assert choose_option(options).name == "cancel"  # a return keeping its margin: no stop
+    options = [option("cancel", Mode.CANCEL, -3.0), option("abort", Mode.ABORT, -1.5),
+               option("emergency brake", Mode.EMERGENCY, -0.2)]
+    assert choose_option(options).name == "emergency brake"  # margins lost: clearly better
     # an excluded abort is not taken even with the largest margin
     options = [option("abort", Mode.ABORT, 30.0, feasible=False),
                option("emergency brake", Mode.EMERGENCY, -3.0)]
