@@ -314,8 +314,10 @@ class ChangeSupervisor:
             returned, plan = candidate
             for name, decel in (("cancel", SPEED_ADAPTATION_DECEL_MPS2),
                                 ("cancel braking hard", self.max_brake_mps2)):
+                # the return eases the change's acceleration out: it may speed up past the
+                # leader's speed after its start
                 cap = (leader.speed_mps if leader is not None
-                       and leader.speed_mps < float(returned.speed_mps[0]) else None)
+                       and leader.speed_mps < float(returned.speed_mps.max()) else None)
                 reference = (retimed(returned, obs.time_s, cap, decel) if cap is not None
                              else returned)
                 reference, why_not = self._return_into_ending_lane(reference, obs, decel,
