@@ -62,6 +62,11 @@ firm but not an emergency (SUMO's default vType decelerates at 4.5)."""
 MARGIN_TIE_M = 0.5
 """Options whose predicted worst margins differ by less than this [m] are equally good: the
 one preferred (a cancel over an abort over an emergency brake) is taken."""
+EXCESS_TOLERANCE_MPS = 1.0
+"""A vehicle behind predicted to shed less than this [m/s] beyond its normal braking counts as
+within it (:class:`Braking`): the Krauss prediction brakes in 0.1 s steps, and one step at
+SUMO's emergencyDecel of 9 m/s^2 sheds 0.45 m/s beyond a decel of 4.5, which SUMO's dawdling
+drivers (sigma 0.5) do not reliably show."""
 
 
 class Mode(enum.Enum):
@@ -326,8 +331,12 @@ class ChangeSupervisor:
                                         cap, decel) if cap is not None else reference)
                 options.append(self._option(name, Mode.CANCEL, reference, plan, returning,
                                             accelerations, math.inf, why_not, judged))
-        options.append(self._option("abort", Mode.ABORT, self.reference, self.plan, obs,
-                                    accelerations, self.end_s))
+        finishing = self._option("abort", Mode.ABORT, self.reference, self.plan, obs,
+                                 accelerations, self.end_s)
+        if self._origin_lane_end is not None and self._origin_lane_end.ends:
+            options.insert(0, finishing)  # out of a lane that ends: finishing comes first
+        else:
+            options.append(finishing)
         stop = stop_on_path(self.reference, obs.time_s, obs.ego.x_m, obs.ego.speed_mps,
                             self.max_brake_mps2)
         judged = towards_speed(self.reference, obs.time_s + self.config.response_time, 0.0,
@@ -458,7 +467,8 @@ class Braking(enum.Enum):
     """What an option asks of the vehicles behind the ego, worst first among them."""
 
     NORMAL = "within normal braking"
-    """Within every one's normal braking (its vType's ``decel``)."""
+    """Within every one's normal braking (its vType's ``decel``), up to
+    :data:`EXCESS_TOLERANCE_MPS` of speed shed beyond it."""
     EMERGENCY = "within emergency braking"
     """More than some one's normal braking, within its ``emergencyDecel``."""
     BEYOND = "beyond emergency braking"
@@ -500,6 +510,7 @@ def imposed_braking(reference: Trajectory, obs: Observation, lane_width_m: float
         strongest = (n.emergency_decel_mps2 if math.isfinite(n.emergency_decel_mps2)
                      else config.max_brake)
         braking = (Braking.NORMAL if need <= normal + 1e-9
+                   or asked.excess_mps < EXCESS_TOLERANCE_MPS
                    else Braking.EMERGENCY if need <= strongest + 1e-9 else Braking.BEYOND)
         if (braking.rank, need) > (worst.braking.rank, worst.decel_mps2):
             worst = Imposed(need, n.veh_id, braking)

@@ -372,8 +372,10 @@ def imposed_braking(reference: Trajectory, now_s: float, ego: EgoBody,
     of the check (now to min(now + horizon, ``end_s``), :data:`SAMPLE_PERIOD_S` apart) at
     which the ego's centre is in its lane it drives at no more than its safe speed behind the
     ego, braking as hard as that takes, down to its ``emergencyDecel``; elsewhere it keeps its
-    speed (SUMO's drivers follow the vehicle whose centre is in their lane: the ego, placed by
-    ``moveToXY``, occupies one lane, and a footprint over the line is not followed). 0 if it
+    speed; one moving sideways (a tracked lateral speed of :data:`CUT_IN_LATERAL_SPEED_MPS` or
+    more) moves on, one lane width at most, as in :func:`check`. SUMO's drivers follow the
+    vehicle whose centre is in their lane: the ego, placed by ``moveToXY``, occupies one
+    lane, and a footprint over the line is not followed. 0 if it
     never needs to brake; inf if even its emergency braking does not keep it behind the ego
     while their footprints share a lane (a collision); and the speed it sheds beyond its
     normal braking (:class:`Imposition`).
@@ -388,12 +390,16 @@ def imposed_braking(reference: Trajectory, now_s: float, ego: EgoBody,
     rear_e = (x - (ego.length_m - ego.cg_to_front_m) * np.cos(heading)).tolist()
     low, high = _ego_lateral_extent(y, heading, ego)
     reach = _lateral_reach_m(behind)
-    first_o, last_o = _lane_span(behind.y_m - reach, behind.y_m + reach, w)
-    shares = (np.maximum(np.floor(low / w - 0.5) + 1.0, first_o)
-              <= np.minimum(np.ceil(high / w + 0.5) - 1.0, last_o)).tolist()
+    # a vehicle moving sideways moves on, one lane width at most (as in the check)
+    vy = behind.lateral_speed_mps if _moving_sideways(behind) else 0.0
+    after = times - now_s
+    y_o = behind.y_m + vy * np.minimum(after, w / abs(vy) if vy else 0.0)
+    shares = (np.maximum(np.floor(low / w - 0.5) + 1.0, np.floor((y_o - reach) / w - 0.5) + 1.0)
+              <= np.minimum(np.ceil(high / w + 0.5) - 1.0,
+                            np.ceil((y_o + reach) / w + 0.5) - 1.0)).tolist()
     if not any(shares):
         return Imposition(0.0, 0.0)
-    follows = (np.floor(y / w + 0.5) == math.floor(behind.y_m / w + 0.5)).tolist()
+    follows = (np.floor(y / w + 0.5) == np.floor(y_o / w + 0.5)).tolist()
     decel = behind.decel_mps2 if math.isfinite(behind.decel_mps2) else config.min_brake
     strongest = (behind.emergency_decel_mps2 if math.isfinite(behind.emergency_decel_mps2)
                  else config.max_brake)

@@ -4,6 +4,7 @@ against a hand-stepped Krauss follower, and the ranking's order of severities.""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -13,13 +14,15 @@ from hypothesis import strategies as st
 from sumo_lc.config.sections import MonitorConfig
 from sumo_lc.controllers import monitor
 from sumo_lc.controllers.closed_loop import (
+    EXCESS_TOLERANCE_MPS,
     Braking,
     ChangeOption,
     Imposed,
     Mode,
     choose_option,
+    imposed_braking,
 )
-from sumo_lc.controllers.interface import EgoBody, Neighbour
+from sumo_lc.controllers.interface import EgoBody, Neighbour, Observation, Surroundings
 from sumo_lc.controllers.references import keep_lane_reference
 from sumo_lc.planning.trajectory import Trajectory
 
@@ -118,3 +121,29 @@ def test_options_are_ranked_by_what_they_risk_then_by_margin_or_excess():
     assert choose_option([_option("a", 9.0, ahead_gap=-3.0),
                           _option("b", -2.0, Braking.BEYOND, math.inf, ahead_gap=-1.0)]
                          ).name == "b"
+
+
+@pytest.mark.parametrize("lateral_speed_mps, asked", [(math.nan, False), (0.3, False),
+                                                       (1.0, True)])
+def test_a_vehicle_moving_in_behind_is_predicted_from_its_lateral_motion(lateral_speed_mps,
+                                                                        asked):
+    # the ego keeps the target lane at 20 m/s; a car 20 m behind in the lane beside it at
+    # 30 m/s, moving towards the ego's lane at 1 m/s, is in it after 1.75 s and must brake
+    ego, ref = _ego_in_lane(W, 20.0)
+    car = dataclasses.replace(_behind(ego, 20.0, 30.0, 0.0), lateral_speed_mps=lateral_speed_mps)
+    braking = monitor.imposed_braking(ref, 0.0, ego, car, W, MonitorConfig()).braking_mps2
+    assert (braking > 0.0) is asked
+
+
+@pytest.mark.parametrize("gap_m, braking", [(90.0, Braking.NORMAL), (80.0, Braking.NORMAL),
+                                             (70.0, Braking.EMERGENCY), (5.0, Braking.BEYOND)])
+def test_the_class_of_braking_asked_tolerates_a_blip_beyond_normal(gap_m, braking):
+    # a 30 m/s follower behind the ego at 20 m/s in its lane: at 80 m its Krauss response
+    # brakes one 0.1 s step at 9 m/s^2 (0.45 m/s beyond its decel: within the tolerance), at
+    # 70 m three (1.35 m/s: emergency braking), at 5 m it cannot stop behind the ego
+    ego, ref = _ego_in_lane(W, 20.0)
+    follower = _behind(ego, gap_m, 30.0, W)
+    obs = Observation(0, 0.0, ego, Surroundings(None, None, follower, None, (follower,)))
+    imposed = imposed_braking(ref, obs, W, MonitorConfig())
+    assert imposed.braking is braking
+    assert (imposed.excess_mps < EXCESS_TOLERANCE_MPS) is (braking is Braking.NORMAL)
