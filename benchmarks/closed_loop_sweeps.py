@@ -36,6 +36,10 @@ from sumo_lc.sweep.store import SweepStore, rows_frame
 
 FOLLOWER_DECEL_MPS2 = 4.5
 """The background traffic's vType ``decel`` [m/s^2]."""
+EARLY_START_S = 1.0
+"""A change started this soon after the run's start [s] evades the leader from the first
+periods (the paper's TTC of 2.6 s), before the target-lane traffic has entered the road 35 m
+behind the ego: a car entering behind it mid-change meets a change it can no longer undo."""
 
 
 def _runs(folder: Path) -> pd.DataFrame:
@@ -59,8 +63,10 @@ def _seeds(runs: pd.DataFrame) -> str:
 def closing_rows(runs: pd.DataFrame) -> list[list[object]]:
     decel = runs["max_decel_others_mps2"].to_numpy(float)
     finite = decel[np.isfinite(decel)]
+    above = decel > FOLLOWER_DECEL_MPS2 + 1e-9
+    early = runs["lane_change_start_s"].to_numpy(float) < EARLY_START_S
     return [[len(runs), _outcomes(runs), int((runs["outcome"] == "collision").sum()),
-             int((decel > FOLLOWER_DECEL_MPS2 + 1e-9).sum()),
+             int(above.sum()), int((above & early).sum()),
              int((runs["emergency_brakings_ego"] > 0).sum()),
              _fmt(float(np.percentile(finite, 95)) if finite.size else math.nan),
              _fmt(float(finite.max()) if finite.size else math.nan),
@@ -92,6 +98,7 @@ def main(argv: list[str] | None = None) -> None:
             "closed_loop_closing_follower",
             ["runs", "outcomes", "collisions",
              f"runs with another vehicle braking above {FOLLOWER_DECEL_MPS2:g} m/s^2",
+             f"of them, changes started within {EARLY_START_S:g} s",
              "runs with an ego-caused SUMO emergency braking",
              "others' max braking p95 [m/s^2]", "others' max braking max [m/s^2]",
              "cancels", "aborts", "emergency brakes"],
@@ -100,7 +107,9 @@ def main(argv: list[str] | None = None) -> None:
                   "(`planner.replan_period=0.2`), gap acceptance off, target-lane traffic "
                   "40 +- 5 m/s up to 50 m/s. Braking of others: `max_decel_others_mps2` (every "
                   "other vehicle, from the change's start to the end of the record), against "
-                  "their vType `decel` 4.5 m/s^2.")
+                  "their vType `decel` 4.5 m/s^2. A change started within "
+                  f"{EARLY_START_S:g} s evades the leader from the first periods, before the "
+                  "target-lane traffic has entered the road 35 m behind the ego.")
     if args.noise is not None:
         runs = _runs(args.noise)
         write_table(

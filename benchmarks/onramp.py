@@ -12,6 +12,11 @@ the KPIs of the completed runs::
         --controller bezier-variable@lc2013-no-sublane --controller sumo-sl2015 \\
         --controller sumo-lc2013 --jobs 2 --progress off --out results/sweeps/i19c_onramp
     python benchmarks/onramp.py results/sweeps/i19c_onramp
+
+The closed loop's runs may come from a later sweep of their own (its controllers replace
+those of the earlier folders)::
+
+    python benchmarks/onramp.py results/sweeps/onramp_200 results/sweeps/i17_onramp_closed
 """
 
 from __future__ import annotations
@@ -57,9 +62,15 @@ def rows(frame: pd.DataFrame) -> list[list[object]]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("sweep", type=Path, help="the finished sweep folder")
+    parser.add_argument("sweeps", type=Path, nargs="+",
+                        help="finished sweep folders; a controller's runs in a later folder "
+                             "replace its runs in the earlier ones")
     args = parser.parse_args(argv)
-    frame = rows_frame(SweepStore(args.sweep).rows())
+    frames = [rows_frame(SweepStore(folder).rows()) for folder in args.sweeps]
+    for k, later in enumerate(frames[1:], start=1):
+        for j in range(k):
+            frames[j] = frames[j][~frames[j]["controller"].isin(later["controller"])]
+    frame = pd.concat(frames, ignore_index=True)
     frame = frame[(frame["status"] == "ok") & (frame["scenario"] == "onramp")]
     seeds = sorted(frame["seed"].unique())
     notes = (f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)}), the same main-road traffic for "

@@ -2,10 +2,13 @@
 
 **What the monitor is.** The closed loop's one safety arbiter: no change starts (the veto),
 continues, re-plans, is cancelled or aborted along a motion it finds RSS-unsafe against the
-vehicles it predicts; every choice between those options is made on the margins it computes.
+vehicles it predicts; every choice between those options is made on what it predicts (its
+margins, and the braking each option asks of the vehicles behind, :func:`imposed_braking`).
 It is not a second gap acceptance (which judges the gaps now by time gaps and TTC) and not
 the last line of defence alone: its RSS distances use the ego's own braking and each
-follower's normal vType braking, so a gap it accepts asks no follower for more than that.
+follower's normal vType braking, so a gap it accepts asks no follower that responds as RSS
+models it for more than that (SUMO's Krauss follower wants its own secure gap, which exceeds
+RSS's when it closes fast: :func:`imposed_braking` predicts that response).
 
 Every control period while a change is in progress (``planner.replan_period`` > 0), the
 lane-change controller feeds :class:`AccelerationEstimator` with what perception sees and asks
