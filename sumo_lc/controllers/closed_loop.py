@@ -13,11 +13,13 @@ blindly. Every control period of the manoeuvre the :class:`ChangeSupervisor`
    (:meth:`ChangeSupervisor._least_bad`): a return to the origin lane's centre (the quintic
    of :mod:`sumo_lc.planning.lateral_return`, continuous with the reference) braking firmly
    or hard behind the leader, finishing the change, or braking to a stop on the path. They
-   are ranked first by the braking each imposes on the vehicles behind (within their vType's
-   ``decel``, within its ``emergencyDecel``, beyond), then by the ego's predicted worst
-   margin to the vehicles ahead over the monitor's horizon; a return into an origin lane
-   that ends (a mandatory change) is not taken when the ego could no longer stop before its
-   end (a return there brakes to stop before it);
+   are ranked by what each risks (:class:`Risk`: nobody behind braking beyond its vType's
+   ``decel`` with the ego's margin ahead kept, then someone behind braking within its
+   ``emergencyDecel``, then the margin ahead lost, then a collision), from the braking each
+   asks of the vehicles behind (their Krauss response) and the ego's predicted worst margin
+   to the vehicles ahead over the monitor's horizon (:func:`choose_option`); a return into
+   an origin lane that ends (a mandatory change) is not taken when the ego could no longer
+   stop before its end (a return there brakes to stop before it);
 3. otherwise re-plans the change from the current reference state every re-plan period, and
    at once when the situation departs from what the plan assumed (the leader's speed by more
    than :data:`DEPARTURE_SPEED_MPS`, another target-lane leader), keeping the re-plan only if
@@ -60,8 +62,9 @@ firm but not an emergency (SUMO's default vType decelerates at 4.5)."""
 
 
 MARGIN_TIE_M = 0.5
-"""Options whose predicted worst margins differ by less than this [m] are equally good: the
-one preferred (a cancel over an abort over an emergency brake) is taken."""
+"""Options whose predicted worst margins ahead differ by less than this [m] are equally good
+(the one preferred is taken), and a margin down to minus this counts as kept
+(:class:`Risk`)."""
 EXCESS_TOLERANCE_MPS = 1.0
 """A vehicle behind predicted to shed less than this [m/s] beyond its normal braking counts as
 within it (:class:`Braking`): the Krauss prediction brakes in 0.1 s steps, and one step at
@@ -327,8 +330,11 @@ class ChangeSupervisor:
                              else returned)
                 reference, why_not = self._return_into_ending_lane(reference, obs, decel,
                                                                    cap is not None)
-                judged = (towards_speed(returned, obs.time_s + self.config.response_time,
-                                        cap, decel) if cap is not None else reference)
+                late_s = obs.time_s + self.config.response_time
+                # braking begun late, never speeding up (the reference holds a speed below
+                # the cap): towards the lower of the cap and the return's speed then
+                judged = (towards_speed(returned, late_s, min(cap, float(returned.columns_at(
+                    late_s, ("speed_mps",))[0, 0])), decel) if cap is not None else reference)
                 options.append(self._option(name, Mode.CANCEL, reference, plan, returning,
                                             accelerations, math.inf, why_not, judged))
         finishing = self._option("abort", Mode.ABORT, self.reference, self.plan, obs,
@@ -349,7 +355,7 @@ class ChangeSupervisor:
                 obs: Observation, accelerations: dict[str, float], end_s: float,
                 why_not: str = "", judged: Trajectory | None = None) -> ChangeOption:
         """One option: the monitor's margin ahead until ``end_s`` and the braking it imposes
-        on the vehicles behind (:func:`imposed_braking`). A braking option's margin is that
+        on the vehicles behind (:func:`imposed_behind`). A braking option's margin is that
         of ``judged``, its braking begun ``monitor.response_time`` later: the ego's
         deceleration builds up at the MPC's jerk limit behind the actuator's lag, so a
         reference braking at once is reached about that late (its imposed braking is the
@@ -358,8 +364,8 @@ class ChangeSupervisor:
                                 obs.surroundings, accelerations, self.lane_width_m,
                                 self.config, end_s=end_s, leader_margin_m=self.leader_margin_m)
         return ChangeOption(name, mode, reference, plan, verdict.ahead_margin_m, not why_not,
-                            why_not, imposed_braking(reference, obs, self.lane_width_m,
-                                                     self.config), verdict.ahead_gap_m)
+                            why_not, imposed_behind(reference, obs, self.lane_width_m,
+                                                    self.config), verdict.ahead_gap_m)
 
     def _return_into_ending_lane(self, reference: Trajectory, obs: Observation,
                                  decel_mps2: float, braking: bool) -> tuple[Trajectory, str]:
@@ -463,36 +469,61 @@ class ChangeSupervisor:
         self.assumed = Assumptions.of(obs)
 
 
-class Braking(enum.Enum):
-    """What an option asks of the vehicles behind the ego, worst first among them."""
+class Braking(enum.IntEnum):
+    """What an option asks of the vehicles behind the ego, the worst among them (ordered:
+    the larger, the worse)."""
 
-    NORMAL = "within normal braking"
+    NORMAL = 0
     """Within every one's normal braking (its vType's ``decel``), up to
     :data:`EXCESS_TOLERANCE_MPS` of speed shed beyond it."""
-    EMERGENCY = "within emergency braking"
+    EMERGENCY = 1
     """More than some one's normal braking, within its ``emergencyDecel``."""
-    BEYOND = "beyond emergency braking"
+    BEYOND = 2
     """More than some one's ``emergencyDecel``: a collision unless it out-brakes its vType."""
 
-    @property
-    def rank(self) -> int:
-        return list(Braking).index(self)
+    def describe(self) -> str:
+        return _BRAKING_TEXT[self]
+
+
+_BRAKING_TEXT = {Braking.NORMAL: "within normal braking",
+                 Braking.EMERGENCY: "within emergency braking",
+                 Braking.BEYOND: "beyond emergency braking"}
+
+
+class Risk(enum.IntEnum):
+    """What an option risks (:attr:`ChangeOption.risk`; ordered: the larger, the worse)."""
+
+    NONE = 0
+    """Nobody behind braking beyond its normal braking, the ego's margin ahead kept (to
+    within :data:`MARGIN_TIE_M`)."""
+    EMERGENCY_BEHIND = 1
+    """Someone behind braking beyond its normal braking (within its emergency braking), the
+    margin ahead kept."""
+    MARGIN_LOST = 2
+    """The ego's margin ahead lost (or not known), no collision predicted."""
+    COLLISION = 3
+    """A collision predicted, behind or ahead."""
 
 
 @dataclasses.dataclass(frozen=True)
 class Imposed:
-    """What an option asks of the vehicles behind the ego: the strongest braking [m/s^2], on
-    which one (``""``: none is asked to brake), how that compares with their limits, and the
-    speed they shed beyond their normal braking, summed [m/s]."""
+    """What an option asks of the vehicles behind the ego (:func:`imposed_behind`).
 
-    decel_mps2: float = 0.0
+    Attributes:
+        braking_mps2: the strongest braking asked of one of them [m/s^2] (inf: a collision).
+        veh_id: of which one (``""``: none is asked to brake).
+        braking: how that compares with their limits, the worst among them.
+        excess_mps: the speed they shed beyond their normal braking, summed [m/s].
+    """
+
+    braking_mps2: float = 0.0
     veh_id: str = ""
     braking: Braking = Braking.NORMAL
     excess_mps: float = 0.0
 
 
-def imposed_braking(reference: Trajectory, obs: Observation, lane_width_m: float,
-                    config: MonitorConfig) -> Imposed:
+def imposed_behind(reference: Trajectory, obs: Observation, lane_width_m: float,
+                   config: MonitorConfig) -> Imposed:
     """:func:`~sumo_lc.controllers.monitor.imposed_braking` of every vehicle seen behind the
     ego (the target-lane follower, the ego's own follower, any other in range), against its
     vType's ``decel`` and ``emergencyDecel`` (``monitor.min_brake`` and ``monitor.max_brake``
@@ -512,17 +543,26 @@ def imposed_braking(reference: Trajectory, obs: Observation, lane_width_m: float
         braking = (Braking.NORMAL if need <= normal + 1e-9
                    or asked.excess_mps < EXCESS_TOLERANCE_MPS
                    else Braking.EMERGENCY if need <= strongest + 1e-9 else Braking.BEYOND)
-        if (braking.rank, need) > (worst.braking.rank, worst.decel_mps2):
+        if (braking, need) > (worst.braking, worst.braking_mps2):
             worst = Imposed(need, n.veh_id, braking)
     return dataclasses.replace(worst, excess_mps=excess)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ChangeOption:
-    """One answer to a conflict: its name, the mode it puts the supervisor in, its reference
-    (and plan), the ego's predicted worst margin to the vehicles ahead [m], whether it is
-    allowed and why not (a return into an ending lane that cannot stop before its end), and
-    the braking it imposes on the vehicles behind."""
+    """One answer to a conflict.
+
+    Attributes:
+        name: what it is called in the note.
+        mode: the mode it puts the supervisor in.
+        reference, plan: what the ego then tracks (a cancel carries its return's plan).
+        margin_m: the ego's predicted worst margin to the vehicles ahead [m] (inf: none).
+        feasible, why_not: whether it is allowed, and why not (a return into an ending lane
+            that cannot stop before its end).
+        imposed: what it asks of the vehicles behind.
+        ahead_gap_m: the smallest predicted gap to a vehicle ahead [m] (negative: the ego
+            collides; inf: none).
+    """
 
     name: str
     mode: Mode
@@ -533,28 +573,23 @@ class ChangeOption:
     why_not: str = ""
     imposed: Imposed = Imposed()
     ahead_gap_m: float = math.inf
-    """The smallest predicted gap to a vehicle ahead [m] (negative: the ego collides)."""
 
     @property
-    def severity(self) -> int:
-        """What the option risks, least first: 0 nobody behind braking beyond its normal
-        braking and the ego's margin ahead kept (to within :data:`MARGIN_TIE_M`); 1 someone
-        behind braking beyond normal, within its emergency braking, the margin ahead kept;
-        2 the margin ahead lost, without a collision predicted; 3 a collision predicted
-        (behind or ahead)."""
+    def risk(self) -> Risk:
+        """What the option risks (:class:`Risk`); a NaN margin counts as lost."""
         if self.ahead_gap_m < 0.0 or self.imposed.braking is Braking.BEYOND:
-            return 3
-        if self.margin_m < -MARGIN_TIE_M:
-            return 2
-        return self.imposed.braking.rank
+            return Risk.COLLISION
+        if not self.margin_m >= -MARGIN_TIE_M:
+            return Risk.MARGIN_LOST
+        return Risk(self.imposed.braking)
 
     def describe(self) -> str:
         text = f"{self.name} {self.margin_m:+.1f} m"
         if self.ahead_gap_m < 0.0:
             text += " (collides ahead)"
         if self.imposed.veh_id:
-            text += (f", {self.imposed.veh_id} brakes {self.imposed.decel_mps2:.1f} m/s^2 "
-                     f"({self.imposed.braking.value}"
+            text += (f", {self.imposed.veh_id} brakes {self.imposed.braking_mps2:.1f} m/s^2 "
+                     f"({self.imposed.braking.describe()}"
                      + (f", {self.imposed.excess_mps:.1f} m/s beyond its decel)"
                         if self.imposed.braking is not Braking.NORMAL else ")"))
         return text if self.feasible else f"{text} ({self.why_not})"
@@ -562,20 +597,31 @@ class ChangeOption:
 
 def choose_option(options: list[ChangeOption]) -> ChangeOption:
     """Among the allowed ``options`` (all of them if none is), given in their order of
-    preference (cancel, cancel braking hard, abort, emergency brake): those of the least
-    :attr:`~ChangeOption.severity`; of severity 0 the first; of severity 1 the one whose
-    vehicles behind shed the least speed beyond their normal braking; of severity 2 the
-    first whose margin ahead is within :data:`MARGIN_TIE_M` of the best; of severity 3 the
-    one of the largest gap ahead, then the least of that excess."""
+    preference (:meth:`ChangeSupervisor._options`: cancel, cancel braking hard, abort,
+    emergency brake; out of a lane that ends the abort first), those of the least
+    :attr:`~ChangeOption.risk`, and of them:
+
+    * :attr:`Risk.NONE`: the first;
+    * :attr:`Risk.EMERGENCY_BEHIND`: the one whose vehicles behind shed the least speed
+      beyond their normal braking;
+    * :attr:`Risk.MARGIN_LOST`: of those asking least of the vehicles behind
+      (:class:`Braking`), the first whose margin ahead is within :data:`MARGIN_TIE_M` of
+      their best;
+    * :attr:`Risk.COLLISION`: the one colliding least ahead (the smallest overlap; one
+      predicted to collide behind only counts as none ahead: its follower may still out-brake
+      its vType's ``emergencyDecel``), then the least excess behind.
+    """
     allowed = [o for o in options if o.feasible] or options
-    least = min(o.severity for o in allowed)
-    pool = [o for o in allowed if o.severity == least]
-    if least == 1:
-        return min(pool, key=lambda o: o.imposed.excess_mps)
-    if least == 3:
-        return min(pool, key=lambda o: (-min(o.ahead_gap_m, 0.0), o.imposed.excess_mps))
-    if least == 0:
+    least = min(o.risk for o in allowed)
+    pool = [o for o in allowed if o.risk is least]
+    if least is Risk.NONE:
         return pool[0]
+    if least is Risk.EMERGENCY_BEHIND:
+        return min(pool, key=lambda o: o.imposed.excess_mps)
+    if least is Risk.COLLISION:
+        return min(pool, key=lambda o: (-min(o.ahead_gap_m, 0.0), o.imposed.excess_mps))
+    gentlest = min(o.imposed.braking for o in pool)
+    pool = [o for o in pool if o.imposed.braking is gentlest]
     best = max(o.margin_m for o in pool)
     return next(o for o in pool if o.margin_m >= best - MARGIN_TIE_M)
 

@@ -338,7 +338,7 @@ def _lane_span(low_m: float, high_m: float, lane_width_m: float) -> tuple[int, i
 
 
 FOLLOWER_TAU_S = 1.0
-"""The headway time of a vehicle behind in :func:`imposed_braking_mps2` [s]: SUMO's default
+"""The headway time of a vehicle behind in :func:`imposed_braking` [s]: SUMO's default
 vType ``tau`` (perception does not read it)."""
 FOLLOWER_MIN_GAP_M = 2.5
 """Its standstill gap [m]: SUMO's default vType ``minGap``."""
@@ -348,7 +348,8 @@ def krauss_safe_speed_mps(gap_m: float, leader_speed_mps: float, decel_mps2: flo
                           tau_s: float = FOLLOWER_TAU_S) -> float:
     """The Krauss model's safe speed [m/s] (Krauss 1998, as in SUMO's default car-following
     model): the largest v with v tau + v^2 / (2 b) <= gap + v_l^2 / (2 b), that is
-    -tau b + sqrt((tau b)^2 + v_l^2 + 2 b gap); 0 when the gap is gone."""
+    -tau b + sqrt((tau b)^2 + v_l^2 + 2 b gap) (a gap below 0 lowers it; 0 when
+    v_l^2 + 2 b gap <= 0, or when it would be negative)."""
     b = decel_mps2
     root = (tau_s * b) ** 2 + leader_speed_mps ** 2 + 2.0 * b * gap_m
     return max(-tau_s * b + math.sqrt(root), 0.0) if root > 0.0 else 0.0
@@ -366,13 +367,14 @@ class Imposition:
 
 
 def imposed_braking(reference: Trajectory, now_s: float, ego: EgoBody,
-                    behind: Neighbour, lane_width_m: float, config: MonitorConfig,
-                    end_s: float = math.inf) -> Imposition:
+                    behind: Neighbour, lane_width_m: float,
+                    config: MonitorConfig) -> Imposition:
     """The strongest braking [m/s^2] the ego following ``reference`` imposes on ``behind``, a
     vehicle behind it, predicted with the vehicle's own car-following model, SUMO's default
     Krauss model (:func:`krauss_safe_speed_mps` with its vType ``decel``, ``tau``
     :data:`FOLLOWER_TAU_S` and ``minGap`` :data:`FOLLOWER_MIN_GAP_M`): at every sample time
-    of the check (now to min(now + horizon, ``end_s``), :data:`SAMPLE_PERIOD_S` apart) at
+    of the monitor's horizon (now to now + ``monitor.horizon``, :data:`SAMPLE_PERIOD_S`
+    apart; the ego stays where its reference ends: a finished change stays in the lane) at
     which the ego's centre is in its lane it drives at no more than its safe speed behind the
     ego, braking as hard as that takes, down to its ``emergencyDecel``; elsewhere it keeps its
     speed; one moving sideways (a tracked lateral speed of :data:`CUT_IN_LATERAL_SPEED_MPS` or
@@ -386,9 +388,13 @@ def imposed_braking(reference: Trajectory, now_s: float, ego: EgoBody,
     A vehicle closer than its own model's secure gap brakes at once, harder than the minimum
     physics would ask: this is what SUMO's traffic does when the ego enters its lane, to
     compare with the vType's ``decel`` and ``emergencyDecel``
-    (:func:`~sumo_lc.controllers.closed_loop.imposed_braking`)."""
+    (:func:`~sumo_lc.controllers.closed_loop.imposed_behind`)."""
+    if not all(math.isfinite(v) for v in (behind.y_m, behind.yaw_rad, behind.length_m,
+                                          behind.width_m)):
+        raise ValueError(f"vehicle {behind.veh_id} lacks its footprint (y_m, yaw_rad, "
+                         "length_m, width_m), which sumo_lc.cosim.perception fills")
     w = lane_width_m
-    times = _sample_times(now_s, min(now_s + config.horizon, end_s))
+    times = _sample_times(now_s, now_s + config.horizon)
     x, y, heading, speed = reference.columns_at(times, _REFERENCE_COLUMNS)
     rear_e = (x - (ego.length_m - ego.cg_to_front_m) * np.cos(heading)).tolist()
     low, high = _ego_lateral_extent(y, heading, ego)

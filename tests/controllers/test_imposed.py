@@ -8,7 +8,7 @@ import dataclasses
 import math
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from sumo_lc.config.sections import MonitorConfig
@@ -19,8 +19,9 @@ from sumo_lc.controllers.closed_loop import (
     ChangeOption,
     Imposed,
     Mode,
+    Risk,
     choose_option,
-    imposed_braking,
+    imposed_behind,
 )
 from sumo_lc.controllers.interface import EgoBody, Neighbour, Observation, Surroundings
 from sumo_lc.controllers.references import keep_lane_reference
@@ -35,8 +36,7 @@ W = 3.5
 def test_the_krauss_safe_speed_is_its_own_secure_gap_inverted(speed, leader, decel, tau):
     # v tau + v^2 / (2 b) = gap + v_l^2 / (2 b): the secure gap of a speed gives that speed back
     gap = speed * tau + (speed * speed - leader * leader) / (2.0 * decel)
-    if gap < 0.0:
-        return
+    assume(gap >= 0.0)
     safe = monitor.krauss_safe_speed_mps(gap, leader, decel, tau)
     assert safe == pytest.approx(speed, abs=1e-6)
     assert monitor.krauss_safe_speed_mps(gap + 1.0, leader, decel, tau) > safe
@@ -115,12 +115,55 @@ def test_options_are_ranked_by_what_they_risk_then_by_margin_or_excess():
     # the margin ahead lost everywhere, no collision: the largest margin (ties: the first)
     assert choose_option([_option("a", -3.0), _option("b", -1.0),
                           _option("c", -0.7)]).name == "b"
-    # a collision ahead or behind is the last resort; among them the largest gap ahead
+    # ... of those asking least of the vehicles behind
+    assert choose_option([_option("a", -0.7, Braking.EMERGENCY, 10.0),
+                          _option("b", -1.1)]).name == "b"
+    assert _option("nan", math.nan).risk is Risk.MARGIN_LOST
+    # a collision ahead or behind is the last resort; among them the least overlap ahead
     assert choose_option([_option("a", 9.0, ahead_gap=-0.1),
                           _option("b", -2.0, Braking.EMERGENCY, 5.0)]).name == "b"
     assert choose_option([_option("a", 9.0, ahead_gap=-3.0),
                           _option("b", -2.0, Braking.BEYOND, math.inf, ahead_gap=-1.0)]
                          ).name == "b"
+
+
+_RISKY = st.builds(
+    _option, st.sampled_from("abcd"), st.floats(-5.0, 5.0) | st.just(math.inf),
+    st.sampled_from(list(Braking)), st.floats(0.0, 20.0),
+    st.floats(-2.0, 5.0) | st.just(math.inf))
+
+
+@given(options=st.lists(_RISKY, min_size=1, max_size=5), feasible=st.lists(st.booleans(),
+                                                                            min_size=5,
+                                                                            max_size=5))
+@settings(max_examples=150, deadline=None)
+def test_the_chosen_option_is_allowed_when_any_is_and_risks_least(options, feasible):
+    options = [dataclasses.replace(o, feasible=f)
+               for o, f in zip(options, feasible[:len(options)], strict=True)]
+    chosen = choose_option(options)
+    allowed = [o for o in options if o.feasible] or options
+    assert chosen in allowed
+    assert chosen.risk == min(o.risk for o in allowed)
+
+
+@given(near=st.floats(3.0, 150.0), further=st.floats(0.0, 50.0), speed=st.floats(0.0, 45.0),
+       faster=st.floats(0.0, 10.0))
+@settings(max_examples=60, deadline=None)
+def test_imposed_braking_falls_with_the_gap_and_rises_with_the_speed(near, further, speed,
+                                                                     faster):
+    ego, ref = _ego_in_lane(W, 20.0)
+    config = MonitorConfig()
+
+    def braking(gap_m: float, speed_mps: float) -> float:
+        return monitor.imposed_braking(ref, 0.0, ego, _behind(ego, gap_m, speed_mps, W), W,
+                                       config).braking_mps2
+
+    # monotone up to the 0.1 s steps' rounding (a few mm/s^2 where the braking begins)
+    step = 0.05
+    here = braking(near, speed)
+    assert here <= 9.0 + 1e-9 or here == math.inf  # its emergencyDecel, or a collision
+    assert braking(near + further, speed) <= here + step
+    assert braking(near, speed + faster) >= here - step
 
 
 @pytest.mark.parametrize("lateral_speed_mps, asked", [(math.nan, False), (0.3, False),
@@ -144,6 +187,6 @@ def test_the_class_of_braking_asked_tolerates_a_blip_beyond_normal(gap_m, brakin
     ego, ref = _ego_in_lane(W, 20.0)
     follower = _behind(ego, gap_m, 30.0, W)
     obs = Observation(0, 0.0, ego, Surroundings(None, None, follower, None, (follower,)))
-    imposed = imposed_braking(ref, obs, W, MonitorConfig())
+    imposed = imposed_behind(ref, obs, W, MonitorConfig())
     assert imposed.braking is braking
     assert (imposed.excess_mps < EXCESS_TOLERANCE_MPS) is (braking is Braking.NORMAL)

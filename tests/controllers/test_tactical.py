@@ -378,7 +378,7 @@ def test_a_cut_in_is_predicted_from_its_lateral_motion_before_it_crosses(lateral
         assert verdict.conflict.time_s >= 0.8  # predicted, not yet over the line
 
 
-def test_equal_margins_prefer_a_cancel_to_an_emergency_brake():
+def test_a_cancel_keeping_its_margin_is_preferred_to_an_emergency_brake():
     def option(name, mode, margin, feasible=True):
         return ChangeOption(name, mode, CHANGE, None, margin, feasible)
 
@@ -389,8 +389,9 @@ def test_equal_margins_prefer_a_cancel_to_an_emergency_brake():
     options[2] = option("emergency brake", Mode.EMERGENCY, 20.0)
     assert choose_option(options).name == "cancel"  # a return keeping its margin: no stop
     options = [option("cancel", Mode.CANCEL, -3.0), option("abort", Mode.ABORT, -1.5),
-               option("emergency brake", Mode.EMERGENCY, -0.2)]
-    assert choose_option(options).name == "emergency brake"  # margins lost: clearly better
+               option("emergency brake", Mode.EMERGENCY, -0.8)]
+    # every margin ahead lost: the stop's is clearly the best
+    assert choose_option(options).name == "emergency brake"
     # an excluded abort is not taken even with the largest margin
     options = [option("abort", Mode.ABORT, 30.0, feasible=False),
                option("emergency brake", Mode.EMERGENCY, -3.0)]
