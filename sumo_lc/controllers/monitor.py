@@ -389,10 +389,7 @@ def imposed_braking(reference: Trajectory, now_s: float, ego: EgoBody,
     physics would ask: this is what SUMO's traffic does when the ego enters its lane, to
     compare with the vType's ``decel`` and ``emergencyDecel``
     (:func:`~sumo_lc.controllers.closed_loop.imposed_behind`)."""
-    if not all(math.isfinite(v) for v in (behind.y_m, behind.yaw_rad, behind.length_m,
-                                          behind.width_m)):
-        raise ValueError(f"vehicle {behind.veh_id} lacks its footprint (y_m, yaw_rad, "
-                         "length_m, width_m), which sumo_lc.cosim.perception fills")
+    _require_footprint(behind)
     w = lane_width_m
     times = _sample_times(now_s, now_s + config.horizon)
     x, y, heading, speed = reference.columns_at(times, _REFERENCE_COLUMNS)
@@ -403,9 +400,9 @@ def imposed_braking(reference: Trajectory, now_s: float, ego: EgoBody,
     vy = behind.lateral_speed_mps if _moving_sideways(behind) else 0.0
     after = times - now_s
     y_o = behind.y_m + vy * np.minimum(after, w / abs(vy) if vy else 0.0)
-    shares = (np.maximum(np.floor(low / w - 0.5) + 1.0, np.floor((y_o - reach) / w - 0.5) + 1.0)
-              <= np.minimum(np.ceil(high / w + 0.5) - 1.0,
-                            np.ceil((y_o + reach) / w + 0.5) - 1.0)).tolist()
+    first_e, last_e = _lane_spans(low, high, w)
+    first_o, last_o = _lane_spans(y_o - reach, y_o + reach, w)
+    shares = (np.maximum(first_e, first_o) <= np.minimum(last_e, last_o)).tolist()
     if not any(shares):
         return Imposition(0.0, 0.0)
     follows = (np.floor(y / w + 0.5) == np.floor(y_o / w + 0.5)).tolist()
@@ -431,6 +428,20 @@ def imposed_braking(reference: Trajectory, now_s: float, ego: EgoBody,
         if shares[j] and front > rear_e[j]:
             return Imposition(math.inf, math.inf)
     return Imposition(worst, excess)
+
+
+def _lane_spans(low_m: np.ndarray, high_m: np.ndarray,
+                lane_width_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_lane_span` of arrays of lateral extents: first and last lane index [-]."""
+    return (np.floor(low_m / lane_width_m - 0.5) + 1.0,
+            np.ceil(high_m / lane_width_m + 0.5) - 1.0)
+
+
+def _require_footprint(n: Neighbour) -> None:
+    """Refuse a vehicle without its footprint, which the checks need."""
+    if not all(math.isfinite(v) for v in (n.y_m, n.yaw_rad, n.length_m, n.width_m)):
+        raise ValueError(f"neighbour {n.veh_id} lacks its footprint (y_m, yaw_rad, "
+                         "length_m, width_m), which sumo_lc.cosim.perception fills")
 
 
 def _ego_lateral_extent(y_m: ArrayLike, heading_rad: ArrayLike,
@@ -547,9 +558,7 @@ def _neighbours(surroundings: Surroundings) -> list[tuple[Role, Neighbour]]:
             for n in surroundings.vehicles
             if n.veh_id not in slots and _moving_sideways(n)]
     for _, n in out:
-        if not all(math.isfinite(v) for v in (n.y_m, n.yaw_rad, n.length_m, n.width_m)):
-            raise ValueError(f"neighbour {n.veh_id} lacks its footprint (y_m, yaw_rad, "
-                             "length_m, width_m), which sumo_lc.cosim.perception fills")
+        _require_footprint(n)
     return out
 
 
@@ -676,8 +685,7 @@ def _worst_margins(facts: list[_NeighbourNow], reference: Trajectory, ego: EgoBo
     front_e = x + ego.cg_to_front_m * cos
     rear_e = x - (ego.length_m - ego.cg_to_front_m) * cos
     low, high = _ego_lateral_extent(y, heading, ego)
-    first_e = np.floor(low / w - 0.5) + 1.0
-    last_e = np.ceil(high / w + 0.5) - 1.0
+    first_e, last_e = _lane_spans(low, high, w)
     rows = [(f.role.ahead, f.neighbour.front_x_m, f.long_len_m, f.neighbour.speed_mps,
              f.accel_mps2, f.neighbour.y_m, _lateral_reach_m(f.neighbour),
              f.neighbour.lateral_speed_mps if _moving_sideways(f.neighbour) else 0.0,
@@ -694,8 +702,7 @@ def _worst_margins(facts: list[_NeighbourNow], reference: Trajectory, ego: EgoBo
     with np.errstate(divide="ignore"):
         move_s = np.where(vy != 0.0, w / np.abs(np.where(vy != 0.0, vy, 1.0)), 0.0)
     y_o = y0 + vy * np.minimum(after, move_s)
-    first_o = np.floor((y_o - reach) / w - 0.5) + 1.0
-    last_o = np.ceil((y_o + reach) / w + 0.5) - 1.0
+    first_o, last_o = _lane_spans(y_o - reach, y_o + reach, w)
     shares = np.maximum(first_o, first_e) <= np.minimum(last_o, last_e)
     is_ahead = ahead > 0.5
     speed_o = np.maximum(speed0 + accel * after, 0.0)
